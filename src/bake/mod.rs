@@ -1,0 +1,517 @@
+//! Build-time half: voxelize labelled triangles into a [`Scene`], importers, procedural scenes,
+//! virtual objects and the semantic compatibility prior.
+
+pub mod import;
+pub mod prior;
+pub mod procedural;
+pub mod soup;
+pub mod virtual_objects;
+pub mod voxelize;
+
+pub use soup::TriangleSoup;
+
+use crate::scene::labels::{DEFAULT_ACTIONS, MAX_ACTIONS, check_name};
+use crate::scene::morton::{self, MAX_DEPTH};
+use crate::scene::octree::{LeafId, NO_LABEL, Octree, flags, make_key};
+use crate::scene::{LabelId, Scene, SceneError, SceneMesh};
+use glam::Vec3;
+use rayon::prelude::*;
+use voxelize::Grid;
+
+/// Parameters of a bake.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakeParams {
+    /// Region to voxelize as (min, max) corners in metres; `None` fits the geometry.
+    /// The root is the smallest power-of-two cube of `min_voxel` cells holding it.
+    pub bounds: Option<(Vec3, Vec3)>,
+    /// Edge of the finest voxel, metres (> 0).
+    pub min_voxel: f32,
+    /// Largest edge a free leaf may have, metres (≥ `min_voxel`): bigger empty nodes split,
+    /// so visibility and distance stay resolved in open sky.
+    pub max_leaf: f32,
+    /// Creature clearance radius, metres (≥ 0): free leaves whose centre is closer than this
+    /// to a solid leaf are not flyable.
+    pub clearance: f32,
+    /// Action names to carry compatibility for.
+    pub actions: Vec<String>,
+}
+
+impl Default for BakeParams {
+    fn default() -> Self {
+        BakeParams {
+            bounds: None,
+            min_voxel: 2.0,
+            max_leaf: 32.0,
+            clearance: 1.0,
+            actions: DEFAULT_ACTIONS.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+impl BakeParams {
+    /// Checks every field; errors name the field and the bad value.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let bad = |s: String| Err(SceneError::Invalid(s));
+        if !(self.min_voxel.is_finite() && self.min_voxel > 0.0) {
+            return bad(format!(
+                "min_voxel must be a positive number of metres, got {}",
+                self.min_voxel
+            ));
+        }
+        if !(self.max_leaf.is_finite() && self.max_leaf >= self.min_voxel) {
+            return bad(format!(
+                "max_leaf must be ≥ min_voxel ({}), got {}",
+                self.min_voxel, self.max_leaf
+            ));
+        }
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return bad(format!(
+                "clearance must be ≥ 0 metres, got {}",
+                self.clearance
+            ));
+        }
+        if let Some((lo, hi)) = self.bounds {
+            if !(lo.is_finite() && hi.is_finite() && hi.cmpgt(lo).all()) {
+                return bad(format!(
+                    "bounds must be finite with min < max, got {lo} .. {hi}"
+                ));
+            }
+        }
+        if self.actions.len() > MAX_ACTIONS {
+            return bad(format!(
+                "{} actions, at most {MAX_ACTIONS}",
+                self.actions.len()
+            ));
+        }
+        for (i, a) in self.actions.iter().enumerate() {
+            check_name(a).map_err(SceneError::Invalid)?;
+            if self.actions[..i].iter().any(|b| b.eq_ignore_ascii_case(a)) {
+                return bad(format!("action {a:?} listed twice"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Progress callback: called on the calling thread with the fraction done in `[0, 1]`;
+/// returning `false` cancels the bake.
+pub type Progress<'a> = &'a mut dyn FnMut(f32) -> bool;
+
+fn report(progress: &mut Option<Progress<'_>>, f: f32) -> Result<(), SceneError> {
+    match progress {
+        Some(p) => {
+            if p(f) {
+                Ok(())
+            } else {
+                Err(SceneError::Cancelled)
+            }
+        }
+        None => Ok(()),
+    }
+}
+
+/// Voxelizes `soup` into a scene with the semantic compatibility prior ([`prior`]).
+///
+/// Work runs on rayon's pool in chunks; `progress` is called between chunks on this thread.
+pub fn bake(
+    soup: &TriangleSoup,
+    params: &BakeParams,
+    mut progress: Option<Progress<'_>>,
+) -> Result<Scene, SceneError> {
+    params.validate()?;
+    soup.validate()?;
+    let grid = fit_grid(soup, params)?;
+    report(&mut progress, 0.0)?;
+
+    // 1. Solid cells with the highest-priority label of the triangles touching them.
+    let prio: Vec<u8> = (0..soup.label_set.len())
+        .map(|l| soup.label_set.priority(l as LabelId))
+        .collect();
+    let mut cells: Vec<(u64, LabelId)> = Vec::new();
+    const CHUNK: usize = 1 << 15;
+    let n_tri = soup.triangles.len();
+    for (ci, chunk) in soup.triangles.chunks(CHUNK).enumerate() {
+        let base = ci * CHUNK;
+        let part: Vec<(u64, LabelId)> = chunk
+            .par_iter()
+            .enumerate()
+            .fold(Vec::new, |mut acc, (i, t)| {
+                let label = soup.labels[base + i];
+                let tri = t.map(|v| soup.vertices[v as usize]);
+                grid.voxelize_triangle(tri, &mut |c| {
+                    acc.push((morton::encode(c[0], c[1], c[2]), label))
+                });
+                acc
+            })
+            .reduce(Vec::new, |mut a, mut b| {
+                a.append(&mut b);
+                a
+            });
+        cells.extend(part);
+        report(
+            &mut progress,
+            0.5 * ((ci + 1) * CHUNK).min(n_tri) as f32 / n_tri.max(1) as f32,
+        )?;
+    }
+    cells.par_sort_unstable_by_key(|c| c.0);
+    let mut solid: Vec<u64> = Vec::with_capacity(cells.len());
+    let mut solid_label: Vec<LabelId> = Vec::with_capacity(cells.len());
+    for (code, label) in cells {
+        if solid.last() == Some(&code) {
+            let l = solid_label.last_mut().expect("paired");
+            if prio[label as usize] > prio[*l as usize] {
+                *l = label;
+            }
+        } else {
+            solid.push(code);
+            solid_label.push(label);
+        }
+    }
+    report(&mut progress, 0.55)?;
+
+    // 2. Leaves in Morton order.
+    let max_leaf_level =
+        ((params.max_leaf / params.min_voxel).log2().floor() as u32).min(grid.depth);
+    let mut keys = Vec::new();
+    let mut leaf_flags = Vec::new();
+    let mut labels = Vec::new();
+    emit_leaves(
+        0,
+        grid.depth,
+        max_leaf_level,
+        &solid,
+        &solid_label,
+        0,
+        &mut keys,
+        &mut leaf_flags,
+        &mut labels,
+    );
+    if keys.len() > u32::MAX as usize / 2 {
+        return Err(SceneError::Limit {
+            what: "leaf count",
+            value: keys.len() as u64,
+            max: u32::MAX as u64 / 2,
+        });
+    }
+    let mut octree = Octree {
+        origin: grid.origin,
+        cell: grid.cell,
+        depth: grid.depth,
+        keys,
+        flags: leaf_flags,
+        labels,
+        adj_offsets: Vec::new(),
+        adj: Vec::new(),
+    };
+    report(&mut progress, 0.6)?;
+
+    // 3. Face adjacency.
+    build_adjacency(&mut octree);
+    report(&mut progress, 0.8)?;
+
+    // 4. Surface, open-to-sky and clearance flags.
+    mark_surfaces(&mut octree, &prio);
+    mark_open(&mut octree);
+    mark_clear(&mut octree, &solid, params.clearance);
+    report(&mut progress, 0.9)?;
+
+    let mesh = SceneMesh {
+        vertices: soup.vertices.clone(),
+        triangles: soup.triangles.clone(),
+        labels: soup.labels.clone(),
+    };
+    // Built without actions first: the prior reads the finished octree.
+    let mut scene = Scene::from_parts(
+        octree,
+        soup.label_set.clone(),
+        Vec::new(),
+        Vec::new(),
+        String::new(),
+        mesh,
+        params.clearance,
+    )?;
+    let values = prior::semantic_prior(&scene, &params.actions);
+    scene.set_compatibility(
+        params.actions.clone(),
+        &values,
+        prior::PRIOR_SOURCE.to_string(),
+    )?;
+    report(&mut progress, 1.0)?;
+    Ok(scene)
+}
+
+/// Chooses the root cube: bottom one cell below the lowest geometry, centred in x and z.
+fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, SceneError> {
+    let (lo, hi) = match params.bounds {
+        Some(b) => b,
+        None => {
+            let (lo, hi) = soup.bounds().ok_or_else(|| {
+                SceneError::Invalid("no geometry to bake and no bounds given".into())
+            })?;
+            (lo - Vec3::new(0.0, params.min_voxel, 0.0), hi)
+        }
+    };
+    let ext = (hi - lo).max(Vec3::splat(params.min_voxel));
+    let cells = (ext.max_element() / params.min_voxel).ceil().max(2.0);
+    let depth = cells.log2().ceil() as u32;
+    if depth > MAX_DEPTH {
+        return Err(SceneError::Limit {
+            what: "scene extent in finest voxels (per side, as a power of two)",
+            value: 1u64 << depth.min(63),
+            max: 1 << MAX_DEPTH,
+        });
+    }
+    let side = params.min_voxel * (1u32 << depth) as f32;
+    let origin = Vec3::new((lo.x + hi.x - side) * 0.5, lo.y, (lo.z + hi.z - side) * 0.5);
+    Ok(Grid {
+        origin,
+        cell: params.min_voxel,
+        depth,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn emit_leaves(
+    code: u64,
+    level: u32,
+    max_leaf_level: u32,
+    solid: &[u64],
+    solid_label: &[LabelId],
+    offset: usize,
+    keys: &mut Vec<u64>,
+    leaf_flags: &mut Vec<u8>,
+    labels: &mut Vec<LabelId>,
+) {
+    if solid.is_empty() && level <= max_leaf_level {
+        keys.push(make_key(code, level));
+        leaf_flags.push(0);
+        labels.push(NO_LABEL);
+        return;
+    }
+    if level == 0 {
+        keys.push(make_key(code, 0));
+        leaf_flags.push(flags::SOLID);
+        labels.push(solid_label[offset]);
+        return;
+    }
+    let span = morton::span(level - 1);
+    let mut rest = solid;
+    let mut off = offset;
+    for c in 0..8u64 {
+        let start = code + c * span;
+        let k = rest.partition_point(|&s| s < start + span);
+        emit_leaves(
+            start,
+            level - 1,
+            max_leaf_level,
+            &rest[..k],
+            solid_label,
+            off,
+            keys,
+            leaf_flags,
+            labels,
+        );
+        rest = &rest[k..];
+        off += k;
+    }
+}
+
+/// Face neighbours of leaf `i`, appended to `out`.
+fn leaf_neighbours(o: &Octree, i: LeafId, out: &mut Vec<LeafId>) {
+    let (m, s) = o.leaf_cells(i);
+    let n = o.cells_per_side();
+    let level = o.leaf_level(i);
+    for axis in 0..3 {
+        for positive in [false, true] {
+            let mut nb = m;
+            if positive {
+                if m[axis] + s >= n {
+                    continue;
+                }
+                nb[axis] = m[axis] + s;
+            } else {
+                if m[axis] == 0 {
+                    continue;
+                }
+                nb[axis] = m[axis] - s;
+            }
+            let code = morton::encode(nb[0], nb[1], nb[2]);
+            let j = o.locate_code(code);
+            if o.leaf_level(j) >= level {
+                out.push(j);
+                continue;
+            }
+            // The same-size node across the face is subdivided: keep its leaves on the face.
+            for k in o.leaves_in_node(code, level) {
+                let (km, ks) = o.leaf_cells(k as LeafId);
+                let touches = if positive {
+                    km[axis] == nb[axis]
+                } else {
+                    km[axis] + ks == m[axis]
+                };
+                if touches {
+                    out.push(k as LeafId);
+                }
+            }
+        }
+    }
+}
+
+fn build_adjacency(o: &mut Octree) {
+    let n = o.leaf_count();
+    const CHUNK: usize = 1 << 14;
+    let parts: Vec<(Vec<u32>, Vec<LeafId>)> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut counts = Vec::with_capacity(CHUNK);
+            let mut list = Vec::with_capacity(CHUNK * 7);
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let before = list.len();
+                leaf_neighbours(o, i as LeafId, &mut list);
+                counts.push((list.len() - before) as u32);
+            }
+            (counts, list)
+        })
+        .collect();
+    let total: usize = parts.iter().map(|p| p.1.len()).sum();
+    let mut offsets = Vec::with_capacity(n + 1);
+    let mut adj = Vec::with_capacity(total);
+    offsets.push(0u32);
+    for (counts, list) in parts {
+        for c in counts {
+            let last = *offsets.last().expect("non-empty");
+            offsets.push(last + c);
+        }
+        adj.extend(list);
+    }
+    o.adj_offsets = offsets;
+    o.adj = adj;
+}
+
+/// Marks free leaves with a solid leaf under their −Y face as surfaces and gives them the
+/// label they rest on: the label covering most of the face, ties to the higher priority.
+fn mark_surfaces(o: &mut Octree, prio: &[u8]) {
+    let n = o.leaf_count();
+    let updates: Vec<(u8, LabelId)> = (0..n as LeafId)
+        .into_par_iter()
+        .map(|i| {
+            if o.is_solid(i) {
+                return (o.flags[i as usize], o.labels[i as usize]);
+            }
+            let (m, _) = o.leaf_cells(i);
+            let mut best: Option<(u64, u8, LabelId)> = None;
+            let mut area: Vec<(LabelId, u64)> = Vec::new();
+            for &j in o.neighbours(i) {
+                let (jm, js) = o.leaf_cells(j);
+                if o.is_solid(j) && jm[1] + js == m[1] {
+                    let l = o.labels[j as usize];
+                    match area.iter_mut().find(|(x, _)| *x == l) {
+                        Some(e) => e.1 += 1,
+                        None => area.push((l, 1)),
+                    }
+                }
+            }
+            for (l, a) in area {
+                let cand = (a, prio.get(l as usize).copied().unwrap_or(0), l);
+                if best.is_none_or(|b| (cand.0, cand.1) > (b.0, b.1)) {
+                    best = Some(cand);
+                }
+            }
+            match best {
+                Some((_, _, l)) => (flags::SURFACE, l),
+                None => (0, NO_LABEL),
+            }
+        })
+        .collect();
+    for (i, (f, l)) in updates.into_iter().enumerate() {
+        o.flags[i] |= f;
+        o.labels[i] = l;
+    }
+}
+
+/// Flood fill from the leaves touching the root's top face through free leaves.
+///
+/// Leaves touching the root's bottom face are never entered: the bottom layer lies below all
+/// geometry (see `fit_grid`), and a terrain with skirts is then sealed without a floor.
+fn mark_open(o: &mut Octree) {
+    let n = o.cells_per_side();
+    let mut stack: Vec<LeafId> = Vec::new();
+    for i in 0..o.leaf_count() as LeafId {
+        let (m, s) = o.leaf_cells(i);
+        if !o.is_solid(i) && m[1] + s == n {
+            o.flags[i as usize] |= flags::OPEN;
+            stack.push(i);
+        }
+    }
+    while let Some(i) = stack.pop() {
+        let (a, b) = (
+            o.adj_offsets[i as usize] as usize,
+            o.adj_offsets[i as usize + 1] as usize,
+        );
+        for k in a..b {
+            let j = o.adj[k] as usize;
+            if o.flags[j] & (flags::SOLID | flags::OPEN) == 0 && o.leaf_cells(j as LeafId).0[1] != 0
+            {
+                o.flags[j] |= flags::OPEN;
+                stack.push(j as LeafId);
+            }
+        }
+    }
+}
+
+/// `true` if a solid cell (sorted Morton codes) lies closer than `r` (cells) to point `p`
+/// (cells), searching the node `code`/`level`.
+fn solid_within(solid: &[u64], code: u64, level: u32, p: Vec3, r2: f32) -> bool {
+    if solid.is_empty() {
+        return false;
+    }
+    let m = morton::decode(code);
+    let lo = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32);
+    let hi = lo + Vec3::splat((1u32 << level) as f32);
+    if crate::scene::point_box_dist2(p, lo, hi) >= r2 {
+        return false;
+    }
+    if level == 0 {
+        return true;
+    }
+    let span = morton::span(level - 1);
+    let mut rest = solid;
+    for c in 0..8u64 {
+        let start = code + c * span;
+        let k = rest.partition_point(|&s| s < start + span);
+        if solid_within(&rest[..k], start, level - 1, p, r2) {
+            return true;
+        }
+        rest = &rest[k..];
+    }
+    false
+}
+
+/// Sets [`flags::CLEAR`] on free leaves whose centre is at least `clearance` from every solid
+/// cell. Solid cells contain all geometry, so this never clears a centre closer than that to a
+/// triangle (it may refuse centres up to a voxel diagonal farther: the safe side for wings).
+fn mark_clear(o: &mut Octree, solid: &[u64], clearance: f32) {
+    let r = clearance / o.cell;
+    let r2 = r * r;
+    let depth = o.depth;
+    let clear: Vec<bool> = (0..o.leaf_count() as LeafId)
+        .into_par_iter()
+        .map(|i| {
+            if o.is_solid(i) {
+                return false;
+            }
+            let (m, s) = o.leaf_cells(i);
+            // A free leaf holds no solid: its centre is at least s/2 from any.
+            if s as f32 * 0.5 >= r {
+                return true;
+            }
+            let c = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32) + Vec3::splat(s as f32 * 0.5);
+            !solid_within(solid, 0, depth, c, r2)
+        })
+        .collect();
+    for (i, c) in clear.into_iter().enumerate() {
+        if c {
+            o.flags[i] |= flags::CLEAR;
+        }
+    }
+}

@@ -1,0 +1,165 @@
+//! The no-model semantic prior: compatibility from labels and their neighbourhood, so a scene
+//! works without a trained predictor. It is a prior, recorded as such in the scene
+//! ([`PRIOR_SOURCE`]); the learned predictor replaces it.
+
+use crate::scene::octree::{LeafId, flags};
+use crate::scene::{LabelId, Scene};
+use glam::Vec3;
+use std::collections::VecDeque;
+
+/// Provenance string stored in scenes whose compatibility comes from this prior.
+pub const PRIOR_SOURCE: &str = "prior:semantic-v1";
+
+/// Distance (metres) from each open free leaf centre to the nearest leaf satisfying `seed`,
+/// by breadth-first growth over face adjacency up to `radius`; `f32::INFINITY` beyond.
+fn distance_field(scene: &Scene, radius: f32, seed: impl Fn(LeafId) -> bool) -> Vec<f32> {
+    let o = scene.octree();
+    let n = o.leaf_count();
+    let mut dist = vec![f32::INFINITY; n];
+    let mut src: Vec<Vec3> = vec![Vec3::ZERO; n];
+    let mut queue = VecDeque::new();
+    for i in 0..n as LeafId {
+        if seed(i) {
+            dist[i as usize] = 0.0;
+            src[i as usize] = o.leaf_center(i);
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        let s = src[i as usize];
+        for &j in o.neighbours(i) {
+            if o.is_solid(j) {
+                continue;
+            }
+            let d = o.leaf_center(j).distance(s);
+            if d <= radius && d < dist[j as usize] {
+                dist[j as usize] = d;
+                src[j as usize] = s;
+                queue.push_back(j);
+            }
+        }
+    }
+    dist
+}
+
+/// `true` if a tree-labelled solid lies above the leaf within `height` metres.
+fn under_canopy(scene: &Scene, i: LeafId, tree: LabelId, height: f32) -> bool {
+    let o = scene.octree();
+    let (_, max) = o.leaf_bounds(i);
+    let mut p = o.leaf_center(i);
+    let top = p.y + height;
+    p.y = max.y + 0.5 * o.min_voxel();
+    while p.y < top {
+        let Some(j) = o.locate(p) else { return false };
+        if o.is_solid(j) {
+            return o.leaf_label(j) == Some(tree);
+        }
+        p.y = o.leaf_bounds(j).1.y + 0.5 * o.min_voxel();
+    }
+    false
+}
+
+/// Compatibility per leaf and action (leaf-major) from labels: water surfaces suit *swim*,
+/// shores *drink*, ground under canopy *sleep*, rocks, roofs and lawns *sit*, lawns *eat*.
+/// Only open surface leaves get non-zero values; unknown action names get zero everywhere.
+pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
+    let o = scene.octree();
+    let labels = scene.labels();
+    let id = |n: &str| labels.id(n);
+    let (water, tree, grass, ground, road, building, rock) = (
+        id("water"),
+        id("tree"),
+        id("grass"),
+        id("ground"),
+        id("road"),
+        id("building"),
+        id("rock"),
+    );
+    let is = |l: Option<LabelId>, want: Option<LabelId>| l.is_some() && l == want;
+    let n = o.leaf_count();
+    let surface = |i: LeafId| {
+        o.leaf_flags(i) & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
+    };
+    let to_water = distance_field(scene, 10.0, |i| surface(i) && is(o.leaf_label(i), water));
+    let to_tree = distance_field(scene, 6.0, |i| o.is_solid(i) && is(o.leaf_label(i), tree));
+    let mut out = vec![0.0f32; n * actions.len()];
+    for i in 0..n as LeafId {
+        if !surface(i) {
+            continue;
+        }
+        let l = o.leaf_label(i);
+        let on_water = is(l, water);
+        let canopy = tree.is_some_and(|t| !on_water && under_canopy(scene, i, t, 15.0));
+        let dw = to_water[i as usize];
+        let dt = to_tree[i as usize];
+        let lawn = is(l, grass) || is(l, ground);
+        for (a, name) in actions.iter().enumerate() {
+            let v = match name.to_ascii_lowercase().as_str() {
+                "swim" => {
+                    if on_water {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                }
+                "drink" => {
+                    if on_water {
+                        0.4
+                    } else if dw <= 8.0 {
+                        1.0 - dw / 10.0
+                    } else {
+                        0.0
+                    }
+                }
+                "sleep" => {
+                    if canopy {
+                        0.95
+                    } else if lawn && dt <= 5.0 {
+                        0.75 - 0.05 * dt
+                    } else if is(l, grass) {
+                        0.3
+                    } else if is(l, ground) {
+                        0.2
+                    } else if on_water {
+                        0.0
+                    } else {
+                        0.1
+                    }
+                }
+                "sit" => {
+                    if is(l, rock) {
+                        0.9
+                    } else if is(l, building) {
+                        0.7
+                    } else if is(l, grass) {
+                        0.5
+                    } else if is(l, ground) {
+                        0.4
+                    } else if is(l, road) || is(l, tree) {
+                        0.25
+                    } else {
+                        0.0
+                    }
+                }
+                "eat" => {
+                    if is(l, grass) && !canopy {
+                        0.9
+                    } else if lawn && dt <= 5.0 {
+                        0.7
+                    } else if is(l, ground) {
+                        0.5
+                    } else if is(l, rock) {
+                        0.3
+                    } else if on_water || is(l, road) || is(l, building) {
+                        0.1
+                    } else {
+                        0.2
+                    }
+                }
+                _ => 0.0,
+            };
+            out[i as usize * actions.len() + a] = v;
+        }
+    }
+    out
+}

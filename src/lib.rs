@@ -1,0 +1,34 @@
+//! # DragonPath
+//!
+//! User-centred flight paths for a virtual flying creature in outdoor AR, after the paper
+//! "Dragon's Path". The user's surroundings become an adaptive voxel octree ([`scene`]);
+//! places get a compatibility per story action; the planner (`plan`) picks where each action
+//! happens and a visible, near and smooth path between them.
+//!
+//! The crate is split as Recast/Detour are (see `DESIGN.md`):
+//!
+//! * [`scene`] — run-time scene data: the octree, labels, per-leaf compatibility, occlusion
+//!   queries and the `.dpscene` file format. Everything a headset needs to *play* a baked scene.
+//! * [`bake`] (cargo feature `bake`, on by default) — build-time: voxelizing labelled triangles,
+//!   importers (OBJ, glTF, OpenStreetMap), procedural scenes, virtual objects.
+//!
+//! Units are metres. The frame is right-handed with +Y up (glTF's); Unity callers negate z.
+//!
+//! ```
+//! use dragonpath::bake::{procedural::{Preset, generate}, BakeParams, bake};
+//! let soup = generate(Preset::Small, 7);
+//! let scene = bake(&soup, &BakeParams::default(), None).unwrap();
+//! // Leaves tile the root cube exactly.
+//! let root = scene.octree().root_size();
+//! let sum: f64 = (0..scene.octree().leaf_count() as u32)
+//!     .map(|i| (scene.octree().leaf_size(i) as f64).powi(3))
+//!     .sum();
+//! assert!((sum - (root as f64).powi(3)).abs() < 1e-6 * sum);
+//! ```
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(missing_docs)]
+#![warn(clippy::all)]
+
+#[cfg(feature = "bake")]
+pub mod bake;
+pub mod scene;

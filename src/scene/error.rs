@@ -1,0 +1,67 @@
+//! Errors of the scene layer.
+
+use std::path::PathBuf;
+
+/// Why a scene could not be loaded, saved or built.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// Reading or writing a file failed.
+    #[error("{op} {path}: {source}")]
+    Io {
+        /// What was being done ("reading", "writing", "renaming").
+        op: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The data is shorter than its header says or than a header.
+    #[error("truncated scene data: need {need} bytes, have {have}")]
+    Truncated {
+        /// Bytes needed.
+        need: u64,
+        /// Bytes present.
+        have: u64,
+    },
+    /// The first four bytes are not `DPSC`.
+    #[error("not a .dpscene file (magic {found:02x?}, expected \"DPSC\")")]
+    BadMagic {
+        /// The bytes found.
+        found: [u8; 4],
+    },
+    /// A format version this build cannot read.
+    #[error("unsupported .dpscene version {found} (this build reads version {supported})")]
+    UnsupportedVersion {
+        /// Version in the file.
+        found: u32,
+        /// Version this build reads and writes.
+        supported: u32,
+    },
+    /// The stored checksum does not match the data.
+    #[error("checksum mismatch: stored {stored:#010x}, computed {computed:#010x} (file corrupt)")]
+    Checksum {
+        /// CRC-32 in the header.
+        stored: u32,
+        /// CRC-32 of the data.
+        computed: u32,
+    },
+    /// The header or a section is malformed.
+    #[error("malformed scene data: {0}")]
+    Malformed(String),
+    /// An input exceeds a documented limit.
+    #[error("{what} is {value}, the limit is {max}")]
+    Limit {
+        /// What is too large.
+        what: &'static str,
+        /// Its value.
+        value: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// Invalid parameters or input geometry.
+    #[error("invalid input: {0}")]
+    Invalid(String),
+    /// The operation was cancelled by the caller.
+    #[error("cancelled")]
+    Cancelled,
+}

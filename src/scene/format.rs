@@ -1,0 +1,523 @@
+//! The `.dpscene` file: little-endian, magic + version + header + section table + sections,
+//! one CRC-32 over the whole file.
+//!
+//! ```text
+//! offset size
+//!  0      4  magic "DPSC"
+//!  4      4  format version (u32) = FORMAT_VERSION
+//!  8      4  header size (u32) = 64
+//! 12      4  section count (u32)
+//! 16      8  file size (u64), all bytes
+//! 24      4  CRC-32 (IEEE) of the whole file with these 4 bytes read as zero
+//! 28     36  reserved, zero
+//! 64  24×n  section table: tag [u8; 4], reserved u32, offset u64, length u64
+//!  …         sections, each 8-byte aligned
+//! ```
+//!
+//! Loading checks, in order: length ≥ header, magic, version, header size, file size, section
+//! table bounds, checksum, then each section's size against the counts in `META`, then the
+//! octree's invariants (exact tiling in Morton order, index bounds). Nothing is allocated from a
+//! size in the file before that size has been checked against the bytes actually present.
+
+use super::labels::{LabelSet, MAX_ACTIONS, MAX_LABELS, check_name};
+use super::morton::{self, MAX_DEPTH};
+use super::octree::{LeafId, NO_LABEL, Octree, flags};
+use super::{Scene, SceneError, SceneMesh};
+use glam::Vec3;
+use std::io::Write;
+use std::path::Path;
+
+/// The four magic bytes.
+pub const MAGIC: [u8; 4] = *b"DPSC";
+/// The format version this build reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+/// Bytes of the fixed header.
+pub const HEADER_SIZE: usize = 64;
+const SECTION_ENTRY: usize = 24;
+const MAX_SECTIONS: usize = 64;
+/// Largest scene file accepted, bytes (4 GiB).
+pub const MAX_FILE_SIZE: u64 = 4 << 30;
+const META_SIZE: usize = 48;
+
+type Tag = [u8; 4];
+const META: Tag = *b"META";
+const LABL: Tag = *b"LABL";
+const ACTN: Tag = *b"ACTN";
+const PROV: Tag = *b"PROV";
+const KEYS: Tag = *b"KEYS";
+const FLAG: Tag = *b"FLAG";
+const LBID: Tag = *b"LBID";
+const COMP: Tag = *b"COMP";
+const AOFF: Tag = *b"AOFF";
+const ADJN: Tag = *b"ADJN";
+const VERT: Tag = *b"VERT";
+const TRIS: Tag = *b"TRIS";
+const TLAB: Tag = *b"TLAB";
+
+fn malformed(s: impl Into<String>) -> SceneError {
+    SceneError::Malformed(s.into())
+}
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes(b[at..at + 4].try_into().expect("4 bytes"))
+}
+fn u64_at(b: &[u8], at: usize) -> u64 {
+    u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"))
+}
+fn f32_at(b: &[u8], at: usize) -> f32 {
+    f32::from_le_bytes(b[at..at + 4].try_into().expect("4 bytes"))
+}
+
+fn checksum(bytes: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(&bytes[..24]);
+    h.update(&[0; 4]);
+    h.update(&bytes[28..]);
+    h.finalize()
+}
+
+/// Encodes names as `u8 len, bytes` each (labels also carry a priority byte first).
+fn encode_names(names: &[String], priorities: Option<&[u8]>) -> Vec<u8> {
+    let mut out = Vec::new();
+    for (i, n) in names.iter().enumerate() {
+        if let Some(p) = priorities {
+            out.push(p[i]);
+        }
+        out.push(n.len() as u8);
+        out.extend_from_slice(n.as_bytes());
+    }
+    out
+}
+
+fn decode_names(
+    mut b: &[u8],
+    count: usize,
+    with_priority: bool,
+) -> Result<(Vec<String>, Vec<u8>), SceneError> {
+    let mut names = Vec::with_capacity(count.min(b.len()));
+    let mut prio = Vec::new();
+    for i in 0..count {
+        if with_priority {
+            let (&p, rest) = b
+                .split_first()
+                .ok_or_else(|| malformed(format!("name {i} truncated")))?;
+            prio.push(p);
+            b = rest;
+        }
+        let (&len, rest) = b
+            .split_first()
+            .ok_or_else(|| malformed(format!("name {i} truncated")))?;
+        let len = len as usize;
+        if rest.len() < len {
+            return Err(malformed(format!("name {i} truncated")));
+        }
+        let s = std::str::from_utf8(&rest[..len])
+            .map_err(|_| malformed(format!("name {i} is not UTF-8")))?;
+        check_name(s).map_err(malformed)?;
+        names.push(s.to_string());
+        b = &rest[len..];
+    }
+    if !b.is_empty() {
+        return Err(malformed("trailing bytes after names"));
+    }
+    Ok((names, prio))
+}
+
+impl Scene {
+    /// Serializes the scene to `.dpscene` bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let o = &self.octree;
+        let mut meta = Vec::with_capacity(META_SIZE);
+        for v in o.origin.to_array() {
+            meta.extend_from_slice(&v.to_le_bytes());
+        }
+        meta.extend_from_slice(&o.cell.to_le_bytes());
+        for v in [
+            o.depth,
+            o.keys.len() as u32,
+            o.adj.len() as u32,
+            self.mesh.vertices.len() as u32,
+            self.mesh.triangles.len() as u32,
+            self.labels.len() as u32,
+            self.actions.len() as u32,
+        ] {
+            meta.extend_from_slice(&v.to_le_bytes());
+        }
+        meta.extend_from_slice(&self.clearance.to_le_bytes());
+        debug_assert_eq!(meta.len(), META_SIZE);
+
+        let le64 = |v: &[u64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let le32 = |v: &[u32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let verts: Vec<u8> = self
+            .mesh
+            .vertices
+            .iter()
+            .flat_map(|v| v.to_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
+        let tris: Vec<u8> = self
+            .mesh
+            .triangles
+            .iter()
+            .flatten()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        let sections: Vec<(Tag, Vec<u8>)> = vec![
+            (META, meta),
+            (
+                LABL,
+                encode_names(self.labels.names(), Some(self.labels.priorities())),
+            ),
+            (ACTN, encode_names(&self.actions, None)),
+            (PROV, self.compat_source.as_bytes().to_vec()),
+            (KEYS, le64(&o.keys)),
+            (FLAG, o.flags.clone()),
+            (LBID, o.labels.clone()),
+            (COMP, self.compat.clone()),
+            (AOFF, le32(&o.adj_offsets)),
+            (ADJN, le32(&o.adj)),
+            (VERT, verts),
+            (TRIS, tris),
+            (TLAB, self.mesh.labels.clone()),
+        ];
+        let table_end = HEADER_SIZE + sections.len() * SECTION_ENTRY;
+        let mut offsets = Vec::with_capacity(sections.len());
+        let mut at = table_end.next_multiple_of(8);
+        for (_, data) in &sections {
+            offsets.push(at);
+            at = (at + data.len()).next_multiple_of(8);
+        }
+        let total = at;
+        let mut out = vec![0u8; total];
+        out[0..4].copy_from_slice(&MAGIC);
+        out[4..8].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out[8..12].copy_from_slice(&(HEADER_SIZE as u32).to_le_bytes());
+        out[12..16].copy_from_slice(&(sections.len() as u32).to_le_bytes());
+        out[16..24].copy_from_slice(&(total as u64).to_le_bytes());
+        for (i, ((tag, data), off)) in sections.iter().zip(&offsets).enumerate() {
+            let e = HEADER_SIZE + i * SECTION_ENTRY;
+            out[e..e + 4].copy_from_slice(tag);
+            out[e + 8..e + 16].copy_from_slice(&(*off as u64).to_le_bytes());
+            out[e + 16..e + 24].copy_from_slice(&(data.len() as u64).to_le_bytes());
+            out[*off..*off + data.len()].copy_from_slice(data);
+        }
+        let crc = checksum(&out);
+        out[24..28].copy_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    /// Writes the scene to `path` atomically: a temporary file in the same directory is
+    /// written, flushed to disk and renamed over `path`, so a crash leaves the old file intact.
+    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        write_atomic(path, &self.to_bytes())
+    }
+
+    /// Loads a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let io = |op, e| SceneError::Io {
+            op,
+            path: path.to_path_buf(),
+            source: e,
+        };
+        let len = std::fs::metadata(path).map_err(|e| io("reading", e))?.len();
+        if len > MAX_FILE_SIZE {
+            return Err(SceneError::Limit {
+                what: "scene file size",
+                value: len,
+                max: MAX_FILE_SIZE,
+            });
+        }
+        let bytes = std::fs::read(path).map_err(|e| io("reading", e))?;
+        Scene::from_bytes(&bytes)
+    }
+
+    /// Parses `.dpscene` bytes (e.g. a Unity StreamingAssets file read as bytes).
+    pub fn from_bytes(b: &[u8]) -> Result<Scene, SceneError> {
+        let have = b.len() as u64;
+        if b.len() < HEADER_SIZE {
+            if b.len() >= 4 && b[0..4] != MAGIC {
+                return Err(SceneError::BadMagic {
+                    found: b[0..4].try_into().expect("4"),
+                });
+            }
+            return Err(SceneError::Truncated {
+                need: HEADER_SIZE as u64,
+                have,
+            });
+        }
+        if b[0..4] != MAGIC {
+            return Err(SceneError::BadMagic {
+                found: b[0..4].try_into().expect("4"),
+            });
+        }
+        let version = u32_at(b, 4);
+        if version != FORMAT_VERSION {
+            return Err(SceneError::UnsupportedVersion {
+                found: version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        let header_size = u32_at(b, 8) as usize;
+        if header_size != HEADER_SIZE {
+            return Err(malformed(format!(
+                "header size {header_size}, expected {HEADER_SIZE}"
+            )));
+        }
+        let file_size = u64_at(b, 16);
+        if file_size > have {
+            return Err(SceneError::Truncated {
+                need: file_size,
+                have,
+            });
+        }
+        if file_size < have {
+            return Err(malformed(format!(
+                "{} bytes after the declared end of the file",
+                have - file_size
+            )));
+        }
+        let count = u32_at(b, 12) as usize;
+        if count > MAX_SECTIONS {
+            return Err(malformed(format!(
+                "{count} sections, at most {MAX_SECTIONS}"
+            )));
+        }
+        let table_end = HEADER_SIZE + count * SECTION_ENTRY;
+        if table_end > b.len() {
+            return Err(SceneError::Truncated {
+                need: table_end as u64,
+                have,
+            });
+        }
+        let stored = u32_at(b, 24);
+        let computed = checksum(b);
+        if stored != computed {
+            return Err(SceneError::Checksum { stored, computed });
+        }
+        let mut table: Vec<(Tag, &[u8])> = Vec::with_capacity(count);
+        for i in 0..count {
+            let e = HEADER_SIZE + i * SECTION_ENTRY;
+            let tag: Tag = b[e..e + 4].try_into().expect("4");
+            let off = u64_at(b, e + 8);
+            let len = u64_at(b, e + 16);
+            let end = off
+                .checked_add(len)
+                .filter(|&end| end <= have && off >= table_end as u64);
+            let Some(end) = end else {
+                return Err(malformed(format!(
+                    "section {} at {off}+{len} lies outside the file ({have} bytes)",
+                    String::from_utf8_lossy(&tag)
+                )));
+            };
+            if table.iter().any(|(t, _)| *t == tag) {
+                return Err(malformed(format!(
+                    "section {} appears twice",
+                    String::from_utf8_lossy(&tag)
+                )));
+            }
+            table.push((tag, &b[off as usize..end as usize]));
+        }
+        let section = |tag: Tag| -> Result<&[u8], SceneError> {
+            table
+                .iter()
+                .find(|(t, _)| *t == tag)
+                .map(|(_, s)| *s)
+                .ok_or_else(|| {
+                    malformed(format!("missing section {}", String::from_utf8_lossy(&tag)))
+                })
+        };
+        let sized = |tag: Tag, elems: u64, elem: u64| -> Result<&[u8], SceneError> {
+            let s = section(tag)?;
+            let need = elems.checked_mul(elem).unwrap_or(u64::MAX);
+            if s.len() as u64 != need {
+                return Err(malformed(format!(
+                    "section {} has {} bytes, META implies {need}",
+                    String::from_utf8_lossy(&tag),
+                    s.len()
+                )));
+            }
+            Ok(s)
+        };
+
+        let m = sized(META, 1, META_SIZE as u64)?;
+        let origin = Vec3::new(f32_at(m, 0), f32_at(m, 4), f32_at(m, 8));
+        let cell = f32_at(m, 12);
+        let depth = u32_at(m, 16);
+        let n = u32_at(m, 20) as u64;
+        let n_adj = u32_at(m, 24) as u64;
+        let n_vert = u32_at(m, 28) as u64;
+        let n_tri = u32_at(m, 32) as u64;
+        let n_labels = u32_at(m, 36) as u64;
+        let n_actions = u32_at(m, 40) as u64;
+        let clearance = f32_at(m, 44);
+        if !origin.is_finite()
+            || !(cell.is_finite() && cell > 0.0)
+            || !(clearance.is_finite() && clearance >= 0.0)
+        {
+            return Err(malformed(
+                "origin, voxel size or clearance is not a finite positive number",
+            ));
+        }
+        if depth > MAX_DEPTH {
+            return Err(malformed(format!(
+                "octree depth {depth}, at most {MAX_DEPTH}"
+            )));
+        }
+        if n_labels > MAX_LABELS as u64 || n_actions > MAX_ACTIONS as u64 {
+            return Err(malformed(format!(
+                "{n_labels} labels / {n_actions} actions exceed the limits"
+            )));
+        }
+        if n == 0 {
+            return Err(malformed("no leaves"));
+        }
+        // Each count is checked against the bytes present before anything is allocated from it.
+        let keys_b = sized(KEYS, n, 8)?;
+        let flags_b = sized(FLAG, n, 1)?;
+        let lbid_b = sized(LBID, n, 1)?;
+        let comp_b = sized(COMP, n, n_actions)?;
+        let aoff_b = sized(AOFF, n + 1, 4)?;
+        let adjn_b = sized(ADJN, n_adj, 4)?;
+        let vert_b = sized(VERT, n_vert, 12)?;
+        let tris_b = sized(TRIS, n_tri, 12)?;
+        let tlab_b = sized(TLAB, n_tri, 1)?;
+        let (label_names, prio) = decode_names(section(LABL)?, n_labels as usize, true)?;
+        let labels = LabelSet::from_parts(label_names, prio).map_err(malformed)?;
+        let (actions, _) = decode_names(section(ACTN)?, n_actions as usize, false)?;
+        let compat_source = std::str::from_utf8(section(PROV)?)
+            .map_err(|_| malformed("PROV is not UTF-8"))?
+            .to_string();
+
+        let keys: Vec<u64> = keys_b
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().expect("8")))
+            .collect();
+        let adj_offsets: Vec<u32> = aoff_b
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
+            .collect();
+        let adj: Vec<LeafId> = adjn_b
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
+            .collect();
+        let vertices: Vec<Vec3> = vert_b
+            .chunks_exact(12)
+            .map(|c| Vec3::new(f32_at(c, 0), f32_at(c, 4), f32_at(c, 8)))
+            .collect();
+        let triangles: Vec<[u32; 3]> = tris_b
+            .chunks_exact(12)
+            .map(|c| [u32_at(c, 0), u32_at(c, 4), u32_at(c, 8)])
+            .collect();
+
+        // Octree invariants: leaves tile the root in Morton order.
+        let root_span = morton::span(depth);
+        let mut next_code = 0u64;
+        for (i, &k) in keys.iter().enumerate() {
+            let (code, level) = (k >> 5, (k & 31) as u32);
+            if level > depth || code != next_code || code % morton::span(level) != 0 {
+                return Err(malformed(format!(
+                    "leaf {i} breaks the Morton tiling of the root"
+                )));
+            }
+            next_code = code + morton::span(level);
+        }
+        if next_code != root_span {
+            return Err(malformed("leaves do not cover the root"));
+        }
+        if let Some(i) = flags_b.iter().position(|f| f & !flags::ALL != 0) {
+            return Err(malformed(format!("leaf {i} has unknown flag bits")));
+        }
+        if let Some(i) = lbid_b
+            .iter()
+            .position(|&l| l != NO_LABEL && u64::from(l) >= n_labels)
+        {
+            return Err(malformed(format!(
+                "leaf {i} has label id {} of {n_labels}",
+                lbid_b[i]
+            )));
+        }
+        if adj_offsets[0] != 0
+            || adj_offsets[n as usize] as u64 != n_adj
+            || adj_offsets.windows(2).any(|w| w[0] > w[1])
+        {
+            return Err(malformed(
+                "adjacency offsets are not a monotone run from 0 to the adjacency length",
+            ));
+        }
+        if adj.iter().any(|&a| u64::from(a) >= n) {
+            return Err(malformed("adjacency refers to a leaf that does not exist"));
+        }
+        if triangles.iter().flatten().any(|&v| u64::from(v) >= n_vert) {
+            return Err(malformed(
+                "a triangle refers to a vertex that does not exist",
+            ));
+        }
+        if !vertices.iter().all(|v| v.is_finite()) {
+            return Err(malformed("a vertex is not finite"));
+        }
+        if tlab_b.iter().any(|&l| u64::from(l) >= n_labels) {
+            return Err(malformed("a triangle has an unknown label id"));
+        }
+        let octree = Octree {
+            origin,
+            cell,
+            depth,
+            keys,
+            flags: flags_b.to_vec(),
+            labels: lbid_b.to_vec(),
+            adj_offsets,
+            adj,
+        };
+        let mesh = SceneMesh {
+            vertices,
+            triangles,
+            labels: tlab_b.to_vec(),
+        };
+        Scene::from_parts(
+            octree,
+            labels,
+            actions,
+            comp_b.to_vec(),
+            compat_source,
+            mesh,
+            clearance,
+        )
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| SceneError::Invalid(format!("{} is not a file path", path.display())))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let io = |op, p: &Path, e| SceneError::Io {
+        op,
+        path: p.to_path_buf(),
+        source: e,
+    };
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io("creating", &tmp, e))?;
+        f.write_all(bytes).map_err(|e| io("writing", &tmp, e))?;
+        f.sync_all().map_err(|e| io("syncing", &tmp, e))?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(|e| io("renaming", path, e))?;
+        // Make the rename itself durable where the platform allows opening a directory.
+        if let Ok(d) = std::fs::File::open(&dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}

@@ -1,0 +1,261 @@
+//! Run-time scene data: the adaptive octree, labels, per-leaf action compatibility, the
+//! labelled triangles for exact occlusion, and the `.dpscene` file format.
+//!
+//! A [`Scene`] is immutable once built and is `Send + Sync`: share it in an `Arc`.
+
+pub mod error;
+pub mod format;
+pub mod labels;
+pub mod morton;
+pub mod occlusion;
+pub mod octree;
+
+pub use error::SceneError;
+pub use labels::{LabelId, LabelSet};
+pub use octree::{LeafId, LeafKind, Octree};
+
+use glam::Vec3;
+use parry3d::shape::TriMesh;
+use std::sync::OnceLock;
+
+/// Labelled triangles of a scene (scene frame, metres).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneMesh {
+    /// Vertex positions.
+    pub vertices: Vec<Vec3>,
+    /// Triangles as vertex indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// Label id per triangle.
+    pub labels: Vec<LabelId>,
+}
+
+/// A baked scene.
+pub struct Scene {
+    pub(crate) octree: Octree,
+    pub(crate) labels: LabelSet,
+    pub(crate) actions: Vec<String>,
+    /// Compatibility per leaf and action, leaf-major, quantised to `value / 255`.
+    pub(crate) compat: Vec<u8>,
+    pub(crate) compat_source: String,
+    pub(crate) mesh: SceneMesh,
+    pub(crate) clearance: f32,
+    /// parry3d BVH over `mesh`, built on first exact query (`None` for an empty mesh).
+    pub(crate) bvh: OnceLock<Option<TriMesh>>,
+}
+
+impl PartialEq for Scene {
+    fn eq(&self, o: &Self) -> bool {
+        self.octree == o.octree
+            && self.labels == o.labels
+            && self.actions == o.actions
+            && self.compat == o.compat
+            && self.compat_source == o.compat_source
+            && self.mesh == o.mesh
+            && self.clearance.to_bits() == o.clearance.to_bits()
+    }
+}
+
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("leaves", &self.octree.leaf_count())
+            .field("min_voxel", &self.octree.min_voxel())
+            .field("triangles", &self.mesh.triangles.len())
+            .field("actions", &self.actions)
+            .finish()
+    }
+}
+
+/// Counts describing a scene, as `dragonpath info` prints them.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SceneInfo {
+    /// All leaves.
+    pub leaves: usize,
+    /// Leaves containing geometry.
+    pub solid: usize,
+    /// Free leaves (surface leaves included).
+    pub free: usize,
+    /// Free leaves resting on geometry.
+    pub surface: usize,
+    /// Free leaves the creature may occupy (open to the sky, clear of geometry).
+    pub flyable: usize,
+    /// Edge of the finest voxel, metres.
+    pub min_voxel: f32,
+    /// Edge of the largest leaf, metres.
+    pub max_leaf: f32,
+    /// Root cube min corner, metres.
+    pub bounds_min: [f32; 3],
+    /// Root cube max corner, metres.
+    pub bounds_max: [f32; 3],
+    /// Creature clearance radius used at bake, metres.
+    pub clearance: f32,
+    /// Triangles kept for exact occlusion.
+    pub triangles: usize,
+    /// Directed face adjacencies.
+    pub adjacency: usize,
+    /// Bytes of leaf data, adjacency and compatibility in memory.
+    pub leaf_bytes: usize,
+    /// `leaf_bytes / leaves`.
+    pub bytes_per_leaf: f64,
+    /// Bytes in memory including triangles.
+    pub bytes_in_memory: usize,
+    /// Labels present on solid or surface leaves, with leaf counts.
+    pub labels: Vec<(String, usize)>,
+    /// Actions with compatibility.
+    pub actions: Vec<String>,
+    /// Where the compatibility values came from.
+    pub compat_source: String,
+}
+
+impl Scene {
+    /// Assembles a scene from parts, checking that their sizes agree.
+    pub fn from_parts(
+        octree: Octree,
+        labels: LabelSet,
+        actions: Vec<String>,
+        compat: Vec<u8>,
+        compat_source: String,
+        mesh: SceneMesh,
+        clearance: f32,
+    ) -> Result<Scene, SceneError> {
+        if compat.len() != octree.leaf_count() * actions.len() {
+            return Err(SceneError::Invalid(format!(
+                "compatibility has {} values for {} leaves × {} actions",
+                compat.len(),
+                octree.leaf_count(),
+                actions.len()
+            )));
+        }
+        if mesh.labels.len() != mesh.triangles.len() {
+            return Err(SceneError::Invalid(
+                "one label per triangle required".into(),
+            ));
+        }
+        Ok(Scene {
+            octree,
+            labels,
+            actions,
+            compat,
+            compat_source,
+            mesh,
+            clearance,
+            bvh: OnceLock::new(),
+        })
+    }
+    /// The octree.
+    pub fn octree(&self) -> &Octree {
+        &self.octree
+    }
+    /// The label set.
+    pub fn labels(&self) -> &LabelSet {
+        &self.labels
+    }
+    /// Action names, in compatibility order.
+    pub fn actions(&self) -> &[String] {
+        &self.actions
+    }
+    /// Index of an action by name (case-insensitive).
+    pub fn action_index(&self, name: &str) -> Option<usize> {
+        self.actions
+            .iter()
+            .position(|a| a.eq_ignore_ascii_case(name))
+    }
+    /// Compatibility `Z_a(v)` in `[0, 1]` of leaf `id` for action index `a` (paper eq. 3).
+    #[inline]
+    pub fn compatibility(&self, id: LeafId, a: usize) -> f32 {
+        f32::from(self.compat[id as usize * self.actions.len() + a]) / 255.0
+    }
+    /// Where the compatibility values came from (model name + hash, or a prior).
+    pub fn compat_source(&self) -> &str {
+        &self.compat_source
+    }
+    /// The labelled triangles.
+    pub fn mesh(&self) -> &SceneMesh {
+        &self.mesh
+    }
+    /// Creature clearance radius the scene was baked with, metres.
+    pub fn clearance(&self) -> f32 {
+        self.clearance
+    }
+    /// Replaces the compatibility values (e.g. from a predictor), `n_leaves × n_actions`
+    /// values in `[0, 1]`, leaf-major.
+    pub fn set_compatibility(
+        &mut self,
+        actions: Vec<String>,
+        values: &[f32],
+        source: String,
+    ) -> Result<(), SceneError> {
+        if values.len() != self.octree.leaf_count() * actions.len() {
+            return Err(SceneError::Invalid("compatibility size mismatch".into()));
+        }
+        if let Some(v) = values.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+            return Err(SceneError::Invalid(format!(
+                "compatibility {v} outside [0, 1]"
+            )));
+        }
+        self.compat = values.iter().map(|v| (v * 255.0).round() as u8).collect();
+        self.actions = actions;
+        self.compat_source = source;
+        Ok(())
+    }
+
+    /// Summary counts.
+    pub fn info(&self) -> SceneInfo {
+        let o = &self.octree;
+        let n = o.leaf_count();
+        let (mut solid, mut surface, mut flyable) = (0, 0, 0);
+        let mut max_level = 0;
+        let mut per_label = vec![0usize; self.labels.len()];
+        for i in 0..n as LeafId {
+            max_level = max_level.max(o.leaf_level(i));
+            match o.leaf_kind(i) {
+                LeafKind::Solid => solid += 1,
+                LeafKind::Surface => surface += 1,
+                LeafKind::Free => {}
+            }
+            if o.is_flyable(i) {
+                flyable += 1;
+            }
+            if let Some(l) = o.leaf_label(i) {
+                if let Some(c) = per_label.get_mut(l as usize) {
+                    *c += 1;
+                }
+            }
+        }
+        let leaf_bytes = o.bytes_in_memory() + self.compat.len();
+        let mesh_bytes = self.mesh.vertices.len() * 12 + self.mesh.triangles.len() * 13;
+        let (lo, hi) = o.root_bounds();
+        SceneInfo {
+            leaves: n,
+            solid,
+            free: n - solid,
+            surface,
+            flyable,
+            min_voxel: o.min_voxel(),
+            max_leaf: o.min_voxel() * (1u32 << max_level) as f32,
+            bounds_min: lo.to_array(),
+            bounds_max: hi.to_array(),
+            clearance: self.clearance,
+            triangles: self.mesh.triangles.len(),
+            adjacency: o.adjacency_len(),
+            leaf_bytes,
+            bytes_per_leaf: leaf_bytes as f64 / n.max(1) as f64,
+            bytes_in_memory: leaf_bytes + mesh_bytes,
+            labels: per_label
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| **c > 0)
+                .map(|(i, c)| (self.labels.names()[i].clone(), *c))
+                .collect(),
+            actions: self.actions.clone(),
+            compat_source: self.compat_source.clone(),
+        }
+    }
+}
+
+/// Axis-aligned box helper: squared distance from a point to a box (0 inside).
+#[inline]
+pub(crate) fn point_box_dist2(p: Vec3, min: Vec3, max: Vec3) -> f32 {
+    let d = (min - p).max(Vec3::ZERO).max(p - max);
+    d.length_squared()
+}
