@@ -515,3 +515,351 @@ fn mark_clear(o: &mut Octree, solid: &[u64], clearance: f32) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::procedural::{Preset, generate};
+    use crate::scene::LeafKind;
+    use parry3d::bounding_volume::Aabb;
+    use parry3d::math::Pose;
+    use parry3d::query::intersection_test;
+    use parry3d::shape::{Cuboid, Triangle};
+    use rand::{RngExt, SeedableRng};
+    use std::sync::OnceLock;
+
+    /// The small campus at 1 m voxels: terrain, lake, buildings, trees, rocks.
+    fn small() -> &'static Scene {
+        static S: OnceLock<Scene> = OnceLock::new();
+        S.get_or_init(|| {
+            bake(
+                &generate(Preset::Small, 5),
+                &BakeParams {
+                    min_voxel: 1.0,
+                    max_leaf: 16.0,
+                    ..Default::default()
+                },
+                None,
+            )
+            .unwrap()
+        })
+    }
+
+    /// Random triangles of all sizes and orientations in a 40 m cube, at 0.7 m voxels.
+    fn jumble() -> &'static Scene {
+        static S: OnceLock<Scene> = OnceLock::new();
+        S.get_or_init(|| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let mut soup = TriangleSoup::new();
+            let mut p = || {
+                Vec3::new(
+                    rng.random_range(0.0..40.0),
+                    rng.random_range(0.0..40.0),
+                    rng.random_range(0.0..40.0),
+                )
+            };
+            for k in 0..60 {
+                let a = p();
+                let (b, c) = if k % 3 == 0 {
+                    (a + (p() - a) * 0.05, a + (p() - a) * 0.05)
+                } else {
+                    (p(), p())
+                };
+                soup.push_triangle(a, b, c, (k % 7) as u8);
+            }
+            bake(
+                &soup,
+                &BakeParams {
+                    min_voxel: 0.7,
+                    max_leaf: 8.0,
+                    clearance: 1.0,
+                    ..Default::default()
+                },
+                None,
+            )
+            .unwrap()
+        })
+    }
+
+    fn scenes() -> [&'static Scene; 2] {
+        [small(), jumble()]
+    }
+
+    #[test]
+    fn leaves_tile_the_root_exactly() {
+        for s in scenes() {
+            let o = s.octree();
+            let cells: u128 = (0..o.leaf_count() as LeafId)
+                .map(|i| u128::from(o.leaf_cells(i).1).pow(3))
+                .sum();
+            assert_eq!(cells, u128::from(o.cells_per_side()).pow(3));
+            let metres: f64 = (0..o.leaf_count() as LeafId)
+                .map(|i| f64::from(o.leaf_size(i)).powi(3))
+                .sum();
+            assert!((metres - f64::from(o.root_size()).powi(3)).abs() < 1e-9 * metres);
+        }
+    }
+
+    #[test]
+    fn random_points_map_to_exactly_one_leaf() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for s in scenes() {
+            let o = s.octree();
+            let (lo, hi) = o.root_bounds();
+            for _ in 0..300 {
+                let p = Vec3::new(
+                    rng.random_range(lo.x..hi.x),
+                    rng.random_range(lo.y..hi.y),
+                    rng.random_range(lo.z..hi.z),
+                );
+                let holders: Vec<LeafId> = (0..o.leaf_count() as LeafId)
+                    .filter(|&i| {
+                        let (a, b) = o.leaf_bounds(i);
+                        p.cmpge(a).all() && p.cmplt(b).all()
+                    })
+                    .collect();
+                assert_eq!(holders.len(), 1, "point {p} in {holders:?}");
+                assert_eq!(o.locate(p), Some(holders[0]));
+            }
+            assert_eq!(o.locate(hi + Vec3::ONE), None);
+            assert_eq!(o.locate(Vec3::NAN), None);
+        }
+    }
+
+    #[test]
+    fn adjacency_is_symmetric_and_covers_every_shared_face() {
+        for s in scenes() {
+            let o = s.octree();
+            let n = o.cells_per_side();
+            for i in 0..o.leaf_count() as LeafId {
+                let (m, sz) = o.leaf_cells(i);
+                let mut covered = [0u64; 6];
+                for &j in o.neighbours(i) {
+                    assert!(o.neighbours(j).contains(&i), "{i} → {j} is not mirrored");
+                    let (jm, js) = o.leaf_cells(j);
+                    let mut face = None;
+                    for a in 0..3 {
+                        if jm[a] == m[a] + sz {
+                            face = Some(a * 2 + 1);
+                        } else if jm[a] + js == m[a] {
+                            face = Some(a * 2);
+                        }
+                    }
+                    let f = face.unwrap_or_else(|| {
+                        panic!("{j} listed as neighbour of {i} but shares no face")
+                    });
+                    let a = f / 2;
+                    let overlap: u64 = (0..3)
+                        .filter(|&b| b != a)
+                        .map(|b| {
+                            u64::from((m[b] + sz).min(jm[b] + js).saturating_sub(m[b].max(jm[b])))
+                        })
+                        .product();
+                    assert!(overlap > 0, "{i} and {j} touch only along an edge");
+                    covered[f] += overlap;
+                }
+                for (f, c) in covered.iter().enumerate() {
+                    let a = f / 2;
+                    let on_root_face = if f % 2 == 1 {
+                        m[a] + sz == n
+                    } else {
+                        m[a] == 0
+                    };
+                    let want = if on_root_face {
+                        0
+                    } else {
+                        u64::from(sz) * u64::from(sz)
+                    };
+                    assert_eq!(*c, want, "leaf {i} face {f}");
+                }
+            }
+        }
+    }
+
+    fn box_hits_mesh(s: &Scene, lo: Vec3, hi: Vec3) -> bool {
+        let mesh = s.exact_mesh().unwrap();
+        let aabb = Aabb::new(lo, hi);
+        let cuboid = Cuboid::new((hi - lo) * 0.5);
+        let pose = Pose::from_translation((lo + hi) * 0.5);
+        mesh.bvh().intersect_aabb(&aabb).any(|t| {
+            let v = s.mesh().triangles[t as usize].map(|k| s.mesh().vertices[k as usize]);
+            let tri = Triangle::new(v[0], v[1], v[2]);
+            intersection_test(&pose, &cuboid, &Pose::IDENTITY, &tri)
+                .unwrap()
+                .intersecting
+        })
+    }
+
+    #[test]
+    fn every_solid_leaf_intersects_a_triangle_and_no_free_leaf_does() {
+        for s in scenes() {
+            let o = s.octree();
+            let eps = Vec3::splat(o.min_voxel() * 1e-3);
+            for i in 0..o.leaf_count() as LeafId {
+                let (lo, hi) = o.leaf_bounds(i);
+                if o.is_solid(i) {
+                    assert!(
+                        box_hits_mesh(s, lo - eps, hi + eps),
+                        "solid leaf {i} {lo}..{hi} touches no triangle"
+                    );
+                } else {
+                    assert!(
+                        !box_hits_mesh(s, lo + eps, hi - eps),
+                        "free leaf {i} {lo}..{hi} holds a triangle"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn surface_leaves_rest_on_geometry_with_its_label() {
+        for s in scenes() {
+            let o = s.octree();
+            let mut surfaces = 0;
+            for i in 0..o.leaf_count() as LeafId {
+                if o.leaf_kind(i) != LeafKind::Surface {
+                    continue;
+                }
+                surfaces += 1;
+                let (lo, hi) = o.leaf_bounds(i);
+                let eps = Vec3::splat(o.min_voxel() * 1e-3);
+                let below = Vec3::new(lo.x, lo.y - o.min_voxel(), lo.z);
+                assert!(
+                    box_hits_mesh(s, below - eps, Vec3::new(hi.x, lo.y, hi.z) + eps),
+                    "surface leaf {i} floats"
+                );
+                assert!(o.leaf_label(i).is_some());
+            }
+            assert!(surfaces > 0);
+        }
+        // The lake's surface leaves say water.
+        let s = small();
+        let water = s.labels().id("water").unwrap();
+        let wet = (0..s.octree().leaf_count() as LeafId)
+            .filter(|&i| {
+                s.octree().leaf_kind(i) == LeafKind::Surface
+                    && s.octree().leaf_label(i) == Some(water)
+            })
+            .count();
+        assert!(wet > 100, "{wet} water surface leaves");
+    }
+
+    #[test]
+    fn flyable_leaves_keep_the_clearance_from_every_triangle() {
+        use parry3d::query::PointQuery;
+        for s in scenes() {
+            let o = s.octree();
+            let mesh = s.exact_mesh().unwrap();
+            let (mut near, mut refused) = (0, 0);
+            for i in 0..o.leaf_count() as LeafId {
+                if o.is_solid(i) {
+                    continue;
+                }
+                let c = o.leaf_center(i);
+                let d = mesh.distance_to_local_point(c, true);
+                if o.leaf_flags(i) & flags::CLEAR != 0 {
+                    assert!(d >= s.clearance() - 1e-4, "leaf {i} is {d} m from geometry");
+                }
+                if d < s.clearance() {
+                    near += 1;
+                    refused += usize::from(o.leaf_flags(i) & flags::CLEAR == 0);
+                }
+            }
+            assert_eq!(near, refused);
+        }
+    }
+
+    #[test]
+    fn space_under_the_terrain_and_inside_buildings_is_not_open() {
+        let (soup, layout) = procedural::generate_with_layout(Preset::Small, 5);
+        let s = bake(
+            &soup,
+            &BakeParams {
+                min_voxel: 1.0,
+                ..Default::default()
+            },
+            None,
+        )
+        .unwrap();
+        let o = s.octree();
+        let c = layout.lake_center;
+        let under = o
+            .locate(Vec3::new(
+                c.x + 30.0,
+                layout.ground_height(c.x + 30.0, c.y) - 2.5,
+                c.y,
+            ))
+            .unwrap();
+        assert_eq!(o.leaf_flags(under) & flags::OPEN, 0);
+        let (bl, bh) = layout.buildings[0];
+        let inside = o.locate((bl + bh) * 0.5).unwrap();
+        assert!(!o.is_solid(inside));
+        assert_eq!(o.leaf_flags(inside) & flags::OPEN, 0);
+        let sky = o.locate(Vec3::new(0.0, 60.0, 0.0)).unwrap();
+        assert!(o.is_flyable(sky));
+    }
+
+    #[test]
+    fn bake_rejects_bad_parameters_with_the_field_named() {
+        let soup = generate(Preset::Small, 1);
+        for (p, field) in [
+            (
+                BakeParams {
+                    min_voxel: f32::NAN,
+                    ..Default::default()
+                },
+                "min_voxel",
+            ),
+            (
+                BakeParams {
+                    min_voxel: -1.0,
+                    ..Default::default()
+                },
+                "min_voxel",
+            ),
+            (
+                BakeParams {
+                    max_leaf: 0.5,
+                    ..Default::default()
+                },
+                "max_leaf",
+            ),
+            (
+                BakeParams {
+                    clearance: -0.1,
+                    ..Default::default()
+                },
+                "clearance",
+            ),
+            (
+                BakeParams {
+                    min_voxel: 1e-6,
+                    ..Default::default()
+                },
+                "extent",
+            ),
+        ] {
+            let e = bake(&soup, &p, None).unwrap_err().to_string();
+            assert!(e.contains(field), "{e}");
+        }
+        assert!(bake(&TriangleSoup::new(), &BakeParams::default(), None).is_err());
+    }
+
+    #[test]
+    fn bake_is_deterministic_and_cancellable() {
+        let soup = generate(Preset::Small, 2);
+        let a = bake(&soup, &BakeParams::default(), None).unwrap();
+        let b = bake(&soup, &BakeParams::default(), None).unwrap();
+        assert!(a == b);
+        let mut calls = 0;
+        let mut cancel = |_f: f32| {
+            calls += 1;
+            calls < 2
+        };
+        assert!(matches!(
+            bake(&soup, &BakeParams::default(), Some(&mut cancel)),
+            Err(SceneError::Cancelled)
+        ));
+    }
+}

@@ -147,9 +147,7 @@ mod tests {
             single: Some("bench".into()),
             ..Default::default()
         };
-        assert_eq!(
-            s.label_set.name(single.resolve(&mut s, &["lake"]).unwrap()),
-            Some("bench")
-        );
+        let id = single.resolve(&mut s, &["lake"]).unwrap();
+        assert_eq!(s.label_set.name(id), Some("bench"));
     }
 }

@@ -87,7 +87,7 @@ pub fn import_obj_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup
 mod tests {
     use super::*;
 
-    const TWO_OBJECTS: &str = "o Lake\nv 0 0 0\nv 4 0 0\nv 0 0 4\nf 1 2 3\n\
+    const TWO_OBJECTS: &str = "o LakeWater\nv 0 0 0\nv 4 0 0\nv 0 0 4\nf 1 2 3\n\
                                o Hall\nv 0 0 0\nv 0 5 0\nv 1 5 0\nv 1 0 0\nf 4 5 6 7\n";
 
     #[test]
