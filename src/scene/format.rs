@@ -521,3 +521,174 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
     }
     result
 }
+
+#[cfg(all(test, feature = "bake"))]
+mod tests {
+    use super::*;
+    use crate::bake::procedural::{Preset, generate};
+    use crate::bake::{BakeParams, bake};
+    use std::sync::OnceLock;
+
+    fn bytes() -> &'static (Scene, Vec<u8>) {
+        static B: OnceLock<(Scene, Vec<u8>)> = OnceLock::new();
+        B.get_or_init(|| {
+            let s = bake(&generate(Preset::Small, 3), &BakeParams::default(), None).unwrap();
+            let b = s.to_bytes();
+            (s, b)
+        })
+    }
+
+    fn resign(b: &mut [u8]) {
+        let c = checksum(b);
+        b[24..28].copy_from_slice(&c.to_le_bytes());
+    }
+
+    /// Offset of a section's table entry.
+    fn entry(b: &[u8], tag: &[u8; 4]) -> usize {
+        let n = u32_at(b, 12) as usize;
+        (0..n)
+            .map(|i| HEADER_SIZE + i * SECTION_ENTRY)
+            .find(|&e| &b[e..e + 4] == tag)
+            .unwrap()
+    }
+
+    #[test]
+    fn save_load_round_trips_bit_exactly() {
+        let (scene, b) = bytes();
+        let back = Scene::from_bytes(b).unwrap();
+        assert!(back == *scene);
+        assert_eq!(&back.to_bytes(), b);
+        let dir = std::env::temp_dir().join(format!("dp-fmt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("small.dpscene");
+        scene.save(&p).unwrap();
+        assert_eq!(&std::fs::read(&p).unwrap(), b);
+        assert!(Scene::load(&p).unwrap() == *scene);
+        // No temporary file is left behind.
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn zero_length_and_truncated_data_are_truncated_errors() {
+        let (_, b) = bytes();
+        for len in [0, 1, 3, 4, 40, 63, 64, 200, b.len() / 2, b.len() - 1] {
+            match Scene::from_bytes(&b[..len]) {
+                Err(SceneError::Truncated { have, .. }) => assert_eq!(have, len as u64),
+                other => panic!("length {len}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn wrong_magic_and_version_are_named() {
+        let (_, b) = bytes();
+        let mut m = b.clone();
+        m[0] = b'X';
+        assert!(matches!(
+            Scene::from_bytes(&m),
+            Err(SceneError::BadMagic { .. })
+        ));
+        assert!(matches!(
+            Scene::from_bytes(b"PK\x03\x04"),
+            Err(SceneError::BadMagic { .. })
+        ));
+        let mut v = b.clone();
+        v[4..8].copy_from_slice(&2u32.to_le_bytes());
+        match Scene::from_bytes(&v) {
+            Err(SceneError::UnsupportedVersion {
+                found: 2,
+                supported: FORMAT_VERSION,
+            }) => {}
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn flipped_bytes_fail_the_checksum() {
+        let (_, b) = bytes();
+        for at in [28, 70, 200, b.len() / 3, b.len() / 2, b.len() - 9] {
+            let mut f = b.clone();
+            f[at] ^= 0x10;
+            assert!(
+                matches!(Scene::from_bytes(&f), Err(SceneError::Checksum { .. })),
+                "byte {at}"
+            );
+        }
+        let mut c = b.clone();
+        c[25] ^= 1;
+        assert!(matches!(
+            Scene::from_bytes(&c),
+            Err(SceneError::Checksum { .. })
+        ));
+    }
+
+    #[test]
+    fn header_sizes_that_lie_are_malformed_not_allocations() {
+        let (_, b) = bytes();
+        let lie = |edit: &dyn Fn(&mut Vec<u8>)| {
+            let mut x = b.clone();
+            edit(&mut x);
+            resign(&mut x);
+            Scene::from_bytes(&x)
+        };
+        let err = |r: Result<Scene, SceneError>| r.unwrap_err().to_string();
+        // Header size field.
+        assert!(
+            err(lie(&|x| x[8..12].copy_from_slice(&1000u32.to_le_bytes()))).contains("header size")
+        );
+        // File size larger than the data / smaller than the data.
+        let big = lie(&|x| x[16..24].copy_from_slice(&u64::MAX.to_le_bytes()));
+        assert!(matches!(big, Err(SceneError::Truncated { .. })));
+        assert!(
+            err(lie(&|x| {
+                x.extend_from_slice(&[0; 8]);
+            }))
+            .contains("after the declared end")
+        );
+        // Section count far beyond the table.
+        assert!(
+            err(lie(&|x| x[12..16].copy_from_slice(&u32::MAX.to_le_bytes()))).contains("sections")
+        );
+        // A section length running past the end of the file.
+        let e = entry(b, b"KEYS");
+        assert!(
+            err(lie(
+                &|x| x[e + 16..e + 24].copy_from_slice(&u64::MAX.to_le_bytes())
+            ))
+            .contains("outside the file")
+        );
+        // META claims four billion leaves: refused by size, nothing allocated from it.
+        let meta = u64_at(b, entry(b, b"META") + 8) as usize;
+        assert!(
+            err(lie(
+                &|x| x[meta + 20..meta + 24].copy_from_slice(&u32::MAX.to_le_bytes())
+            ))
+            .contains("META implies")
+        );
+        // A missing section.
+        let t = entry(b, b"ADJN");
+        assert!(
+            err(lie(&|x| x[t..t + 4].copy_from_slice(b"XXXX"))).contains("missing section ADJN")
+        );
+    }
+
+    #[test]
+    fn corrupt_content_with_a_valid_checksum_is_caught_by_validation() {
+        let (_, b) = bytes();
+        let sec = |tag: &[u8; 4]| u64_at(b, entry(b, tag) + 8) as usize;
+        let with = |at: usize, v: &[u8]| {
+            let mut x = b.clone();
+            x[at..at + v.len()].copy_from_slice(v);
+            resign(&mut x);
+            Scene::from_bytes(&x).unwrap_err().to_string()
+        };
+        assert!(with(sec(b"KEYS") + 8, &u64::MAX.to_le_bytes()).contains("tiling"));
+        assert!(with(sec(b"ADJN"), &u32::MAX.to_le_bytes()).contains("does not exist"));
+        assert!(with(sec(b"TRIS"), &u32::MAX.to_le_bytes()).contains("vertex that does not exist"));
+        assert!(with(sec(b"FLAG"), &[0x80]).contains("flag"));
+        assert!(with(sec(b"VERT"), &f32::NAN.to_le_bytes()).contains("not finite"));
+        assert!(with(sec(b"META") + 12, &(-1.0f32).to_le_bytes()).contains("voxel size"));
+        assert!(with(sec(b"LABL") + 1, &[200]).contains("truncated"));
+    }
+}

@@ -126,3 +126,156 @@ impl Scene {
         true
     }
 }
+
+#[cfg(all(test, feature = "bake"))]
+mod tests {
+    use super::*;
+    use crate::bake::procedural::{Preset, generate_with_layout};
+    use crate::bake::{BakeParams, bake};
+    use rand::{RngExt, SeedableRng};
+    use std::sync::OnceLock;
+
+    fn small() -> &'static (Scene, crate::bake::procedural::Layout) {
+        static S: OnceLock<(Scene, crate::bake::procedural::Layout)> = OnceLock::new();
+        S.get_or_init(|| {
+            let (soup, layout) = generate_with_layout(Preset::Small, 11);
+            (
+                bake(
+                    &soup,
+                    &BakeParams {
+                        min_voxel: 1.0,
+                        ..Default::default()
+                    },
+                    None,
+                )
+                .unwrap(),
+                layout,
+            )
+        })
+    }
+
+    /// Möller–Trumbore over every triangle: the brute-force reference.
+    fn brute_force_hit(s: &Scene, a: Vec3, b: Vec3) -> Option<f32> {
+        let d = b - a;
+        let mut best: Option<f32> = None;
+        for t in &s.mesh().triangles {
+            let [p0, p1, p2] = t.map(|i| s.mesh().vertices[i as usize]);
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let h = d.cross(e2);
+            let det = e1.dot(h);
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let f = 1.0 / det;
+            let sv = a - p0;
+            let u = f * sv.dot(h);
+            let q = sv.cross(e1);
+            let v = f * d.dot(q);
+            let tt = f * e2.dot(q);
+            if (0.0..=1.0).contains(&u) && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&tt) {
+                best = Some(best.map_or(tt, |b: f32| b.min(tt)));
+            }
+        }
+        best.map(|t| t * d.length())
+    }
+
+    /// Segments from eye height to random points of the scene, as visibility tests make.
+    fn segments(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+        let (s, layout) = small();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (lo, hi) = s.octree().root_bounds();
+        (0..n)
+            .map(|_| {
+                let ex = rng.random_range(-50.0..50.0);
+                let ez = rng.random_range(-50.0..50.0);
+                let eye = Vec3::new(ex, layout.ground_height(ex, ez) + 1.7, ez);
+                let tx = rng.random_range(-64.0..64.0f32);
+                let tz = rng.random_range(-64.0..64.0f32);
+                let ty = layout.ground_height(tx, tz) + rng.random_range(-1.0..25.0);
+                (eye, Vec3::new(tx, ty, tz).clamp(lo, hi - 0.01))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn exact_occlusion_agrees_with_brute_force_ray_triangle_tests() {
+        let (s, _) = small();
+        let mut occluded = 0;
+        for (a, b) in segments(400, 1) {
+            let len = a.distance(b);
+            let reference = brute_force_hit(s, a, b)
+                .is_some_and(|t| t > END_TOLERANCE * 1.01 && t < len - END_TOLERANCE * 1.01);
+            let near_end = brute_force_hit(s, a, b).is_some_and(|t| {
+                (t - END_TOLERANCE).abs() < 1e-3 || (t - (len - END_TOLERANCE)).abs() < 1e-3
+            });
+            if near_end {
+                continue;
+            }
+            assert_eq!(s.segment_occluded_exact(a, b), reference, "{a} → {b}");
+            occluded += usize::from(reference);
+        }
+        // The sample holds both outcomes in earnest.
+        assert!(
+            occluded > 40 && occluded < 360,
+            "{occluded} of 400 occluded"
+        );
+    }
+
+    #[test]
+    fn voxel_walk_is_conservative_and_agrees_away_from_geometry() {
+        use parry3d::query::PointQuery;
+        let (s, _) = small();
+        let o = s.octree();
+        let mesh = s.exact_mesh().unwrap();
+        let (mut agree, mut total) = (0, 0);
+        for (a, b) in segments(2000, 2) {
+            let exact = s.segment_occluded_exact(a, b);
+            let voxel = s.segment_occluded_voxel(a, b);
+            total += 1;
+            if exact == voxel {
+                agree += 1;
+                continue;
+            }
+            if exact {
+                // The walk may only miss a hit that lies inside an end leaf.
+                let d = (b - a).normalize();
+                let t = s
+                    .ray_hit_exact(a + d * END_TOLERANCE, d, a.distance(b))
+                    .unwrap()
+                    + END_TOLERANCE;
+                let hit = a + d * t;
+                let leaf = o.locate(hit);
+                assert!(
+                    leaf == o.locate(a) || leaf == o.locate(b),
+                    "walk missed a hit at {hit} on {a} → {b}"
+                );
+            } else {
+                // A false hit passes within a voxel diagonal of geometry: sample the segment.
+                let diag = o.min_voxel() * 3f32.sqrt();
+                let closest = (0..=200)
+                    .map(|k| a.lerp(b, k as f32 / 200.0))
+                    .map(|p| mesh.distance_to_local_point(p, true))
+                    .fold(f32::INFINITY, f32::min);
+                let step = a.distance(b) / 200.0;
+                assert!(
+                    closest <= diag + step,
+                    "{a} → {b} blocked {closest} m from geometry"
+                );
+            }
+        }
+        // Grazing eye-height rays make this the hard case (86 % measured at 1 m voxels).
+        assert!(agree as f64 / total as f64 > 0.8, "{agree}/{total} agree");
+    }
+
+    #[test]
+    fn segments_outside_or_degenerate_are_unoccluded() {
+        let (s, _) = small();
+        let far = Vec3::new(1e4, 1e4, 1e4);
+        assert!(!s.segment_occluded_voxel(far, far + Vec3::X));
+        assert!(!s.segment_occluded_exact(far, far));
+        assert!(!s.segment_occluded_voxel(Vec3::NAN, Vec3::ZERO));
+        // Straight down through the terrain from high above to far below is blocked.
+        assert!(s.segment_occluded_exact(Vec3::new(3.0, 100.0, 3.0), Vec3::new(3.0, -20.0, 3.0)));
+        assert!(s.segment_occluded_voxel(Vec3::new(3.0, 100.0, 3.0), Vec3::new(3.0, -20.0, 3.0)));
+    }
+}
