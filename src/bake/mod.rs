@@ -32,6 +32,10 @@ pub struct BakeParams {
     /// Creature clearance radius, metres (≥ 0): free leaves whose centre is closer than this
     /// to a solid leaf are not flyable.
     pub clearance: f32,
+    /// Height above the highest geometry, metres (≥ 0), up to which `max_leaf` applies;
+    /// higher sky is left in leaves as big as the octree allows (nobody watches a dragon
+    /// a kilometre up, and a cubic root over a wide flat extract is mostly such sky).
+    pub ceiling: f32,
     /// Action names to carry compatibility for.
     pub actions: Vec<String>,
 }
@@ -43,6 +47,7 @@ impl Default for BakeParams {
             min_voxel: 2.0,
             max_leaf: 32.0,
             clearance: 1.0,
+            ceiling: 100.0,
             actions: DEFAULT_ACTIONS.iter().map(|s| s.to_string()).collect(),
         }
     }
@@ -64,18 +69,21 @@ impl BakeParams {
                 self.min_voxel, self.max_leaf
             ));
         }
+        if !(self.ceiling.is_finite() && self.ceiling >= 0.0) {
+            return bad(format!("ceiling must be ≥ 0 metres, got {}", self.ceiling));
+        }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
             return bad(format!(
                 "clearance must be ≥ 0 metres, got {}",
                 self.clearance
             ));
         }
-        if let Some((lo, hi)) = self.bounds {
-            if !(lo.is_finite() && hi.is_finite() && hi.cmpgt(lo).all()) {
-                return bad(format!(
-                    "bounds must be finite with min < max, got {lo} .. {hi}"
-                ));
-            }
+        if let Some((lo, hi)) = self.bounds
+            && !(lo.is_finite() && hi.is_finite() && hi.cmpgt(lo).all())
+        {
+            return bad(format!(
+                "bounds must be finite with min < max, got {lo} .. {hi}"
+            ));
         }
         if self.actions.len() > MAX_ACTIONS {
             return bad(format!(
@@ -170,15 +178,19 @@ pub fn bake(
     report(&mut progress, 0.55)?;
 
     // 2. Leaves in Morton order.
-    let max_leaf_level =
-        ((params.max_leaf / params.min_voxel).log2().floor() as u32).min(grid.depth);
+    let top = soup.bounds().map_or(grid.origin.y, |b| b.1.y) + params.ceiling;
+    let limits = LeafLimits {
+        max_leaf_level: ((params.max_leaf / params.min_voxel).log2().floor() as u32)
+            .min(grid.depth),
+        ceiling_cell: ((top - grid.origin.y) / grid.cell).ceil().max(0.0) as u32,
+    };
     let mut keys = Vec::new();
     let mut leaf_flags = Vec::new();
     let mut labels = Vec::new();
     emit_leaves(
         0,
         grid.depth,
-        max_leaf_level,
+        &limits,
         &solid,
         &solid_label,
         0,
@@ -240,7 +252,7 @@ pub fn bake(
     Ok(scene)
 }
 
-/// Chooses the root cube: bottom one cell below the lowest geometry, centred in x and z.
+/// Chooses the root cube: bottom just below the lowest geometry, centred in x and z.
 fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, SceneError> {
     let (lo, hi) = match params.bounds {
         Some(b) => b,
@@ -248,7 +260,9 @@ fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, SceneError
             let (lo, hi) = soup.bounds().ok_or_else(|| {
                 SceneError::Invalid("no geometry to bake and no bounds given".into())
             })?;
-            (lo - Vec3::new(0.0, params.min_voxel, 0.0), hi)
+            // A bottom margin of 3/8 voxel keeps the usual flat ground at y = 0 off a cell
+            // face (a plane on a face would mark two layers solid).
+            (lo - Vec3::new(0.0, 0.375 * params.min_voxel, 0.0), hi)
         }
     };
     let ext = (hi - lo).max(Vec3::splat(params.min_voxel));
@@ -270,11 +284,18 @@ fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, SceneError
     })
 }
 
+/// Where empty nodes must still split.
+struct LeafLimits {
+    max_leaf_level: u32,
+    /// Cell row (y) above which `max_leaf_level` no longer applies.
+    ceiling_cell: u32,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn emit_leaves(
     code: u64,
     level: u32,
-    max_leaf_level: u32,
+    limits: &LeafLimits,
     solid: &[u64],
     solid_label: &[LabelId],
     offset: usize,
@@ -282,7 +303,9 @@ fn emit_leaves(
     leaf_flags: &mut Vec<u8>,
     labels: &mut Vec<LabelId>,
 ) {
-    if solid.is_empty() && level <= max_leaf_level {
+    if solid.is_empty()
+        && (level <= limits.max_leaf_level || morton::decode(code)[1] >= limits.ceiling_cell)
+    {
         keys.push(make_key(code, level));
         leaf_flags.push(0);
         labels.push(NO_LABEL);
@@ -303,7 +326,7 @@ fn emit_leaves(
         emit_leaves(
             start,
             level - 1,
-            max_leaf_level,
+            limits,
             &rest[..k],
             solid_label,
             off,

@@ -95,13 +95,8 @@ pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
         let lawn = is(l, grass) || is(l, ground);
         for (a, name) in actions.iter().enumerate() {
             let v = match name.to_ascii_lowercase().as_str() {
-                "swim" => {
-                    if on_water {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                }
+                "swim" if on_water => 1.0,
+                "swim" => 0.0,
                 "drink" => {
                     if on_water {
                         0.4

@@ -188,10 +188,12 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
         let (soup, stats) = import::osm::import_osm(o)?;
         if !a.json {
             eprintln!(
-                "OSM: {} buildings, {} trees, {} water areas, {} lawns, {} roads (© OpenStreetMap contributors, ODbL)",
+                "OSM: {} buildings, {} trees ({} woods), {} water areas, {} streams, {} lawns, {} roads (© OpenStreetMap contributors, ODbL)",
                 stats.buildings.len(),
                 stats.trees.len(),
+                stats.woods,
                 stats.water.len(),
+                stats.streams,
                 stats.grass.len(),
                 stats.roads
             );

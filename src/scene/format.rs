@@ -328,7 +328,7 @@ impl Scene {
         };
         let sized = |tag: Tag, elems: u64, elem: u64| -> Result<&[u8], SceneError> {
             let s = section(tag)?;
-            let need = elems.checked_mul(elem).unwrap_or(u64::MAX);
+            let need = elems.saturating_mul(elem);
             if s.len() as u64 != need {
                 return Err(malformed(format!(
                     "section {} has {} bytes, META implies {need}",
@@ -350,9 +350,11 @@ impl Scene {
         let n_labels = u32_at(m, 36) as u64;
         let n_actions = u32_at(m, 40) as u64;
         let clearance = f32_at(m, 44);
-        if !origin.is_finite()
-            || !(cell.is_finite() && cell > 0.0)
-            || !(clearance.is_finite() && clearance >= 0.0)
+        if !(origin.is_finite()
+            && cell.is_finite()
+            && cell > 0.0
+            && clearance.is_finite()
+            && clearance >= 0.0)
         {
             return Err(malformed(
                 "origin, voxel size or clearance is not a finite positive number",

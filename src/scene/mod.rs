@@ -216,10 +216,8 @@ impl Scene {
             if o.is_flyable(i) {
                 flyable += 1;
             }
-            if let Some(l) = o.leaf_label(i) {
-                if let Some(c) = per_label.get_mut(l as usize) {
-                    *c += 1;
-                }
+            if let Some(c) = o.leaf_label(i).and_then(|l| per_label.get_mut(l as usize)) {
+                *c += 1;
             }
         }
         let leaf_bytes = o.bytes_in_memory() + self.compat.len();

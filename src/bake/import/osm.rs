@@ -35,6 +35,10 @@ pub struct OsmStats {
     pub grass: Vec<Vec<Vec2>>,
     /// Road polylines drawn.
     pub roads: usize,
+    /// Streams, rivers and canals drawn as water strips.
+    pub streams: usize,
+    /// Woodland polygons (filled with trees, which are counted in `trees`).
+    pub woods: usize,
     /// Latitude/longitude of the local origin, degrees.
     pub origin_lat_lon: (f64, f64),
 }
@@ -44,7 +48,22 @@ enum Area {
     Building(f32),
     Water,
     Grass,
+    /// Woodland: trees scattered inside.
+    Wood,
 }
+
+/// Linear features, drawn as strips or rows on the ground.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Line {
+    Road(f32),
+    Stream(f32),
+    TreeRow,
+}
+
+/// Spacing of trees scattered in woodland and along tree rows, metres.
+const TREE_SPACING: f32 = 10.0;
+/// Most trees one import places (woodland can be vast).
+const MAX_TREES: usize = 200_000;
 
 fn leading_number(s: &str) -> Option<f32> {
     let t = s.trim();
@@ -57,7 +76,7 @@ fn leading_number(s: &str) -> Option<f32> {
         .filter(|v| v.is_finite() && *v > 0.0 && *v < 1000.0)
 }
 
-fn classify<'a>(tags: impl Iterator<Item = (&'a str, &'a str)>) -> (Option<Area>, Option<f32>) {
+fn classify<'a>(tags: impl Iterator<Item = (&'a str, &'a str)>) -> (Option<Area>, Option<Line>) {
     let t: Vec<(&str, &str)> = tags.collect();
     let get = |k: &str| t.iter().find(|(a, _)| *a == k).map(|(_, v)| *v);
     if get("building").is_some_and(|v| v != "no") {
@@ -89,13 +108,27 @@ fn classify<'a>(tags: impl Iterator<Item = (&'a str, &'a str)>) -> (Option<Area>
     if grass {
         return (Some(Area::Grass), None);
     }
+    if get("natural") == Some("wood") || get("landuse") == Some("forest") {
+        return (Some(Area::Wood), None);
+    }
+    if get("natural") == Some("tree_row") {
+        return (None, Some(Line::TreeRow));
+    }
+    if let Some(w) = get("waterway") {
+        let width = match w {
+            "river" => 10.0,
+            "canal" => 6.0,
+            _ => 2.0,
+        };
+        return (None, Some(Line::Stream(width)));
+    }
     let road = get("highway").map(|h| match h {
         "motorway" | "trunk" | "primary" => 10.0,
         "secondary" | "tertiary" => 7.0,
         "residential" | "unclassified" | "service" | "living_street" => 5.0,
         _ => 2.5,
     });
-    (None, road)
+    (None, road.map(Line::Road))
 }
 
 struct Raw {
@@ -103,7 +136,7 @@ struct Raw {
     trees: Vec<(i64, f32)>,
     ways: HashMap<i64, Vec<i64>>,
     areas: Vec<(Vec<i64>, Area)>,
-    roads: Vec<(Vec<i64>, f32)>,
+    lines: Vec<(Vec<i64>, Line)>,
     relations: Vec<(Vec<i64>, Area)>,
 }
 
@@ -113,7 +146,7 @@ fn read(reader: ElementReader<impl std::io::Read + Send>) -> Result<Raw, SceneEr
         trees: Vec::new(),
         ways: HashMap::new(),
         areas: Vec::new(),
-        roads: Vec::new(),
+        lines: Vec::new(),
         relations: Vec::new(),
     };
     let tree_tags = |id: i64, tags: &mut dyn Iterator<Item = (&str, &str)>| {
@@ -145,12 +178,12 @@ fn read(reader: ElementReader<impl std::io::Read + Send>) -> Result<Raw, SceneEr
             }
             Element::Way(w) => {
                 let refs: Vec<i64> = w.refs().collect();
-                let (area, road) = classify(w.tags());
+                let (area, line) = classify(w.tags());
                 let closed = refs.len() >= 4 && refs.first() == refs.last();
                 if let (Some(a), true) = (area, closed) {
                     raw.areas.push((refs.clone(), a));
-                } else if let Some(width) = road {
-                    raw.roads.push((refs.clone(), width));
+                } else if let Some(l) = line {
+                    raw.lines.push((refs.clone(), l));
                 }
                 raw.ways.insert(w.id(), refs);
             }
@@ -234,7 +267,7 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
     let used = areas
         .iter()
         .flat_map(|(r, _)| r.iter())
-        .chain(raw.roads.iter().flat_map(|(r, _)| r.iter()))
+        .chain(raw.lines.iter().flat_map(|(r, _)| r.iter()))
         .chain(raw.trees.iter().map(|(id, _)| id))
         .filter_map(|id| raw.nodes.get(id));
     let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
@@ -289,6 +322,7 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
         Vec3::new(phi.x + m, 0.0, plo.y - m),
         ground,
     );
+    let mut tree_spots: Vec<(Vec2, f32)> = Vec::new();
     for (refs, area) in &areas {
         let Some(pts) = ring(refs) else { continue };
         match *area {
@@ -314,6 +348,27 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
                 push_polygon(&mut soup, &pts, 0.0, grass);
                 stats.grass.push(pts);
             }
+            Area::Wood => {
+                push_polygon(&mut soup, &pts, 0.0, grass);
+                let (lo, hi) = pts
+                    .iter()
+                    .fold((pts[0], pts[0]), |(a, b), p| (a.min(*p), b.max(*p)));
+                let mut y = lo.y;
+                while y < hi.y && tree_spots.len() < MAX_TREES {
+                    let mut x = lo.x;
+                    while x < hi.x && tree_spots.len() < MAX_TREES {
+                        // Deterministic jitter so woods do not look planted.
+                        let j = jitter(x, y) * TREE_SPACING * 0.4;
+                        let p = Vec2::new(x + j.x, y + j.y);
+                        if inside(&pts, p) {
+                            tree_spots.push((p, DEFAULT_TREE_HEIGHT + j.x * 0.3));
+                        }
+                        x += TREE_SPACING;
+                    }
+                    y += TREE_SPACING;
+                }
+                stats.woods += 1;
+            }
         }
         if soup.triangles.len() > MAX_TRIANGLES {
             return Err(SceneError::Limit {
@@ -323,12 +378,28 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
             });
         }
     }
-    for (refs, width) in &raw.roads {
+    for (refs, line) in &raw.lines {
         let pts: Vec<Vec2> = refs
             .iter()
             .filter_map(|id| raw.nodes.get(id))
             .map(|p| project(*p))
             .collect();
+        let (width, label) = match *line {
+            Line::Road(w) => (w, road),
+            Line::Stream(w) => (w, water),
+            Line::TreeRow => {
+                for w in pts.windows(2) {
+                    let n = (w[1].distance(w[0]) / TREE_SPACING).ceil().max(1.0) as usize;
+                    for k in 0..n {
+                        if tree_spots.len() < MAX_TREES {
+                            tree_spots
+                                .push((w[0].lerp(w[1], k as f32 / n as f32), DEFAULT_TREE_HEIGHT));
+                        }
+                    }
+                }
+                continue;
+            }
+        };
         for w in pts.windows(2) {
             let d = w[1] - w[0];
             if d.length() < 1e-3 {
@@ -341,15 +412,20 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
                 Vec3::new(a.x + n.x, 0.0, a.y + n.y),
                 Vec3::new(b.x + n.x, 0.0, b.y + n.y),
                 Vec3::new(b.x - n.x, 0.0, b.y - n.y),
-                road,
+                label,
             );
         }
-        stats.roads += 1;
+        match line {
+            Line::Road(_) => stats.roads += 1,
+            _ => stats.streams += 1,
+        }
     }
-    for &(id, h) in &raw.trees {
-        let Some(p) = raw.nodes.get(&id).map(|p| project(*p)) else {
-            continue;
-        };
+    tree_spots.extend(
+        raw.trees
+            .iter()
+            .filter_map(|&(id, h)| raw.nodes.get(&id).map(|p| (project(*p), h))),
+    );
+    for &(p, h) in &tree_spots {
         let base = Vec3::new(p.x, 0.0, p.y);
         let trunk = h * 0.4;
         soup.push_box(
@@ -368,6 +444,30 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
     }
     soup.validate()?;
     Ok((soup, stats))
+}
+
+/// Even–odd point-in-polygon test.
+fn inside(poly: &[Vec2], p: Vec2) -> bool {
+    let mut c = false;
+    let mut j = poly.len() - 1;
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[j]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+            c = !c;
+        }
+        j = i;
+    }
+    c
+}
+
+/// A repeatable offset in `[-1, 1]²` from a position (integer hash of the grid point).
+fn jitter(x: f32, y: f32) -> Vec2 {
+    let mut h = (x.to_bits() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        ^ (y.to_bits() as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+    h ^= h >> 31;
+    h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    let u = |v: u64| (v & 0xffff) as f32 / 32767.5 - 1.0;
+    Vec2::new(u(h), u(h >> 16))
 }
 
 /// Triangulates a simple polygon (ear clipping) at height `y`, facing up.
