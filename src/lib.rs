@@ -31,4 +31,5 @@
 
 #[cfg(feature = "bake")]
 pub mod bake;
+pub mod plan;
 pub mod scene;

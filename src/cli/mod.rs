@@ -4,6 +4,7 @@ use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
 use dragonpath::bake::procedural::{self, Preset};
 use dragonpath::bake::{BakeParams, TriangleSoup, bake, virtual_objects};
+use dragonpath::plan::{Mode, Plan, PlanParams, PlanRequest, StoryStep, UserPose};
 use dragonpath::scene::{Scene, SceneInfo};
 use glam::{Mat4, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -34,6 +35,8 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Plan a story on a baked scene.
+    Plan(PlanArgs),
     /// Bake and describe the built-in campus (the paper's scenarios follow in later releases).
     Demo {
         /// Output folder.
@@ -46,6 +49,89 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(Args)]
+struct PlanArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Story actions, comma-separated (e.g. sleep,sit,swim).
+    #[arg(long, value_delimiter = ',', required = true)]
+    story: Vec<String>,
+    /// User eye position X,Y,Z (metres).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    user: Vec3,
+    /// Heading, degrees about +Y (0 looks along −Z, 90 along −X).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    yaw: f32,
+    /// Pitch, degrees up.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pitch: f32,
+    /// Creature position X,Y,Z; the path starts there.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    creature: Option<Vec3>,
+    /// Fix an action's place: ACTION=X,Y,Z (repeatable).
+    #[arg(long, value_parser = parse_fix, allow_hyphen_values = true)]
+    fix: Vec<(String, Vec3)>,
+    /// flying or surface.
+    #[arg(long, default_value = "flying")]
+    mode: String,
+    /// Drop a cost term: visibility, distance, smoothness or compatibility (repeatable).
+    #[arg(long)]
+    ablate: Vec<String>,
+    /// Plain shortest paths (the paper's baseline).
+    #[arg(long)]
+    traditional: bool,
+    /// Seed of the annealer.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>().map_err(|e| format!("{x:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|a| a.is_finite()) => Ok(Vec3::new(*x, *y, *z)),
+        _ => Err("expected X,Y,Z with three finite numbers".into()),
+    }
+}
+
+fn parse_fix(s: &str) -> Result<(String, Vec3), String> {
+    let (a, p) = s.split_once('=').ok_or("expected ACTION=X,Y,Z")?;
+    Ok((a.trim().to_string(), parse_vec3(p)?))
+}
+
+/// Applies `--ablate` names and `--traditional` to parameters.
+pub fn apply_ablations(
+    p: &mut PlanParams,
+    ablate: &[String],
+    traditional: bool,
+) -> Result<(), String> {
+    for a in ablate {
+        match a.as_str() {
+            "visibility" => {
+                p.lambda_vw = 0.0;
+                p.lambda_vp = 0.0;
+            }
+            "distance" => p.lambda_d = 0.0,
+            "smoothness" => p.lambda_s = 0.0,
+            "compatibility" => p.lambda_l = 0.0,
+            other => {
+                return Err(format!(
+                    "unknown --ablate {other:?} (visibility, distance, smoothness, compatibility)"
+                ));
+            }
+        }
+    }
+    if traditional {
+        p.mode = Mode::Traditional;
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -116,6 +202,7 @@ type Res<T> = Result<T, Box<dyn std::error::Error>>;
 fn run(cli: Cli) -> Res<()> {
     match cli.cmd {
         Cmd::Bake(a) => cmd_bake(a),
+        Cmd::Plan(a) => cmd_plan(a),
         Cmd::Info { file, json } => {
             let bytes =
                 std::fs::read(&file).map_err(|e| format!("reading {}: {e}", file.display()))?;
@@ -271,5 +358,104 @@ fn print_info(info: &SceneInfo, file_bytes: usize, load_ms: Option<f64>, json: b
         "actions       {} (compatibility: {})",
         info.actions.join(", "),
         info.compat_source
+    );
+}
+
+fn cmd_plan(a: PlanArgs) -> Res<()> {
+    let scene = Scene::load(&a.scene)?;
+    let mut params = PlanParams {
+        seed: a.seed,
+        ..Default::default()
+    };
+    params.mode = match a.mode.as_str() {
+        "flying" => Mode::Flying,
+        "surface" => Mode::Surface,
+        m => return Err(format!("unknown --mode {m:?} (flying, surface)").into()),
+    };
+    apply_ablations(&mut params, &a.ablate, a.traditional)?;
+    let mut story: Vec<StoryStep> = a.story.iter().map(|s| StoryStep::new(s)).collect();
+    for (action, pos) in &a.fix {
+        let step = story
+            .iter_mut()
+            .find(|s| s.action.eq_ignore_ascii_case(action) && s.fixed.is_none())
+            .ok_or_else(|| format!("--fix {action}: no such (unfixed) action in the story"))?;
+        step.fixed = Some(*pos);
+    }
+    let mut req = PlanRequest::new(UserPose::looking(a.user, a.yaw, a.pitch), story);
+    req.params = params;
+    req.creature = a.creature.map(|c| dragonpath::plan::Creature {
+        position: c,
+        heading: Vec3::ZERO,
+    });
+    let plan = dragonpath::plan::plan(&scene, &req, None)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&plan_json(&plan)).expect("json")
+        );
+    } else {
+        print_plan(&plan);
+    }
+    Ok(())
+}
+
+/// The JSON form of a plan (also used by the demo and bench).
+pub fn plan_json(p: &Plan) -> serde_json::Value {
+    serde_json::json!({
+        "waypoints": p.waypoints,
+        "costs": p.costs,
+        "metrics": p.metrics,
+        "timings": p.timings,
+        "deadline_hit": p.deadline_hit,
+        "iterations": p.iterations,
+        "pruned": p.pruned,
+        "expansions": p.expansions,
+        "curve": p.curve.pieces().iter().map(|q| q.map(|v| v.to_array())).collect::<Vec<_>>(),
+    })
+}
+
+fn print_plan(p: &Plan) {
+    for w in &p.waypoints {
+        println!(
+            "{:<8} at ({:7.1}, {:5.1}, {:7.1})  compatibility {:.2}  visibility {:.2}{}",
+            w.action,
+            w.position.x,
+            w.position.y,
+            w.position.z,
+            w.compatibility,
+            w.visibility,
+            if w.fixed { "  (fixed)" } else { "" }
+        );
+    }
+    let m = &p.metrics;
+    println!(
+        "curve: {:.0} m, {:.0} % visible, max turn {:.0}°, distance to user mean {:.0} m / min {:.0} m",
+        m.length,
+        m.visible_fraction * 100.0,
+        m.max_turn_deg,
+        m.mean_distance,
+        m.min_distance
+    );
+    let c = &p.costs;
+    println!(
+        "cost {:.1} = compatibility {:.1} + waypoint visibility {:.1} + path visibility {:.1} + distance {:.1} + smoothness {:.1}",
+        c.total,
+        c.compatibility,
+        c.waypoint_visibility,
+        c.path_visibility,
+        c.distance,
+        c.smoothness
+    );
+    println!(
+        "{} iterations ({} pruned), {} expansions, {:.1} ms{}",
+        p.iterations,
+        p.pruned,
+        p.expansions,
+        p.timings.total_ms,
+        if p.deadline_hit {
+            " (deadline hit: best so far)"
+        } else {
+            ""
+        }
     );
 }

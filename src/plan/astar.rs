@@ -1,0 +1,224 @@
+//! The modified A* of the paper (eq. 11) over the leaf graph, and the traditional baseline.
+//!
+//! A step from leaf `u` (reached from `p`) to a neighbour `v` costs its length in finest-voxel
+//! units times the per-voxel path cost of `v` (eq. 6): `λ_vp C_v + λ_d C_d + λ_s C_s(p, u, v)`,
+//! so a path's cost does not depend on how finely the octree happened to split. The priority
+//! is `λ_g g + λ_h h` where `h` prices the straight line to the goal at the current leaf's
+//! distance cost as if unseen (`λ_vp + λ_d C_d`): the cost the rest of the path would have
+//! without the visibility the search is looking for. Traditional mode costs length only,
+//! with the Euclidean heuristic, and so returns shortest paths.
+
+use super::cost::{CostField, turn_cost};
+use super::params::Mode;
+use crate::scene::octree::flags;
+use crate::scene::{LeafId, Octree};
+use glam::Vec3;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// Most leaves one search may expand before it gives up on a segment.
+pub const MAX_EXPANSIONS: u32 = 400_000;
+
+/// A path between two leaves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    /// Leaves from start to goal inclusive.
+    pub leaves: Vec<LeafId>,
+    /// Path cost of the segment (sum of step costs; eq. 6 weighted by length).
+    pub cost: f32,
+    /// Leaves expanded by the search.
+    pub expansions: u32,
+}
+
+/// Reusable search arrays, sized to the scene (no allocation per search).
+pub struct SearchSpace {
+    g: Vec<f32>,
+    parent: Vec<LeafId>,
+    stamp: Vec<u32>,
+    closed: Vec<u32>,
+    now: u32,
+    heap: BinaryHeap<Reverse<(u32, LeafId)>>,
+    /// Total expansions over the life of this space.
+    pub expansions: u64,
+}
+
+impl SearchSpace {
+    /// Arrays for a scene of `leaves` leaves.
+    pub fn new(leaves: usize) -> Self {
+        SearchSpace {
+            g: vec![0.0; leaves],
+            parent: vec![0; leaves],
+            stamp: vec![0; leaves],
+            closed: vec![0; leaves],
+            now: 0,
+            heap: BinaryHeap::new(),
+            expansions: 0,
+        }
+    }
+}
+
+/// `true` if the creature may pass through `v` in `mode`.
+#[inline]
+pub fn passable(o: &Octree, v: LeafId, mode: Mode) -> bool {
+    match mode {
+        Mode::Flying | Mode::Traditional => o.is_flyable(v),
+        Mode::Surface => o.is_flyable(v) && o.leaf_flags(v) & flags::SURFACE != 0,
+    }
+}
+
+/// Neighbours a walking creature can step to from surface leaf `u`: surface leaves across a
+/// side face, or one step up over a solid neighbour, or one step down past a free one.
+pub fn surface_neighbours(o: &Octree, u: LeafId, out: &mut Vec<LeafId>) {
+    out.clear();
+    let (um, us) = o.leaf_cells(u);
+    for &h in o.neighbours(u) {
+        let (hm, hs) = o.leaf_cells(h);
+        // Only side faces: vertical ranges overlap.
+        if hm[1] >= um[1] + us || hm[1] + hs <= um[1] {
+            continue;
+        }
+        if o.leaf_flags(h) & flags::SURFACE != 0 {
+            out.push(h);
+        } else if o.is_solid(h) {
+            for &up in o.neighbours(h) {
+                let (m, _) = o.leaf_cells(up);
+                if m[1] == hm[1] + hs && o.leaf_flags(up) & flags::SURFACE != 0 {
+                    out.push(up);
+                }
+            }
+        } else {
+            for &down in o.neighbours(h) {
+                let (m, s) = o.leaf_cells(down);
+                if m[1] + s == hm[1] && o.leaf_flags(down) & flags::SURFACE != 0 {
+                    out.push(down);
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn key(f: f32) -> u32 {
+    // Non-negative finite floats order like their bit patterns.
+    f.max(0.0).to_bits()
+}
+
+/// Searches a path from `start` to `goal`. `heading` is the direction the creature arrives
+/// with at `start` (for the first step's smoothness). `traditional` forces length-only costs
+/// (used between two fixed waypoints, paper 6.3). Returns `None` if the goal cannot be
+/// reached within [`MAX_EXPANSIONS`].
+pub fn search(
+    field: &mut CostField,
+    space: &mut SearchSpace,
+    start: LeafId,
+    goal: LeafId,
+    heading: Option<Vec3>,
+    traditional: bool,
+) -> Option<Segment> {
+    let scene = field.scene;
+    let o = scene.octree();
+    let p = field.params;
+    let mode = if traditional {
+        Mode::Traditional
+    } else {
+        p.mode
+    };
+    let plain = mode == Mode::Traditional;
+    let cell = o.min_voxel();
+    let goal_c = o.leaf_center(goal);
+    space.now = space.now.wrapping_add(1);
+    if space.now == 0 {
+        space.stamp.fill(0);
+        space.closed.fill(0);
+        space.now = 1;
+    }
+    let now = space.now;
+    space.heap.clear();
+    let h = |field: &CostField, c: Vec3| -> f32 {
+        let d = c.distance(goal_c) / cell;
+        if plain {
+            d
+        } else {
+            d * (p.lambda_vp + p.lambda_d * field.distance_cost(c))
+        }
+    };
+    let (wg, wh) = if plain {
+        (1.0, 1.0)
+    } else {
+        (p.lambda_g, p.lambda_h)
+    };
+    space.g[start as usize] = 0.0;
+    space.parent[start as usize] = start;
+    space.stamp[start as usize] = now;
+    let sc = o.leaf_center(start);
+    space.heap.push(Reverse((key(wh * h(field, sc)), start)));
+    let mut expansions = 0u32;
+    let mut nbrs: Vec<LeafId> = Vec::new();
+    while let Some(Reverse((_, u))) = space.heap.pop() {
+        if space.closed[u as usize] == now {
+            continue;
+        }
+        space.closed[u as usize] = now;
+        if u == goal {
+            let mut leaves = vec![goal];
+            let mut k = goal;
+            while k != start {
+                k = space.parent[k as usize];
+                leaves.push(k);
+            }
+            leaves.reverse();
+            space.expansions += u64::from(expansions);
+            return Some(Segment {
+                leaves,
+                cost: space.g[goal as usize],
+                expansions,
+            });
+        }
+        expansions += 1;
+        if expansions > MAX_EXPANSIONS {
+            break;
+        }
+        let uc = o.leaf_center(u);
+        let from = if u == start {
+            heading.map(|d| uc - d)
+        } else {
+            Some(o.leaf_center(space.parent[u as usize]))
+        };
+        let gu = space.g[u as usize];
+        if mode == Mode::Surface {
+            surface_neighbours(o, u, &mut nbrs);
+        } else {
+            nbrs.clear();
+            nbrs.extend_from_slice(o.neighbours(u));
+        }
+        for &v in &nbrs {
+            if space.closed[v as usize] == now || !(v == goal || passable(o, v, mode)) {
+                continue;
+            }
+            let vc = o.leaf_center(v);
+            let len = uc.distance(vc) / cell;
+            let step = if plain {
+                len
+            } else {
+                let mut r = field.node_rate(v);
+                if p.lambda_s > 0.0
+                    && let Some(a) = from
+                {
+                    r += p.lambda_s * turn_cost(a, uc, vc);
+                }
+                len * r
+            };
+            let gv = gu + step;
+            if space.stamp[v as usize] != now || gv < space.g[v as usize] {
+                space.stamp[v as usize] = now;
+                space.g[v as usize] = gv;
+                space.parent[v as usize] = u;
+                space
+                    .heap
+                    .push(Reverse((key(wg * gv + wh * h(field, vc)), v)));
+            }
+        }
+    }
+    space.expansions += u64::from(expansions);
+    None
+}

@@ -1,0 +1,125 @@
+//! Cost terms of the paper (eq. 7–10) and the beyond-the-paper comfort terms, evaluated per
+//! leaf for one plan (one pose).
+
+use super::params::{Mode, PlanParams};
+use super::pose::UserPose;
+use super::visibility::Visibility;
+use crate::scene::{LeafId, Scene};
+use glam::Vec3;
+
+/// Everything that prices a leaf for one plan: the scene, the weights, the viewers and their
+/// memoised visibility.
+pub struct CostField<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Weights and settings.
+    pub params: &'a PlanParams,
+    /// Viewers (the first is "the user"; distance is to the nearest).
+    pub viewers: &'a [UserPose],
+    /// Memoised visibility.
+    pub vis: Visibility,
+}
+
+impl<'a> CostField<'a> {
+    /// A field for these viewers; renders their depth maps.
+    pub fn new(scene: &'a Scene, params: &'a PlanParams, viewers: &'a [UserPose]) -> Self {
+        let vis = Visibility::new(scene, viewers, params.viewers, params.depth_map_width);
+        CostField {
+            scene,
+            params,
+            viewers,
+            vis,
+        }
+    }
+
+    /// Distance from the nearest viewer's eye to `p`, metres.
+    #[inline]
+    pub fn user_distance(&self, p: Vec3) -> f32 {
+        self.viewers
+            .iter()
+            .map(|v| v.eye.distance(p))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// `C_l(v, a) = 1 − Z_a(v)` (eq. 7).
+    #[inline]
+    pub fn compat_cost(&self, leaf: LeafId, action: usize) -> f32 {
+        1.0 - self.scene.compatibility(leaf, action)
+    }
+
+    /// `C_d(v) = d_v / D_max` (eq. 9), or with a comfort band, the distance outside the band
+    /// over `D_max`.
+    #[inline]
+    pub fn distance_cost(&self, p: Vec3) -> f32 {
+        let d = self.user_distance(p);
+        let over = match self.params.comfort_band {
+            None => d,
+            Some((near, far)) => (near - d).max(0.0) + (d - far).max(0.0),
+        };
+        over / self.params.d_max
+    }
+
+    /// Neck-comfort cost in `[0, 1]`: elevation of `p` above the first viewer's horizon beyond
+    /// the free angle, over the rest of the way to straight up.
+    #[inline]
+    pub fn neck_cost(&self, p: Vec3) -> f32 {
+        let Some(v) = self.viewers.first() else {
+            return 0.0;
+        };
+        let d = p - v.eye;
+        let elev = d.y.atan2(Vec3::new(d.x, 0.0, d.z).length()).to_degrees();
+        ((elev - self.params.neck_free_deg) / (90.0 - self.params.neck_free_deg)).max(0.0)
+    }
+
+    /// Per-voxel path cost without smoothness: `λ_vp C_v + λ_d C_d` (+ neck), eq. 6.
+    #[inline]
+    pub fn node_rate(&mut self, leaf: LeafId) -> f32 {
+        let p = self.scene.octree().leaf_center(leaf);
+        let mut r = self.params.lambda_d * self.distance_cost(p);
+        if self.params.lambda_vp > 0.0 {
+            r += self.params.lambda_vp * self.vis.cost(self.scene, leaf);
+        }
+        if self.params.neck_weight > 0.0 {
+            r += self.params.neck_weight * self.neck_cost(p);
+        }
+        r
+    }
+
+    /// Waypoint cost of `leaf` for `action`: `λ_l C_l + λ_vw C_v` (eq. 5, one term).
+    #[inline]
+    pub fn waypoint_cost(&mut self, leaf: LeafId, action: usize) -> f32 {
+        let mut c = self.params.lambda_l * self.compat_cost(leaf, action);
+        if self.params.lambda_vw > 0.0 {
+            c += self.params.lambda_vw * self.vis.cost(self.scene, leaf);
+        }
+        c
+    }
+
+    /// `true` if the mode ignores the user (plain shortest paths).
+    pub fn traditional(&self) -> bool {
+        self.params.mode == Mode::Traditional
+    }
+}
+
+/// `C_s = (1 − cos θ) / 2` for the turn from direction `a→b` to `b→c` (eq. 10).
+#[inline]
+pub fn turn_cost(a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    let (u, v) = ((b - a).normalize_or_zero(), (c - b).normalize_or_zero());
+    if u == Vec3::ZERO || v == Vec3::ZERO {
+        return 0.0;
+    }
+    0.5 * (1.0 - u.dot(v).clamp(-1.0, 1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn turn_cost_is_zero_straight_half_at_right_angle_one_reversing() {
+        let (a, b) = (Vec3::ZERO, Vec3::X);
+        assert_eq!(turn_cost(a, b, Vec3::new(2.0, 0.0, 0.0)), 0.0);
+        assert!((turn_cost(a, b, Vec3::new(1.0, 1.0, 0.0)) - 0.5).abs() < 1e-6);
+        assert!((turn_cost(a, b, Vec3::ZERO) - 1.0).abs() < 1e-6);
+    }
+}

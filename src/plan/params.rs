@@ -1,0 +1,315 @@
+//! Planner parameters with the paper's defaults (section 5), validated.
+
+/// How the creature may move between waypoints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Mode {
+    /// 3-D flight through flyable leaves with the modified A* (eq. 11).
+    Flying,
+    /// 2.5-D: along surface leaves only (a walking creature; paper 5.2).
+    Surface,
+    /// Plain shortest flight path, no user-centred costs: the paper's baseline.
+    Traditional,
+}
+
+/// How visibility from several viewers combines (beyond the paper: its stated limitation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum ViewerCombine {
+    /// A place counts as seen as well as the viewer who sees it best.
+    Best,
+    /// The mean over viewers.
+    Mean,
+}
+
+/// Planner weights and settings. Defaults are the paper's; equation numbers refer to it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PlanParams {
+    /// λ_way, weight of the waypoint cost in the total (eq. 4). Default 50.
+    pub lambda_way: f32,
+    /// λ_path, weight of the path cost in the total (eq. 4). Default 1.
+    pub lambda_path: f32,
+    /// λ_l, weight of location compatibility in the waypoint cost (eq. 5, 7). Default 0.9.
+    pub lambda_l: f32,
+    /// λ_vw, weight of waypoint visibility (eq. 5, 8). Default 0.1.
+    pub lambda_vw: f32,
+    /// λ_vp, weight of path visibility (eq. 6, 8). Default 0.7.
+    pub lambda_vp: f32,
+    /// λ_d, weight of path distance to the user (eq. 6, 9). Default 0.2.
+    pub lambda_d: f32,
+    /// λ_s, weight of path smoothness (eq. 6, 10). Default 0.1.
+    pub lambda_s: f32,
+    /// λ_g, weight of the cost so far in the A* priority (eq. 11). Default 0.8.
+    pub lambda_g: f32,
+    /// λ_h, weight of the heuristic cost to go (eq. 11). Default 0.2.
+    pub lambda_h: f32,
+    /// D_max, distance normaliser of the distance cost, metres (eq. 9). Default 250.
+    pub d_max: f32,
+    /// V_max, the visibility of a fully visible voxel: 8 corners × 1 + centre × 8 (eq. 8).
+    /// Fixed by the sample pattern; validated to be 16.
+    pub v_max: f32,
+    /// Annealing stops when the best total cost improves by less than this share over a
+    /// window of iterations (section 5.3). Default 0.03.
+    pub convergence: f32,
+    /// Probability of a local (translate) move; the rest are swaps (section 5.3). Default 0.9.
+    pub local_move_probability: f32,
+    /// Local move range at the start, metres. Default 60.
+    pub move_range: f32,
+    /// Share of `move_range` the range shrinks to as the temperature falls (section 5.3). Default 0.2.
+    pub min_move_range_fraction: f32,
+    /// Temperature multiplier per iteration. Default 0.93.
+    pub cooling: f32,
+    /// Iterations per convergence window. Default 12.
+    pub window: u32,
+    /// Hard cap on annealing iterations. Default 400.
+    pub max_iterations: u32,
+    /// Movement mode. Default flying.
+    pub mode: Mode,
+    /// Seed of the annealer's random moves.
+    pub seed: u64,
+    /// Beyond the paper, off by default: a comfortable distance band `[near, far]` in metres
+    /// with no distance cost inside it, instead of "closer is better" (paper §7).
+    pub comfort_band: Option<(f32, f32)>,
+    /// Beyond the paper, off by default: weight of a neck-comfort cost on how far above the
+    /// horizon the user must look (paper §7: people tire of looking up).
+    pub neck_weight: f32,
+    /// Elevation above the horizon, degrees, below which looking up costs nothing.
+    pub neck_free_deg: f32,
+    /// How several viewers combine (only with more than one viewer).
+    pub viewers: ViewerCombine,
+    /// Deadline for one plan, milliseconds; `None` runs to convergence. On expiry the best
+    /// plan so far is returned, flagged.
+    pub deadline_ms: Option<f32>,
+    /// Depth-map width in pixels used for visibility (height follows the aspect). Default 320.
+    pub depth_map_width: u32,
+}
+
+impl Default for PlanParams {
+    fn default() -> Self {
+        PlanParams {
+            lambda_way: 50.0,
+            lambda_path: 1.0,
+            lambda_l: 0.9,
+            lambda_vw: 0.1,
+            lambda_vp: 0.7,
+            lambda_d: 0.2,
+            lambda_s: 0.1,
+            lambda_g: 0.8,
+            lambda_h: 0.2,
+            d_max: 250.0,
+            v_max: 16.0,
+            convergence: 0.03,
+            local_move_probability: 0.9,
+            move_range: 60.0,
+            min_move_range_fraction: 0.2,
+            cooling: 0.93,
+            window: 12,
+            max_iterations: 400,
+            mode: Mode::Flying,
+            seed: 1,
+            comfort_band: None,
+            neck_weight: 0.0,
+            neck_free_deg: 15.0,
+            viewers: ViewerCombine::Best,
+            deadline_ms: None,
+            depth_map_width: 320,
+        }
+    }
+}
+
+/// A parameter that failed validation, with its name and value.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("parameter {name} = {value}: {why}")]
+pub struct ParamError {
+    /// Field name.
+    pub name: &'static str,
+    /// The rejected value, printed.
+    pub value: String,
+    /// What is required.
+    pub why: &'static str,
+}
+
+impl PlanParams {
+    /// Checks every field: NaN, negative and out-of-range values are errors, never clamped.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let err = |name, value: f32, why| {
+            Err(ParamError {
+                name,
+                value: value.to_string(),
+                why,
+            })
+        };
+        for (name, v) in [
+            ("lambda_way", self.lambda_way),
+            ("lambda_path", self.lambda_path),
+            ("lambda_l", self.lambda_l),
+            ("lambda_vw", self.lambda_vw),
+            ("lambda_vp", self.lambda_vp),
+            ("lambda_d", self.lambda_d),
+            ("lambda_s", self.lambda_s),
+            ("lambda_g", self.lambda_g),
+            ("lambda_h", self.lambda_h),
+            ("neck_weight", self.neck_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return err(name, v, "must be a finite number ≥ 0");
+            }
+        }
+        if self.lambda_g <= 0.0 {
+            return err(
+                "lambda_g",
+                self.lambda_g,
+                "must be > 0 (the search needs the cost so far)",
+            );
+        }
+        if !(self.d_max.is_finite() && self.d_max > 0.0) {
+            return err("d_max", self.d_max, "must be a positive distance in metres");
+        }
+        if self.v_max != 16.0 {
+            return err(
+                "v_max",
+                self.v_max,
+                "must be 16 (8 corners × 1 + centre × 8, eq. 8)",
+            );
+        }
+        if !(self.convergence.is_finite() && self.convergence > 0.0 && self.convergence < 1.0) {
+            return err("convergence", self.convergence, "must be in (0, 1)");
+        }
+        if !(0.0..=1.0).contains(&self.local_move_probability) {
+            return err(
+                "local_move_probability",
+                self.local_move_probability,
+                "must be in [0, 1]",
+            );
+        }
+        if !(self.move_range.is_finite() && self.move_range > 0.0) {
+            return err(
+                "move_range",
+                self.move_range,
+                "must be a positive distance in metres",
+            );
+        }
+        if !(self.min_move_range_fraction > 0.0 && self.min_move_range_fraction <= 1.0) {
+            return err(
+                "min_move_range_fraction",
+                self.min_move_range_fraction,
+                "must be in (0, 1]",
+            );
+        }
+        if !(self.cooling > 0.0 && self.cooling < 1.0) {
+            return err("cooling", self.cooling, "must be in (0, 1)");
+        }
+        if self.window == 0 {
+            return err("window", 0.0, "must be ≥ 1");
+        }
+        if self.max_iterations > 100_000 {
+            return err(
+                "max_iterations",
+                self.max_iterations as f32,
+                "must be ≤ 100000",
+            );
+        }
+        if let Some((a, b)) = self.comfort_band
+            && !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a)
+        {
+            return err("comfort_band", a, "must be finite with 0 ≤ near < far");
+        }
+        if !(self.neck_free_deg.is_finite() && (0.0..90.0).contains(&self.neck_free_deg)) {
+            return err(
+                "neck_free_deg",
+                self.neck_free_deg,
+                "must be in [0, 90) degrees",
+            );
+        }
+        if let Some(d) = self.deadline_ms
+            && !(d.is_finite() && d > 0.0)
+        {
+            return err(
+                "deadline_ms",
+                d,
+                "must be a positive number of milliseconds",
+            );
+        }
+        if !(16..=4096).contains(&self.depth_map_width) {
+            return err(
+                "depth_map_width",
+                self.depth_map_width as f32,
+                "must be in 16..=4096 pixels",
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_and_valid() {
+        let p = PlanParams::default();
+        assert_eq!(
+            (p.lambda_way, p.lambda_path, p.lambda_l, p.lambda_vw),
+            (50.0, 1.0, 0.9, 0.1)
+        );
+        assert_eq!(
+            (p.lambda_vp, p.lambda_d, p.lambda_s, p.lambda_g, p.lambda_h),
+            (0.7, 0.2, 0.1, 0.8, 0.2)
+        );
+        assert_eq!((p.d_max, p.v_max, p.convergence), (250.0, 16.0, 0.03));
+        assert_eq!(
+            (p.local_move_probability, p.min_move_range_fraction),
+            (0.9, 0.2)
+        );
+        p.validate().unwrap();
+    }
+
+    #[test]
+    fn nan_negative_and_out_of_range_values_are_errors() {
+        let bad = [
+            PlanParams {
+                lambda_vp: f32::NAN,
+                ..Default::default()
+            },
+            PlanParams {
+                lambda_d: -0.1,
+                ..Default::default()
+            },
+            PlanParams {
+                d_max: 0.0,
+                ..Default::default()
+            },
+            PlanParams {
+                convergence: 1.5,
+                ..Default::default()
+            },
+            PlanParams {
+                local_move_probability: 1.1,
+                ..Default::default()
+            },
+            PlanParams {
+                v_max: 9.0,
+                ..Default::default()
+            },
+            PlanParams {
+                comfort_band: Some((10.0, 5.0)),
+                ..Default::default()
+            },
+            PlanParams {
+                deadline_ms: Some(f32::INFINITY),
+                ..Default::default()
+            },
+        ];
+        let names = [
+            "lambda_vp",
+            "lambda_d",
+            "d_max",
+            "convergence",
+            "local_move_probability",
+            "v_max",
+            "comfort_band",
+            "deadline_ms",
+        ];
+        for (p, n) in bad.iter().zip(names) {
+            assert_eq!(p.validate().unwrap_err().name, n);
+        }
+    }
+}

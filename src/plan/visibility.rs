@@ -1,0 +1,266 @@
+//! Visibility of leaves from the user (paper eq. 8): frustum culling, then occlusion of the
+//! eight corners (1 each) and the centre (8).
+//!
+//! Occlusion is answered from a per-pose depth map: the scene's triangles are rasterised
+//! once into a small perspective depth buffer covering the user's frustum, and each sample
+//! point is then a projection and a few lookups instead of a ray cast. A point counts as
+//! seen if it lies in the frustum and no nearer surface covers it; lookups take the farthest
+//! depth of the 3×3 pixels around the point, so points lying on a surface (a leaf corner on
+//! the ground) are not hidden by that surface at grazing angles. The tests check it against
+//! exact ray casts.
+
+use super::params::ViewerCombine;
+use super::pose::{Frustum, UserPose};
+use crate::scene::{LeafId, Scene};
+use glam::{Vec2, Vec3};
+
+/// Relative depth tolerance of a depth-map lookup.
+const REL_BIAS: f32 = 0.01;
+/// Absolute depth tolerance of a depth-map lookup, metres.
+const ABS_BIAS: f32 = 0.05;
+
+/// A perspective depth buffer of the scene seen from one pose.
+#[derive(Clone, Debug)]
+pub struct DepthMap {
+    frustum: Frustum,
+    w: usize,
+    h: usize,
+    /// 1 / view depth per pixel (0 = nothing drawn: open sky).
+    inv_depth: Vec<f32>,
+}
+
+impl DepthMap {
+    /// Rasterises the scene's triangles as seen from `pose` into `width` × (`width` / aspect)
+    /// pixels.
+    pub fn render(scene: &Scene, pose: &UserPose, width: u32) -> DepthMap {
+        let f = pose.frustum();
+        let w = width.max(4) as usize;
+        let h = ((width as f32 / pose.aspect).round() as usize).max(4);
+        let mut map = DepthMap {
+            frustum: f,
+            w,
+            h,
+            inv_depth: vec![0.0; w * h],
+        };
+        let cam: Vec<Vec3> = scene
+            .mesh()
+            .vertices
+            .iter()
+            .map(|&v| f.to_camera(v))
+            .collect();
+        for t in &scene.mesh().triangles {
+            let v = [cam[t[0] as usize], cam[t[1] as usize], cam[t[2] as usize]];
+            map.draw(v);
+        }
+        map.spread_far();
+        map
+    }
+
+    /// Replaces each pixel by the farthest depth of its 3×3 neighbourhood (separable min of
+    /// 1/depth), so a lookup is one read.
+    fn spread_far(&mut self) {
+        let (w, h) = (self.w, self.h);
+        let src = &self.inv_depth;
+        let mut rows = vec![0.0f32; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let a = src[y * w + x.saturating_sub(1)];
+                let b = src[y * w + x];
+                let c = src[y * w + (x + 1).min(w - 1)];
+                rows[y * w + x] = a.min(b).min(c);
+            }
+        }
+        for y in 0..h {
+            for x in 0..w {
+                let a = rows[y.saturating_sub(1) * w + x];
+                let b = rows[y * w + x];
+                let c = rows[(y + 1).min(h - 1) * w + x];
+                self.inv_depth[y * w + x] = a.min(b).min(c);
+            }
+        }
+    }
+
+    /// The frustum of the pose this map was rendered from.
+    pub fn frustum(&self) -> &Frustum {
+        &self.frustum
+    }
+
+    fn draw(&mut self, v: [Vec3; 3]) {
+        let f = &self.frustum;
+        // Trivial rejects: behind the near plane, beyond far, or wholly off one side.
+        if v.iter().all(|p| p.z < f.near) || v.iter().all(|p| p.z > f.far) {
+            return;
+        }
+        let side = |g: &dyn Fn(&Vec3) -> bool| v.iter().all(g);
+        if side(&|p| p.x > p.z * f.tan_h)
+            || side(&|p| -p.x > p.z * f.tan_h)
+            || side(&|p| p.y > p.z * f.tan_v)
+            || side(&|p| -p.y > p.z * f.tan_v)
+        {
+            return;
+        }
+        // Clip against the near plane (Sutherland–Hodgman, at most 4 vertices).
+        let mut poly: [Vec3; 4] = [Vec3::ZERO; 4];
+        let mut n = 0;
+        for i in 0..3 {
+            let (a, b) = (v[i], v[(i + 1) % 3]);
+            let (ia, ib) = (a.z >= f.near, b.z >= f.near);
+            if ia {
+                poly[n] = a;
+                n += 1;
+            }
+            if ia != ib {
+                let t = (f.near - a.z) / (b.z - a.z);
+                poly[n] = a + (b - a) * t;
+                n += 1;
+            }
+        }
+        let (w, h) = (self.w as f32, self.h as f32);
+        let mut s = [(Vec2::ZERO, 0.0f32); 4];
+        for i in 0..n {
+            let p = poly[i];
+            let x = (p.x / (p.z * f.tan_h) + 1.0) * 0.5 * w;
+            let y = (1.0 - p.y / (p.z * f.tan_v)) * 0.5 * h;
+            s[i] = (Vec2::new(x, y), 1.0 / p.z);
+        }
+        for k in 1..n.saturating_sub(1) {
+            self.fill(s[0], s[k], s[k + 1]);
+        }
+    }
+
+    fn fill(&mut self, a: (Vec2, f32), b: (Vec2, f32), c: (Vec2, f32)) {
+        let area = (b.0 - a.0).perp_dot(c.0 - a.0);
+        if area.abs() < 1e-12 {
+            return;
+        }
+        let lo = a.0.min(b.0).min(c.0);
+        let hi = a.0.max(b.0).max(c.0);
+        let x0 = (lo.x - 0.5).ceil().max(0.0) as usize;
+        let y0 = (lo.y - 0.5).ceil().max(0.0) as usize;
+        let x1 = ((hi.x - 0.5).floor() as isize).min(self.w as isize - 1);
+        let y1 = ((hi.y - 0.5).floor() as isize).min(self.h as isize - 1);
+        if x1 < x0 as isize || y1 < y0 as isize {
+            return;
+        }
+        let inv_area = 1.0 / area;
+        for y in y0..=y1 as usize {
+            let py = y as f32 + 0.5;
+            let row = y * self.w;
+            for x in x0..=x1 as usize {
+                let p = Vec2::new(x as f32 + 0.5, py);
+                let w0 = (c.0 - b.0).perp_dot(p - b.0) * inv_area;
+                let w1 = (a.0 - c.0).perp_dot(p - c.0) * inv_area;
+                let w2 = 1.0 - w0 - w1;
+                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                    continue;
+                }
+                let z = w0 * a.1 + w1 * b.1 + w2 * c.1;
+                let d = &mut self.inv_depth[row + x];
+                if z > *d {
+                    *d = z;
+                }
+            }
+        }
+    }
+
+    /// `true` if `p` is inside the frustum and no surface nearer than it covers it.
+    #[inline]
+    pub fn point_visible(&self, p: Vec3) -> bool {
+        let f = &self.frustum;
+        let Some((sx, sy, z)) = f.project(p) else {
+            return false;
+        };
+        if !(z >= f.near && z <= f.far && sx.abs() <= 1.0 && sy.abs() <= 1.0) {
+            return false;
+        }
+        let x = (((sx + 1.0) * 0.5 * self.w as f32) as usize).min(self.w - 1);
+        let y = (((1.0 - sy) * 0.5 * self.h as f32) as usize).min(self.h - 1);
+        // Already the farthest surface among the 3×3 pixels around (see `spread_far`).
+        let far_inv = self.inv_depth[y * self.w + x];
+        far_inv == 0.0 || z <= (1.0 / far_inv) * (1.0 + REL_BIAS) + ABS_BIAS
+    }
+
+    /// Visibility σ of a leaf in `[0, 16]` (eq. 8): 1 per visible corner, 8 for the centre.
+    pub fn sigma(&self, scene: &Scene, leaf: LeafId) -> u32 {
+        let (lo, hi) = scene.octree().leaf_bounds(leaf);
+        let mut s = 0;
+        for k in 0..8 {
+            let c = Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            s += u32::from(self.point_visible(c));
+        }
+        s + 8 * u32::from(self.point_visible((lo + hi) * 0.5))
+    }
+}
+
+/// Exact visibility σ of a leaf by ray casts against the triangles (the reference).
+pub fn sigma_exact(scene: &Scene, pose: &UserPose, leaf: LeafId) -> u32 {
+    let f = pose.frustum();
+    let (lo, hi) = scene.octree().leaf_bounds(leaf);
+    let seen = |p: Vec3| f.contains(p) && !scene.segment_occluded_exact(pose.eye, p);
+    let mut s = 0;
+    for k in 0..8 {
+        let c = Vec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        );
+        s += u32::from(seen(c));
+    }
+    s + 8 * u32::from(seen((lo + hi) * 0.5))
+}
+
+/// Lazily computed, memoised visibility cost `C_v` (eq. 8) per leaf for one or more viewers.
+#[derive(Clone, Debug)]
+pub struct Visibility {
+    maps: Vec<DepthMap>,
+    combine: ViewerCombine,
+    /// `C_v` per leaf; NaN until first asked.
+    cache: Vec<f32>,
+}
+
+impl Visibility {
+    /// Renders a depth map per viewer. Nothing per leaf is computed yet.
+    pub fn new(
+        scene: &Scene,
+        viewers: &[UserPose],
+        combine: ViewerCombine,
+        width: u32,
+    ) -> Visibility {
+        Visibility {
+            maps: viewers
+                .iter()
+                .map(|p| DepthMap::render(scene, p, width))
+                .collect(),
+            combine,
+            cache: vec![f32::NAN; scene.octree().leaf_count()],
+        }
+    }
+    /// The depth maps, one per viewer.
+    pub fn maps(&self) -> &[DepthMap] {
+        &self.maps
+    }
+    /// `C_v(v) = (V_max − σ_v) / V_max` in `[0, 1]` (0 = fully visible).
+    #[inline]
+    pub fn cost(&mut self, scene: &Scene, leaf: LeafId) -> f32 {
+        let c = self.cache[leaf as usize];
+        if !c.is_nan() {
+            return c;
+        }
+        let sig = self.maps.iter().map(|m| m.sigma(scene, leaf) as f32);
+        let s = match self.combine {
+            ViewerCombine::Best => sig.fold(0.0, f32::max),
+            ViewerCombine::Mean => sig.sum::<f32>() / self.maps.len().max(1) as f32,
+        };
+        let c = (16.0 - s) / 16.0;
+        self.cache[leaf as usize] = c;
+        c
+    }
+    /// `true` if `p` is seen by the first viewer (in frustum, not covered).
+    pub fn point_visible(&self, p: Vec3) -> bool {
+        self.maps.iter().any(|m| m.point_visible(p))
+    }
+}
