@@ -4,8 +4,8 @@
 //! units times the per-voxel path cost of `v` (eq. 6): `λ_vp C_v + λ_d C_d + λ_s C_s(p, u, v)`,
 //! so a path's cost does not depend on how finely the octree happened to split. The priority
 //! is `λ_g g + λ_h h` where `h` prices the straight line to the goal at the current leaf's
-//! distance cost as if unseen (`λ_vp + λ_d C_d`): the cost the rest of the path would have
-//! without the visibility the search is looking for. Traditional mode costs length only,
+//! per-voxel rate (`λ_vp C_v + λ_d C_d`): the paper's estimate of the remaining path cost.
+//! Traditional mode costs length only,
 //! with the Euclidean heuristic, and so returns shortest paths.
 
 use super::cost::{CostField, turn_cost};
@@ -125,6 +125,9 @@ pub fn search(
     };
     let plain = mode == Mode::Traditional;
     let cell = o.min_voxel();
+    if o.is_solid(goal) || o.is_solid(start) {
+        return None;
+    }
     let goal_c = o.leaf_center(goal);
     space.now = space.now.wrapping_add(1);
     if space.now == 0 {
@@ -134,13 +137,11 @@ pub fn search(
     }
     let now = space.now;
     space.heap.clear();
-    let h = |field: &CostField, c: Vec3| -> f32 {
+    // h: the straight line to the goal priced at the current leaf's rate (eq. 11's estimate
+    // of C_path(P_h)); traditional mode: its length, which is admissible.
+    let h = |field: &mut CostField, v: LeafId, c: Vec3| -> f32 {
         let d = c.distance(goal_c) / cell;
-        if plain {
-            d
-        } else {
-            d * (p.lambda_vp + p.lambda_d * field.distance_cost(c))
-        }
+        if plain { d } else { d * field.node_rate(v) }
     };
     let (wg, wh) = if plain {
         (1.0, 1.0)
@@ -151,7 +152,9 @@ pub fn search(
     space.parent[start as usize] = start;
     space.stamp[start as usize] = now;
     let sc = o.leaf_center(start);
-    space.heap.push(Reverse((key(wh * h(field, sc)), start)));
+    space
+        .heap
+        .push(Reverse((key(wh * h(field, start, sc)), start)));
     let mut expansions = 0u32;
     let mut nbrs: Vec<LeafId> = Vec::new();
     while let Some(Reverse((_, u))) = space.heap.pop() {
@@ -215,7 +218,7 @@ pub fn search(
                 space.parent[v as usize] = u;
                 space
                     .heap
-                    .push(Reverse((key(wg * gv + wh * h(field, vc)), v)));
+                    .push(Reverse((key(wg * gv + wh * h(field, v, vc)), v)));
             }
         }
     }

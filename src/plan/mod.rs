@@ -686,3 +686,6 @@ pub fn curve_metrics(scene: &Scene, user: &UserPose, curve: &Bezier) -> CurveMet
         min_distance: if dmin.is_finite() { dmin } else { 0.0 },
     }
 }
+
+#[cfg(all(test, feature = "bake"))]
+mod tests;

@@ -3,19 +3,18 @@
 //!
 //! Occlusion is answered from a per-pose depth map: the scene's triangles are rasterised
 //! once into a small perspective depth buffer covering the user's frustum, and each sample
-//! point is then a projection and a few lookups instead of a ray cast. A point counts as
-//! seen if it lies in the frustum and no nearer surface covers it; lookups take the farthest
-//! depth of the 3×3 pixels around the point, so points lying on a surface (a leaf corner on
-//! the ground) are not hidden by that surface at grazing angles. The tests check it against
-//! exact ray casts.
+//! point is then a projection and one lookup instead of a ray cast. A point counts as seen if
+//! it lies in the frustum and no surface nearer than it (with a 0.3 % + 5 cm tolerance, for
+//! points lying on a surface) covers its pixel. The tests check it against exact ray casts.
 
 use super::params::ViewerCombine;
 use super::pose::{Frustum, UserPose};
 use crate::scene::{LeafId, Scene};
 use glam::{Vec2, Vec3};
 
-/// Relative depth tolerance of a depth-map lookup.
-const REL_BIAS: f32 = 0.01;
+/// Relative depth tolerance of a depth-map lookup (measured best against exact rays: a
+/// larger one lets grazing ground hide less than it does, a 3×3 far-spread more so).
+const REL_BIAS: f32 = 0.003;
 /// Absolute depth tolerance of a depth-map lookup, metres.
 const ABS_BIAS: f32 = 0.05;
 
@@ -52,32 +51,7 @@ impl DepthMap {
             let v = [cam[t[0] as usize], cam[t[1] as usize], cam[t[2] as usize]];
             map.draw(v);
         }
-        map.spread_far();
         map
-    }
-
-    /// Replaces each pixel by the farthest depth of its 3×3 neighbourhood (separable min of
-    /// 1/depth), so a lookup is one read.
-    fn spread_far(&mut self) {
-        let (w, h) = (self.w, self.h);
-        let src = &self.inv_depth;
-        let mut rows = vec![0.0f32; w * h];
-        for y in 0..h {
-            for x in 0..w {
-                let a = src[y * w + x.saturating_sub(1)];
-                let b = src[y * w + x];
-                let c = src[y * w + (x + 1).min(w - 1)];
-                rows[y * w + x] = a.min(b).min(c);
-            }
-        }
-        for y in 0..h {
-            for x in 0..w {
-                let a = rows[y.saturating_sub(1) * w + x];
-                let b = rows[y * w + x];
-                let c = rows[(y + 1).min(h - 1) * w + x];
-                self.inv_depth[y * w + x] = a.min(b).min(c);
-            }
-        }
     }
 
     /// The frustum of the pose this map was rendered from.
@@ -175,7 +149,6 @@ impl DepthMap {
         }
         let x = (((sx + 1.0) * 0.5 * self.w as f32) as usize).min(self.w - 1);
         let y = (((1.0 - sy) * 0.5 * self.h as f32) as usize).min(self.h - 1);
-        // Already the farthest surface among the 3×3 pixels around (see `spread_far`).
         let far_inv = self.inv_depth[y * self.w + x];
         far_inv == 0.0 || z <= (1.0 / far_inv) * (1.0 + REL_BIAS) + ABS_BIAS
     }

@@ -1,0 +1,581 @@
+//! Planner tests: the paper's Figure 8 as properties, baselines, determinism, constraints,
+//! replanning and the beyond-the-paper options.
+
+use super::*;
+use crate::bake::procedural::{Preset, generate_with_layout};
+use crate::bake::{BakeParams, TriangleSoup, bake};
+use crate::scene::LeafKind;
+use std::sync::OnceLock;
+
+const SIT: Vec3 = Vec3::new(35.0, 0.0, -110.0);
+const SWIM: Vec3 = Vec3::new(-35.0, 0.0, -110.0);
+
+/// Flat lawn with a 16 m wide, 20 m tall wall 30 m in front of the user; *sit* suits only a
+/// spot right of the wall's shadow, *swim* only a spot left of it.
+fn wall_scene() -> &'static Scene {
+    static S: OnceLock<Scene> = OnceLock::new();
+    S.get_or_init(|| {
+        let mut soup = TriangleSoup::new();
+        let grass = soup.builtin("grass");
+        let h = 128.0;
+        let step = 8.0;
+        let n = (2.0 * h / step) as i32;
+        for i in 0..n {
+            for j in 0..n {
+                let (x, z) = (-h + i as f32 * step, -h + j as f32 * step);
+                soup.push_quad(
+                    Vec3::new(x, 0.0, z),
+                    Vec3::new(x, 0.0, z + step),
+                    Vec3::new(x + step, 0.0, z + step),
+                    Vec3::new(x + step, 0.0, z),
+                    grass,
+                );
+            }
+        }
+        let wall = soup.builtin("building");
+        soup.push_box(
+            Vec3::new(-8.0, 0.0, -31.0),
+            Vec3::new(8.0, 20.0, -30.0),
+            wall,
+        );
+        let mut s = bake(
+            &soup,
+            &BakeParams {
+                min_voxel: 2.0,
+                max_leaf: 16.0,
+                ..Default::default()
+            },
+            None,
+        )
+        .unwrap();
+        let o = s.octree();
+        let actions: Vec<String> = s.actions().to_vec();
+        let (sit, swim) = (
+            s.action_index("sit").unwrap(),
+            s.action_index("swim").unwrap(),
+        );
+        let mut v = vec![0.0f32; o.leaf_count() * actions.len()];
+        for i in 0..o.leaf_count() as LeafId {
+            if o.leaf_kind(i) != LeafKind::Surface {
+                continue;
+            }
+            let c = o.leaf_center(i);
+            let flat = |p: Vec3| Vec2::new(c.x - p.x, c.z - p.z).length();
+            v[i as usize * actions.len() + sit] = if flat(SIT) < 6.0 { 1.0 } else { 0.1 };
+            v[i as usize * actions.len() + swim] = if flat(SWIM) < 6.0 { 1.0 } else { 0.1 };
+        }
+        s.set_compatibility(actions, &v, "test".into()).unwrap();
+        s
+    })
+}
+use glam::Vec2;
+
+fn user() -> UserPose {
+    UserPose::looking(Vec3::new(0.0, 1.7, 0.0), 0.0, 0.0)
+}
+
+/// The creature waits at the *swim* spot and must fly to a place to sit.
+fn fly_to_sit(params: PlanParams) -> Plan {
+    let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+    req.creature = Some(Creature {
+        position: SWIM + Vec3::new(0.0, 3.0, 0.0),
+        heading: Vec3::X,
+    });
+    req.params = params;
+    let p = plan(wall_scene(), &req, None).unwrap();
+    assert_curve_avoids_solid(wall_scene(), &p);
+    p
+}
+
+fn assert_curve_avoids_solid(scene: &Scene, p: &Plan) {
+    let o = scene.octree();
+    let len = p.curve.length();
+    let n = (len / 0.1).ceil() as usize;
+    for k in 0..=n {
+        let q = p.curve.point_at_length(len * k as f32 / n as f32);
+        let l = o.locate(q).expect("curve stays in the scene");
+        assert!(!o.is_solid(l), "curve enters solid leaf {l} at {q}");
+    }
+    for w in p.path.windows(2) {
+        assert!(
+            !o.is_solid(w[1]) && (w[0] == w[1] || o.neighbours(w[0]).contains(&w[1])),
+            "path jumps or enters solid"
+        );
+    }
+}
+
+fn ablated(f: impl FnOnce(&mut PlanParams)) -> PlanParams {
+    let mut p = PlanParams::default();
+    f(&mut p);
+    p
+}
+
+#[test]
+fn figure_8_all_costs_keep_the_path_in_view() {
+    let full = fly_to_sit(PlanParams::default());
+    assert!(
+        full.waypoints[0].position.distance(SIT) < 8.0,
+        "sat at {}",
+        full.waypoints[0].position
+    );
+    assert!(full.metrics.visible_fraction >= 0.9, "{:?}", full.metrics);
+}
+
+#[test]
+fn figure_8_without_visibility_more_of_the_path_is_occluded() {
+    let full = fly_to_sit(PlanParams::default());
+    let blind = fly_to_sit(ablated(|p| {
+        p.lambda_vp = 0.0;
+        p.lambda_vw = 0.0;
+    }));
+    assert!(
+        blind.metrics.visible_fraction < full.metrics.visible_fraction - 0.1,
+        "{} vs {}",
+        blind.metrics.visible_fraction,
+        full.metrics.visible_fraction
+    );
+}
+
+#[test]
+fn figure_8_without_distance_the_path_is_farther_from_the_user() {
+    // Anywhere on the lawn suits sitting: only the distance term prefers places near the user.
+    let s = wall_scene();
+    let o = s.octree();
+    let sit = s.action_index("sit").unwrap();
+    let lawn: Vec<f32> = (0..o.leaf_count() as LeafId)
+        .flat_map(|i| {
+            let surface = o.leaf_kind(i) == LeafKind::Surface;
+            (0..s.actions().len()).map(move |a| if surface && a == sit { 0.8 } else { 0.0 })
+        })
+        .collect();
+    let mut lawn_scene = Scene::from_parts(
+        o.clone(),
+        s.labels().clone(),
+        s.actions().to_vec(),
+        vec![0; o.leaf_count() * s.actions().len()],
+        String::new(),
+        s.mesh().clone(),
+        s.clearance(),
+    )
+    .unwrap();
+    lawn_scene
+        .set_compatibility(s.actions().to_vec(), &lawn, "lawn".into())
+        .unwrap();
+    let mean = |lambda_d: f32| {
+        (1..=4)
+            .map(|seed| {
+                let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+                req.creature = Some(Creature {
+                    position: Vec3::new(0.0, 6.0, -15.0),
+                    heading: Vec3::ZERO,
+                });
+                req.params.lambda_d = lambda_d;
+                req.params.seed = seed;
+                let p = plan(&lawn_scene, &req, None).unwrap();
+                assert_curve_avoids_solid(&lawn_scene, &p);
+                p.metrics.mean_distance
+            })
+            .sum::<f32>()
+            / 4.0
+    };
+    let (full, far) = (mean(0.2), mean(0.0));
+    assert!(
+        far > full + 5.0,
+        "mean distance {far} m without the distance cost vs {full} m with it"
+    );
+}
+
+#[test]
+fn figure_8_without_smoothness_the_path_turns_more_sharply() {
+    let full = fly_to_sit(PlanParams::default());
+    let rough = fly_to_sit(ablated(|p| p.lambda_s = 0.0));
+    assert!(
+        rough.metrics.max_turn_deg > full.metrics.max_turn_deg,
+        "{:?} vs {:?}",
+        rough.metrics,
+        full.metrics
+    );
+}
+
+#[test]
+fn figure_8_traditional_astar_is_shortest_and_not_user_aware() {
+    let full = fly_to_sit(PlanParams::default());
+    let plain = fly_to_sit(ablated(|p| p.mode = Mode::Traditional));
+    assert!(
+        plain.metrics.length < full.metrics.length,
+        "{} vs {}",
+        plain.metrics.length,
+        full.metrics.length
+    );
+    assert!(plain.metrics.visible_fraction < full.metrics.visible_fraction - 0.1);
+}
+
+#[test]
+fn figure_8_without_compatibility_actions_land_at_incompatible_places() {
+    let full = fly_to_sit(PlanParams::default());
+    let any = fly_to_sit(ablated(|p| p.lambda_l = 0.0));
+    assert!(full.waypoints[0].compatibility > 0.9);
+    assert!(
+        any.waypoints[0].compatibility < 0.5,
+        "{:?}",
+        any.waypoints[0]
+    );
+}
+
+#[test]
+fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
+    let s = wall_scene();
+    let o = s.octree();
+    let params = ablated(|p| p.mode = Mode::Traditional);
+    let viewers = [user()];
+    let mut field = cost::CostField::new(s, &params, &viewers);
+    let mut space = astar::SearchSpace::new(o.leaf_count());
+    let start = o.locate(SWIM + Vec3::new(0.0, 3.0, 0.0)).unwrap();
+    for goal_at in [
+        SIT + Vec3::new(0.0, 2.2, 0.0),
+        Vec3::new(0.0, 30.0, -60.0),
+        Vec3::new(-3.0, 2.2, -33.0),
+    ] {
+        let goal = o.locate(goal_at).unwrap();
+        let seg = astar::search(&mut field, &mut space, start, goal, None, false).unwrap();
+        let len: f64 = seg
+            .leaves
+            .windows(2)
+            .map(|w| f64::from(o.leaf_center(w[0]).distance(o.leaf_center(w[1]))))
+            .sum();
+        // Integer micrometres per edge so the crate's Dijkstra can order costs.
+        let um = |a: LeafId, b: LeafId| {
+            (f64::from(o.leaf_center(a).distance(o.leaf_center(b))) * 1e6).round() as u64
+        };
+        let (_, best) = pathfinding::prelude::dijkstra(
+            &start,
+            |&u| {
+                o.neighbours(u)
+                    .iter()
+                    .filter(|&&v| v == goal || astar::passable(o, v, Mode::Traditional))
+                    .map(|&v| (v, um(u, v)))
+                    .collect::<Vec<_>>()
+            },
+            |&u| u == goal,
+        )
+        .unwrap();
+        let best = best as f64 / 1e6;
+        assert!(
+            (len - best).abs() < 1e-3 * best.max(1.0) + 1e-3,
+            "A* {len} m vs Dijkstra {best} m to {goal_at}"
+        );
+        assert!(seg.leaves.iter().all(|&l| !o.is_solid(l)));
+    }
+}
+
+#[test]
+fn same_seed_same_plan_and_the_seed_matters() {
+    let (soup, layout) = generate_with_layout(Preset::Small, 3);
+    let s = bake(&soup, &BakeParams::default(), None).unwrap();
+    let c = layout.lake_center;
+    let eye = Vec3::new(c.x + 30.0, layout.ground_height(c.x + 30.0, c.y) + 1.7, c.y);
+    let run = |seed| {
+        let mut r = PlanRequest::new(
+            UserPose::looking(eye, 90.0, 0.0),
+            ["sleep", "sit", "swim"].map(StoryStep::new).to_vec(),
+        );
+        r.params.seed = seed;
+        plan(&s, &r, None).unwrap()
+    };
+    let (a, b) = (run(7), run(7));
+    assert_eq!(a.waypoints, b.waypoints);
+    assert_eq!(a.curve, b.curve);
+    assert_curve_avoids_solid(&s, &a);
+    let others: Vec<Plan> = (1..6).map(run).collect();
+    assert!(
+        others
+            .iter()
+            .any(|o| o.waypoints != a.waypoints || o.curve != a.curve)
+    );
+}
+
+#[test]
+fn fixed_waypoints_stay_fixed_and_the_curve_passes_through_them() {
+    let s = wall_scene();
+    let fixed = Vec3::new(-20.0, 9.0, -60.0);
+    let mut req = PlanRequest::new(
+        user(),
+        vec![
+            StoryStep::new("swim"),
+            StoryStep::fixed("eat", fixed),
+            StoryStep::new("sit"),
+        ],
+    );
+    req.params.seed = 3;
+    let p = plan(s, &req, None).unwrap();
+    let leaf = s.octree().locate(fixed).unwrap();
+    assert_eq!(p.waypoints[1].leaf, leaf);
+    assert!(p.waypoints[1].fixed && !p.waypoints[0].fixed);
+    assert!(
+        p.curve
+            .eval(p.waypoints[1].curve_t)
+            .distance(s.octree().leaf_center(leaf))
+            < 1e-3
+    );
+    assert_curve_avoids_solid(s, &p);
+    // Inside the wall is refused with the step named.
+    let bad = PlanRequest::new(
+        user(),
+        vec![StoryStep::fixed("sit", Vec3::new(0.0, 5.0, -30.5))],
+    );
+    match plan(s, &bad, None) {
+        Err(PlanError::BadPosition { step: 0, why, .. }) => assert_eq!(why, "inside geometry"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn replan_continues_from_the_creature_position_and_tangent() {
+    let s = wall_scene();
+    let mut req = PlanRequest::new(user(), vec![StoryStep::new("swim"), StoryStep::new("sit")]);
+    req.creature = Some(Creature {
+        position: Vec3::new(0.0, 12.0, -15.0),
+        heading: Vec3::NEG_Z,
+    });
+    let first = plan(s, &req, None).unwrap();
+    // Part way along, the user steps 1 m right and turns a little.
+    let t = first.curve.t_at_length(first.curve.length() * 0.3);
+    let here = first.curve.eval(t);
+    let heading = first.curve.tangent(t);
+    let moved = UserPose::looking(Vec3::new(1.0, 1.7, 0.0), -5.0, 0.0);
+    let done = first.waypoints.iter().filter(|w| w.curve_t <= t).count();
+    let next = replan(
+        s,
+        &first,
+        done,
+        Creature {
+            position: here,
+            heading,
+        },
+        vec![moved],
+        PlanParams::default(),
+        None,
+    )
+    .unwrap();
+    assert!(
+        next.curve.eval(0.0).distance(here) < 1e-4,
+        "no snap in position"
+    );
+    let angle = next
+        .curve
+        .tangent(0.0)
+        .normalize()
+        .dot(heading.normalize())
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    assert!(angle < 1.0, "tangent jumps by {angle}°");
+    assert_eq!(next.waypoints.len(), first.waypoints.len() - done);
+    assert_curve_avoids_solid(s, &next);
+}
+
+#[test]
+fn a_closed_box_is_unreachable_and_the_error_names_the_step() {
+    let s = wall_scene();
+    let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+    req.creature = Some(Creature {
+        position: Vec3::new(0.0, 40.0, -60.0),
+        heading: Vec3::ZERO,
+    });
+    req.params.d_max = 1.0; // nothing to sit on within 1 m of the user's eye
+    assert!(matches!(
+        plan(s, &req, None),
+        Err(PlanError::NoCandidates { step: 0, .. })
+    ));
+    let unknown = PlanRequest::new(user(), vec![StoryStep::new("dance")]);
+    assert!(matches!(
+        plan(s, &unknown, None),
+        Err(PlanError::UnknownAction { step: 0, .. })
+    ));
+}
+
+#[test]
+fn cancel_flag_stops_planning_and_deadline_returns_best_so_far() {
+    let s = wall_scene();
+    let cancel = AtomicBool::new(true);
+    let req = PlanRequest::new(user(), vec![StoryStep::new("swim"), StoryStep::new("sit")]);
+    assert!(matches!(
+        plan(s, &req, Some(&cancel)),
+        Err(PlanError::Cancelled)
+    ));
+    let mut quick = req.clone();
+    quick.params.deadline_ms = Some(1e-3);
+    let p = plan(s, &quick, None).unwrap();
+    assert!(p.deadline_hit);
+    assert_eq!(p.waypoints.len(), 2);
+}
+
+#[test]
+fn surface_mode_walks_on_surfaces_only() {
+    let s = wall_scene();
+    let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+    req.creature = Some(Creature {
+        position: SWIM + Vec3::new(0.0, 2.2, 0.0),
+        heading: Vec3::ZERO,
+    });
+    req.params.mode = Mode::Surface;
+    let p = plan(s, &req, None).unwrap();
+    let o = s.octree();
+    assert!(
+        p.path
+            .iter()
+            .all(|&l| o.leaf_flags(l) & flags::SURFACE != 0)
+    );
+    assert!(
+        p.path.iter().all(|&l| o.leaf_center(l).y < 3.0),
+        "walking never leaves the lawn"
+    );
+}
+
+#[test]
+fn option_several_viewers_best_visibility_sees_at_least_as_much() {
+    let s = wall_scene();
+    let behind = UserPose::looking(Vec3::new(0.0, 1.7, -200.0), 180.0, 0.0);
+    let mut one = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+    one.creature = Some(Creature {
+        position: Vec3::new(0.0, 10.0, -50.0),
+        heading: Vec3::ZERO,
+    });
+    let mut two = one.clone();
+    two.viewers.push(behind);
+    let viewers = two.viewers.clone();
+    let single = cost::CostField::new(s, &one.params, &one.viewers);
+    let multi = cost::CostField::new(s, &two.params, &viewers);
+    // A spot behind the wall seen only from the second viewer.
+    let hidden = s.octree().locate(Vec3::new(0.0, 3.0, -45.0)).unwrap();
+    let (mut a, mut b) = (single, multi);
+    assert!(b.vis.cost(s, hidden) < a.vis.cost(s, hidden));
+    let mut mean = PlanRequest {
+        params: PlanParams {
+            viewers: ViewerCombine::Mean,
+            ..Default::default()
+        },
+        ..two.clone()
+    };
+    mean.viewers = viewers.clone();
+    let mut m = cost::CostField::new(s, &mean.params, &mean.viewers);
+    let cm = m.vis.cost(s, hidden);
+    assert!(cm > b.vis.cost(s, hidden) && cm < a.vis.cost(s, hidden) + 1e-6);
+    assert!(plan(s, &two, None).is_ok());
+}
+
+#[test]
+fn option_comfort_band_keeps_the_curve_out_of_the_users_face() {
+    let s = wall_scene();
+    let run = |band| {
+        let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+        req.creature = Some(Creature {
+            position: Vec3::new(-20.0, 3.0, -12.0),
+            heading: Vec3::ZERO,
+        });
+        req.params.comfort_band = band;
+        plan(s, &req, None).unwrap()
+    };
+    let near = run(None);
+    let banded = run(Some((25.0, 60.0)));
+    assert!(
+        banded.metrics.min_distance > near.metrics.min_distance,
+        "{:?} vs {:?}",
+        banded.metrics,
+        near.metrics
+    );
+}
+
+#[test]
+fn option_neck_comfort_lowers_the_curve() {
+    let s = wall_scene();
+    let run = |w| {
+        let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+        req.creature = Some(Creature {
+            position: Vec3::new(-10.0, 50.0, -70.0),
+            heading: Vec3::ZERO,
+        });
+        req.params.neck_weight = w;
+        req.params.neck_free_deg = 5.0;
+        plan(s, &req, None).unwrap()
+    };
+    let mean_y = |p: &Plan| {
+        (0..=200)
+            .map(|k| {
+                p.curve
+                    .point_at_length(p.curve.length() * k as f32 / 200.0)
+                    .y
+            })
+            .sum::<f32>()
+            / 201.0
+    };
+    let (free, comfy) = (run(0.0), run(10.0));
+    assert!(
+        mean_y(&comfy) < mean_y(&free) - 0.2,
+        "{} vs {}",
+        mean_y(&comfy),
+        mean_y(&free)
+    );
+}
+
+#[test]
+fn depth_map_visibility_agrees_with_exact_ray_casts() {
+    let (soup, layout) = generate_with_layout(Preset::Small, 4);
+    let s = bake(
+        &soup,
+        &BakeParams {
+            min_voxel: 1.0,
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap();
+    let o = s.octree();
+    let c = layout.lake_center;
+    let mut total = 0usize;
+    let mut agree = 0usize;
+    for (k, yaw) in [60.0f32, 90.0, 120.0, 200.0].into_iter().enumerate() {
+        let ex = c.x + 25.0 + k as f32 * 5.0;
+        let pose = UserPose::looking(
+            Vec3::new(ex, layout.ground_height(ex, c.y) + 1.7, c.y),
+            yaw,
+            3.0,
+        );
+        let map = visibility::DepthMap::render(&s, &pose, 640);
+        let f = pose.frustum();
+        let cell = o.min_voxel();
+        for l in (0..o.leaf_count() as LeafId).step_by(7) {
+            if o.is_solid(l) || !f.contains(o.leaf_center(l)) {
+                continue;
+            }
+            let (lo, hi) = o.leaf_bounds(l);
+            for q in [lo, hi, (lo + hi) * 0.5, Vec3::new(lo.x, hi.y, lo.z)] {
+                if !f.contains(q) {
+                    continue;
+                }
+                let exact = !s.segment_occluded_exact(pose.eye, q);
+                let fast = map.point_visible(q);
+                total += 1;
+                if exact == fast {
+                    agree += 1;
+                    continue;
+                }
+                // A disagreement must sit within a voxel of a silhouette: geometry passes
+                // within one voxel of the line of sight.
+                let mesh = s.exact_mesh().unwrap();
+                let len = pose.eye.distance(q);
+                let near_edge = (4..=(len / 0.25) as usize).any(|k| {
+                    use parry3d::query::PointQuery;
+                    let x = pose.eye.lerp(q, (k as f32 * 0.25 / len).min(1.0));
+                    mesh.distance_to_local_point(x, true) <= cell
+                });
+                assert!(
+                    near_edge,
+                    "{q}: exact {exact}, depth map {fast}, not near a silhouette"
+                );
+            }
+        }
+    }
+    assert!(total > 2000, "{total} samples");
+    assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total} agree");
+}
