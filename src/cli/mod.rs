@@ -1,4 +1,6 @@
-//! Command-line front end: `bake`, `info`, `demo`.
+//! Command-line front end: `bake`, `info`, `plan`, `bench`, `demo`.
+
+mod bench;
 
 use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
@@ -37,6 +39,18 @@ enum Cmd {
     },
     /// Plan a story on a baked scene.
     Plan(PlanArgs),
+    /// Time cold plans and warm replans on a procedural scene.
+    Bench {
+        /// Procedural scene: small, campus or city.
+        #[arg(long, default_value = "campus")]
+        preset: Preset,
+        /// Plans to time (each followed by a replan).
+        #[arg(long, default_value_t = 30)]
+        runs: usize,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
     /// Bake and describe the built-in campus (the paper's scenarios follow in later releases).
     Demo {
         /// Output folder.
@@ -203,6 +217,36 @@ fn run(cli: Cli) -> Res<()> {
     match cli.cmd {
         Cmd::Bake(a) => cmd_bake(a),
         Cmd::Plan(a) => cmd_plan(a),
+        Cmd::Bench { preset, runs, json } => {
+            let r = bench::run(preset, runs.max(1))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+            } else {
+                let f = |k: &str| {
+                    format!(
+                        "p50 {:.1} ms, p99 {:.1} ms",
+                        r[k]["p50"].as_f64().unwrap_or(f64::NAN),
+                        r[k]["p99"].as_f64().unwrap_or(f64::NAN)
+                    )
+                };
+                println!("{} leaves, story sleep,sit,swim, one thread", r["leaves"]);
+                println!("cold plan     {}", f("cold_plan_ms"));
+                println!("warm replan   {}", f("warm_replan_ms"));
+                println!(
+                    "A* expansions {:.2} M/s in plans; search alone: modified {:.2} M/s, traditional {:.2} M/s",
+                    r["astar_expansions_per_s"].as_f64().unwrap_or(0.0) / 1e6,
+                    r["astar_modified_search_expansions_per_s"]
+                        .as_f64()
+                        .unwrap_or(0.0)
+                        / 1e6,
+                    r["astar_traditional_search_expansions_per_s"]
+                        .as_f64()
+                        .unwrap_or(0.0)
+                        / 1e6
+                );
+            }
+            Ok(())
+        }
         Cmd::Info { file, json } => {
             let bytes =
                 std::fs::read(&file).map_err(|e| format!("reading {}: {e}", file.display()))?;

@@ -4,6 +4,7 @@
 
 use super::astar::{SearchSpace, Segment, search};
 use super::cost::CostField;
+use super::prepared::bucket;
 use crate::scene::LeafId;
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
@@ -12,49 +13,63 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// Side of the buckets of the candidate grid, metres.
-const BUCKET: f32 = 8.0;
 /// Random candidates examined per waypoint when starting cold.
 const INIT_SAMPLES: usize = 48;
 
-/// Candidate leaves of one action, bucketed on x/z for range queries.
-pub struct Candidates {
-    /// All candidates.
+/// Candidate leaves of one placement kind for one plan.
+pub struct Candidates<'p> {
+    /// Candidates within `D_max` of the user.
     pub all: Vec<LeafId>,
-    /// Candidates whose centre is in the first viewer's frustum.
+    /// Those whose centre is in the first viewer's frustum.
     pub in_view: Vec<LeafId>,
-    grid: HashMap<(i32, i32), Vec<LeafId>>,
+    grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
+    eye: Vec3,
+    d_max: f32,
 }
 
-impl Candidates {
-    /// Buckets `all` by the centres of the leaves.
-    pub fn new(field: &CostField, all: Vec<LeafId>) -> Self {
+impl<'p> Candidates<'p> {
+    /// Candidates from a per-scene list and its grid, limited to `D_max` of the first viewer.
+    pub fn new(
+        field: &CostField,
+        list: &[LeafId],
+        grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
+    ) -> Self {
         let o = field.scene.octree();
-        let mut grid: HashMap<(i32, i32), Vec<LeafId>> = HashMap::new();
-        let mut in_view = Vec::new();
+        let eye = field.viewers.first().map_or(Vec3::ZERO, |v| v.eye);
+        let d_max = field.params.d_max;
         let frustum = field.viewers.first().map(|v| v.frustum());
-        for &c in &all {
+        let mut all = Vec::new();
+        let mut in_view = Vec::new();
+        for &c in list {
             let p = o.leaf_center(c);
-            grid.entry(((p.x / BUCKET).floor() as i32, (p.z / BUCKET).floor() as i32))
-                .or_default()
-                .push(c);
+            if p.distance(eye) > d_max {
+                continue;
+            }
+            all.push(c);
             if frustum.is_some_and(|f| f.contains(p)) {
                 in_view.push(c);
             }
         }
-        Candidates { all, in_view, grid }
+        Candidates {
+            all,
+            in_view,
+            grid,
+            eye,
+            d_max,
+        }
     }
     /// A random candidate within about `r` metres (x/z) of `p`, if one is found.
-    fn near(&self, rng: &mut ChaCha8Rng, p: Vec3, r: f32) -> Option<LeafId> {
+    fn near(&self, field: &CostField, rng: &mut ChaCha8Rng, p: Vec3, r: f32) -> Option<LeafId> {
+        let o = field.scene.octree();
         for _ in 0..12 {
             let a = rng.random_range(0.0..std::f32::consts::TAU);
             let d = r * rng.random_range(0.0f32..1.0).sqrt();
-            let q = (p.x + a.cos() * d, p.z + a.sin() * d);
-            if let Some(b) = self
-                .grid
-                .get(&((q.0 / BUCKET).floor() as i32, (q.1 / BUCKET).floor() as i32))
-            {
-                return Some(b[rng.random_range(0..b.len())]);
+            let q = Vec3::new(p.x + a.cos() * d, p.y, p.z + a.sin() * d);
+            if let Some(b) = self.grid.get(&bucket(q)) {
+                let c = b[rng.random_range(0..b.len())];
+                if o.leaf_center(c).distance(self.eye) <= self.d_max {
+                    return Some(c);
+                }
             }
         }
         None
@@ -104,23 +119,23 @@ pub enum AnnealError {
 type Key = (LeafId, LeafId, bool);
 
 /// The annealer's working state for one plan.
-pub struct Annealer<'f, 'a> {
+pub struct Annealer<'f, 'a, 'p> {
     field: &'f mut CostField<'a>,
     space: SearchSpace,
     cache: HashMap<Key, Option<Segment>>,
     start: Option<(LeafId, Option<Vec3>)>,
     slots: Vec<Slot>,
-    cands: Vec<Candidates>,
+    cands: Vec<Candidates<'p>>,
     rng: ChaCha8Rng,
 }
 
-impl<'f, 'a> Annealer<'f, 'a> {
+impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     /// A new annealer. `start` is the creature's leaf and heading, if it is somewhere.
     pub fn new(
         field: &'f mut CostField<'a>,
         start: Option<(LeafId, Option<Vec3>)>,
         slots: Vec<Slot>,
-        cands: Vec<Candidates>,
+        cands: Vec<Candidates<'p>>,
         seed: u64,
     ) -> Self {
         let n = field.scene.octree().leaf_count();
@@ -335,8 +350,12 @@ impl<'f, 'a> Annealer<'f, 'a> {
                 let k = free[self.rng.random_range(0..free.len())];
                 let range = p.move_range * (tau / t0).clamp(p.min_move_range_fraction, 1.0);
                 let here = self.field.scene.octree().leaf_center(cur[k]);
-                let Some(c) = self.cands[self.slots[k].candidates].near(&mut self.rng, here, range)
-                else {
+                let Some(c) = self.cands[self.slots[k].candidates].near(
+                    self.field,
+                    &mut self.rng,
+                    here,
+                    range,
+                ) else {
                     continue;
                 };
                 next[k] = c;

@@ -139,10 +139,7 @@ pub fn search(
     space.heap.clear();
     // h: the straight line to the goal priced at the current leaf's rate (eq. 11's estimate
     // of C_path(P_h)); traditional mode: its length, which is admissible.
-    let h = |field: &mut CostField, v: LeafId, c: Vec3| -> f32 {
-        let d = c.distance(goal_c) / cell;
-        if plain { d } else { d * field.node_rate(v) }
-    };
+    let hd = |c: Vec3| c.distance(goal_c) / cell;
     let (wg, wh) = if plain {
         (1.0, 1.0)
     } else {
@@ -152,9 +149,12 @@ pub fn search(
     space.parent[start as usize] = start;
     space.stamp[start as usize] = now;
     let sc = o.leaf_center(start);
-    space
-        .heap
-        .push(Reverse((key(wh * h(field, start, sc)), start)));
+    let h0 = if plain {
+        hd(sc)
+    } else {
+        hd(sc) * field.node_rate(start)
+    };
+    space.heap.push(Reverse((key(wh * h0), start)));
     let mut expansions = 0u32;
     let mut nbrs: Vec<LeafId> = Vec::new();
     while let Some(Reverse((_, u))) = space.heap.pop() {
@@ -200,10 +200,11 @@ pub fn search(
             }
             let vc = o.leaf_center(v);
             let len = uc.distance(vc) / cell;
+            let rate = if plain { 1.0 } else { field.node_rate(v) };
             let step = if plain {
                 len
             } else {
-                let mut r = field.node_rate(v);
+                let mut r = rate;
                 if p.lambda_s > 0.0
                     && let Some(a) = from
                 {
@@ -218,7 +219,7 @@ pub fn search(
                 space.parent[v as usize] = u;
                 space
                     .heap
-                    .push(Reverse((key(wg * gv + wh * h(field, v, vc)), v)));
+                    .push(Reverse((key(wg * gv + wh * hd(vc) * rate), v)));
             }
         }
     }

@@ -3,6 +3,7 @@
 
 use super::params::{Mode, PlanParams};
 use super::pose::UserPose;
+use super::prepared::Prepared;
 use super::visibility::Visibility;
 use crate::scene::{LeafId, Scene};
 use glam::Vec3;
@@ -18,17 +19,31 @@ pub struct CostField<'a> {
     pub viewers: &'a [UserPose],
     /// Memoised visibility.
     pub vis: Visibility,
+    /// Memoised [`CostField::node_rate`] per leaf (NaN until asked).
+    rate: Vec<f32>,
 }
 
 impl<'a> CostField<'a> {
     /// A field for these viewers; renders their depth maps.
-    pub fn new(scene: &'a Scene, params: &'a PlanParams, viewers: &'a [UserPose]) -> Self {
-        let vis = Visibility::new(scene, viewers, params.viewers, params.depth_map_width);
+    pub fn new(
+        scene: &'a Scene,
+        prepared: &Prepared,
+        params: &'a PlanParams,
+        viewers: &'a [UserPose],
+    ) -> Self {
+        let vis = Visibility::new(
+            scene,
+            prepared,
+            viewers,
+            params.viewers,
+            params.depth_map_width,
+        );
         CostField {
             scene,
             params,
             viewers,
             vis,
+            rate: vec![f32::NAN; scene.octree().leaf_count()],
         }
     }
 
@@ -74,6 +89,10 @@ impl<'a> CostField<'a> {
     /// Per-voxel path cost without smoothness: `λ_vp C_v + λ_d C_d` (+ neck), eq. 6.
     #[inline]
     pub fn node_rate(&mut self, leaf: LeafId) -> f32 {
+        let cached = self.rate[leaf as usize];
+        if !cached.is_nan() {
+            return cached;
+        }
         let p = self.scene.octree().leaf_center(leaf);
         let mut r = self.params.lambda_d * self.distance_cost(p);
         if self.params.lambda_vp > 0.0 {
@@ -82,6 +101,7 @@ impl<'a> CostField<'a> {
         if self.params.neck_weight > 0.0 {
             r += self.params.neck_weight * self.neck_cost(p);
         }
+        self.rate[leaf as usize] = r;
         r
     }
 

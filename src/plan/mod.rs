@@ -7,12 +7,13 @@ pub mod bezier;
 pub mod cost;
 pub mod params;
 pub mod pose;
+pub mod prepared;
 pub mod visibility;
 
 pub use params::{Mode, ParamError, PlanParams, ViewerCombine};
 pub use pose::UserPose;
+pub use prepared::Prepared;
 
-use crate::scene::octree::flags;
 use crate::scene::{LeafId, Scene};
 use anneal::{AnnealError, Annealer, Candidates, Slot};
 use astar::Segment;
@@ -262,8 +263,19 @@ fn ms(d: Duration) -> f32 {
 }
 
 /// Plans a story (paper section 5). `cancel` is checked between annealing iterations.
+/// Scans the scene for candidates first; callers that plan repeatedly use [`plan_with`].
 pub fn plan(
     scene: &Scene,
+    req: &PlanRequest,
+    cancel: Option<&AtomicBool>,
+) -> Result<Plan, PlanError> {
+    plan_with(scene, &Prepared::new(scene), req, cancel)
+}
+
+/// [`plan`] with per-scene data prepared once ([`Prepared::new`]).
+pub fn plan_with(
+    scene: &Scene,
+    prepared: &Prepared,
     req: &PlanRequest,
     cancel: Option<&AtomicBool>,
 ) -> Result<Plan, PlanError> {
@@ -334,28 +346,26 @@ pub fn plan(
         }
     };
 
-    let mut field = CostField::new(scene, p, &req.viewers);
+    let mut field = CostField::new(scene, prepared, p, &req.viewers);
     // Candidate sets: one per placement kind, within D_max of the user.
-    let eye = req.viewers[0].eye;
     let mut kinds: Vec<Placement> = Vec::new();
     let mut slot_list = Vec::with_capacity(slots.len());
     let mut cand_sets = Vec::new();
     for (i, &(action, fixed)) in slots.iter().enumerate() {
-        let placement = req.story[i].placement;
+        // A walking creature performs every action on a surface.
+        let placement = if p.mode == Mode::Surface {
+            Placement::Surface
+        } else {
+            req.story[i].placement
+        };
         let idx = match kinds.iter().position(|k| *k == placement) {
             Some(k) => k,
             None => {
-                let want = |l: LeafId| match placement {
-                    Placement::Surface => o.leaf_flags(l) & flags::SURFACE != 0,
-                    Placement::Air => true,
+                let (list, grid) = match placement {
+                    Placement::Surface => (&prepared.surface, &prepared.surface_grid),
+                    Placement::Air => (&prepared.air, &prepared.air_grid),
                 };
-                let all: Vec<LeafId> = (0..o.leaf_count() as LeafId)
-                    .filter(|&l| {
-                        o.is_flyable(l) && want(l) && o.leaf_center(l).distance(eye) <= p.d_max
-                    })
-                    .filter(|&l| p.mode != Mode::Surface || o.leaf_flags(l) & flags::SURFACE != 0)
-                    .collect();
-                cand_sets.push(Candidates::new(&field, all));
+                cand_sets.push(Candidates::new(&field, list, grid));
                 kinds.push(placement);
                 kinds.len() - 1
             }
@@ -493,6 +503,7 @@ pub fn plan(
 /// `done` actions of `previous` are dropped, the rest warm-start from their old places.
 pub fn replan(
     scene: &Scene,
+    prepared: &Prepared,
     previous: &Plan,
     done: usize,
     creature: Creature,
@@ -516,7 +527,7 @@ pub fn replan(
             .collect(),
         params,
     };
-    plan(scene, &req, cancel)
+    plan_with(scene, prepared, &req, cancel)
 }
 
 /// Arc-length spacing of the curve check samples, metres.

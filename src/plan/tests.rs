@@ -5,6 +5,7 @@ use super::*;
 use crate::bake::procedural::{Preset, generate_with_layout};
 use crate::bake::{BakeParams, TriangleSoup, bake};
 use crate::scene::LeafKind;
+use crate::scene::octree::flags;
 use std::sync::OnceLock;
 
 const SIT: Vec3 = Vec3::new(35.0, 0.0, -110.0);
@@ -228,7 +229,7 @@ fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
     let o = s.octree();
     let params = ablated(|p| p.mode = Mode::Traditional);
     let viewers = [user()];
-    let mut field = cost::CostField::new(s, &params, &viewers);
+    let mut field = cost::CostField::new(s, &Prepared::new(s), &params, &viewers);
     let mut space = astar::SearchSpace::new(o.leaf_count());
     let start = o.locate(SWIM + Vec3::new(0.0, 3.0, 0.0)).unwrap();
     for goal_at in [
@@ -346,6 +347,7 @@ fn replan_continues_from_the_creature_position_and_tangent() {
     let done = first.waypoints.iter().filter(|w| w.curve_t <= t).count();
     let next = replan(
         s,
+        &Prepared::new(s),
         &first,
         done,
         Creature {
@@ -444,8 +446,9 @@ fn option_several_viewers_best_visibility_sees_at_least_as_much() {
     let mut two = one.clone();
     two.viewers.push(behind);
     let viewers = two.viewers.clone();
-    let single = cost::CostField::new(s, &one.params, &one.viewers);
-    let multi = cost::CostField::new(s, &two.params, &viewers);
+    let prep = Prepared::new(s);
+    let single = cost::CostField::new(s, &prep, &one.params, &one.viewers);
+    let multi = cost::CostField::new(s, &prep, &two.params, &viewers);
     // A spot behind the wall seen only from the second viewer.
     let hidden = s.octree().locate(Vec3::new(0.0, 3.0, -45.0)).unwrap();
     let (mut a, mut b) = (single, multi);
@@ -458,7 +461,7 @@ fn option_several_viewers_best_visibility_sees_at_least_as_much() {
         ..two.clone()
     };
     mean.viewers = viewers.clone();
-    let mut m = cost::CostField::new(s, &mean.params, &mean.viewers);
+    let mut m = cost::CostField::new(s, &prep, &mean.params, &mean.viewers);
     let cm = m.vis.cost(s, hidden);
     assert!(cm > b.vis.cost(s, hidden) && cm < a.vis.cost(s, hidden) + 1e-6);
     assert!(plan(s, &two, None).is_ok());

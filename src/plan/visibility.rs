@@ -9,6 +9,7 @@
 
 use super::params::ViewerCombine;
 use super::pose::{Frustum, UserPose};
+use super::prepared::Prepared;
 use crate::scene::{LeafId, Scene};
 use glam::{Vec2, Vec3};
 
@@ -32,26 +33,69 @@ impl DepthMap {
     /// Rasterises the scene's triangles as seen from `pose` into `width` × (`width` / aspect)
     /// pixels.
     pub fn render(scene: &Scene, pose: &UserPose, width: u32) -> DepthMap {
-        let f = pose.frustum();
+        let mut map = DepthMap::blank(pose, width);
+        let m = scene.mesh();
+        let cam: Vec<Vec3> = m
+            .vertices
+            .iter()
+            .map(|&v| map.frustum.to_camera(v))
+            .collect();
+        for t in &m.triangles {
+            map.draw([cam[t[0] as usize], cam[t[1] as usize], cam[t[2] as usize]]);
+        }
+        map
+    }
+
+    /// As [`DepthMap::render`], skipping whole tiles of triangles outside the frustum.
+    pub fn render_tiled(
+        scene: &Scene,
+        prepared: &Prepared,
+        pose: &UserPose,
+        width: u32,
+    ) -> DepthMap {
+        let mut map = DepthMap::blank(pose, width);
+        let m = scene.mesh();
+        for tile in &prepared.tiles {
+            if !map.box_may_be_seen(tile.lo, tile.hi) {
+                continue;
+            }
+            for &t in &prepared.tile_triangles[tile.range.start as usize..tile.range.end as usize] {
+                let v =
+                    m.triangles[t as usize].map(|i| map.frustum.to_camera(m.vertices[i as usize]));
+                map.draw(v);
+            }
+        }
+        map
+    }
+
+    fn blank(pose: &UserPose, width: u32) -> DepthMap {
         let w = width.max(4) as usize;
         let h = ((width as f32 / pose.aspect).round() as usize).max(4);
-        let mut map = DepthMap {
-            frustum: f,
+        DepthMap {
+            frustum: pose.frustum(),
             w,
             h,
             inv_depth: vec![0.0; w * h],
-        };
-        let cam: Vec<Vec3> = scene
-            .mesh()
-            .vertices
-            .iter()
-            .map(|&v| f.to_camera(v))
-            .collect();
-        for t in &scene.mesh().triangles {
-            let v = [cam[t[0] as usize], cam[t[1] as usize], cam[t[2] as usize]];
-            map.draw(v);
         }
-        map
+    }
+
+    /// `false` only if the box is certainly outside the frustum (all corners beyond one plane).
+    fn box_may_be_seen(&self, lo: Vec3, hi: Vec3) -> bool {
+        let f = &self.frustum;
+        let c: [Vec3; 8] = std::array::from_fn(|k| {
+            f.to_camera(Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            ))
+        });
+        let all = |g: &dyn Fn(&Vec3) -> bool| c.iter().all(g);
+        !(all(&|p| p.z < f.near)
+            || all(&|p| p.z > f.far)
+            || all(&|p| p.x > p.z * f.tan_h)
+            || all(&|p| -p.x > p.z * f.tan_h)
+            || all(&|p| p.y > p.z * f.tan_v)
+            || all(&|p| -p.y > p.z * f.tan_v))
     }
 
     /// The frustum of the pose this map was rendered from.
@@ -199,6 +243,7 @@ impl Visibility {
     /// Renders a depth map per viewer. Nothing per leaf is computed yet.
     pub fn new(
         scene: &Scene,
+        prepared: &Prepared,
         viewers: &[UserPose],
         combine: ViewerCombine,
         width: u32,
@@ -206,7 +251,7 @@ impl Visibility {
         Visibility {
             maps: viewers
                 .iter()
-                .map(|p| DepthMap::render(scene, p, width))
+                .map(|p| DepthMap::render_tiled(scene, prepared, p, width))
                 .collect(),
             combine,
             cache: vec![f32::NAN; scene.octree().leaf_count()],

@@ -1,0 +1,158 @@
+//! `dragonpath bench`: cold plans and warm replans on a procedural scene, as JSON.
+
+use dragonpath::bake::procedural::{Preset, generate_with_layout};
+use dragonpath::bake::{BakeParams, bake};
+use dragonpath::plan::astar::{SearchSpace, search};
+use dragonpath::plan::cost::CostField;
+use dragonpath::plan::{
+    Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with, replan,
+};
+use dragonpath::scene::Scene;
+use glam::Vec3;
+use rand::{RngExt, SeedableRng};
+use std::time::Instant;
+
+/// Percentile (nearest rank) of unsorted samples.
+pub fn percentile(v: &[f64], q: f64) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    s[((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1]
+}
+
+/// User poses on open ground of the preset, seeded.
+pub fn poses(
+    scene: &Scene,
+    layout: &dragonpath::bake::procedural::Layout,
+    n: usize,
+    seed: u64,
+) -> Vec<UserPose> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let half = layout.size * 0.4;
+    let mut out = Vec::new();
+    while out.len() < n {
+        let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
+        let eye = Vec3::new(x, layout.ground_height(x, z) + 1.7, z);
+        let o = scene.octree();
+        if o.locate(eye).is_some_and(|l| o.is_flyable(l))
+            && layout
+                .buildings
+                .iter()
+                .all(|(lo, hi)| !(eye.cmpge(*lo - 3.0).all() && eye.cmple(*hi + 3.0).all()))
+        {
+            out.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 5.0));
+        }
+    }
+    out
+}
+
+/// Runs the benchmark and returns the JSON report.
+pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
+    let (soup, layout) = generate_with_layout(preset, 1);
+    let scene = bake(&soup, &BakeParams::default(), None)?;
+    scene.exact_mesh();
+    let prepared = Prepared::new(&scene);
+    let story: Vec<StoryStep> = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
+    let mut cold = Vec::new();
+    let mut warm = Vec::new();
+    let (mut exp, mut exp_ms) = (0u64, 0.0f64);
+    for (i, pose) in poses(&scene, &layout, runs, 7).into_iter().enumerate() {
+        let mut req = PlanRequest::new(pose, story.clone());
+        req.params.seed = i as u64 + 1;
+        let t = Instant::now();
+        let first = plan_with(&scene, &prepared, &req, None)?;
+        cold.push(t.elapsed().as_secs_f64() * 1e3);
+        exp += first.expansions;
+        exp_ms += f64::from(first.timings.anneal_ms);
+        // The user takes a step of 1 m sideways; the creature is 10 % along its curve.
+        let side = pose.orientation * Vec3::X;
+        let moved = UserPose {
+            eye: pose.eye + side,
+            ..pose
+        };
+        let t_c = first.curve.t_at_length(first.curve.length() * 0.1);
+        let creature = Creature {
+            position: first.curve.eval(t_c),
+            heading: first.curve.tangent(t_c),
+        };
+        let done = first
+            .waypoints
+            .iter()
+            .filter(|w| w.curve_t <= t_c)
+            .count()
+            .min(story.len() - 1);
+        let params = PlanParams {
+            seed: i as u64 + 1,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let next = replan(
+            &scene,
+            &prepared,
+            &first,
+            done,
+            creature,
+            vec![moved],
+            params,
+            None,
+        )?;
+        warm.push(t.elapsed().as_secs_f64() * 1e3);
+        if std::env::var("DP_BENCH_DEBUG").is_ok() {
+            eprintln!(
+                "cold {:?} it {} exp {}\nwarm {:?} it {} exp {} done {done}",
+                first.timings,
+                first.iterations,
+                first.expansions,
+                next.timings,
+                next.iterations,
+                next.expansions
+            );
+        }
+        exp += next.expansions;
+        exp_ms += f64::from(next.timings.anneal_ms);
+    }
+    // Raw search rate: modified and traditional A* between random flyable leaves.
+    let o = scene.octree();
+    let flyable: Vec<u32> = (0..o.leaf_count() as u32)
+        .filter(|&l| o.is_flyable(l))
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let pose = poses(&scene, &layout, 1, 11)[0];
+    let viewers = [pose];
+    let mut rate = |mode: Mode| {
+        let params = PlanParams {
+            mode,
+            ..Default::default()
+        };
+        let mut field = CostField::new(&scene, &prepared, &params, &viewers);
+        let mut space = SearchSpace::new(o.leaf_count());
+        let t = Instant::now();
+        let mut n = 0u64;
+        for _ in 0..40 {
+            let (a, b) = (
+                flyable[rng.random_range(0..flyable.len())],
+                flyable[rng.random_range(0..flyable.len())],
+            );
+            if let Some(s) = search(&mut field, &mut space, a, b, None, false) {
+                n += u64::from(s.expansions);
+            }
+        }
+        n as f64 / t.elapsed().as_secs_f64()
+    };
+    let modified_rate = rate(Mode::Flying);
+    let traditional_rate = rate(Mode::Traditional);
+    let stat = |v: &[f64]| serde_json::json!({ "p50": percentile(v, 0.5), "p99": percentile(v, 0.99), "mean": v.iter().sum::<f64>() / v.len() as f64, "runs": v.len() });
+    Ok(serde_json::json!({
+        "preset": format!("{preset:?}").to_lowercase(),
+        "leaves": o.leaf_count(),
+        "story": ["sleep", "sit", "swim"],
+        "cold_plan_ms": stat(&cold),
+        "warm_replan_ms": stat(&warm),
+        "astar_expansions_per_s": exp as f64 / (exp_ms / 1e3),
+        "astar_modified_search_expansions_per_s": modified_rate,
+        "astar_traditional_search_expansions_per_s": traditional_rate,
+        "threads": 1,
+    }))
+}

@@ -1,0 +1,107 @@
+//! Per-scene data the planner reuses across plans: candidate places and triangle tiles for
+//! fast depth-map rendering. Build once per scene (milliseconds), share across plans.
+
+use crate::scene::octree::flags;
+use crate::scene::{LeafId, Scene};
+use glam::Vec3;
+use std::collections::HashMap;
+
+/// Side of the candidate buckets, metres.
+pub const BUCKET: f32 = 8.0;
+/// Side of the triangle tiles, metres.
+const TILE: f32 = 32.0;
+
+/// Triangles whose centroids fall in one x/z tile, with their bounds.
+#[derive(Clone, Debug)]
+pub struct Tile {
+    /// Bounds of the tile's triangles, metres.
+    pub lo: Vec3,
+    /// Bounds of the tile's triangles, metres.
+    pub hi: Vec3,
+    /// Range into [`Prepared::tile_triangles`].
+    pub range: std::ops::Range<u32>,
+}
+
+/// Reusable per-scene planner data.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// Flyable surface leaves: where surface actions may happen.
+    pub surface: Vec<LeafId>,
+    /// All flyable leaves: where mid-air actions may happen.
+    pub air: Vec<LeafId>,
+    /// `surface` bucketed by x/z.
+    pub surface_grid: HashMap<(i32, i32), Vec<LeafId>>,
+    /// `air` bucketed by x/z.
+    pub air_grid: HashMap<(i32, i32), Vec<LeafId>>,
+    /// Triangle tiles.
+    pub tiles: Vec<Tile>,
+    /// Triangle indices ordered by tile.
+    pub tile_triangles: Vec<u32>,
+}
+
+/// Bucket key of a position.
+#[inline]
+pub fn bucket(p: Vec3) -> (i32, i32) {
+    ((p.x / BUCKET).floor() as i32, (p.z / BUCKET).floor() as i32)
+}
+
+impl Prepared {
+    /// Scans the scene once.
+    pub fn new(scene: &Scene) -> Prepared {
+        let o = scene.octree();
+        let air: Vec<LeafId> = (0..o.leaf_count() as LeafId)
+            .filter(|&l| o.is_flyable(l))
+            .collect();
+        let surface: Vec<LeafId> = air
+            .iter()
+            .copied()
+            .filter(|&l| o.leaf_flags(l) & flags::SURFACE != 0)
+            .collect();
+        let grid = |v: &[LeafId]| {
+            let mut g: HashMap<(i32, i32), Vec<LeafId>> = HashMap::new();
+            for &l in v {
+                g.entry(bucket(o.leaf_center(l))).or_default().push(l);
+            }
+            g
+        };
+        let m = scene.mesh();
+        let mut by_tile: HashMap<(i32, i32), Vec<u32>> = HashMap::new();
+        for (i, t) in m.triangles.iter().enumerate() {
+            let c =
+                (m.vertices[t[0] as usize] + m.vertices[t[1] as usize] + m.vertices[t[2] as usize])
+                    / 3.0;
+            by_tile
+                .entry(((c.x / TILE).floor() as i32, (c.z / TILE).floor() as i32))
+                .or_default()
+                .push(i as u32);
+        }
+        let mut keys: Vec<(i32, i32)> = by_tile.keys().copied().collect();
+        keys.sort_unstable();
+        let mut tiles = Vec::with_capacity(keys.len());
+        let mut tile_triangles = Vec::with_capacity(m.triangles.len());
+        for k in keys {
+            let start = tile_triangles.len() as u32;
+            let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+            for &t in &by_tile[&k] {
+                for &v in &m.triangles[t as usize] {
+                    lo = lo.min(m.vertices[v as usize]);
+                    hi = hi.max(m.vertices[v as usize]);
+                }
+                tile_triangles.push(t);
+            }
+            tiles.push(Tile {
+                lo,
+                hi,
+                range: start..tile_triangles.len() as u32,
+            });
+        }
+        Prepared {
+            surface_grid: grid(&surface),
+            air_grid: grid(&air),
+            surface,
+            air,
+            tiles,
+            tile_triangles,
+        }
+    }
+}
