@@ -5,7 +5,8 @@ use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::astar::{SearchSpace, search};
 use dragonpath::plan::cost::CostField;
 use dragonpath::plan::{
-    Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with, replan,
+    Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
+    replan_request,
 };
 use dragonpath::scene::Scene;
 use glam::Vec3;
@@ -88,16 +89,8 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
             ..Default::default()
         };
         let t = Instant::now();
-        let next = replan(
-            &scene,
-            &prepared,
-            &first,
-            done,
-            creature,
-            vec![moved],
-            params,
-            None,
-        )?;
+        let req2 = replan_request(&first, done, creature, vec![moved], params)?;
+        let next = plan_with(&scene, &prepared, &req2, None)?;
         warm.push(t.elapsed().as_secs_f64() * 1e3);
         if std::env::var("DP_BENCH_DEBUG").is_ok() {
             eprintln!(
@@ -135,7 +128,15 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
                 flyable[rng.random_range(0..flyable.len())],
                 flyable[rng.random_range(0..flyable.len())],
             );
-            if let Some(s) = search(&mut field, &mut space, a, b, None, false) {
+            if let Some(s) = search(
+                &mut field,
+                &mut space,
+                a,
+                b,
+                None,
+                false,
+                dragonpath::plan::astar::MAX_EXPANSIONS,
+            ) {
                 n += u64::from(s.expansions);
             }
         }

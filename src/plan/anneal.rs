@@ -2,7 +2,7 @@
 //! Boltzmann objective `exp(C_total / τ)`, 90 % local moves within a range that shrinks with
 //! the temperature to 20 %, 10 % swaps, stop when the best cost changes by < 3 % per window.
 
-use super::astar::{SearchSpace, Segment, search};
+use super::astar::{MAX_EXPANSIONS, SearchSpace, Segment, search};
 use super::cost::CostField;
 use super::prepared::bucket;
 use crate::scene::LeafId;
@@ -32,17 +32,16 @@ impl<'p> Candidates<'p> {
     pub fn new(
         field: &CostField,
         list: &[LeafId],
+        centers: &[Vec3],
         grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
     ) -> Self {
-        let o = field.scene.octree();
         let eye = field.viewers.first().map_or(Vec3::ZERO, |v| v.eye);
         let d_max = field.params.d_max;
         let frustum = field.viewers.first().map(|v| v.frustum());
         let mut all = Vec::new();
         let mut in_view = Vec::new();
-        for &c in list {
-            let p = o.leaf_center(c);
-            if p.distance(eye) > d_max {
+        for (&c, &p) in list.iter().zip(centers) {
+            if p.distance_squared(eye) > d_max * d_max {
                 continue;
             }
             all.push(c);
@@ -127,6 +126,8 @@ pub struct Annealer<'f, 'a, 'p> {
     slots: Vec<Slot>,
     cands: Vec<Candidates<'p>>,
     rng: ChaCha8Rng,
+    /// Expansion budget of the searches being run now.
+    budget: u32,
 }
 
 impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
@@ -147,6 +148,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             slots,
             cands,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            budget: MAX_EXPANSIONS,
         }
     }
 
@@ -164,7 +166,15 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     ) -> Option<&Segment> {
         let key = (from, to, plain);
         if !self.cache.contains_key(&key) {
-            let s = search(self.field, &mut self.space, from, to, heading, plain);
+            let s = search(
+                self.field,
+                &mut self.space,
+                from,
+                to,
+                heading,
+                plain,
+                self.budget,
+            );
             self.cache.insert(key, s);
         }
         self.cache.get(&key).and_then(|s| s.as_ref())
@@ -313,6 +323,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         deadline: Option<Instant>,
     ) -> Result<Outcome, AnnealError> {
         let p = self.field.params.clone();
+        self.budget = MAX_EXPANSIONS;
         let mut cur = self.initial(warm)?;
         let (way, mut path, _) = self.total(&cur);
         let mut cost = self.objective(way, path);
@@ -330,9 +341,24 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
         let t0 = (0.05 * cost).max(1e-3);
-        let mut tau = t0;
+        // A replan warm-started in every free slot resumes where annealing ended: cool, with
+        // the move range already at its floor.
+        let warm_all = !free.is_empty()
+            && free
+                .iter()
+                .all(|&k| warm.get(k).copied().flatten() == Some(cur[k]));
+        let mut tau = if warm_all {
+            t0 * p.min_move_range_fraction
+        } else {
+            t0
+        };
         let mut window_best = best_cost;
         let (mut iterations, mut pruned, mut deadline_hit) = (0u32, 0u32, false);
+        self.budget = if p.move_expansion_budget == 0 {
+            MAX_EXPANSIONS
+        } else {
+            p.move_expansion_budget
+        };
         while !free.is_empty() && iterations < p.max_iterations {
             if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 return Err(AnnealError::Cancelled);

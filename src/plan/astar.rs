@@ -106,7 +106,7 @@ fn key(f: f32) -> u32 {
 /// Searches a path from `start` to `goal`. `heading` is the direction the creature arrives
 /// with at `start` (for the first step's smoothness). `traditional` forces length-only costs
 /// (used between two fixed waypoints, paper 6.3). Returns `None` if the goal cannot be
-/// reached within [`MAX_EXPANSIONS`].
+/// reached within `budget` expansions (at most [`MAX_EXPANSIONS`]).
 pub fn search(
     field: &mut CostField,
     space: &mut SearchSpace,
@@ -114,7 +114,9 @@ pub fn search(
     goal: LeafId,
     heading: Option<Vec3>,
     traditional: bool,
+    budget: u32,
 ) -> Option<Segment> {
+    let budget = budget.min(MAX_EXPANSIONS);
     let scene = field.scene;
     let o = scene.octree();
     let p = field.params;
@@ -128,7 +130,8 @@ pub fn search(
     if o.is_solid(goal) || o.is_solid(start) {
         return None;
     }
-    let goal_c = o.leaf_center(goal);
+    let centers = field.centers;
+    let goal_c = centers[goal as usize];
     space.now = space.now.wrapping_add(1);
     if space.now == 0 {
         space.stamp.fill(0);
@@ -148,7 +151,7 @@ pub fn search(
     space.g[start as usize] = 0.0;
     space.parent[start as usize] = start;
     space.stamp[start as usize] = now;
-    let sc = o.leaf_center(start);
+    let sc = centers[start as usize];
     let h0 = if plain {
         hd(sc)
     } else {
@@ -178,27 +181,27 @@ pub fn search(
             });
         }
         expansions += 1;
-        if expansions > MAX_EXPANSIONS {
+        if expansions > budget {
             break;
         }
-        let uc = o.leaf_center(u);
+        let uc = centers[u as usize];
         let from = if u == start {
             heading.map(|d| uc - d)
         } else {
-            Some(o.leaf_center(space.parent[u as usize]))
+            Some(centers[space.parent[u as usize] as usize])
         };
         let gu = space.g[u as usize];
-        if mode == Mode::Surface {
+        let list: &[LeafId] = if mode == Mode::Surface {
             surface_neighbours(o, u, &mut nbrs);
+            &nbrs
         } else {
-            nbrs.clear();
-            nbrs.extend_from_slice(o.neighbours(u));
-        }
-        for &v in &nbrs {
+            o.neighbours(u)
+        };
+        for &v in list {
             if space.closed[v as usize] == now || !(v == goal || passable(o, v, mode)) {
                 continue;
             }
-            let vc = o.leaf_center(v);
+            let vc = centers[v as usize];
             let len = uc.distance(vc) / cell;
             let rate = if plain { 1.0 } else { field.node_rate(v) };
             let step = if plain {

@@ -19,6 +19,8 @@ pub struct CostField<'a> {
     pub viewers: &'a [UserPose],
     /// Memoised visibility.
     pub vis: Visibility,
+    /// Leaf centres ([`Prepared::centers`]).
+    pub centers: &'a [Vec3],
     /// Memoised [`CostField::node_rate`] per leaf (NaN until asked).
     rate: Vec<f32>,
 }
@@ -27,7 +29,7 @@ impl<'a> CostField<'a> {
     /// A field for these viewers; renders their depth maps.
     pub fn new(
         scene: &'a Scene,
-        prepared: &Prepared,
+        prepared: &'a Prepared,
         params: &'a PlanParams,
         viewers: &'a [UserPose],
     ) -> Self {
@@ -43,6 +45,7 @@ impl<'a> CostField<'a> {
             params,
             viewers,
             vis,
+            centers: &prepared.centers,
             rate: vec![f32::NAN; scene.octree().leaf_count()],
         }
     }
@@ -93,7 +96,7 @@ impl<'a> CostField<'a> {
         if !cached.is_nan() {
             return cached;
         }
-        let p = self.scene.octree().leaf_center(leaf);
+        let p = self.centers[leaf as usize];
         let mut r = self.params.lambda_d * self.distance_cost(p);
         if self.params.lambda_vp > 0.0 {
             r += self.params.lambda_vp * self.vis.cost(self.scene, leaf);

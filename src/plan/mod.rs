@@ -365,7 +365,11 @@ pub fn plan_with(
                     Placement::Surface => (&prepared.surface, &prepared.surface_grid),
                     Placement::Air => (&prepared.air, &prepared.air_grid),
                 };
-                cand_sets.push(Candidates::new(&field, list, grid));
+                let centers = match placement {
+                    Placement::Surface => &prepared.surface_centers,
+                    Placement::Air => &prepared.air_centers,
+                };
+                cand_sets.push(Candidates::new(&field, list, centers, grid));
                 kinds.push(placement);
                 kinds.len() - 1
             }
@@ -499,25 +503,23 @@ pub fn plan_with(
     })
 }
 
-/// Replans after the user moved (paper 6.2): the creature continues from `creature`, the first
-/// `done` actions of `previous` are dropped, the rest warm-start from their old places.
-pub fn replan(
-    scene: &Scene,
-    prepared: &Prepared,
+/// The request for a replan after the user moved (paper 6.2): the creature continues from
+/// `creature`, the first `done` actions of `previous` are dropped, and the rest warm-start from
+/// their old places. Plan it with [`plan_with`].
+pub fn replan_request(
     previous: &Plan,
     done: usize,
     creature: Creature,
     viewers: Vec<UserPose>,
     params: PlanParams,
-    cancel: Option<&AtomicBool>,
-) -> Result<Plan, PlanError> {
+) -> Result<PlanRequest, PlanError> {
     let done = done.min(previous.story.len());
     if done == previous.story.len() {
         return Err(PlanError::Invalid(
             "every action of the story is done".into(),
         ));
     }
-    let req = PlanRequest {
+    Ok(PlanRequest {
         viewers,
         story: previous.story[done..].to_vec(),
         creature: Some(creature),
@@ -526,8 +528,7 @@ pub fn replan(
             .map(|w| Some(w.position))
             .collect(),
         params,
-    };
-    plan_with(scene, prepared, &req, cancel)
+    })
 }
 
 /// Arc-length spacing of the curve check samples, metres.

@@ -61,6 +61,10 @@ pub struct PlanParams {
     pub window: u32,
     /// Hard cap on annealing iterations. Default 400.
     pub max_iterations: u32,
+    /// Path-search budget of one annealing proposal, in leaf expansions: a proposal whose
+    /// paths take more is rejected as hopeless (the first plan's searches are not limited).
+    /// Bounds replan time; 0 means no limit. Default 40 000.
+    pub move_expansion_budget: u32,
     /// Movement mode. Default flying.
     pub mode: Mode,
     /// Seed of the annealer's random moves.
@@ -103,6 +107,7 @@ impl Default for PlanParams {
             cooling: 0.93,
             window: 12,
             max_iterations: 400,
+            move_expansion_budget: 40_000,
             mode: Mode::Flying,
             seed: 1,
             comfort_band: None,

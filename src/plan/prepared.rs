@@ -27,12 +27,19 @@ pub struct Tile {
 pub struct Prepared {
     /// Flyable surface leaves: where surface actions may happen.
     pub surface: Vec<LeafId>,
+    /// Centres of `surface`, metres.
+    pub surface_centers: Vec<Vec3>,
+    /// Centres of `air`, metres.
+    pub air_centers: Vec<Vec3>,
     /// All flyable leaves: where mid-air actions may happen.
     pub air: Vec<LeafId>,
     /// `surface` bucketed by x/z.
     pub surface_grid: HashMap<(i32, i32), Vec<LeafId>>,
     /// `air` bucketed by x/z.
     pub air_grid: HashMap<(i32, i32), Vec<LeafId>>,
+    /// Centre of every leaf, metres (decoding Morton codes in the search's inner loop costs
+    /// more than these 12 bytes per leaf).
+    pub centers: Vec<Vec3>,
     /// Triangle tiles.
     pub tiles: Vec<Tile>,
     /// Triangle indices ordered by tile.
@@ -49,6 +56,9 @@ impl Prepared {
     /// Scans the scene once.
     pub fn new(scene: &Scene) -> Prepared {
         let o = scene.octree();
+        let all_centers: Vec<Vec3> = (0..o.leaf_count() as LeafId)
+            .map(|l| o.leaf_center(l))
+            .collect();
         let air: Vec<LeafId> = (0..o.leaf_count() as LeafId)
             .filter(|&l| o.is_flyable(l))
             .collect();
@@ -95,11 +105,15 @@ impl Prepared {
                 range: start..tile_triangles.len() as u32,
             });
         }
+        let centers = |v: &[LeafId]| v.iter().map(|&l| all_centers[l as usize]).collect();
         Prepared {
             surface_grid: grid(&surface),
             air_grid: grid(&air),
+            surface_centers: centers(&surface),
+            air_centers: centers(&air),
             surface,
             air,
+            centers: all_centers,
             tiles,
             tile_triangles,
         }

@@ -229,7 +229,8 @@ fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
     let o = s.octree();
     let params = ablated(|p| p.mode = Mode::Traditional);
     let viewers = [user()];
-    let mut field = cost::CostField::new(s, &Prepared::new(s), &params, &viewers);
+    let prep = Prepared::new(s);
+    let mut field = cost::CostField::new(s, &prep, &params, &viewers);
     let mut space = astar::SearchSpace::new(o.leaf_count());
     let start = o.locate(SWIM + Vec3::new(0.0, 3.0, 0.0)).unwrap();
     for goal_at in [
@@ -238,7 +239,16 @@ fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
         Vec3::new(-3.0, 2.2, -33.0),
     ] {
         let goal = o.locate(goal_at).unwrap();
-        let seg = astar::search(&mut field, &mut space, start, goal, None, false).unwrap();
+        let seg = astar::search(
+            &mut field,
+            &mut space,
+            start,
+            goal,
+            None,
+            false,
+            astar::MAX_EXPANSIONS,
+        )
+        .unwrap();
         let len: f64 = seg
             .leaves
             .windows(2)
@@ -345,20 +355,12 @@ fn replan_continues_from_the_creature_position_and_tangent() {
     let heading = first.curve.tangent(t);
     let moved = UserPose::looking(Vec3::new(1.0, 1.7, 0.0), -5.0, 0.0);
     let done = first.waypoints.iter().filter(|w| w.curve_t <= t).count();
-    let next = replan(
-        s,
-        &Prepared::new(s),
-        &first,
-        done,
-        Creature {
-            position: here,
-            heading,
-        },
-        vec![moved],
-        PlanParams::default(),
-        None,
-    )
-    .unwrap();
+    let creature = Creature {
+        position: here,
+        heading,
+    };
+    let req2 = replan_request(&first, done, creature, vec![moved], PlanParams::default()).unwrap();
+    let next = plan_with(s, &Prepared::new(s), &req2, None).unwrap();
     assert!(
         next.curve.eval(0.0).distance(here) < 1e-4,
         "no snap in position"

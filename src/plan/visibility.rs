@@ -184,32 +184,52 @@ impl DepthMap {
     /// `true` if `p` is inside the frustum and no surface nearer than it covers it.
     #[inline]
     pub fn point_visible(&self, p: Vec3) -> bool {
+        self.camera_point_visible(self.frustum.to_camera(p))
+    }
+
+    /// [`DepthMap::point_visible`] for a point already in camera space (z = depth).
+    #[inline]
+    fn camera_point_visible(&self, c: Vec3) -> bool {
         let f = &self.frustum;
-        let Some((sx, sy, z)) = f.project(p) else {
+        if !(c.z >= f.near && c.z <= f.far) {
             return false;
-        };
-        if !(z >= f.near && z <= f.far && sx.abs() <= 1.0 && sy.abs() <= 1.0) {
+        }
+        let (sx, sy) = (c.x / (c.z * f.tan_h), c.y / (c.z * f.tan_v));
+        if !(sx.abs() <= 1.0 && sy.abs() <= 1.0) {
             return false;
         }
         let x = (((sx + 1.0) * 0.5 * self.w as f32) as usize).min(self.w - 1);
         let y = (((1.0 - sy) * 0.5 * self.h as f32) as usize).min(self.h - 1);
         let far_inv = self.inv_depth[y * self.w + x];
-        far_inv == 0.0 || z <= (1.0 / far_inv) * (1.0 + REL_BIAS) + ABS_BIAS
+        far_inv == 0.0 || c.z <= (1.0 / far_inv) * (1.0 + REL_BIAS) + ABS_BIAS
     }
 
     /// Visibility σ of a leaf in `[0, 16]` (eq. 8): 1 per visible corner, 8 for the centre.
     pub fn sigma(&self, scene: &Scene, leaf: LeafId) -> u32 {
         let (lo, hi) = scene.octree().leaf_bounds(leaf);
-        let mut s = 0;
+        let s = hi.x - lo.x;
+        // Camera-space corners from one transformed corner and the three rotated edges.
+        let c0 = self.frustum.to_camera(lo);
+        let axis = |d: Vec3| {
+            let r = self.frustum.inv * d;
+            Vec3::new(r.x, r.y, -r.z) * s
+        };
+        let (ex, ey, ez) = (axis(Vec3::X), axis(Vec3::Y), axis(Vec3::Z));
+        let mut n = 0;
         for k in 0..8 {
-            let c = Vec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            );
-            s += u32::from(self.point_visible(c));
+            let mut c = c0;
+            if k & 1 != 0 {
+                c += ex;
+            }
+            if k & 2 != 0 {
+                c += ey;
+            }
+            if k & 4 != 0 {
+                c += ez;
+            }
+            n += u32::from(self.camera_point_visible(c));
         }
-        s + 8 * u32::from(self.point_visible((lo + hi) * 0.5))
+        n + 8 * u32::from(self.camera_point_visible(c0 + (ex + ey + ez) * 0.5))
     }
 }
 
