@@ -264,7 +264,8 @@ pub fn generate_with_layout(preset: Preset, seed: u64) -> (TriangleSoup, Layout)
             let hs = [vid(i, j), vid(i + 1, j), vid(i, j + 1), vid(i + 1, j + 1)]
                 .map(|v| soup.vertices[v as usize].y);
             min_h = hs.iter().fold(min_h, |m, &h| m.min(h));
-            if hs.iter().any(|&h| h < WATER_LEVEL) {
+            // Only the lake holds water; low ground elsewhere stays dry.
+            if lake_dist(c) < 1.5 && hs.iter().any(|&h| h < WATER_LEVEL) {
                 let (a, b) = (at(i, j), at(i + 1, j + 1));
                 let y = WATER_LEVEL;
                 soup.push_quad(

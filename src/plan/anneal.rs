@@ -425,10 +425,14 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 }
             }
             tau *= p.cooling;
-            if iterations % p.window == 0 {
+            // A cold start gets two windows to get going before convergence is judged.
+            let first_check = if warm_all { p.window } else { 3 * p.window };
+            if iterations % p.window == 0 && iterations >= first_check {
                 if window_best - best_cost < p.convergence * window_best {
                     break;
                 }
+                window_best = best_cost;
+            } else if iterations % p.window == 0 {
                 window_best = best_cost;
             }
         }
