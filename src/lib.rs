@@ -32,4 +32,5 @@
 #[cfg(feature = "bake")]
 pub mod bake;
 pub mod plan;
+pub mod runtime;
 pub mod scene;
