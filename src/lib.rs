@@ -31,6 +31,7 @@
 
 #[cfg(feature = "bake")]
 pub mod bake;
+pub mod ffi;
 pub mod plan;
 pub mod runtime;
 pub mod scene;

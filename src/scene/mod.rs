@@ -253,6 +253,7 @@ impl Scene {
 
 /// Axis-aligned box helper: squared distance from a point to a box (0 inside).
 #[inline]
+#[cfg_attr(not(feature = "bake"), allow(dead_code))]
 pub(crate) fn point_box_dist2(p: Vec3, min: Vec3, max: Vec3) -> f32 {
     let d = (min - p).max(Vec3::ZERO).max(p - max);
     d.length_squared()

@@ -80,6 +80,7 @@ const LEVEL_BITS: u32 = 5;
 
 /// Packs a Morton code and a level into a sortable leaf key.
 #[inline]
+#[cfg_attr(not(feature = "bake"), allow(dead_code))]
 pub(crate) fn make_key(code: u64, level: u32) -> u64 {
     (code << LEVEL_BITS) | u64::from(level)
 }

@@ -1,0 +1,336 @@
+//! `#[repr(C)]` types of the C ABI. Fixed-width fields only; no `bool`, no glam types.
+
+use std::ffi::{c_char, c_void};
+
+/// Status of every fallible call. `DP_STATUS_OK` is 0; everything else is an error whose text
+/// `dp_last_error_message` gives on the same thread.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DpStatus {
+    /// Success.
+    Ok = 0,
+    /// A required pointer argument was NULL.
+    ErrNullArgument = 1,
+    /// An argument is out of range: NaN/infinite numbers, unknown enum values, bad sizes.
+    ErrInvalidArgument = 2,
+    /// An output buffer is too small; the count out-parameter holds the size needed.
+    ErrBufferTooSmall = 3,
+    /// A file could not be read or written.
+    ErrIo = 4,
+    /// Scene or mesh data is corrupt, truncated or malformed.
+    ErrCorruptData = 5,
+    /// Scene data of a format version this build does not read.
+    ErrUnsupportedVersion = 6,
+    /// An input exceeds a documented limit.
+    ErrLimit = 7,
+    /// A ticket that this planner never issued, or whose result is no longer kept.
+    ErrUnknownTicket = 8,
+    /// The request is not finished yet.
+    ErrNotReady = 9,
+    /// The plan was cancelled or superseded by a newer request.
+    ErrCancelled = 10,
+    /// No path reaches a story action's place.
+    ErrUnreachable = 11,
+    /// No place for a story action within reach.
+    ErrNoCandidates = 12,
+    /// A panic was caught inside the library; the library stays usable.
+    ErrPanic = 13,
+    /// Anything else (e.g. the OS refused a thread).
+    ErrInternal = 14,
+}
+
+/// State of a replan request (`uint32_t`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DpJobState {
+    /// Queued.
+    Pending = 0,
+    /// Being planned on the planner's worker thread.
+    Running = 1,
+    /// A result is ready: `dp_planner_take_result`.
+    Done = 2,
+    /// Failed: `dp_planner_take_result` returns the error and its message.
+    Failed = 3,
+    /// Cancelled or superseded by a newer request.
+    Cancelled = 4,
+}
+
+/// Movement modes (`uint32_t`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DpMode {
+    /// 3-D flight with the modified A* (paper eq. 11).
+    Flying = 0,
+    /// 2.5-D along surfaces.
+    Surface = 1,
+    /// Plain shortest paths (the paper's baseline).
+    Traditional = 2,
+}
+
+/// A point or direction, metres, scene frame (right-handed, +Y up).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpVec3 {
+    /// x, metres.
+    pub x: f32,
+    /// y (up), metres.
+    pub y: f32,
+    /// z, metres.
+    pub z: f32,
+}
+
+/// A unit quaternion (x, y, z, w), scene frame.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpQuat {
+    /// x.
+    pub x: f32,
+    /// y.
+    pub y: f32,
+    /// z.
+    pub z: f32,
+    /// w.
+    pub w: f32,
+}
+
+/// The user's head: the camera looks along its local −Z with +Y up (glTF convention).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpPose {
+    /// Eye position, metres.
+    pub eye: DpVec3,
+    /// Head orientation, unit quaternion.
+    pub orientation: DpQuat,
+    /// Vertical field of view, degrees (HoloLens 2: 29).
+    pub vfov_deg: f32,
+    /// Width / height of the view (HoloLens 2: 1.52).
+    pub aspect: f32,
+    /// Near plane, metres (> 0).
+    pub near_m: f32,
+    /// Far plane, metres (> near).
+    pub far_m: f32,
+}
+
+/// Counts describing a scene. Set `struct_size` to `sizeof(DpSceneInfo)` before the call.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpSceneInfo {
+    /// `sizeof(DpSceneInfo)`, set by the caller.
+    pub struct_size: u32,
+    /// All leaves.
+    pub leaf_count: u32,
+    /// Leaves holding geometry.
+    pub solid_count: u32,
+    /// Free leaves resting on geometry.
+    pub surface_count: u32,
+    /// Free leaves the creature may occupy.
+    pub flyable_count: u32,
+    /// Triangles kept for occlusion.
+    pub triangle_count: u32,
+    /// Actions with compatibility values.
+    pub action_count: u32,
+    /// Semantic labels.
+    pub label_count: u32,
+    /// Finest voxel edge, metres.
+    pub min_voxel_m: f32,
+    /// Creature clearance radius, metres.
+    pub clearance_m: f32,
+    /// Root cube min corner, metres.
+    pub bounds_min: DpVec3,
+    /// Root cube max corner, metres.
+    pub bounds_max: DpVec3,
+    /// Bytes held in memory.
+    pub bytes_in_memory: u64,
+}
+
+/// Bake parameters. Fill with `dp_bake_params_default`, then change fields.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpBakeParams {
+    /// `sizeof(DpBakeParams)`.
+    pub struct_size: u32,
+    /// Finest voxel edge, metres (> 0).
+    pub min_voxel_m: f32,
+    /// Largest free leaf edge below the ceiling, metres (≥ min_voxel_m).
+    pub max_leaf_m: f32,
+    /// Creature clearance radius, metres (≥ 0).
+    pub clearance_m: f32,
+    /// Height above the highest geometry up to which `max_leaf_m` applies, metres.
+    pub ceiling_m: f32,
+}
+
+/// Engine geometry to bake: triangles with a label per triangle, in the scene frame.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct DpBakeMesh {
+    /// `sizeof(DpBakeMesh)`.
+    pub struct_size: u32,
+    /// Vertex positions, 3 floats each, metres.
+    pub positions: *const f32,
+    /// Number of vertices.
+    pub vertex_count: u32,
+    /// Triangle vertex indices, 3 per triangle.
+    pub indices: *const u32,
+    /// Number of triangles.
+    pub triangle_count: u32,
+    /// Label per triangle: an index into `label_names`.
+    pub triangle_labels: *const u32,
+    /// Label names (UTF-8, NUL-terminated); built-in ones are ground, grass, water, tree,
+    /// building, road, rock; others are added.
+    pub label_names: *const *const c_char,
+    /// Number of label names.
+    pub label_count: u32,
+}
+
+/// Planner parameters (paper defaults from `dp_planner_params_default`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpPlannerParams {
+    /// `sizeof(DpPlannerParams)`.
+    pub struct_size: u32,
+    /// λ_way (eq. 4), default 50.
+    pub lambda_way: f32,
+    /// λ_path (eq. 4), default 1.
+    pub lambda_path: f32,
+    /// λ_l (eq. 5), default 0.9.
+    pub lambda_l: f32,
+    /// λ_vw (eq. 5), default 0.1.
+    pub lambda_vw: f32,
+    /// λ_vp (eq. 6), default 0.7.
+    pub lambda_vp: f32,
+    /// λ_d (eq. 6), default 0.2.
+    pub lambda_d: f32,
+    /// λ_s (eq. 6), default 0.1.
+    pub lambda_s: f32,
+    /// λ_g (eq. 11), default 0.8.
+    pub lambda_g: f32,
+    /// λ_h (eq. 11), default 0.2.
+    pub lambda_h: f32,
+    /// D_max, metres (eq. 9), default 250.
+    pub d_max_m: f32,
+    /// Annealing convergence share, default 0.03.
+    pub convergence: f32,
+    /// Movement mode, a `DpMode` value.
+    pub mode: u32,
+    /// Annealing seed.
+    pub seed: u64,
+    /// Deadline per plan, milliseconds; 0 = none.
+    pub deadline_ms: f32,
+    /// Comfortable distance band near edge, metres; near = far = 0 turns it off.
+    pub comfort_near_m: f32,
+    /// Comfortable distance band far edge, metres.
+    pub comfort_far_m: f32,
+    /// Neck-comfort weight, 0 = off.
+    pub neck_weight: f32,
+    /// Elevation that costs nothing, degrees.
+    pub neck_free_deg: f32,
+    /// Several viewers: 0 = best, 1 = mean.
+    pub viewer_combine: u32,
+}
+
+/// One replan request: the user now and, if flying, the creature now.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpReplanRequest {
+    /// `sizeof(DpReplanRequest)`.
+    pub struct_size: u32,
+    /// The user's head pose.
+    pub pose: DpPose,
+    /// 1 if `creature_position` / `creature_heading` are set, else 0.
+    pub has_creature: u32,
+    /// Creature position, metres.
+    pub creature_position: DpVec3,
+    /// Creature direction of flight (any length, zero for none).
+    pub creature_heading: DpVec3,
+    /// Story actions already performed; they are dropped from the plan.
+    pub actions_done: u32,
+}
+
+/// A placed story action.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpWaypoint {
+    /// Where the action happens, metres.
+    pub position: DpVec3,
+    /// Action index in the scene (`dp_scene_action_name`).
+    pub action: u32,
+    /// 1 if fixed by the designer.
+    pub fixed: u32,
+    /// Global curve parameter at the waypoint (`dp_result_evaluate`).
+    pub curve_t: f32,
+    /// Compatibility Z_a in [0, 1].
+    pub compatibility: f32,
+    /// Visibility σ / V_max in [0, 1] from the user.
+    pub visibility: f32,
+}
+
+/// The total cost and its terms (paper eq. 4–10), each weighted by its λ.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpCostBreakdown {
+    /// λ_way Σ λ_l C_l.
+    pub compatibility: f32,
+    /// λ_way Σ λ_vw C_v.
+    pub waypoint_visibility: f32,
+    /// λ_path Σ λ_vp C_v.
+    pub path_visibility: f32,
+    /// λ_path Σ λ_d C_d.
+    pub distance: f32,
+    /// λ_path Σ λ_s C_s.
+    pub smoothness: f32,
+    /// Neck-comfort term.
+    pub neck: f32,
+    /// Total (eq. 4).
+    pub total: f32,
+}
+
+/// Result flag: the deadline cut annealing short (best plan so far).
+pub const DP_RESULT_DEADLINE_HIT: u32 = 1;
+
+/// Curve metrics and planning statistics.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpPlanMetrics {
+    /// Share of arc length in view and unoccluded, [0, 1].
+    pub visible_fraction: f32,
+    /// Arc length, metres.
+    pub length_m: f32,
+    /// Largest turn between 1 m chords, degrees.
+    pub max_turn_deg: f32,
+    /// Mean distance to the user, metres.
+    pub mean_distance_m: f32,
+    /// Smallest distance to the user, metres.
+    pub min_distance_m: f32,
+    /// Time the planner spent, milliseconds.
+    pub plan_ms: f32,
+    /// Annealing iterations.
+    pub iterations: u32,
+    /// `DP_RESULT_*` flags.
+    pub flags: u32,
+}
+
+/// One leaf for debug overlays.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpLeafInfo {
+    /// Centre, metres.
+    pub center: DpVec3,
+    /// Edge length, metres.
+    pub size_m: f32,
+    /// Leaf flag bits: 1 solid, 2 surface, 4 open to the sky, 8 clear of geometry.
+    pub flags: u32,
+    /// Label index, or 255 for none.
+    pub label: u32,
+    /// Compatibility for the requested action, [0, 1].
+    pub compatibility: f32,
+    /// Visibility σ / V_max for the given pose, or −1 when no pose was given.
+    pub visibility: f32,
+}
+
+/// Bake progress: called on the baking thread with the fraction done; return 0 to cancel.
+pub type DpProgressCallback = unsafe extern "C" fn(userdata: *mut c_void, fraction: f32) -> u32;
+
+/// Log sink: level 0 error, 1 warning, 2 info; `message` is valid during the call only.
+/// May be called on any thread, including planner worker threads.
+pub type DpLogCallback =
+    unsafe extern "C" fn(userdata: *mut c_void, level: u32, message: *const c_char);
