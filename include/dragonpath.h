@@ -204,9 +204,11 @@ typedef struct DpScene DpScene;
  */
 typedef struct Face Face;
 
-typedef struct Option_DpLogCallback Option_DpLogCallback;
-
-typedef struct Option_DpProgressCallback Option_DpProgressCallback;
+/**
+ * Log sink: level 0 error, 1 warning, 2 info; `message` is valid during the call only.
+ * May be called on any thread, including planner worker threads. NULL for none.
+ */
+typedef void (*DpLogCallback)(void *userdata, uint32_t level, const char *message);
 
 /**
  * A point or direction, metres, scene frame (right-handed, +Y up).
@@ -430,6 +432,12 @@ typedef struct DpBakeMesh {
    */
   uint32_t label_count;
 } DpBakeMesh;
+
+/**
+ * Bake progress: called on the baking thread with the fraction done; return 0 to cancel.
+ * NULL for none.
+ */
+typedef uint32_t (*DpProgressCallback)(void *userdata, float fraction);
 
 /**
  * Planner parameters (paper defaults from `dp_planner_params_default`).
@@ -688,7 +696,7 @@ DpStatus dp_last_error_message(char *buf, size_t cap, size_t *out_len);
  * # Safety
  * `callback` must stay callable with `userdata` until replaced.
  */
-DpStatus dp_set_log_callback(struct Option_DpLogCallback callback, void *userdata);
+DpStatus dp_set_log_callback(DpLogCallback callback, void *userdata);
 
 /**
  * Loads a `.dpscene` file. On success `*out_scene` owns a new scene (free it with
@@ -801,7 +809,7 @@ DpStatus dp_bake_params_default(struct DpBakeParams *out_params);
  */
 DpStatus dp_scene_bake(const struct DpBakeMesh *mesh,
                        const struct DpBakeParams *params,
-                       struct Option_DpProgressCallback progress,
+                       DpProgressCallback progress,
                        void *userdata,
                        struct DpScene **out_scene);
 #endif

@@ -195,7 +195,7 @@ pub unsafe extern "C" fn dp_last_error_message(
 /// `callback` must stay callable with `userdata` until replaced.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_set_log_callback(
-    callback: Option<DpLogCallback>,
+    callback: DpLogCallback,
     userdata: *mut c_void,
 ) -> DpStatus {
     boundary(|| {
@@ -531,7 +531,7 @@ pub unsafe extern "C" fn dp_bake_params_default(out_params: *mut DpBakeParams) -
 pub unsafe extern "C" fn dp_scene_bake(
     mesh: *const DpBakeMesh,
     params: *const DpBakeParams,
-    progress: Option<DpProgressCallback>,
+    progress: DpProgressCallback,
     userdata: *mut c_void,
     out_scene: *mut *mut DpScene,
 ) -> DpStatus {
@@ -610,10 +610,8 @@ pub unsafe extern "C" fn dp_scene_bake(
             };
             soup.tri(tri[0], tri[1], tri[2], l);
         }
-        let mut cb = |f: f32| -> bool {
-            // SAFETY: the caller's callback with its own userdata, on this thread.
-            progress.is_none_or(|p| unsafe { p(userdata, f) } != 0)
-        };
+        // The caller's callback with its own userdata, on this thread.
+        let mut cb = |f: f32| -> bool { progress.is_none_or(|p| p(userdata, f) != 0) };
         match crate::bake::bake(&soup, &bp, Some(&mut cb)) {
             Ok(s) => {
                 // SAFETY: checked non-NULL.

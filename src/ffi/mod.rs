@@ -34,7 +34,7 @@ pub(crate) fn last_error() -> String {
 }
 
 struct LogSink {
-    cb: DpLogCallback,
+    cb: extern "C" fn(*mut c_void, u32, *const c_char),
     userdata: usize,
 }
 
@@ -45,13 +45,13 @@ pub(crate) fn log(level: u32, msg: &str) {
     let g = LOG.read();
     if let Some(sink) = g.as_ref() {
         let c = CString::new(msg.replace('\0', " ")).unwrap_or_default();
-        // SAFETY: the callback and its userdata were registered together by the caller,
-        // who promised they stay valid until replaced; the message outlives the call.
-        unsafe { (sink.cb)(sink.userdata as *mut c_void, level, c.as_ptr()) };
+        // The callback and its userdata were registered together by the caller, who promised
+        // they stay valid until replaced; the message outlives the call.
+        (sink.cb)(sink.userdata as *mut c_void, level, c.as_ptr());
     }
 }
 
-pub(crate) fn set_log(cb: Option<DpLogCallback>, userdata: *mut c_void) {
+pub(crate) fn set_log(cb: DpLogCallback, userdata: *mut c_void) {
     *LOG.write() = cb.map(|cb| LogSink {
         cb,
         userdata: userdata as usize,

@@ -328,9 +328,10 @@ pub struct DpLeafInfo {
 }
 
 /// Bake progress: called on the baking thread with the fraction done; return 0 to cancel.
-pub type DpProgressCallback = unsafe extern "C" fn(userdata: *mut c_void, fraction: f32) -> u32;
+/// NULL for none.
+pub type DpProgressCallback = Option<extern "C" fn(userdata: *mut c_void, fraction: f32) -> u32>;
 
 /// Log sink: level 0 error, 1 warning, 2 info; `message` is valid during the call only.
-/// May be called on any thread, including planner worker threads.
+/// May be called on any thread, including planner worker threads. NULL for none.
 pub type DpLogCallback =
-    unsafe extern "C" fn(userdata: *mut c_void, level: u32, message: *const c_char);
+    Option<extern "C" fn(userdata: *mut c_void, level: u32, message: *const c_char)>;

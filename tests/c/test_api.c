@@ -1,0 +1,465 @@
+/* cmocka tests of every C ABI function: happy paths and the ways callers get it wrong. */
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#include "common.h"
+
+static DpScene *g_scene;
+
+static int setup_scene(void **state) {
+    (void)state;
+    return dp_test_bake(&g_scene) == DP_STATUS_OK ? 0 : -1;
+}
+
+static int teardown_scene(void **state) {
+    (void)state;
+    dp_scene_free(g_scene);
+    return 0;
+}
+
+static uint32_t action(const char *name) {
+    uint32_t a = 999;
+    assert_int_equal(dp_scene_find_action(g_scene, name, &a), DP_STATUS_OK);
+    return a;
+}
+
+static void test_version_and_status_strings(void **state) {
+    (void)state;
+    assert_int_equal(dp_abi_version(), DP_ABI_VERSION);
+    assert_memory_equal(dp_version_string(), "dragonpath ", 11);
+    for (uint32_t s = 0; s <= DP_STATUS_ERR_INTERNAL; s++) {
+        assert_non_null(dp_status_string(s));
+        assert_true(strncmp(dp_status_string(s), "DP_STATUS_", 10) == 0);
+    }
+    assert_string_equal(dp_status_string(12345), "unknown status");
+}
+
+static void test_last_error_message_and_small_buffers(void **state) {
+    (void)state;
+    DpSceneInfo info;
+    assert_int_equal(dp_scene_info(NULL, &info), DP_STATUS_ERR_NULL_ARGUMENT);
+    size_t n = 0;
+    assert_int_equal(dp_last_error_message(NULL, 0, &n), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_int_equal(n, strlen("scene is NULL"));
+    char tiny[4];
+    assert_int_equal(dp_last_error_message(tiny, sizeof tiny, &n), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    char buf[128];
+    assert_int_equal(dp_last_error_message(buf, sizeof buf, &n), DP_STATUS_OK);
+    assert_string_equal(buf, "scene is NULL");
+    assert_int_equal(dp_last_error_message(buf, sizeof buf, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+}
+
+static void test_scene_info_actions_and_compatibility(void **state) {
+    (void)state;
+    DpSceneInfo info;
+    memset(&info, 0, sizeof info);
+    assert_int_equal(dp_scene_info(g_scene, &info), DP_STATUS_ERR_INVALID_ARGUMENT); /* struct_size 0 */
+    info.struct_size = sizeof info;
+    assert_int_equal(dp_scene_info(g_scene, &info), DP_STATUS_OK);
+    assert_true(info.leaf_count > 1000 && info.solid_count > 0 && info.surface_count > 0);
+    assert_true(info.flyable_count > 0 && info.triangle_count == 6 && info.action_count == 5);
+    assert_true(fabsf(info.min_voxel_m - 1.0f) < 1e-6f);
+    assert_true(info.bounds_max.x > info.bounds_min.x);
+
+    char name[16];
+    size_t n = 0;
+    assert_int_equal(dp_scene_action_name(g_scene, 4, name, sizeof name, &n), DP_STATUS_OK);
+    assert_string_equal(name, "swim");
+    assert_int_equal(dp_scene_action_name(g_scene, 5, name, sizeof name, &n), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_action_name(g_scene, 0, name, 2, &n), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_int_equal(n, 5); /* "drink" */
+    uint32_t a = 77;
+    assert_int_equal(dp_scene_find_action(g_scene, "dance", &a), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(a, 77); /* untouched on failure */
+    assert_int_equal(dp_scene_find_action(g_scene, NULL, &a), DP_STATUS_ERR_NULL_ARGUMENT);
+
+    float z = -1.0f;
+    DpVec3 on_pond = {-25.0f, 1.0f, -65.0f};
+    DpVec3 on_lawn = {20.0f, 1.0f, 20.0f};
+    assert_int_equal(dp_scene_compatibility_at(g_scene, on_pond, action("swim"), &z), DP_STATUS_OK);
+    assert_true(z > 0.9f);
+    assert_int_equal(dp_scene_compatibility_at(g_scene, on_lawn, action("swim"), &z), DP_STATUS_OK);
+    assert_true(z < 0.01f);
+    DpVec3 nan_point = {NAN, 0, 0};
+    assert_int_equal(dp_scene_compatibility_at(g_scene, nan_point, 0, &z), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_compatibility_at(g_scene, on_lawn, 9, &z), DP_STATUS_ERR_INVALID_ARGUMENT);
+    DpVec3 far_away = {1e6f, 0, 0};
+    assert_int_equal(dp_scene_compatibility_at(g_scene, far_away, 0, &z), DP_STATUS_ERR_INVALID_ARGUMENT);
+}
+
+static void test_export_surface_leaves(void **state) {
+    (void)state;
+    size_t need = 0;
+    assert_int_equal(dp_scene_export_surface_leaves(g_scene, NULL, 0, NULL, 0, &need), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_true(need > 100);
+    DpLeafInfo *leaves = calloc(need, sizeof *leaves);
+    size_t got = 0;
+    DpPose pose = dp_test_pose();
+    assert_int_equal(dp_scene_export_surface_leaves(g_scene, &pose, action("swim"), leaves, need, &got), DP_STATUS_OK);
+    assert_int_equal(got, need);
+    size_t seen = 0, wet = 0;
+    for (size_t i = 0; i < got; i++) {
+        assert_true(leaves[i].flags & 2u); /* surface */
+        assert_true(leaves[i].visibility >= 0.0f && leaves[i].visibility <= 1.0f);
+        seen += leaves[i].visibility > 0.5f;
+        wet += leaves[i].compatibility > 0.9f;
+    }
+    assert_true(seen > 10 && wet > 10);
+    pose.eye.x = NAN;
+    assert_int_equal(dp_scene_export_surface_leaves(g_scene, &pose, 0, leaves, need, &got), DP_STATUS_ERR_INVALID_ARGUMENT);
+    free(leaves);
+}
+
+static uint32_t progress_stop(void *userdata, float f) {
+    (void)f;
+    int *calls = userdata;
+    return ++*calls < 2;
+}
+
+static void test_bake_errors(void **state) {
+    (void)state;
+    DpScene *s = (DpScene *)0x1;
+    assert_int_equal(dp_scene_bake(NULL, NULL, NULL, NULL, &s), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_ptr_equal(s, (DpScene *)0x1);
+    float pos[] = {0, 0, 0, 1, 0, 0, 0, 0, 1};
+    uint32_t idx[] = {0, 1, 2};
+    uint32_t lab[] = {3};
+    const char *names[] = {"ground"};
+    DpBakeMesh m;
+    memset(&m, 0, sizeof m);
+    m.struct_size = sizeof m;
+    m.positions = pos;
+    m.vertex_count = 3;
+    m.indices = idx;
+    m.triangle_count = 1;
+    m.triangle_labels = lab;
+    m.label_names = names;
+    m.label_count = 1;
+    assert_int_equal(dp_scene_bake(&m, NULL, NULL, NULL, &s), DP_STATUS_ERR_INVALID_ARGUMENT); /* label 3 of 1 */
+    lab[0] = 0;
+    idx[2] = 7;
+    assert_int_equal(dp_scene_bake(&m, NULL, NULL, NULL, &s), DP_STATUS_ERR_INVALID_ARGUMENT); /* vertex 7 of 3 */
+    idx[2] = 2;
+    pos[4] = NAN;
+    assert_int_equal(dp_scene_bake(&m, NULL, NULL, NULL, &s), DP_STATUS_ERR_INVALID_ARGUMENT);
+    pos[4] = 0;
+    DpBakeParams p;
+    assert_int_equal(dp_bake_params_default(&p), DP_STATUS_OK);
+    p.min_voxel_m = -1.0f;
+    assert_int_equal(dp_scene_bake(&m, &p, NULL, NULL, &s), DP_STATUS_ERR_INVALID_ARGUMENT);
+    p.min_voxel_m = 0.1f;
+    int calls = 0;
+    assert_int_equal(dp_scene_bake(&m, &p, progress_stop, &calls, &s), DP_STATUS_ERR_CANCELLED);
+    assert_true(calls >= 2);
+    m.struct_size = 4;
+    assert_int_equal(dp_scene_bake(&m, NULL, NULL, NULL, &s), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_ptr_equal(s, (DpScene *)0x1);
+    m.struct_size = sizeof m;
+    assert_int_equal(dp_scene_bake(&m, &p, NULL, NULL, &s), DP_STATUS_OK);
+    dp_scene_free(s);
+    dp_scene_free(NULL);
+}
+
+static unsigned char *read_all(const char *path, size_t *len) {
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *b = malloc((size_t)n);
+    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
+    fclose(f);
+    *len = (size_t)n;
+    return b;
+}
+
+static void test_save_load_and_corrupt_bytes(void **state) {
+    (void)state;
+    char path[64];
+    snprintf(path, sizeof path, "/tmp/dp-c-test-%ld.dpscene", (long)getpid());
+    assert_int_equal(dp_scene_save(g_scene, path), DP_STATUS_OK);
+    assert_int_equal(dp_scene_save(g_scene, "/nonexistent-dir/x.dpscene"), DP_STATUS_ERR_IO);
+    assert_int_equal(dp_scene_save(NULL, path), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpScene *a = NULL;
+    assert_int_equal(dp_scene_load_file(path, &a), DP_STATUS_OK);
+    size_t len = 0;
+    unsigned char *bytes = read_all(path, &len);
+    DpScene *b = NULL;
+    assert_int_equal(dp_scene_load_memory(bytes, len, &b), DP_STATUS_OK);
+    DpSceneInfo ia = {.struct_size = sizeof ia}, ib = {.struct_size = sizeof ib}, ig = {.struct_size = sizeof ig};
+    assert_int_equal(dp_scene_info(a, &ia), DP_STATUS_OK);
+    assert_int_equal(dp_scene_info(b, &ib), DP_STATUS_OK);
+    assert_int_equal(dp_scene_info(g_scene, &ig), DP_STATUS_OK);
+    assert_int_equal(ia.leaf_count, ig.leaf_count);
+    assert_int_equal(ib.flyable_count, ig.flyable_count);
+    dp_scene_free(a);
+    dp_scene_free(b);
+
+    DpScene *c = (DpScene *)0x1;
+    bytes[len / 2] ^= 0x40;
+    assert_int_equal(dp_scene_load_memory(bytes, len, &c), DP_STATUS_ERR_CORRUPT_DATA);
+    bytes[len / 2] ^= 0x40;
+    assert_int_equal(dp_scene_load_memory(bytes, len - 1, &c), DP_STATUS_ERR_CORRUPT_DATA);
+    assert_int_equal(dp_scene_load_memory(bytes, 0, &c), DP_STATUS_ERR_CORRUPT_DATA);
+    bytes[4] = 9; /* format version */
+    assert_int_equal(dp_scene_load_memory(bytes, len, &c), DP_STATUS_ERR_UNSUPPORTED_VERSION);
+    bytes[0] = 'X';
+    assert_int_equal(dp_scene_load_memory(bytes, len, &c), DP_STATUS_ERR_CORRUPT_DATA);
+    char msg[256];
+    size_t n;
+    assert_int_equal(dp_last_error_message(msg, sizeof msg, &n), DP_STATUS_OK);
+    assert_non_null(strstr(msg, "DPSC"));
+    assert_int_equal(dp_scene_load_memory(NULL, 10, &c), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_scene_load_file("/nonexistent.dpscene", &c), DP_STATUS_ERR_IO);
+    assert_int_equal(dp_scene_load_file(NULL, &c), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_ptr_equal(c, (DpScene *)0x1);
+    free(bytes);
+    remove(path);
+}
+
+static DpPlanner *make_planner(void) {
+    DpPlannerParams p;
+    assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
+    p.seed = 3;
+    DpPlanner *pl = NULL;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_OK);
+    uint32_t story[2] = {action("sit"), action("swim")};
+    assert_int_equal(dp_planner_set_story(pl, story, 2, NULL, NULL), DP_STATUS_OK);
+    return pl;
+}
+
+static void test_plan_and_read_every_result(void **state) {
+    (void)state;
+    DpPlanner *pl = make_planner();
+    DpReplanRequest r = dp_test_request();
+    uint64_t t = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_OK);
+    assert_true(t != 0);
+    uint32_t st = 99;
+    assert_int_equal(dp_planner_poll(pl, t, &st), DP_STATUS_OK);
+    assert_true(st <= DP_JOB_STATE_CANCELLED);
+    assert_int_equal(dp_planner_wait(pl, t, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    DpResult *res = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t, &res), DP_STATUS_OK);
+
+    size_t need = 0;
+    assert_int_equal(dp_result_control_points(res, NULL, 0, &need), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_true(need >= 4 && need % 4 == 0);
+    DpVec3 *cp = calloc(need, sizeof *cp);
+    size_t got = 0;
+    assert_int_equal(dp_result_control_points(res, cp, need - 1, &got), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_int_equal(got, need);
+    assert_int_equal(dp_result_control_points(res, cp, need, &got), DP_STATUS_OK);
+    DpWaypoint wp[2];
+    assert_int_equal(dp_result_waypoints(res, wp, 2, &got), DP_STATUS_OK);
+    assert_int_equal(got, 2);
+    assert_int_equal(wp[0].action, action("sit"));
+    assert_int_equal(wp[1].action, action("swim"));
+    assert_true(wp[1].compatibility > 0.9f); /* swims in the pond */
+    DpCostBreakdown c;
+    assert_int_equal(dp_result_costs(res, &c), DP_STATUS_OK);
+    assert_true(c.total > 0.0f && c.total >= c.compatibility);
+    DpPlanMetrics m;
+    assert_int_equal(dp_result_metrics(res, &m), DP_STATUS_OK);
+    assert_true(m.length_m > 0.0f && m.visible_fraction >= 0.0f && m.visible_fraction <= 1.0f);
+    float len = 0;
+    assert_int_equal(dp_result_length(res, &len), DP_STATUS_OK);
+    assert_true(fabsf(len - m.length_m) < 1e-3f);
+    DpVec3 p0, tan0, pe;
+    assert_int_equal(dp_result_evaluate(res, 0.0f, &p0, &tan0), DP_STATUS_OK);
+    assert_true(fabsf(p0.x - cp[0].x) < 1e-4f && fabsf(p0.z - cp[0].z) < 1e-4f);
+    assert_int_equal(dp_result_evaluate(res, wp[1].curve_t, &pe, NULL), DP_STATUS_OK);
+    assert_true(fabsf(pe.x - wp[1].position.x) < 1e-3f && fabsf(pe.z - wp[1].position.z) < 1e-3f);
+    assert_int_equal(dp_result_evaluate_at_length(res, len, &pe, &tan0), DP_STATUS_OK);
+    assert_true(fabsf(tan0.x * tan0.x + tan0.y * tan0.y + tan0.z * tan0.z - 1.0f) < 1e-3f);
+    assert_int_equal(dp_result_evaluate(res, NAN, &pe, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_result_evaluate_at_length(res, INFINITY, &pe, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_result_costs(NULL, &c), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_result_metrics(res, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+
+    /* Replan from the creature's spot on the curve: the new curve starts there. */
+    DpVec3 here, dir;
+    assert_int_equal(dp_result_evaluate(res, 0.5f, &here, &dir), DP_STATUS_OK);
+    r.has_creature = 1;
+    r.creature_position = here;
+    r.creature_heading = dir;
+    r.actions_done = 1;
+    r.pose.eye.x += 1.0f;
+    uint64_t t2 = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t2), DP_STATUS_OK);
+    assert_true(t2 > t);
+    assert_int_equal(dp_planner_wait(pl, t2, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    DpResult *res2 = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t2, &res2), DP_STATUS_OK);
+    assert_int_equal(dp_result_waypoints(res2, wp, 2, &got), DP_STATUS_OK);
+    assert_int_equal(got, 1);
+    assert_int_equal(dp_result_evaluate(res2, 0.0f, &p0, NULL), DP_STATUS_OK);
+    assert_true(fabsf(p0.x - here.x) < 1e-3f && fabsf(p0.y - here.y) < 1e-3f && fabsf(p0.z - here.z) < 1e-3f);
+    dp_planner_free(pl);
+    /* Results outlive their planner. */
+    assert_int_equal(dp_result_length(res2, &len), DP_STATUS_OK);
+    dp_result_free(res);
+    dp_result_free(res2);
+    dp_result_free(NULL);
+    free(cp);
+}
+
+static void test_planner_argument_errors(void **state) {
+    (void)state;
+    DpPlannerParams p;
+    assert_int_equal(dp_planner_params_default(NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
+    DpPlanner *pl = (DpPlanner *)0x1;
+    p.mode = 7;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
+    p.mode = DP_MODE_FLYING;
+    p.lambda_d = NAN;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
+    p.lambda_d = 0.2f;
+    p.struct_size = 8;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_planner_create(NULL, NULL, &pl), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_ptr_equal(pl, (DpPlanner *)0x1);
+    assert_int_equal(dp_planner_create(g_scene, NULL, &pl), DP_STATUS_OK);
+
+    DpReplanRequest r = dp_test_request();
+    uint64_t t = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_ERR_INVALID_ARGUMENT); /* no story */
+    uint32_t bad[1] = {42};
+    assert_int_equal(dp_planner_set_story(pl, bad, 1, NULL, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_planner_set_story(pl, bad, 0, NULL, NULL), DP_STATUS_ERR_LIMIT);
+    assert_int_equal(dp_planner_set_story(pl, NULL, 1, NULL, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    uint32_t story[1] = {action("sit")};
+    uint8_t mask[1] = {1};
+    DpVec3 fixed[1] = {{NAN, 0, 0}};
+    assert_int_equal(dp_planner_set_story(pl, story, 1, fixed, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_planner_set_story(pl, story, 1, fixed, mask), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_planner_set_story(pl, story, 1, NULL, NULL), DP_STATUS_OK);
+
+    r.pose.eye.y = NAN;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_ERR_INVALID_ARGUMENT);
+    r = dp_test_request();
+    r.pose.orientation.w = 3.0f; /* not a unit quaternion */
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_ERR_INVALID_ARGUMENT);
+    r = dp_test_request();
+    r.has_creature = 2;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_ERR_INVALID_ARGUMENT);
+    r.has_creature = 1;
+    r.creature_heading.x = INFINITY;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_ERR_INVALID_ARGUMENT);
+    r = dp_test_request();
+    r.struct_size = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(t, 0); /* never written on failure */
+    assert_int_equal(dp_planner_request_replan(pl, NULL, &t), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_planner_request_replan(NULL, &r, &t), DP_STATUS_ERR_NULL_ARGUMENT);
+
+    uint32_t st = 99;
+    assert_int_equal(dp_planner_poll(pl, 0, &st), DP_STATUS_ERR_UNKNOWN_TICKET);
+    assert_int_equal(dp_planner_poll(pl, 12345, &st), DP_STATUS_ERR_UNKNOWN_TICKET);
+    assert_int_equal(dp_planner_wait(pl, 12345, 10, &st), DP_STATUS_ERR_UNKNOWN_TICKET);
+    assert_int_equal(dp_planner_cancel(pl, 12345), DP_STATUS_ERR_UNKNOWN_TICKET);
+    DpResult *res = (DpResult *)0x1;
+    assert_int_equal(dp_planner_take_result(pl, 12345, &res), DP_STATUS_ERR_UNKNOWN_TICKET);
+    assert_ptr_equal(res, (DpResult *)0x1);
+    assert_int_equal(st, 99);
+    assert_int_equal(dp_planner_poll(pl, 1, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_planner_cancel(NULL, 1), DP_STATUS_ERR_NULL_ARGUMENT);
+    dp_planner_free(pl);
+    dp_planner_free(NULL);
+}
+
+static void test_supersede_cancel_and_free_while_running(void **state) {
+    (void)state;
+    DpPlanner *pl = make_planner();
+    DpReplanRequest r = dp_test_request();
+    uint64_t t[4];
+    for (int i = 0; i < 4; i++) {
+        r.pose.eye.x = (float)i;
+        assert_int_equal(dp_planner_request_replan(pl, &r, &t[i]), DP_STATUS_OK);
+    }
+    uint32_t st;
+    assert_int_equal(dp_planner_wait(pl, t[3], 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(dp_planner_poll(pl, t[i], &st), DP_STATUS_OK);
+        assert_true(st == DP_JOB_STATE_CANCELLED || st == DP_JOB_STATE_DONE);
+        DpResult *res = NULL;
+        DpStatus s = dp_planner_take_result(pl, t[i], &res);
+        assert_true(s == (st == DP_JOB_STATE_DONE ? DP_STATUS_OK : DP_STATUS_ERR_CANCELLED));
+        dp_result_free(res);
+    }
+    /* Cancel twice, cancel a finished one: all fine. */
+    uint64_t c = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &c), DP_STATUS_OK);
+    assert_int_equal(dp_planner_cancel(pl, c), DP_STATUS_OK);
+    assert_int_equal(dp_planner_cancel(pl, c), DP_STATUS_OK);
+    assert_int_equal(dp_planner_cancel(pl, t[3]), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, c, 60000, &st), DP_STATUS_OK);
+    assert_true(st == DP_JOB_STATE_CANCELLED || st == DP_JOB_STATE_DONE);
+    DpResult *res = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t[3], &res), DP_STATUS_OK);
+    dp_result_free(res);
+    /* Free the scene first, then the planner with work in flight. */
+    DpScene *own = NULL;
+    assert_int_equal(dp_test_bake(&own), DP_STATUS_OK);
+    DpPlanner *p2 = NULL;
+    assert_int_equal(dp_planner_create(own, NULL, &p2), DP_STATUS_OK);
+    uint32_t story[1] = {action("swim")};
+    assert_int_equal(dp_planner_set_story(p2, story, 1, NULL, NULL), DP_STATUS_OK);
+    dp_scene_free(own);
+    uint64_t t2;
+    assert_int_equal(dp_planner_request_replan(p2, &r, &t2), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(p2, t2, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    assert_int_equal(dp_planner_request_replan(p2, &r, &t2), DP_STATUS_OK);
+    dp_planner_free(p2);
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t2), DP_STATUS_OK);
+    dp_planner_free(pl);
+}
+
+static int g_log_calls;
+static char g_log_last[256];
+
+static void on_log(void *userdata, uint32_t level, const char *msg) {
+    (void)level;
+    *(int *)userdata += 1;
+    snprintf(g_log_last, sizeof g_log_last, "%s", msg);
+}
+
+static void test_log_callback(void **state) {
+    (void)state;
+    assert_int_equal(dp_set_log_callback(on_log, &g_log_calls), DP_STATUS_OK);
+    uint32_t a;
+    assert_int_equal(dp_scene_find_action(g_scene, "fly-to-the-moon", &a), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_true(g_log_calls >= 1);
+    assert_non_null(strstr(g_log_last, "fly-to-the-moon"));
+    assert_int_equal(dp_set_log_callback(NULL, NULL), DP_STATUS_OK);
+    int before = g_log_calls;
+    assert_int_equal(dp_scene_find_action(g_scene, "again", &a), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(g_log_calls, before);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_version_and_status_strings),
+        cmocka_unit_test(test_last_error_message_and_small_buffers),
+        cmocka_unit_test(test_scene_info_actions_and_compatibility),
+        cmocka_unit_test(test_export_surface_leaves),
+        cmocka_unit_test(test_bake_errors),
+        cmocka_unit_test(test_save_load_and_corrupt_bytes),
+        cmocka_unit_test(test_plan_and_read_every_result),
+        cmocka_unit_test(test_planner_argument_errors),
+        cmocka_unit_test(test_supersede_cancel_and_free_while_running),
+        cmocka_unit_test(test_log_callback),
+    };
+    return cmocka_run_group_tests(tests, setup_scene, teardown_scene);
+}
