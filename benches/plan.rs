@@ -74,7 +74,17 @@ fn benches(c: &mut Criterion) {
         let mut space = SearchSpace::new(o.leaf_count());
         let expansions: u64 = pairs
             .iter()
-            .filter_map(|&(a, b)| search(&mut field, &mut space, a, b, None, false, MAX_EXPANSIONS))
+            .filter_map(|&(a, b)| {
+                search(
+                    &mut field,
+                    &mut space,
+                    a,
+                    b,
+                    Vec3::ZERO,
+                    false,
+                    MAX_EXPANSIONS,
+                )
+            })
             .map(|s| u64::from(s.expansions))
             .sum();
         eprintln!(
@@ -92,7 +102,7 @@ fn benches(c: &mut Criterion) {
                             &mut space,
                             a,
                             z,
-                            None,
+                            Vec3::ZERO,
                             false,
                             MAX_EXPANSIONS,
                         ));

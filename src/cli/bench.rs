@@ -133,7 +133,7 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
                 &mut space,
                 a,
                 b,
-                None,
+                Vec3::ZERO,
                 false,
                 dragonpath::plan::astar::MAX_EXPANSIONS,
             ) {

@@ -122,7 +122,7 @@ pub struct Annealer<'f, 'a, 'p> {
     field: &'f mut CostField<'a>,
     space: SearchSpace,
     cache: HashMap<Key, Option<Segment>>,
-    start: Option<(LeafId, Option<Vec3>)>,
+    start: Option<(LeafId, Vec3)>,
     slots: Vec<Slot>,
     cands: Vec<Candidates<'p>>,
     rng: ChaCha8Rng,
@@ -134,7 +134,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     /// A new annealer. `start` is the creature's leaf and heading, if it is somewhere.
     pub fn new(
         field: &'f mut CostField<'a>,
-        start: Option<(LeafId, Option<Vec3>)>,
+        start: Option<(LeafId, Vec3)>,
         slots: Vec<Slot>,
         cands: Vec<Candidates<'p>>,
         seed: u64,
@@ -161,7 +161,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         &mut self,
         from: LeafId,
         to: LeafId,
-        heading: Option<Vec3>,
+        heading: Vec3,
         plain: bool,
     ) -> Option<&Segment> {
         let key = (from, to, plain);
@@ -188,13 +188,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             (Some(_), k) => (
                 leaves[k - 1],
                 leaves[k],
-                None,
+                Vec3::ZERO,
                 plain_mode || self.both_fixed(k - 1, k),
             ),
             (None, k) => (
                 leaves[k],
                 leaves[k + 1],
-                None,
+                Vec3::ZERO,
                 plain_mode || self.both_fixed(k, k + 1),
             ),
         };
@@ -444,13 +444,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     (Some(_), k) => (
                         best[k - 1],
                         best[k],
-                        None,
+                        Vec3::ZERO,
                         self.field.traditional() || self.both_fixed(k - 1, k),
                     ),
                     (None, k) => (
                         best[k],
                         best[k + 1],
-                        None,
+                        Vec3::ZERO,
                         self.field.traditional() || self.both_fixed(k, k + 1),
                     ),
                 };

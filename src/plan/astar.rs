@@ -104,6 +104,7 @@ fn key(f: f32) -> u32 {
 }
 
 /// Searches a path from `start` to `goal`. `heading` is the direction the creature arrives
+/// (zero for none)
 /// with at `start` (for the first step's smoothness). `traditional` forces length-only costs
 /// (used between two fixed waypoints, paper 6.3). Returns `None` if the goal cannot be
 /// reached within `budget` expansions (at most [`MAX_EXPANSIONS`]).
@@ -112,7 +113,7 @@ pub fn search(
     space: &mut SearchSpace,
     start: LeafId,
     goal: LeafId,
-    heading: Option<Vec3>,
+    heading: Vec3,
     traditional: bool,
     budget: u32,
 ) -> Option<Segment> {
@@ -185,10 +186,11 @@ pub fn search(
             break;
         }
         let uc = centers[u as usize];
+        // Where the creature came from; `uc` itself (no turn) at a start without heading.
         let from = if u == start {
-            heading.map(|d| uc - d)
+            uc - heading
         } else {
-            Some(centers[space.parent[u as usize] as usize])
+            centers[space.parent[u as usize] as usize]
         };
         let gu = space.g[u as usize];
         let list: &[LeafId] = if mode == Mode::Surface {
@@ -208,10 +210,8 @@ pub fn search(
                 len
             } else {
                 let mut r = rate;
-                if p.lambda_s > 0.0
-                    && let Some(a) = from
-                {
-                    r += p.lambda_s * turn_cost(a, uc, vc);
+                if p.lambda_s > 0.0 {
+                    r += p.lambda_s * turn_cost(from, uc, vc);
                 }
                 len * r
             };

@@ -121,10 +121,10 @@ impl Bezier {
 }
 
 /// Fits a C1 composite cubic through `keys` (Catmull–Rom-style tangents with equal handle
-/// lengths on both sides of each join). `start_tangent` fixes the direction at the first key
+/// lengths on both sides of each join). `start_tangent` (unless zero) fixes the direction at the first key
 /// (a replan continues the creature's heading); `scale[i]` shrinks the handles at key `i`
 /// (1 = full, 0 = a corner with zero speed, still C1).
-pub fn fit_through(keys: &[Vec3], start_tangent: Option<Vec3>, scale: &[f32]) -> Bezier {
+pub fn fit_through(keys: &[Vec3], start_tangent: Vec3, scale: &[f32]) -> Bezier {
     if keys.len() < 2 {
         let p = keys.first().copied().unwrap_or(Vec3::ZERO);
         return Bezier::new(vec![[p; 4]]);
@@ -144,9 +144,11 @@ pub fn fit_through(keys: &[Vec3], start_tangent: Option<Vec3>, scale: &[f32]) ->
         };
         let len = prev.min(next) / 3.0;
         let dir = if i == 0 {
-            start_tangent
-                .map(|t| t.normalize_or_zero())
-                .unwrap_or((keys[1] - keys[0]).normalize_or_zero())
+            if start_tangent != Vec3::ZERO {
+                start_tangent.normalize_or_zero()
+            } else {
+                (keys[1] - keys[0]).normalize_or_zero()
+            }
         } else if i + 1 == n {
             (keys[i] - keys[i - 1]).normalize_or_zero()
         } else {
@@ -220,7 +222,7 @@ mod tests {
             Vec3::new(15.0, 2.0, 8.0),
             Vec3::new(30.0, 0.0, 8.0),
         ];
-        let c = fit_through(&keys, None, &[1.0; 4]);
+        let c = fit_through(&keys, Vec3::ZERO, &[1.0; 4]);
         for (i, k) in keys.iter().enumerate() {
             assert!(c.eval(i as f32).distance(*k) < 1e-5);
         }
@@ -234,7 +236,7 @@ mod tests {
     #[test]
     fn start_tangent_is_respected() {
         let keys = [Vec3::ZERO, Vec3::new(10.0, 0.0, 0.0)];
-        let c = fit_through(&keys, Some(Vec3::Z), &[1.0; 2]);
+        let c = fit_through(&keys, Vec3::Z, &[1.0; 2]);
         assert!(c.tangent(0.0).normalize().distance(Vec3::Z) < 1e-5);
     }
 
@@ -246,7 +248,7 @@ mod tests {
                 Vec3::new(10.0, 5.0, 0.0),
                 Vec3::new(20.0, 0.0, 3.0),
             ],
-            None,
+            Vec3::ZERO,
             &[1.0; 3],
         );
         let n = 50;

@@ -342,7 +342,7 @@ pub fn plan_with(
                 return Err(bad("inside geometry"));
             }
             let h = c.heading.normalize_or_zero();
-            Some((leaf, (h != Vec3::ZERO).then_some(h)))
+            Some((leaf, h))
         }
     };
 
@@ -445,7 +445,7 @@ pub fn plan_with(
         must.push(points.len() - 1);
         is_wp.push(true);
     }
-    let heading = start.and_then(|s| s.1);
+    let heading = start.map_or(Vec3::ZERO, |s| s.1);
     let (curve, keys) = build_curve(scene, &points, &path, &must, heading);
     let t_curve = t_start.elapsed();
 
@@ -542,7 +542,7 @@ fn build_curve(
     points: &[Vec3],
     path: &[LeafId],
     must: &[usize],
-    heading: Option<Vec3>,
+    heading: Vec3,
 ) -> (Bezier, Vec<usize>) {
     let o = scene.octree();
     let tol = o.min_voxel();
@@ -622,7 +622,7 @@ fn breakdown(
     field: &mut CostField,
     out: &anneal::Outcome,
     wps: &[PlannedWaypoint],
-    heading: Option<Vec3>,
+    heading: Vec3,
     start: Option<LeafId>,
 ) -> CostBreakdown {
     let p = field.params.clone();
@@ -648,7 +648,7 @@ fn breakdown(
             let from = if k >= 2 {
                 Some(o.leaf_center(seg.leaves[k - 2]))
             } else if si == 0 && start == Some(u) {
-                heading.map(|h| uc - h)
+                (heading != Vec3::ZERO).then(|| uc - heading)
             } else {
                 None
             };

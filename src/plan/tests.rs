@@ -244,7 +244,7 @@ fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
             &mut space,
             start,
             goal,
-            None,
+            Vec3::ZERO,
             false,
             astar::MAX_EXPANSIONS,
         )
