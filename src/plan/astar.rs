@@ -57,12 +57,17 @@ impl SearchSpace {
     }
 }
 
-/// `true` if the creature may pass through `v` in `mode`.
+/// `true` if the creature may pass through `v` in `mode`: flyable leaves when flying; open
+/// surface leaves when walking (a walker's body rests on the surface, so the flight clearance
+/// does not apply).
 #[inline]
 pub fn passable(o: &Octree, v: LeafId, mode: Mode) -> bool {
     match mode {
         Mode::Flying | Mode::Traditional => o.is_flyable(v),
-        Mode::Surface => o.is_flyable(v) && o.leaf_flags(v) & flags::SURFACE != 0,
+        Mode::Surface => {
+            o.leaf_flags(v) & (flags::SOLID | flags::SURFACE | flags::OPEN)
+                == flags::SURFACE | flags::OPEN
+        }
     }
 }
 

@@ -394,7 +394,7 @@ pub fn plan_with(
                 .copied()
                 .flatten()
                 .and_then(|w| o.locate(w))
-                .filter(|&l| o.is_flyable(l))
+                .filter(|&l| o.is_flyable(l) || prepared::is_landing(scene, l))
         })
         .collect();
     let t_setup = t_start.elapsed();

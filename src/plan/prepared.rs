@@ -25,7 +25,7 @@ pub struct Tile {
 /// Reusable per-scene planner data.
 #[derive(Clone, Debug)]
 pub struct Prepared {
-    /// Flyable surface leaves: where surface actions may happen.
+    /// Surface leaves the creature can land on ([`is_landing`]): where surface actions happen.
     pub surface: Vec<LeafId>,
     /// Centres of `surface`, metres.
     pub surface_centers: Vec<Vec3>,
@@ -46,6 +46,27 @@ pub struct Prepared {
     pub tile_triangles: Vec<u32>,
 }
 
+/// `true` if the creature can land on surface leaf `l`: it is open to the sky and either
+/// clear of geometry itself or right under a flyable leaf (a surface leaf thinner than the
+/// clearance radius is still a place to sit if the creature can hover down onto it).
+pub fn is_landing(scene: &Scene, l: LeafId) -> bool {
+    let o = scene.octree();
+    let f = o.leaf_flags(l);
+    if f & (flags::SOLID | flags::SURFACE | flags::OPEN) != flags::SURFACE | flags::OPEN {
+        return false;
+    }
+    if o.is_flyable(l) {
+        return true;
+    }
+    let (lo, hi) = o.leaf_bounds(l);
+    let above = Vec3::new(
+        (lo.x + hi.x) * 0.5,
+        hi.y + 0.5 * o.min_voxel(),
+        (lo.z + hi.z) * 0.5,
+    );
+    o.locate(above).is_some_and(|a| o.is_flyable(a))
+}
+
 /// Bucket key of a position.
 #[inline]
 pub fn bucket(p: Vec3) -> (i32, i32) {
@@ -62,10 +83,8 @@ impl Prepared {
         let air: Vec<LeafId> = (0..o.leaf_count() as LeafId)
             .filter(|&l| o.is_flyable(l))
             .collect();
-        let surface: Vec<LeafId> = air
-            .iter()
-            .copied()
-            .filter(|&l| o.leaf_flags(l) & flags::SURFACE != 0)
+        let surface: Vec<LeafId> = (0..o.leaf_count() as LeafId)
+            .filter(|&l| is_landing(scene, l))
             .collect();
         let grid = |v: &[LeafId]| {
             let mut g: HashMap<(i32, i32), Vec<LeafId>> = HashMap::new();

@@ -1,0 +1,102 @@
+// The C++ RAII wrapper through the CMake package: bake, plan, read, and errors as exceptions.
+#include <dragonpath.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <string>
+
+static int passed = 0, failed = 0;
+
+static void expect(bool ok, const char* what) {
+    if (ok) {
+        ++passed;
+    } else {
+        ++failed;
+        std::fprintf(stderr, "FAILED: %s\n", what);
+    }
+}
+
+static dragonpath::Scene lawn_with_pond() {
+    static const float pos[] = {-64, 0, -64, 64, 0, -64, 64, 0, 64, -64, 0, 64,
+                                -30, 0.05f, -70, -20, 0.05f, -70, -20, 0.05f, -60, -30, 0.05f, -60};
+    static const uint32_t idx[] = {0, 2, 1, 0, 3, 2, 4, 6, 5, 4, 7, 6};
+    static const uint32_t lab[] = {0, 0, 1, 1};
+    static const char* names[] = {"grass", "water"};
+    DpBakeMesh m{};
+    m.struct_size = sizeof m;
+    m.positions = pos;
+    m.vertex_count = 8;
+    m.indices = idx;
+    m.triangle_count = 4;
+    m.triangle_labels = lab;
+    m.label_names = names;
+    m.label_count = 2;
+    DpBakeParams p{};
+    dragonpath::check(dp_bake_params_default(&p));
+    p.min_voxel_m = 1.0f;
+    return dragonpath::Scene::bake(m, &p);
+}
+
+int main() {
+    dragonpath::check_abi();
+    dragonpath::Scene scene = lawn_with_pond();
+    DpSceneInfo info = scene.info();
+    expect(info.leaf_count > 1000 && info.action_count == 5, "scene info");
+    uint32_t swim = scene.find_action("swim");
+    expect(scene.compatibility_at(DpVec3{-25, 1, -65}, swim) > 0.9f, "pond suits swimming");
+
+    dragonpath::Planner planner(scene);
+    planner.set_story({scene.find_action("sit"), swim});
+    DpReplanRequest r{};
+    r.struct_size = sizeof r;
+    r.pose.eye = DpVec3{0, 1.7f, 0};
+    r.pose.orientation.w = 1;
+    r.pose.vfov_deg = 29;
+    r.pose.aspect = 1.52f;
+    r.pose.near_m = 0.1f;
+    r.pose.far_m = 500;
+    uint64_t t = planner.request(r);
+    expect(planner.wait(t, 60000) == DP_JOB_STATE_DONE, "plan finishes");
+    dragonpath::Result res = planner.take_result(t);
+    std::vector<DpWaypoint> wps = res.waypoints();
+    expect(wps.size() == 2 && wps[1].action == swim && wps[1].compatibility > 0.9f, "swims in the pond");
+    std::vector<DpVec3> cps = res.control_points();
+    expect(!cps.empty() && cps.size() % 4 == 0, "control points");
+    auto [p0, d0] = res.evaluate(0.0f);
+    expect(std::fabs(p0.x - cps[0].x) < 1e-4f, "curve starts at its first control point");
+    auto [pe, de] = res.evaluate_at_length(res.length());
+    expect(std::fabs(de.x * de.x + de.y * de.y + de.z * de.z - 1.0f) < 1e-3f, "unit tangent at the end");
+    (void)pe;
+    (void)d0;
+    expect(res.metrics().length_m > 0 && res.costs().total > 0, "metrics and costs");
+
+    // Errors arrive as exceptions with status and message.
+    try {
+        scene.find_action("juggle");
+        expect(false, "unknown action throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT && std::string(e.what()).find("juggle") != std::string::npos,
+               "unknown action throws with its name");
+    }
+    try {
+        planner.poll(987654);
+        expect(false, "stale ticket throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_UNKNOWN_TICKET, "stale ticket throws DP_STATUS_ERR_UNKNOWN_TICKET");
+    }
+    try {
+        dragonpath::Scene::load_memory(std::vector<uint8_t>(100, 7));
+        expect(false, "garbage bytes throw");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_CORRUPT_DATA, "garbage bytes are corrupt data");
+    }
+    // Move-only handles: moving transfers ownership, the moved-from one frees nothing.
+    dragonpath::Planner moved = std::move(planner);
+    uint64_t t2 = moved.request(r);
+    expect(moved.wait(t2, 60000) == DP_JOB_STATE_DONE, "moved planner works");
+
+    std::printf("%d passed, %d failed\n", passed, failed);
+    return failed == 0 ? 0 : 1;
+}
