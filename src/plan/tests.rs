@@ -591,9 +591,32 @@ fn surface_leaves_thinner_than_the_clearance_are_still_landing_places() {
     // yet the creature must still find places to sit (regression: "no candidate place").
     let mut soup = TriangleSoup::new();
     let g = soup.builtin("grass");
-    soup.push_quad(Vec3::new(-40.0, 0.0, -40.0), Vec3::new(-40.0, 0.0, 40.0), Vec3::new(40.0, 0.0, 40.0), Vec3::new(40.0, 0.0, -40.0), g);
-    let s = bake(&soup, &BakeParams { min_voxel: 1.0, ..Default::default() }, None).unwrap();
-    let p = plan(&s, &PlanRequest::new(user(), vec![StoryStep::new("sit"), StoryStep::new("eat")]), None).unwrap();
-    assert!(p.waypoints.iter().all(|w| w.compatibility > 0.4), "{:?}", p.waypoints);
+    soup.push_quad(
+        Vec3::new(-40.0, 0.0, -40.0),
+        Vec3::new(-40.0, 0.0, 40.0),
+        Vec3::new(40.0, 0.0, 40.0),
+        Vec3::new(40.0, 0.0, -40.0),
+        g,
+    );
+    let s = bake(
+        &soup,
+        &BakeParams {
+            min_voxel: 1.0,
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap();
+    let p = plan(
+        &s,
+        &PlanRequest::new(user(), vec![StoryStep::new("sit"), StoryStep::new("eat")]),
+        None,
+    )
+    .unwrap();
+    assert!(
+        p.waypoints.iter().all(|w| w.compatibility > 0.4),
+        "{:?}",
+        p.waypoints
+    );
     assert_curve_avoids_solid(&s, &p);
 }
