@@ -145,7 +145,9 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
     let modified_rate = rate(Mode::Flying);
     let traditional_rate = rate(Mode::Traditional);
     let stat = |v: &[f64]| serde_json::json!({ "p50": percentile(v, 0.5), "p99": percentile(v, 0.99), "mean": v.iter().sum::<f64>() / v.len() as f64, "runs": v.len() });
+    let ffi_report = ffi(&scene, pose, runs.max(10));
     Ok(serde_json::json!({
+        "c_abi": ffi_report,
         "preset": format!("{preset:?}").to_lowercase(),
         "leaves": o.leaf_count(),
         "story": ["sleep", "sit", "swim"],
@@ -156,4 +158,97 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
         "astar_traditional_search_expansions_per_s": traditional_rate,
         "threads": 1,
     }))
+}
+
+/// Main-thread cost of the C ABI's `request_replan` and `poll`, and request → result latency
+/// against the planner's own time, on `scene` through the real exported functions.
+pub fn ffi(scene: &Scene, pose: UserPose, runs: usize) -> serde_json::Value {
+    use dragonpath::ffi::*;
+    let bytes = scene.to_bytes();
+    let mut s: *mut DpScene = std::ptr::null_mut();
+    let mut p: *mut DpPlanner = std::ptr::null_mut();
+    // SAFETY: valid pointers to locals and the byte buffer; handles freed below.
+    unsafe {
+        assert_eq!(
+            dp_scene_load_memory(bytes.as_ptr(), bytes.len(), &mut s),
+            DpStatus::Ok
+        );
+        assert_eq!(dp_planner_create(s, std::ptr::null(), &mut p), DpStatus::Ok);
+        let mut story = [0u32; 3];
+        for (k, name) in [c"sleep", c"sit", c"swim"].iter().enumerate() {
+            assert_eq!(
+                dp_scene_find_action(s, name.as_ptr(), &mut story[k]),
+                DpStatus::Ok
+            );
+        }
+        assert_eq!(
+            dp_planner_set_story(p, story.as_ptr(), 3, std::ptr::null(), std::ptr::null()),
+            DpStatus::Ok
+        );
+    }
+    let q = pose.orientation;
+    let mut req = DpReplanRequest {
+        struct_size: std::mem::size_of::<DpReplanRequest>() as u32,
+        pose: DpPose {
+            eye: DpVec3 {
+                x: pose.eye.x,
+                y: pose.eye.y,
+                z: pose.eye.z,
+            },
+            orientation: DpQuat {
+                x: q.x,
+                y: q.y,
+                z: q.z,
+                w: q.w,
+            },
+            vfov_deg: pose.vfov_deg,
+            aspect: pose.aspect,
+            near_m: pose.near,
+            far_m: pose.far,
+        },
+        ..Default::default()
+    };
+    let (mut request_us, mut poll_us, mut overhead) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..runs {
+        req.pose.eye.x = pose.eye.x + (i % 5) as f32;
+        let mut t = 0u64;
+        let t0 = Instant::now();
+        // SAFETY: live planner, valid request and out-pointer.
+        let st = unsafe { dp_planner_request_replan(p, &req, &mut t) };
+        request_us.push(t0.elapsed().as_secs_f64() * 1e6);
+        assert_eq!(st, DpStatus::Ok);
+        let mut state = 0u32;
+        // Polls while it runs (their cost is what the main loop pays), a few per plan.
+        for _ in 0..8 {
+            let t1 = Instant::now();
+            // SAFETY: live planner, valid out-pointer.
+            unsafe { dp_planner_poll(p, t, &mut state) };
+            poll_us.push(t1.elapsed().as_secs_f64() * 1e6);
+        }
+        // SAFETY: live planner, valid out-pointer.
+        unsafe { dp_planner_wait(p, t, 60_000, &mut state) };
+        let e2e_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let mut r: *mut DpResult = std::ptr::null_mut();
+        let mut m = DpPlanMetrics::default();
+        // SAFETY: live planner; the result is freed right away.
+        unsafe {
+            if dp_planner_take_result(p, t, &mut r) == DpStatus::Ok {
+                dp_result_metrics(r, &mut m);
+                dp_result_free(r);
+                overhead.push((e2e_ms - f64::from(m.plan_ms)) / f64::from(m.plan_ms).max(1e-6));
+            }
+        }
+    }
+    // SAFETY: handles from above, freed once.
+    unsafe {
+        dp_planner_free(p);
+        dp_scene_free(s);
+    }
+    let stat = |v: &[f64]| serde_json::json!({ "p50": percentile(v, 0.5), "p99": percentile(v, 0.99), "samples": v.len() });
+    serde_json::json!({
+        "request_replan_us": stat(&request_us),
+        "poll_us": stat(&poll_us),
+        "end_to_end_overhead_fraction": stat(&overhead),
+        "note": "end to end = request until dp_planner_wait returns; overhead = (end to end - plan time) / plan time",
+    })
 }

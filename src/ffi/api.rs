@@ -25,8 +25,8 @@ pub struct DpScene {
 pub struct DpPlanner {
     service: ReplanService,
     scene: Arc<SharedScene>,
-    story: Mutex<Vec<StoryStep>>,
-    params: PlanParams,
+    story: Mutex<Arc<Vec<StoryStep>>>,
+    params: Arc<PlanParams>,
 }
 
 /// A finished plan. Immutable and thread-safe.
@@ -761,8 +761,8 @@ pub unsafe extern "C" fn dp_planner_create(
         let p = DpPlanner {
             service,
             scene: s.inner.clone(),
-            story: Mutex::new(Vec::new()),
-            params,
+            story: Mutex::new(Arc::new(Vec::new())),
+            params: Arc::new(params),
         };
         // SAFETY: checked non-NULL.
         unsafe { *out_planner = Box::into_raw(Box::new(p)) };
@@ -853,7 +853,7 @@ pub unsafe extern "C" fn dp_planner_set_story(
             }
             story.push(step);
         }
-        *p.story.lock() = story;
+        *p.story.lock() = Arc::new(story);
         DpStatus::Ok
     })
 }

@@ -96,8 +96,8 @@ const KEEP_RESULTS: usize = 16;
 struct Job {
     ticket: Ticket,
     input: ReplanInput,
-    story: Vec<StoryStep>,
-    params: PlanParams,
+    story: Arc<Vec<StoryStep>>,
+    params: Arc<PlanParams>,
     cancel: Arc<AtomicBool>,
 }
 
@@ -164,12 +164,19 @@ impl ReplanService {
     }
 
     /// Queues a plan and returns at once. A newer request supersedes (cancels) any older one
-    /// that has not finished. The inputs are copied.
-    pub fn request(&self, input: ReplanInput, story: Vec<StoryStep>, params: PlanParams) -> Ticket {
+    /// that has not finished. Story and parameters are shared, not copied: callers that
+    /// change them pass new `Arc`s.
+    pub fn request(
+        &self,
+        input: ReplanInput,
+        story: Arc<Vec<StoryStep>>,
+        params: Arc<PlanParams>,
+    ) -> Ticket {
         let mut g = self.shared.inner.lock();
         let ticket = g.next;
         g.next += 1;
-        if let Some(old) = g.pending.take() {
+        let superseded = g.pending.take();
+        if let Some(old) = &superseded {
             push_finished(&mut g, old.ticket, JobState::Cancelled);
         }
         if let Some((_, flag)) = &g.running {
@@ -184,7 +191,10 @@ impl ReplanService {
         });
         drop(g);
         self.shared.work.notify_one();
-        self.shared.done.notify_all();
+        if superseded.is_some() {
+            // Someone may be waiting on the request that just became final.
+            self.shared.done.notify_all();
+        }
         ticket
     }
 
@@ -308,7 +318,7 @@ fn run_job(
         story,
         creature: job.input.creature,
         warm_start,
-        params: job.params.clone(),
+        params: (*job.params).clone(),
     };
     plan_with(&scene.scene, scene.prepared(), &req, Some(&job.cancel))
 }
@@ -382,8 +392,16 @@ mod tests {
         let (scene, pose) = setup();
         let svc = ReplanService::new(scene, None).unwrap();
         let story = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
-        let a = svc.request(input(pose), story.clone(), PlanParams::default());
-        let b = svc.request(input(pose), story.clone(), PlanParams::default());
+        let a = svc.request(
+            input(pose),
+            Arc::new(story.clone()),
+            Arc::new(PlanParams::default()),
+        );
+        let b = svc.request(
+            input(pose),
+            Arc::new(story.clone()),
+            Arc::new(PlanParams::default()),
+        );
         assert!(b > a);
         match svc.wait(b, Duration::from_secs(30)).unwrap() {
             JobState::Done(p) => assert_eq!(p.waypoints.len(), 3),
@@ -404,8 +422,8 @@ mod tests {
         let svc = ReplanService::new(scene, None).unwrap();
         let t = svc.request(
             input(pose),
-            vec![StoryStep::new("__panic__")],
-            PlanParams::default(),
+            Arc::new(vec![StoryStep::new("__panic__")]),
+            Arc::new(PlanParams::default()),
         );
         match svc.wait(t, Duration::from_secs(30)).unwrap() {
             JobState::Failed(JobError::Panic(m)) => assert!(m.contains("forced test panic")),
@@ -413,8 +431,8 @@ mod tests {
         }
         let t = svc.request(
             input(pose),
-            vec![StoryStep::new("swim")],
-            PlanParams::default(),
+            Arc::new(vec![StoryStep::new("swim")]),
+            Arc::new(PlanParams::default()),
         );
         assert!(matches!(
             svc.wait(t, Duration::from_secs(30)).unwrap(),
@@ -430,7 +448,11 @@ mod tests {
             .map(StoryStep::new)
             .to_vec();
         for _ in 0..5 {
-            svc.request(input(pose), story.clone(), PlanParams::default());
+            svc.request(
+                input(pose),
+                Arc::new(story.clone()),
+                Arc::new(PlanParams::default()),
+            );
         }
         drop(svc);
         // The scene outlives the service and is still usable.
@@ -442,7 +464,11 @@ mod tests {
         let (scene, pose) = setup();
         let svc = ReplanService::new(scene, None).unwrap();
         let story = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
-        let t = svc.request(input(pose), story.clone(), PlanParams::default());
+        let t = svc.request(
+            input(pose),
+            Arc::new(story.clone()),
+            Arc::new(PlanParams::default()),
+        );
         let JobState::Done(first) = svc.wait(t, Duration::from_secs(30)).unwrap() else {
             panic!()
         };
@@ -461,8 +487,8 @@ mod tests {
                 creature: Some(creature),
                 actions_done: 1,
             },
-            story,
-            PlanParams::default(),
+            Arc::new(story),
+            Arc::new(PlanParams::default()),
         );
         let JobState::Done(next) = svc.wait(t, Duration::from_secs(30)).unwrap() else {
             panic!()
