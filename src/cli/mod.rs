@@ -1,6 +1,8 @@
 //! Command-line front end: `bake`, `info`, `plan`, `bench`, `demo`.
 
 mod bench;
+mod demo;
+mod figures;
 
 use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
@@ -51,7 +53,7 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
-    /// Bake and describe the built-in campus (the paper's scenarios follow in later releases).
+    /// The paper's dragon stories on the built-in campus, with figures and a summary.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "dragonpath-demo")]
@@ -258,25 +260,12 @@ fn run(cli: Cli) -> Res<()> {
             Ok(())
         }
         Cmd::Demo { out, seed, json } => {
-            std::fs::create_dir_all(&out)
-                .map_err(|e| format!("creating {}: {e}", out.display()))?;
-            let path = out.join(format!("campus-{seed}.dpscene"));
-            let scene = match Scene::load(&path) {
-                Ok(s) => s,
-                Err(_) => {
-                    let soup = procedural::generate(Preset::Campus, seed);
-                    let s = bake_with_bar(&soup, &BakeParams::default(), json)?;
-                    s.save(&path)?;
-                    s
-                }
-            };
-            let size = std::fs::metadata(&path)
-                .map(|m| m.len() as usize)
-                .unwrap_or(0);
-            if !json {
-                println!("campus scene (seed {seed}) baked to {}", path.display());
+            let summary = demo::run(&out, seed, json)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&summary).expect("json"));
+            } else {
+                demo::print(&summary, &out);
             }
-            print_info(&scene.info(), size, None, json);
             Ok(())
         }
     }

@@ -75,6 +75,24 @@ impl<'p> Candidates<'p> {
     }
 }
 
+/// Up to `n` leaves of `list` with the highest compatibility for `action`.
+fn most_compatible(
+    scene: &crate::scene::Scene,
+    list: &[LeafId],
+    action: usize,
+    n: usize,
+) -> Vec<LeafId> {
+    let mut v: Vec<(u32, LeafId)> = list
+        .iter()
+        .map(|&l| ((scene.compatibility(l, action) * 255.0) as u32, l))
+        .collect();
+    if v.len() > n {
+        v.select_nth_unstable_by(n, |a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        v.truncate(n);
+    }
+    v.into_iter().map(|(_, l)| l).collect()
+}
+
 /// One waypoint slot of the story.
 pub struct Slot {
     /// Action index into the scene's actions.
@@ -273,12 +291,22 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 for _ in 0..INIT_SAMPLES.min(seen.len()) {
                     sample.push(seen[self.rng.random_range(0..seen.len())]);
                 }
+                // The most compatible places too, in view and anywhere: a pond among twenty
+                // thousand lawn leaves is rarely drawn at random.
+                let action = self.slots[k].action;
+                for list in [&self.cands[ci].in_view, &self.cands[ci].all] {
+                    sample.extend(most_compatible(
+                        self.field.scene,
+                        list,
+                        action,
+                        INIT_SAMPLES / 2,
+                    ));
+                }
                 let prev = match (k, self.start) {
                     (0, Some((s, _))) => Some(o.leaf_center(s)),
                     (0, None) => None,
                     _ => Some(o.leaf_center(leaves[k - 1])),
                 };
-                let action = self.slots[k].action;
                 let mut scored: Vec<(f32, LeafId)> = Vec::with_capacity(sample.len());
                 for l in sample {
                     let c = o.leaf_center(l);

@@ -208,7 +208,8 @@ pub struct CurveMetrics {
     pub visible_fraction: f32,
     /// Arc length, metres.
     pub length: f32,
-    /// Largest turn between successive 1 m chords of the curve, degrees.
+    /// Largest turn between successive 1 m chords of the curve away from the waypoints
+    /// (within 3 m of one the creature stops, so turning there is no flaw), degrees.
     pub max_turn_deg: f32,
     /// Mean distance to the first viewer over the samples, metres.
     pub mean_distance: f32,
@@ -480,7 +481,8 @@ pub fn plan_with(
         heading,
         start.map(|s| s.0),
     );
-    let metrics = curve_metrics(scene, &req.viewers[0], &curve);
+    let stops: Vec<f32> = waypoints.iter().map(|w| w.curve_t).collect();
+    let metrics = curve_metrics(scene, &req.viewers[0], &curve, &stops);
     let t_end = t_start.elapsed();
     Ok(Plan {
         story: req.story.clone(),
@@ -661,8 +663,14 @@ fn breakdown(
     b
 }
 
-/// Samples the curve every 0.5 m for visibility and distance, every 1 m for turns.
-pub fn curve_metrics(scene: &Scene, user: &UserPose, curve: &Bezier) -> CurveMetrics {
+/// Samples the curve every 0.5 m for visibility and distance, every 1 m for turns;
+/// `stops` are the waypoints' curve parameters.
+pub fn curve_metrics(
+    scene: &Scene,
+    user: &UserPose,
+    curve: &Bezier,
+    stops: &[f32],
+) -> CurveMetrics {
     let len = curve.length();
     let f = user.frustum();
     let n = ((len / 0.5).ceil() as usize).max(1);
@@ -680,8 +688,14 @@ pub fn curve_metrics(scene: &Scene, user: &UserPose, curve: &Bezier) -> CurveMet
     let pts: Vec<Vec3> = (0..=m)
         .map(|k| curve.point_at_length(len * k as f32 / m as f32))
         .collect();
+    // Turns within 3 m of a waypoint do not count: the creature stops there to act.
+    let stops: Vec<f32> = stops.iter().map(|&t| curve.length_at(t)).collect();
     let mut max_turn = 0.0f32;
-    for w in pts.windows(3) {
+    for (k, w) in pts.windows(3).enumerate() {
+        let at = len * (k + 1) as f32 / m as f32;
+        if stops.iter().any(|&s| (s - at).abs() < 3.0) {
+            continue;
+        }
         let (a, b) = (
             (w[1] - w[0]).normalize_or_zero(),
             (w[2] - w[1]).normalize_or_zero(),

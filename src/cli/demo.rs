@@ -1,0 +1,557 @@
+//! `dragonpath demo`: the paper's section 6.1 scenarios on the procedural campus, the figure 8
+//! ablation, the user-study conditions, and the changing-viewpoint sequence, with figures.
+
+use super::figures::{self, View};
+use dragonpath::bake::procedural::{Layout, Preset, generate_with_layout};
+use dragonpath::bake::{BakeParams, bake, virtual_objects};
+use dragonpath::plan::{
+    Creature, Mode, Plan, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
+    replan_request,
+};
+use dragonpath::scene::Scene;
+use glam::{Mat4, Vec2, Vec3};
+use image::{Rgb, RgbImage};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::Path;
+use std::time::Instant;
+
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn load_or_bake(path: &Path, make: impl FnOnce() -> Res<Scene>) -> Res<Scene> {
+    if let Ok(s) = Scene::load(path) {
+        return Ok(s);
+    }
+    let s = make()?;
+    s.save(path)?;
+    Ok(s)
+}
+
+/// A pose on open ground at (x, z) looking toward `at`.
+fn pose_at(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> Option<UserPose> {
+    let eye = Vec3::new(x, layout.ground_height(x, z) + 1.7, z);
+    let o = scene.octree();
+    let open = o.locate(eye).is_some_and(|l| o.is_flyable(l));
+    let clear = layout
+        .buildings
+        .iter()
+        .all(|(lo, hi)| !(x > lo.x - 6.0 && x < hi.x + 6.0 && z > lo.z - 6.0 && z < hi.z + 6.0));
+    let d = at - Vec2::new(x, z);
+    // Yaw 0 looks along −Z, 90 along −X.
+    let yaw = (-d.x).atan2(-d.y).to_degrees();
+    (open && clear).then(|| UserPose::looking(eye, yaw, 3.0))
+}
+
+/// Searches outward from (x, z) for an open spot.
+fn find_pose(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> UserPose {
+    for r in 0..40 {
+        for k in 0..8 {
+            let a = k as f32 * std::f32::consts::FRAC_PI_4;
+            let (px, pz) = (x + a.cos() * r as f32 * 3.0, z + a.sin() * r as f32 * 3.0);
+            if let Some(p) = pose_at(scene, layout, px, pz, at) {
+                return p;
+            }
+        }
+    }
+    UserPose::looking(Vec3::new(x, layout.ground_height(x, z) + 1.7, z), 0.0, 3.0)
+}
+
+/// The paper's figure 9 weights (λ_l 0.7, λ_vw 0.3), other defaults.
+fn fig9_params(seed: u64) -> PlanParams {
+    PlanParams {
+        lambda_l: 0.7,
+        lambda_vw: 0.3,
+        seed,
+        ..Default::default()
+    }
+}
+
+fn story(actions: &[&str]) -> Vec<StoryStep> {
+    actions.iter().map(|a| StoryStep::new(a)).collect()
+}
+
+/// Per action: the compatibility at the chosen place, the top-decile threshold among the
+/// candidates within D_max of the user, and the chosen place's percentile.
+fn rank(
+    scene: &Scene,
+    prep: &Prepared,
+    user: &UserPose,
+    plan: &Plan,
+    d_max: f32,
+) -> Vec<serde_json::Value> {
+    plan.waypoints
+        .iter()
+        .map(|w| {
+            let mut v: Vec<f32> = prep
+                .surface
+                .iter()
+                .zip(&prep.surface_centers)
+                .filter(|(_, c)| c.distance(user.eye) <= d_max)
+                .map(|(&l, _)| scene.compatibility(l, w.action_index))
+                .collect();
+            v.sort_by(f32::total_cmp);
+            let decile = v
+                .get(((v.len() as f32 * 0.9) as usize).min(v.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(0.0);
+            let below = v.partition_point(|&x| x < w.compatibility);
+            serde_json::json!({
+                "action": w.action,
+                "position": w.position.to_array(),
+                "compatibility": w.compatibility,
+                "visibility": w.visibility,
+                "top_decile_threshold": decile,
+                "in_top_decile": w.compatibility >= decile,
+                "percentile": below as f32 / v.len().max(1) as f32,
+            })
+        })
+        .collect()
+}
+
+fn plan_json(
+    name: &str,
+    scene: &Scene,
+    prep: &Prepared,
+    user: &UserPose,
+    plan: &Plan,
+    d_max: f32,
+) -> serde_json::Value {
+    serde_json::json!({
+        "name": name,
+        "user": { "eye": user.eye.to_array(), "forward": user.forward().to_array() },
+        "waypoints": rank(scene, prep, user, plan, d_max),
+        "visible_fraction": plan.metrics.visible_fraction,
+        "length_m": plan.metrics.length,
+        "max_turn_deg": plan.metrics.max_turn_deg,
+        "mean_distance_m": plan.metrics.mean_distance,
+        "min_distance_m": plan.metrics.min_distance,
+        "plan_ms": plan.timings.total_ms,
+        "costs": plan.costs,
+        "deadline_hit": plan.deadline_hit,
+    })
+}
+
+/// The window that holds the user and the curve, at least `min` metres.
+fn window(user: &UserPose, samples: &[(Vec3, bool)], min: f32, px: u32) -> View {
+    let mut lo = Vec2::new(user.eye.x, user.eye.z);
+    let mut hi = lo;
+    for (p, _) in samples {
+        lo = lo.min(Vec2::new(p.x, p.z));
+        hi = hi.max(Vec2::new(p.x, p.z));
+    }
+    let size = (hi - lo).max_element().max(min) * 1.15;
+    View::around((lo + hi) * 0.5, size, px)
+}
+
+fn save_png(img: &RgbImage, path: &Path) -> Res<()> {
+    img.save(path)
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// Figure 9-like: top view with the curve, compatibility insets, and a side view.
+fn scenario_figure(
+    dir: &Path,
+    file: &str,
+    scene: &Scene,
+    user: &UserPose,
+    plan: &Plan,
+    title: &str,
+) -> Res<()> {
+    let samples = figures::curve_samples(scene, user, plan);
+    let view = window(user, &samples, 180.0, 800);
+    let mut top = figures::top_view(scene, view);
+    figures::overlay(&mut top, view, user, &samples, plan, [230, 20, 20]);
+    let inset = 240;
+    let side_h = 160;
+    let mut fig = RgbImage::from_pixel(800 + inset, 800 + side_h, Rgb([255, 255, 255]));
+    figures::paste(&mut fig, &top, 0, 0);
+    for (k, w) in plan.waypoints.iter().enumerate().take(3) {
+        let small = View {
+            lo: view.lo,
+            scale: view.scale * 800.0 / inset as f32,
+            px: inset,
+        };
+        let map = figures::compat_map(scene, small, w.action_index, Some(w.position));
+        figures::paste(&mut fig, &map, 800, (k as u32) * (inset + 20));
+        let c = figures::action_colour(&w.action);
+        for x in 800..800 + inset {
+            for y in 0..6 {
+                fig.put_pixel(x, (k as u32) * (inset + 20) + inset + 2 + y, Rgb(c));
+            }
+        }
+    }
+    let side = figures::side_view(scene, &samples, 800, side_h);
+    figures::paste(&mut fig, &side, 0, 800);
+    save_png(&fig, &dir.join(format!("{file}.png")))?;
+    save_png(&top, &dir.join(format!("{file}-top.png")))?;
+    figures::svg(
+        &dir.join(format!("{file}.svg")),
+        &format!("{file}-top.png"),
+        view,
+        user,
+        &samples,
+        plan,
+        title,
+    )?;
+    Ok(())
+}
+
+/// Runs the demo; writes figures and `summary.json` into `out`; returns the summary.
+pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
+    std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    let t0 = Instant::now();
+    let bar = (!quiet).then(|| {
+        let b = ProgressBar::new(9);
+        b.set_style(
+            ProgressStyle::with_template("{msg:40} {bar:30} {pos}/{len} {elapsed}")
+                .expect("static template"),
+        );
+        b
+    });
+    let step = |msg: &str| {
+        if let Some(b) = &bar {
+            b.set_message(msg.to_string());
+            b.inc(1);
+        }
+    };
+    step("baking the campus");
+    let (soup, layout) = generate_with_layout(Preset::Campus, seed);
+    let campus = load_or_bake(&out.join(format!("campus-{seed}.dpscene")), || {
+        Ok(bake(&soup, &BakeParams::default(), None)?)
+    })?;
+    let lake = layout.lake_center;
+    let l1 = find_pose(&campus, &layout, lake.x + 70.0, lake.y, lake);
+    let l2 = find_pose(
+        &campus,
+        &layout,
+        lake.x - 20.0,
+        lake.y - 80.0,
+        lake + Vec2::new(-10.0, 10.0),
+    );
+    // Location 3: far from the lake, looking back into the campus; a virtual pond ahead.
+    let far = Vec2::new(-lake.x, -lake.y).normalize_or_zero() * layout.size * 0.3;
+    let l3 = find_pose(&campus, &layout, far.x, far.y, Vec2::ZERO);
+    let f3 = l3.forward();
+    let pond_xz = Vec2::new(l3.eye.x, l3.eye.z) + Vec2::new(f3.x, f3.z).normalize_or_zero() * 35.0;
+    let pond_c = Vec3::new(
+        pond_xz.x,
+        layout.ground_height(pond_xz.x, pond_xz.y) + 0.3,
+        pond_xz.y,
+    );
+    step("baking location 3 with a virtual pond");
+    let with_pond = load_or_bake(&out.join(format!("campus-{seed}-pond.dpscene")), || {
+        let mut s = soup.clone();
+        virtual_objects::add_virtual(&mut s, &virtual_objects::pond(pond_c, 7.0)?, Mat4::IDENTITY)?;
+        Ok(bake(&s, &BakeParams::default(), None)?)
+    })?;
+    let (prep_c, prep_p) = (Prepared::new(&campus), Prepared::new(&with_pond));
+    campus.exact_mesh();
+    with_pond.exact_mesh();
+    let locations = [l1, l2, l3];
+    let story_a = ["sleep", "sit", "swim"];
+    let story_b = ["sit", "eat", "sleep"];
+    let scenarios: [(&str, &[&str], usize); 4] = [
+        ("storyA-location1", &story_a, 0),
+        ("storyA-location2", &story_a, 1),
+        ("storyA-location3", &story_a, 2),
+        ("storyB-location3", &story_b, 2),
+    ];
+    let mut sc_json = Vec::new();
+    for (name, st, li) in scenarios {
+        step(&format!("planning {name}"));
+        let (scene, prep) = if li == 2 {
+            (&with_pond, &prep_p)
+        } else {
+            (&campus, &prep_c)
+        };
+        let user = locations[li];
+        let mut req = PlanRequest::new(user, story(st));
+        req.params = fig9_params(seed);
+        let plan = plan_with(scene, prep, &req, None)?;
+        scenario_figure(
+            out,
+            &format!("fig9-{name}"),
+            scene,
+            &user,
+            &plan,
+            &format!("{name}: {}", st.join(" - ")),
+        )?;
+        sc_json.push(plan_json(name, scene, prep, &user, &plan, req.params.d_max));
+    }
+
+    // Figure 8: the ablation at location 1, story A.
+    step("figure 8 ablation");
+    let user = l1;
+    type Ablate = fn(&mut PlanParams);
+    let variants: [(&str, Ablate); 6] = [
+        ("all costs", |_| {}),
+        ("without visibility", |p| {
+            p.lambda_vp = 0.0;
+            p.lambda_vw = 0.0;
+        }),
+        ("without distance", |p| p.lambda_d = 0.0),
+        ("without smoothness", |p| p.lambda_s = 0.0),
+        ("traditional A*", |p| p.mode = Mode::Traditional),
+        ("without compatibility", |p| p.lambda_l = 0.0),
+    ];
+    let mut plans = Vec::new();
+    let mut ab_json = Vec::new();
+    for (name, f) in variants {
+        let mut req = PlanRequest::new(user, story(&story_a));
+        req.params = fig9_params(seed);
+        f(&mut req.params);
+        let p = plan_with(&campus, &prep_c, &req, None)?;
+        ab_json.push(plan_json(
+            name,
+            &campus,
+            &prep_c,
+            &user,
+            &p,
+            req.params.d_max,
+        ));
+        plans.push(p);
+    }
+    let all: Vec<(Vec3, bool)> = plans
+        .iter()
+        .flat_map(|p| figures::curve_samples(&campus, &user, p))
+        .collect();
+    let view = window(&user, &all, 180.0, 420);
+    let base = figures::top_view(&campus, view);
+    let mut grid = RgbImage::from_pixel(420 * 3 + 20, 420 * 2 + 10, Rgb([255, 255, 255]));
+    for (k, p) in plans.iter().enumerate() {
+        let mut panel = base.clone();
+        let s = figures::curve_samples(&campus, &user, p);
+        figures::overlay(&mut panel, view, &user, &s, p, [230, 20, 20]);
+        figures::paste(
+            &mut grid,
+            &panel,
+            (k as u32 % 3) * 430,
+            (k as u32 / 3) * 430,
+        );
+    }
+    save_png(&grid, &out.join("fig8-ablation.png"))?;
+
+    // The user-study conditions (paper §7), at location 1, story A.
+    step("user-study conditions");
+    let mut rng_state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let mut rnd = |n: usize| {
+        rng_state ^= rng_state << 13;
+        rng_state ^= rng_state >> 7;
+        rng_state ^= rng_state << 17;
+        (rng_state % n as u64) as usize
+    };
+    let near: Vec<u32> = prep_c
+        .surface
+        .iter()
+        .zip(&prep_c.surface_centers)
+        .filter(|(_, c)| c.distance(user.eye) < 150.0)
+        .map(|(&l, _)| l)
+        .collect();
+    let o = campus.octree();
+    let random_story: Vec<StoryStep> = story_a
+        .iter()
+        .map(|a| StoryStep::fixed(a, o.leaf_center(near[rnd(near.len())])))
+        .collect();
+    // The designer: per action the most compatible place, nearest the user among equals.
+    let designer_story: Vec<StoryStep> = story_a
+        .iter()
+        .map(|a| {
+            let ai = campus.action_index(a).expect("built-in action");
+            let best = near
+                .iter()
+                .copied()
+                .max_by(|&x, &y| {
+                    let (cx, cy) = (campus.compatibility(x, ai), campus.compatibility(y, ai));
+                    cx.total_cmp(&cy).then(
+                        o.leaf_center(y)
+                            .distance(user.eye)
+                            .total_cmp(&o.leaf_center(x).distance(user.eye)),
+                    )
+                })
+                .expect("candidates near the user");
+            StoryStep::fixed(a, o.leaf_center(best))
+        })
+        .collect();
+    let conditions: [(&str, Vec<StoryStep>, Mode); 4] = [
+        (
+            "random waypoints + traditional A* (baseline)",
+            random_story,
+            Mode::Traditional,
+        ),
+        (
+            "designer waypoints + traditional A*",
+            designer_story,
+            Mode::Traditional,
+        ),
+        (
+            "annealed waypoints + traditional A*",
+            story(&story_a),
+            Mode::Traditional,
+        ),
+        (
+            "annealed waypoints + modified A* (ours)",
+            story(&story_a),
+            Mode::Flying,
+        ),
+    ];
+    let mut study = Vec::new();
+    for (name, st, mode) in conditions {
+        let mut req = PlanRequest::new(user, st);
+        req.params = fig9_params(seed);
+        req.params.mode = mode;
+        let p = plan_with(&campus, &prep_c, &req, None)?;
+        let mut j = plan_json(name, &campus, &prep_c, &user, &p, req.params.d_max);
+        j["mean_compatibility"] = serde_json::json!(
+            p.waypoints.iter().map(|w| w.compatibility).sum::<f32>() / p.waypoints.len() as f32
+        );
+        study.push(j);
+    }
+
+    // Figure 10: the user walks 10 m sideways, replanning every metre.
+    step("changing viewpoint");
+    let side = user.orientation * Vec3::X;
+    let mut req = PlanRequest::new(user, story(&story_a));
+    req.params = fig9_params(seed);
+    let mut current = plan_with(&campus, &prep_c, &req, None)?;
+    let mut curves = vec![(user, current.clone())];
+    let mut times = Vec::new();
+    let mut along = 0.0f32;
+    let mut done = 0usize;
+    for k in 1..=10 {
+        along = (along + 6.0).min(current.curve.length() * 0.5);
+        let t = current.curve.t_at_length(along);
+        let creature = Creature {
+            position: current.curve.eval(t),
+            heading: current.curve.tangent(t),
+        };
+        let passed = current.waypoints.iter().filter(|w| w.curve_t <= t).count();
+        let pose = UserPose {
+            eye: user.eye + side * k as f32,
+            ..user
+        };
+        let absolute_done = (done + passed).min(story_a.len() - 1);
+        let r = replan_request(
+            &current,
+            absolute_done - done,
+            creature,
+            vec![pose],
+            fig9_params(seed),
+        )?;
+        let t1 = Instant::now();
+        let next = plan_with(&campus, &prep_c, &r, None)?;
+        times.push(t1.elapsed().as_secs_f64() * 1e3);
+        done = absolute_done;
+        along = 0.0;
+        current = next;
+        curves.push((pose, current.clone()));
+    }
+    let all: Vec<(Vec3, bool)> = curves
+        .iter()
+        .flat_map(|(u, p)| figures::curve_samples(&campus, u, p))
+        .collect();
+    let view = window(&user, &all, 180.0, 800);
+    let mut fig10 = figures::top_view(&campus, view);
+    for (k, (u, p)) in curves.iter().enumerate() {
+        let f = k as f32 / (curves.len() - 1) as f32;
+        let c = [
+            (120.0 + 120.0 * f) as u8,
+            (20.0 + 60.0 * (1.0 - f)) as u8,
+            (200.0 * (1.0 - f)) as u8,
+        ];
+        let s = figures::curve_samples(&campus, u, p);
+        figures::overlay(&mut fig10, view, u, &s, p, c);
+    }
+    save_png(&fig10, &out.join("fig10-changing-viewpoint.png"))?;
+
+    step("writing summary");
+    let summary = serde_json::json!({
+        "seed": seed,
+        "scenarios": sc_json,
+        "ablation": ab_json,
+        "user_study_conditions": study,
+        "changing_viewpoint": { "steps_m": 1.0, "replan_ms": times },
+        "total_s": t0.elapsed().as_secs_f64(),
+        "credits": "procedural campus; no OpenStreetMap data in these figures",
+    });
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(summary)
+}
+
+/// Prints the summary tables.
+pub fn print(summary: &serde_json::Value, out: &Path) {
+    let row = |j: &serde_json::Value| {
+        let wps: Vec<String> = j["waypoints"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|w| {
+                        format!(
+                            "{} {:.2}/{:.2}",
+                            w["action"].as_str().unwrap_or("?"),
+                            w["compatibility"].as_f64().unwrap_or(0.0),
+                            w["visibility"].as_f64().unwrap_or(0.0)
+                        )
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        println!(
+            "  {:<46} {:>5.0} % {:>6.0} m {:>5.0}° {:>5.0} m {:>6.1} ms  {}",
+            j["name"].as_str().unwrap_or(""),
+            j["visible_fraction"].as_f64().unwrap_or(0.0) * 100.0,
+            j["length_m"].as_f64().unwrap_or(0.0),
+            j["max_turn_deg"].as_f64().unwrap_or(0.0),
+            j["mean_distance_m"].as_f64().unwrap_or(0.0),
+            j["plan_ms"].as_f64().unwrap_or(0.0),
+            wps.join(", ")
+        );
+    };
+    let head = || {
+        println!(
+            "  {:<46} {:>7} {:>8} {:>6} {:>7} {:>9}  waypoints (compatibility/visibility)",
+            "", "visible", "length", "turn", "dist", "time"
+        )
+    };
+    println!("Section 6.1 scenarios (paper figure 9):");
+    head();
+    summary["scenarios"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .for_each(row);
+    println!("Figure 8 ablation, story A at location 1:");
+    head();
+    summary["ablation"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .for_each(row);
+    println!("User-study conditions (paper section 7), story A at location 1:");
+    head();
+    summary["user_study_conditions"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .for_each(row);
+    let t: Vec<String> = summary["changing_viewpoint"]["replan_ms"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|v| format!("{:.1}", v.as_f64().unwrap_or(0.0)))
+        .collect();
+    println!(
+        "Changing viewpoint (figure 10): replans every 1 m took {} ms",
+        t.join(", ")
+    );
+    println!(
+        "Figures and summary.json in {} ({:.1} s)",
+        out.display(),
+        summary["total_s"].as_f64().unwrap_or(0.0)
+    );
+}
