@@ -6,9 +6,9 @@ cd "$(dirname "$0")"
 step() { printf '\n== %s\n' "$*"; }
 export CARGO_TERM_COLOR=never
 
-step "install: C/C++ toolchain pieces (cmocka, CMake, valgrind) from Debian"
+step "install: C/C++/C# toolchain pieces (cmocka, CMake, valgrind, Mono) from Debian"
 need=()
-for p in libcmocka-dev cmake valgrind gcc g++; do
+for p in libcmocka-dev cmake valgrind gcc g++ mono-mcs mono-runtime; do
     dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
 done
 if [ ${#need[@]} -gt 0 ]; then
@@ -54,3 +54,14 @@ step "C++ wrapper through the CMake package"
 cmake -S tests/cpp -B target/cpp -DDragonPath_DIR="$PWD/cmake" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build target/cpp >/dev/null
 (cd target/cpp && ctest --output-on-failure)
+
+step "Unity package: .meta files complete and stable"
+python3 tools/unity_meta.py --check
+
+step "C# bindings and components under Mono against the real library"
+mkdir -p target/mono
+gcc -std=c11 -Wall -Wextra -Wpedantic -Werror -Iinclude tests/c/abi_layout.c -o target/c/abi_layout
+./target/c/abi_layout > target/mono/layout.txt
+cargo run --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 --out target/mono/small.dpscene --json > /dev/null
+mcs -langversion:7 -nologo -warnaserror -out:target/mono/BindingTests.exe $(find unity/Runtime -name "*.cs") unity/Tests~/*.cs
+mono target/mono/BindingTests.exe target/mono/layout.txt target/mono/small.dpscene

@@ -979,6 +979,15 @@ DpStatus dp_result_evaluate_at_length(const struct DpResult *result,
                                       struct DpVec3 *out_tangent);
 
 /**
+ * Arc length from the start of the curve to curve parameter `t` (e.g. a waypoint's
+ * `curve_t`), metres; `t` is clamped to the curve.
+ *
+ * # Safety
+ * `result` is live; `out_length` valid.
+ */
+DpStatus dp_result_length_at(const struct DpResult *result, float t, float *out_length);
+
+/**
  * Arc length of the curve, metres.
  *
  * # Safety

@@ -1244,6 +1244,29 @@ pub unsafe extern "C" fn dp_result_evaluate_at_length(
     })
 }
 
+/// Arc length from the start of the curve to curve parameter `t` (e.g. a waypoint's
+/// `curve_t`), metres; `t` is clamped to the curve.
+///
+/// # Safety
+/// `result` is live; `out_length` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_result_length_at(
+    result: *const DpResult,
+    t: f32,
+    out_length: *mut f32,
+) -> DpStatus {
+    boundary(|| {
+        let r = arg!(result, "result");
+        out!(out_length, "out_length");
+        if !t.is_finite() {
+            return fail(DpStatus::ErrInvalidArgument, "t is not finite");
+        }
+        // SAFETY: checked non-NULL.
+        unsafe { *out_length = r.plan.curve.length_at(t) };
+        DpStatus::Ok
+    })
+}
+
 /// Arc length of the curve, metres.
 ///
 /// # Safety

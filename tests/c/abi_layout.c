@@ -1,0 +1,23 @@
+/* Prints sizeof and field offsets of the ABI structs as the C compiler lays them out; the C#
+ * binding test compares its own layout against this. */
+#include <stddef.h>
+#include <stdio.h>
+#include "dragonpath.h"
+
+#define S(T) printf("%s sizeof %zu\n", #T, sizeof(T))
+#define F(T, f) printf("%s %s %zu\n", #T, #f, offsetof(T, f))
+
+int main(void) {
+    S(DpVec3); S(DpQuat);
+    S(DpPose); F(DpPose, orientation); F(DpPose, vfov_deg); F(DpPose, far_m);
+    S(DpSceneInfo); F(DpSceneInfo, min_voxel_m); F(DpSceneInfo, bounds_min); F(DpSceneInfo, bytes_in_memory);
+    S(DpBakeParams); F(DpBakeParams, ceiling_m);
+    S(DpBakeMesh); F(DpBakeMesh, positions); F(DpBakeMesh, indices); F(DpBakeMesh, triangle_labels); F(DpBakeMesh, label_names); F(DpBakeMesh, label_count);
+    S(DpPlannerParams); F(DpPlannerParams, mode); F(DpPlannerParams, seed); F(DpPlannerParams, deadline_ms); F(DpPlannerParams, viewer_combine);
+    S(DpReplanRequest); F(DpReplanRequest, pose); F(DpReplanRequest, has_creature); F(DpReplanRequest, creature_position); F(DpReplanRequest, creature_heading); F(DpReplanRequest, actions_done);
+    S(DpWaypoint); F(DpWaypoint, action); F(DpWaypoint, fixed); F(DpWaypoint, curve_t); F(DpWaypoint, visibility);
+    S(DpCostBreakdown); F(DpCostBreakdown, total);
+    S(DpPlanMetrics); F(DpPlanMetrics, plan_ms); F(DpPlanMetrics, iterations); F(DpPlanMetrics, flags);
+    S(DpLeafInfo); F(DpLeafInfo, size_m); F(DpLeafInfo, visibility);
+    return 0;
+}

@@ -1,0 +1,118 @@
+// Editor bake: collects MeshFilters with a DragonPathLabel, bakes them natively with a
+// cancellable progress bar, and writes the .dpscene into StreamingAssets.
+using System;
+using System.Collections.Generic;
+using System.IO;
+using System.Runtime.InteropServices;
+using DragonPath.Native;
+using UnityEditor;
+using UnityEngine;
+
+namespace DragonPath.Editor
+{
+    public class DragonPathBakeWindow : EditorWindow
+    {
+        string _fileName = "scene.dpscene";
+        float _minVoxel = 2f, _maxLeaf = 32f, _clearance = 1f;
+
+        [MenuItem("Window/DragonPath/Bake Scene")]
+        static void Open() { GetWindow<DragonPathBakeWindow>("DragonPath Bake"); }
+
+        void OnGUI()
+        {
+            _fileName = EditorGUILayout.TextField("File in StreamingAssets", _fileName);
+            _minVoxel = EditorGUILayout.FloatField("Min voxel (m)", _minVoxel);
+            _maxLeaf = EditorGUILayout.FloatField("Max leaf (m)", _maxLeaf);
+            _clearance = EditorGUILayout.FloatField("Creature clearance (m)", _clearance);
+            var labelled = FindObjectsOfType<DragonPathLabel>();
+            EditorGUILayout.LabelField("Labelled objects", labelled.Length.ToString());
+            if (GUILayout.Button("Bake")) Bake(labelled);
+        }
+
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)]
+        delegate uint Progress(IntPtr userdata, float f);
+
+        static uint OnProgress(IntPtr userdata, float f)
+        {
+            return EditorUtility.DisplayCancelableProgressBar("DragonPath", "Baking octree", f) ? 0u : 1u;
+        }
+
+        void Bake(DragonPathLabel[] labelled)
+        {
+            var positions = new List<float>();
+            var indices = new List<uint>();
+            var triLabels = new List<uint>();
+            var names = new List<string>();
+            foreach (var l in labelled)
+            {
+                var mf = l.GetComponent<MeshFilter>();
+                if (mf == null || mf.sharedMesh == null) continue;
+                int li = names.IndexOf(l.label);
+                if (li < 0) { names.Add(l.label); li = names.Count - 1; }
+                var m = mf.sharedMesh;
+                uint baseIndex = (uint)(positions.Count / 3);
+                foreach (var v in m.vertices)
+                {
+                    var p = Frame.ToNative(l.transform.TransformPoint(v));
+                    positions.Add(p.x); positions.Add(p.y); positions.Add(p.z);
+                }
+                var tris = m.triangles;
+                // Mirroring z flips winding; the bake does not care about winding.
+                for (int i = 0; i < tris.Length; i += 3)
+                {
+                    indices.Add(baseIndex + (uint)tris[i]);
+                    indices.Add(baseIndex + (uint)tris[i + 1]);
+                    indices.Add(baseIndex + (uint)tris[i + 2]);
+                    triLabels.Add((uint)li);
+                }
+            }
+            var pos = GCHandle.Alloc(positions.ToArray(), GCHandleType.Pinned);
+            var idx = GCHandle.Alloc(indices.ToArray(), GCHandleType.Pinned);
+            var lab = GCHandle.Alloc(triLabels.ToArray(), GCHandleType.Pinned);
+            var namePtrs = new IntPtr[names.Count];
+            for (int i = 0; i < names.Count; i++) namePtrs[i] = Marshal.StringToCoTaskMemUTF8(names[i]);
+            var np = GCHandle.Alloc(namePtrs, GCHandleType.Pinned);
+            Progress cb = OnProgress;
+            try
+            {
+                var mesh = new DpBakeMesh
+                {
+                    struct_size = (uint)Marshal.SizeOf(typeof(DpBakeMesh)),
+                    positions = pos.AddrOfPinnedObject(),
+                    vertex_count = (uint)(positions.Count / 3),
+                    indices = idx.AddrOfPinnedObject(),
+                    triangle_count = (uint)triLabels.Count,
+                    triangle_labels = lab.AddrOfPinnedObject(),
+                    label_names = np.AddrOfPinnedObject(),
+                    label_count = (uint)names.Count,
+                };
+                DpBakeParams p;
+                Dp.Check(NativeMethods.dp_bake_params_default(out p));
+                p.min_voxel_m = _minVoxel;
+                p.max_leaf_m = _maxLeaf;
+                p.clearance_m = _clearance;
+                SceneHandle scene;
+                Dp.Check(NativeMethods.dp_scene_bake(ref mesh, ref p, new DpProgressCallback(cb), IntPtr.Zero, out scene));
+                using (scene)
+                {
+                    Directory.CreateDirectory(Application.streamingAssetsPath);
+                    var path = Path.Combine(Application.streamingAssetsPath, _fileName);
+                    Dp.Check(NativeMethods.dp_scene_save(scene, Dp.Utf8Z(path)));
+                    Debug.Log("DragonPath: baked " + path);
+                }
+                AssetDatabase.Refresh();
+            }
+            catch (DragonPathException e)
+            {
+                Debug.LogError("DragonPath bake failed: " + e.Message);
+            }
+            finally
+            {
+                EditorUtility.ClearProgressBar();
+                pos.Free(); idx.Free(); lab.Free(); np.Free();
+                foreach (var n in namePtrs) Marshal.FreeCoTaskMem(n);
+                GC.KeepAlive(cb);
+            }
+        }
+    }
+}

@@ -1,0 +1,296 @@
+// Managed layer over the C ABI: exceptions for statuses, the ABI check, the one place that
+// converts between Unity's left-handed frame and DragonPath's right-handed one, and
+// allocation-free wrappers for the per-frame calls.
+using System;
+using System.Text;
+using DragonPath.Native;
+using UnityEngine;
+
+namespace DragonPath
+{
+    /// <summary>A native call failed: the status and the library's message.</summary>
+    public sealed class DragonPathException : Exception
+    {
+        public DpStatus Status { get; private set; }
+        public DragonPathException(DpStatus status, string message) : base(status + ": " + message) { Status = status; }
+    }
+
+    /// <summary>Unity (left-handed, +Y up) ⇄ DragonPath (right-handed, +Y up): negate z.
+    /// The only place in the package that knows about handedness.</summary>
+    public static class Frame
+    {
+        public static DpVec3 ToNative(Vector3 v) { DpVec3 r; r.x = v.x; r.y = v.y; r.z = -v.z; return r; }
+        public static Vector3 FromNative(DpVec3 v) { return new Vector3(v.x, v.y, -v.z); }
+        /// <summary>Mirroring z conjugates the rotation: (x, y, z, w) → (−x, −y, z, w). A Unity
+        /// camera looks along its +Z; DragonPath's along −Z: the mirror maps one onto the other.</summary>
+        public static DpQuat ToNative(Quaternion q) { DpQuat r; r.x = -q.x; r.y = -q.y; r.z = q.z; r.w = q.w; return r; }
+    }
+
+    /// <summary>Status checks, error text, ABI check.</summary>
+    public static class Dp
+    {
+        [ThreadStatic] static byte[] s_errorBuffer;
+
+        /// <summary>The calling thread's last native error message.</summary>
+        public static string LastError()
+        {
+            if (s_errorBuffer == null) s_errorBuffer = new byte[1024];
+            UIntPtr len;
+            var st = NativeMethods.dp_last_error_message(s_errorBuffer, (UIntPtr)s_errorBuffer.Length, out len);
+            if (st == DpStatus.ErrBufferTooSmall)
+            {
+                s_errorBuffer = new byte[(int)len + 1];
+                st = NativeMethods.dp_last_error_message(s_errorBuffer, (UIntPtr)s_errorBuffer.Length, out len);
+            }
+            return st == DpStatus.Ok ? Encoding.UTF8.GetString(s_errorBuffer, 0, (int)len) : "(no message)";
+        }
+
+        /// <summary>Throws <see cref="DragonPathException"/> unless <paramref name="s"/> is Ok.</summary>
+        public static void Check(DpStatus s)
+        {
+            if (s != DpStatus.Ok) throw new DragonPathException(s, LastError());
+        }
+
+        /// <summary>Throws if the loaded library's ABI differs from these bindings'.</summary>
+        public static void EnsureAbi() { EnsureAbi(NativeMethods.dp_abi_version()); }
+
+        public static void EnsureAbi(uint libraryAbi)
+        {
+            if (libraryAbi != NativeMethods.AbiVersion)
+                throw new DragonPathException(DpStatus.ErrInternal,
+                    "the dragonpath native library has ABI version " + libraryAbi + " but these C# bindings expect " +
+                    NativeMethods.AbiVersion + ": rebuild the plugin from the same DragonPath release as the package");
+        }
+
+        /// <summary>UTF-8 with a terminating NUL, for native string parameters.</summary>
+        public static byte[] Utf8Z(string s)
+        {
+            var b = Encoding.UTF8.GetBytes(s ?? "");
+            var z = new byte[b.Length + 1];
+            Array.Copy(b, z, b.Length);
+            return z;
+        }
+
+        /// <summary>A HoloLens-style pose from a Unity camera transform and lens.</summary>
+        public static DpPose Pose(Vector3 position, Quaternion rotation, float verticalFovDeg, float aspect, float near, float far)
+        {
+            DpPose p;
+            p.eye = Frame.ToNative(position);
+            p.orientation = Frame.ToNative(rotation);
+            p.vfov_deg = verticalFovDeg;
+            p.aspect = aspect;
+            p.near_m = near;
+            p.far_m = far;
+            return p;
+        }
+    }
+
+    /// <summary>A baked scene (immutable, shareable by planners on any thread).</summary>
+    public sealed class SceneData : IDisposable
+    {
+        public SceneHandle Handle { get; private set; }
+
+        SceneData(SceneHandle h) { Handle = h; }
+
+        /// <summary>Loads .dpscene bytes (e.g. read from StreamingAssets).</summary>
+        public static SceneData FromBytes(byte[] bytes)
+        {
+            if (bytes == null) throw new ArgumentNullException("bytes");
+            Dp.EnsureAbi();
+            SceneHandle h;
+            Dp.Check(NativeMethods.dp_scene_load_memory(bytes, (UIntPtr)bytes.Length, out h));
+            return new SceneData(h);
+        }
+
+        public DpSceneInfo Info
+        {
+            get
+            {
+                var i = new DpSceneInfo();
+                i.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpSceneInfo));
+                Dp.Check(NativeMethods.dp_scene_info(Handle, ref i));
+                return i;
+            }
+        }
+
+        public uint FindAction(string name)
+        {
+            uint a;
+            Dp.Check(NativeMethods.dp_scene_find_action(Handle, Dp.Utf8Z(name), out a));
+            return a;
+        }
+
+        public void Dispose() { Handle.Dispose(); }
+    }
+
+    /// <summary>A finished plan. Per-frame evaluation allocates nothing.</summary>
+    public sealed class PlanResult : IDisposable
+    {
+        readonly ResultHandle _h;
+        public float Length { get; private set; }
+        /// <summary>Waypoints in story order (positions in the DragonPath frame: convert with
+        /// <see cref="Frame.FromNative(DpVec3)"/>) and their arc lengths along the curve.</summary>
+        public DpWaypoint[] Waypoints { get; private set; }
+        public float[] WaypointLengths { get; private set; }
+
+        internal PlanResult(ResultHandle h)
+        {
+            _h = h;
+            float len;
+            Dp.Check(NativeMethods.dp_result_length(h, out len));
+            Length = len;
+            UIntPtr n;
+            NativeMethods.dp_result_waypoints(h, null, UIntPtr.Zero, out n);
+            Waypoints = new DpWaypoint[(int)n];
+            Dp.Check(NativeMethods.dp_result_waypoints(h, Waypoints, n, out n));
+            WaypointLengths = new float[Waypoints.Length];
+            for (int i = 0; i < Waypoints.Length; i++)
+                Dp.Check(NativeMethods.dp_result_length_at(h, Waypoints[i].curve_t, out WaypointLengths[i]));
+        }
+
+        /// <summary>Position and unit tangent (Unity frame) at arc length s metres.</summary>
+        public void EvaluateAtLength(float s, out Vector3 position, out Vector3 tangent)
+        {
+            DpVec3 p, d;
+            Dp.Check(NativeMethods.dp_result_evaluate_at_length(_h, s, out p, out d));
+            position = Frame.FromNative(p);
+            tangent = Frame.FromNative(d);
+        }
+
+        public DpPlanMetrics Metrics
+        {
+            get { DpPlanMetrics m; Dp.Check(NativeMethods.dp_result_metrics(_h, out m)); return m; }
+        }
+
+        public void Dispose() { _h.Dispose(); }
+    }
+
+    /// <summary>A planner with its own native worker thread. Calls return at once.</summary>
+    public sealed class Planner : IDisposable
+    {
+        readonly PlannerHandle _h;
+        DpReplanRequest _request;
+
+        public Planner(SceneData scene)
+        {
+            DpPlannerParams p;
+            Dp.Check(NativeMethods.dp_planner_params_default(out p));
+            Dp.Check(NativeMethods.dp_planner_create(scene.Handle, ref p, out _h));
+            _request.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpReplanRequest));
+        }
+
+        public Planner(SceneData scene, DpPlannerParams p)
+        {
+            Dp.Check(NativeMethods.dp_planner_create(scene.Handle, ref p, out _h));
+            _request.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpReplanRequest));
+        }
+
+        public void SetStory(uint[] actions)
+        {
+            Dp.Check(NativeMethods.dp_planner_set_story(_h, actions, (UIntPtr)actions.Length, null, null));
+        }
+
+        /// <summary>Queues a replan; no managed allocation.</summary>
+        public ulong Request(DpPose pose, bool hasCreature, Vector3 creaturePosition, Vector3 creatureHeading, int actionsDone)
+        {
+            _request.pose = pose;
+            _request.has_creature = hasCreature ? 1u : 0u;
+            _request.creature_position = Frame.ToNative(creaturePosition);
+            _request.creature_heading = Frame.ToNative(creatureHeading);
+            _request.actions_done = (uint)actionsDone;
+            ulong t;
+            Dp.Check(NativeMethods.dp_planner_request_replan(_h, ref _request, out t));
+            return t;
+        }
+
+        /// <summary>Never blocks.</summary>
+        public DpJobState Poll(ulong ticket)
+        {
+            uint s;
+            Dp.Check(NativeMethods.dp_planner_poll(_h, ticket, out s));
+            return (DpJobState)s;
+        }
+
+        /// <summary>Blocks up to timeoutMs; not for the render thread.</summary>
+        public DpJobState Wait(ulong ticket, uint timeoutMs)
+        {
+            uint s;
+            Dp.Check(NativeMethods.dp_planner_wait(_h, ticket, timeoutMs, out s));
+            return (DpJobState)s;
+        }
+
+        public void Cancel(ulong ticket) { Dp.Check(NativeMethods.dp_planner_cancel(_h, ticket)); }
+
+        public PlanResult TakeResult(ulong ticket)
+        {
+            ResultHandle r;
+            Dp.Check(NativeMethods.dp_planner_take_result(_h, ticket, out r));
+            return new PlanResult(r);
+        }
+
+        public void Dispose() { _h.Dispose(); }
+    }
+
+    /// <summary>Moves along a plan at constant speed (arc-length table) and reports waypoints.
+    /// Engine-independent: DragonFlight drives it from Update.</summary>
+    public sealed class CurveFollower
+    {
+        PlanResult _plan;
+        int _next;
+        public float Distance { get; private set; }
+        public Vector3 Position { get; private set; }
+        public Vector3 Forward { get; private set; }
+        /// <summary>Actions of the current plan already reached.</summary>
+        public int Reached { get { return _next; } }
+        public bool Finished { get { return _plan == null || Distance >= _plan.Length; } }
+
+        /// <summary>Follows a new plan from its start (a replan starts at the creature).</summary>
+        public void SetPlan(PlanResult plan)
+        {
+            _plan = plan;
+            _next = 0;
+            Distance = 0;
+            Vector3 p, d;
+            plan.EvaluateAtLength(0, out p, out d);
+            Position = p;
+            Forward = d;
+        }
+
+        /// <summary>Advances by speed × dt metres; calls onWaypoint(index) for each reached.</summary>
+        public void Step(float dt, float speed, Action<int> onWaypoint)
+        {
+            if (_plan == null) return;
+            Distance = Math.Min(_plan.Length, Distance + Math.Max(0f, dt * speed));
+            Vector3 p, d;
+            _plan.EvaluateAtLength(Distance, out p, out d);
+            Position = p;
+            if (d.sqrMagnitude > 1e-12f) Forward = d;
+            while (_next < _plan.WaypointLengths.Length && _plan.WaypointLengths[_next] <= Distance + 1e-3f)
+            {
+                if (onWaypoint != null) onWaypoint(_next);
+                _next++;
+            }
+        }
+    }
+
+    /// <summary>Paper 6.2: replan when the user walked ≥ 1 m or turned beyond a threshold.</summary>
+    public sealed class ReplanTrigger
+    {
+        public float MoveMetres = 1f;
+        public float TurnDegrees = 20f;
+        Vector3 _pos, _fwd;
+        bool _armed;
+
+        public bool Check(Vector3 position, Vector3 forward)
+        {
+            if (!_armed || Vector3.Distance(position, _pos) >= MoveMetres || Vector3.Angle(forward, _fwd) >= TurnDegrees)
+            {
+                _pos = position;
+                _fwd = forward;
+                _armed = true;
+                return true;
+            }
+            return false;
+        }
+    }
+}

@@ -1,0 +1,185 @@
+// P/Invoke bindings mirroring include/dragonpath.h (ABI version 1). Blittable structs only:
+// flags are uint, no bool, no managed references. Tests check sizes and offsets against the C
+// compiler's (unity/Tests/Mono).
+using System;
+using System.Runtime.InteropServices;
+
+namespace DragonPath.Native
+{
+    public enum DpStatus : uint
+    {
+        Ok = 0, ErrNullArgument = 1, ErrInvalidArgument = 2, ErrBufferTooSmall = 3, ErrIo = 4,
+        ErrCorruptData = 5, ErrUnsupportedVersion = 6, ErrLimit = 7, ErrUnknownTicket = 8,
+        ErrNotReady = 9, ErrCancelled = 10, ErrUnreachable = 11, ErrNoCandidates = 12,
+        ErrPanic = 13, ErrInternal = 14,
+    }
+
+    public enum DpJobState : uint { Pending = 0, Running = 1, Done = 2, Failed = 3, Cancelled = 4 }
+
+    public enum DpMode : uint { Flying = 0, Surface = 1, Traditional = 2 }
+
+    /// <summary>Metres, DragonPath frame (right-handed, +Y up). Convert with <see cref="Frame"/>.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpVec3 { public float x, y, z; }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpQuat { public float x, y, z, w; }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpPose
+    {
+        public DpVec3 eye;
+        public DpQuat orientation;
+        public float vfov_deg, aspect, near_m, far_m;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpSceneInfo
+    {
+        public uint struct_size, leaf_count, solid_count, surface_count, flyable_count, triangle_count, action_count, label_count;
+        public float min_voxel_m, clearance_m;
+        public DpVec3 bounds_min, bounds_max;
+        public ulong bytes_in_memory;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpBakeParams
+    {
+        public uint struct_size;
+        public float min_voxel_m, max_leaf_m, clearance_m, ceiling_m;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpBakeMesh
+    {
+        public uint struct_size;
+        public IntPtr positions;
+        public uint vertex_count;
+        public IntPtr indices;
+        public uint triangle_count;
+        public IntPtr triangle_labels;
+        public IntPtr label_names;
+        public uint label_count;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpPlannerParams
+    {
+        public uint struct_size;
+        public float lambda_way, lambda_path, lambda_l, lambda_vw, lambda_vp, lambda_d, lambda_s, lambda_g, lambda_h;
+        public float d_max_m, convergence;
+        public uint mode;
+        public ulong seed;
+        public float deadline_ms, comfort_near_m, comfort_far_m, neck_weight, neck_free_deg;
+        public uint viewer_combine;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpReplanRequest
+    {
+        public uint struct_size;
+        public DpPose pose;
+        public uint has_creature;
+        public DpVec3 creature_position, creature_heading;
+        public uint actions_done;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpWaypoint
+    {
+        public DpVec3 position;
+        public uint action, fixed_;
+        public float curve_t, compatibility, visibility;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpCostBreakdown { public float compatibility, waypoint_visibility, path_visibility, distance, smoothness, neck, total; }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpPlanMetrics
+    {
+        public float visible_fraction, length_m, max_turn_deg, mean_distance_m, min_distance_m, plan_ms;
+        public uint iterations, flags;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpLeafInfo
+    {
+        public DpVec3 center;
+        public float size_m;
+        public uint flags, label;
+        public float compatibility, visibility;
+    }
+
+    [UnmanagedFunctionPointer(CallingConvention.Cdecl)]
+    public delegate uint DpProgressCallback(IntPtr userdata, float fraction);
+
+    /// <summary>The one class with DllImports. Every entry point is Cdecl.</summary>
+    public static class NativeMethods
+    {
+        public const string Lib = "dragonpath";
+        /// <summary>The ABI these bindings were written against (DP_ABI_VERSION).</summary>
+        public const uint AbiVersion = 1;
+
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern uint dp_abi_version();
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_version_string();
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_status_string(uint status);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_last_error_message(byte[] buf, UIntPtr cap, out UIntPtr len);
+
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_load_memory(byte[] data, UIntPtr len, out SceneHandle scene);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_load_file(byte[] utf8Path, out SceneHandle scene);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_save(SceneHandle scene, byte[] utf8Path);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_scene_free(IntPtr scene);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_info(SceneHandle scene, ref DpSceneInfo info);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_action_name(SceneHandle scene, uint index, byte[] buf, UIntPtr cap, out UIntPtr len);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_find_action(SceneHandle scene, byte[] utf8Name, out uint index);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_compatibility_at(SceneHandle scene, DpVec3 point, uint action, out float value);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_export_surface_leaves(SceneHandle scene, IntPtr pose, uint action, [Out] DpLeafInfo[] leaves, UIntPtr cap, out UIntPtr count);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_bake_params_default(out DpBakeParams p);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_bake(ref DpBakeMesh mesh, ref DpBakeParams p, DpProgressCallback progress, IntPtr userdata, out SceneHandle scene);
+
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_params_default(out DpPlannerParams p);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create(SceneHandle scene, ref DpPlannerParams p, out PlannerHandle planner);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_planner_free(IntPtr planner);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_set_story(PlannerHandle planner, uint[] actions, UIntPtr count, DpVec3[] fixedPositions, byte[] fixedMask);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_request_replan(PlannerHandle planner, ref DpReplanRequest request, out ulong ticket);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_poll(PlannerHandle planner, ulong ticket, out uint state);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_wait(PlannerHandle planner, ulong ticket, uint timeoutMs, out uint state);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_cancel(PlannerHandle planner, ulong ticket);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_take_result(PlannerHandle planner, ulong ticket, out ResultHandle result);
+
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_result_free(IntPtr result);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_control_points(ResultHandle result, [Out] DpVec3[] points, UIntPtr cap, out UIntPtr count);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_waypoints(ResultHandle result, [Out] DpWaypoint[] waypoints, UIntPtr cap, out UIntPtr count);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_costs(ResultHandle result, out DpCostBreakdown costs);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_metrics(ResultHandle result, out DpPlanMetrics metrics);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_evaluate(ResultHandle result, float t, out DpVec3 position, out DpVec3 tangent);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_evaluate_at_length(ResultHandle result, float s, out DpVec3 position, out DpVec3 tangent);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length(ResultHandle result, out float length);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_at(ResultHandle result, float t, out float length);
+    }
+
+    /// <summary>Owns a DpScene*; freed exactly once by the runtime.</summary>
+    public sealed class SceneHandle : SafeHandle
+    {
+        public SceneHandle() : base(IntPtr.Zero, true) { }
+        public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
+        protected override bool ReleaseHandle() { NativeMethods.dp_scene_free(handle); return true; }
+    }
+
+    /// <summary>Owns a DpPlanner*: freeing it cancels and joins its worker.</summary>
+    public sealed class PlannerHandle : SafeHandle
+    {
+        public PlannerHandle() : base(IntPtr.Zero, true) { }
+        public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
+        protected override bool ReleaseHandle() { NativeMethods.dp_planner_free(handle); return true; }
+    }
+
+    /// <summary>Owns a DpResult*.</summary>
+    public sealed class ResultHandle : SafeHandle
+    {
+        public ResultHandle() : base(IntPtr.Zero, true) { }
+        public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
+        protected override bool ReleaseHandle() { NativeMethods.dp_result_free(handle); return true; }
+    }
+}

@@ -1,0 +1,168 @@
+// Tests of the C# layer under Mono against the real libdragonpath.so:
+//   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene>
+// Prints "N passed, N failed".
+using System;
+using System.Collections.Generic;
+using System.IO;
+using System.Runtime.InteropServices;
+using DragonPath;
+using DragonPath.Native;
+using UnityEngine;
+
+static class BindingTests
+{
+    static int passed, failed;
+
+    static void Expect(bool ok, string what)
+    {
+        if (ok) passed++;
+        else { failed++; Console.Error.WriteLine("FAILED: " + what); }
+    }
+
+    static void Throws<T>(Action a, Func<T, bool> check, string what) where T : Exception
+    {
+        try { a(); Expect(false, what + " (no exception)"); }
+        catch (T e) { Expect(check(e), what + ": " + e.Message); }
+        catch (Exception e) { Expect(false, what + ": wrong exception " + e.GetType() + " " + e.Message); }
+    }
+
+    static Type Find(string name) { return typeof(DpVec3).Assembly.GetType("DragonPath.Native." + name); }
+
+    static void Layout(string path)
+    {
+        foreach (var line in File.ReadAllLines(path))
+        {
+            var p = line.Split(' ');
+            var t = Find(p[0]);
+            if (t == null) { Expect(false, "no C# struct " + p[0]); continue; }
+            if (p[1] == "sizeof") Expect(Marshal.SizeOf(t) == int.Parse(p[2]), p[0] + " size C " + p[2] + " C# " + Marshal.SizeOf(t));
+            else
+            {
+                var field = p[1] == "fixed" ? "fixed_" : p[1];
+                var off = (int)Marshal.OffsetOf(t, field);
+                Expect(off == int.Parse(p[2]), p[0] + "." + field + " offset C " + p[2] + " C# " + off);
+            }
+        }
+    }
+
+    static DpPose UserPose(Vector3 at, float yawDeg)
+    {
+        return Dp.Pose(at, Quaternion.AngleAxisY(yawDeg), 29f, 1.52f, 0.1f, 500f);
+    }
+
+    static void Main(string[] args)
+    {
+        Layout(args[0]);
+        var bytes = File.ReadAllBytes(args[1]);
+
+        // ABI check and errors with the native text.
+        Dp.EnsureAbi();
+        Throws<DragonPathException>(() => Dp.EnsureAbi(999), e => e.Message.Contains("ABI version 999"), "ABI mismatch is explained");
+        Throws<DragonPathException>(() => SceneData.FromBytes(new byte[] { 1, 2, 3, 4, 5 }), e => e.Status == DpStatus.ErrCorruptData, "bad bytes");
+        var corrupt = (byte[])bytes.Clone();
+        corrupt[corrupt.Length / 2] ^= 0x20;
+        Throws<DragonPathException>(() => SceneData.FromBytes(corrupt), e => e.Status == DpStatus.ErrCorruptData && e.Message.Contains("checksum"), "flipped byte");
+
+        using (var scene = SceneData.FromBytes(bytes))
+        {
+            var info = scene.Info;
+            Expect(info.leaf_count > 1000 && info.action_count == 5, "scene info " + info.leaf_count);
+            Throws<DragonPathException>(() => scene.FindAction("dance"), e => e.Status == DpStatus.ErrInvalidArgument && e.Message.Contains("dance"), "unknown action names itself");
+
+            // Handedness: Unity yaw 90° looks along +X; the native side must see leaves at +X.
+            var eye = new Vector3(0, 20, 0);
+            var pose = UserPose(eye, 90f);
+            uint swim = scene.FindAction("swim");
+            UIntPtr n;
+            NativeMethods.dp_scene_export_surface_leaves(scene.Handle, IntPtr.Zero, swim, null, UIntPtr.Zero, out n);
+            var leaves = new DpLeafInfo[(int)n];
+            var poseMem = Marshal.AllocHGlobal(Marshal.SizeOf(typeof(DpPose)));
+            Marshal.StructureToPtr(pose, poseMem, false);
+            Dp.Check(NativeMethods.dp_scene_export_surface_leaves(scene.Handle, poseMem, swim, leaves, n, out n));
+            Marshal.FreeHGlobal(poseMem);
+            int ahead = 0, behind = 0, right = 0;
+            foreach (var l in leaves)
+            {
+                var c = Frame.FromNative(l.center);
+                if (l.visibility > 0.5f)
+                {
+                    if (c.x > 0) ahead++; else behind++;
+                    if (c.z < 0) right++;
+                }
+            }
+            Expect(ahead > 10 && behind == 0, "seen leaves lie along Unity +X: ahead " + ahead + " behind " + behind);
+            var v = new Vector3(1, 2, 3);
+            var back = Frame.FromNative(Frame.ToNative(v));
+            Expect(Frame.ToNative(v).z == -3f && back.x == 1f && back.z == 3f, "z is mirrored once");
+
+            // Plan, read, follow.
+            using (var planner = new Planner(scene))
+            {
+                planner.SetStory(new[] { scene.FindAction("sleep"), scene.FindAction("sit"), swim });
+                var ticket = planner.Request(UserPose(new Vector3(0, 2, 0), 0f), false, Vector3.zero, Vector3.zero, 0);
+                Expect(planner.Wait(ticket, 60000) == DpJobState.Done, "plan done");
+                using (var plan = planner.TakeResult(ticket))
+                {
+                    Expect(plan.Length > 0 && plan.Waypoints.Length == 3, "three waypoints");
+                    var f = new CurveFollower();
+                    f.SetPlan(plan);
+                    var reached = new List<int>();
+                    Action<int> onWp = i => reached.Add(i);
+                    var last = f.Position;
+                    float maxStep = 0;
+                    int steps = 0;
+                    while (!f.Finished && steps++ < 100000)
+                    {
+                        f.Step(0.05f, 8f, onWp);
+                        maxStep = Math.Max(maxStep, Vector3.Distance(last, f.Position));
+                        last = f.Position;
+                    }
+                    Expect(f.Finished, "follower reaches the end");
+                    Expect(reached.Count == 3 && reached[0] == 0 && reached[2] == 2, "waypoint events in order: " + string.Join(",", reached));
+                    Expect(maxStep <= 0.4f + 0.05f, "constant speed: no step longer than speed × dt (" + maxStep + ")");
+                    Vector3 end, tan;
+                    plan.EvaluateAtLength(plan.Length, out end, out tan);
+                    Expect(Vector3.Distance(end, f.Position) < 1e-3f, "ends at the curve's end");
+                    var wpEnd = Frame.FromNative(plan.Waypoints[2].position);
+                    Expect(Vector3.Distance(wpEnd, end) < 0.05f, "the curve ends at the last waypoint");
+
+                    // Per-frame calls allocate nothing.
+                    long before = GC.GetTotalMemory(true);
+                    for (int i = 0; i < 20000; i++)
+                    {
+                        Vector3 p, d;
+                        plan.EvaluateAtLength(i * 0.01f, out p, out d);
+                        planner.Poll(ticket);
+                    }
+                    long after = GC.GetTotalMemory(false);
+                    Expect(after - before < 4096, "per-frame calls allocate nothing (" + (after - before) + " bytes)");
+                }
+
+                // Many replans: managed memory does not grow.
+                long start = 0;
+                for (int k = 0; k < 120; k++)
+                {
+                    if (k == 20) start = GC.GetTotalMemory(true);
+                    var t = planner.Request(UserPose(new Vector3(k % 7, 2, 0), k * 3f), false, Vector3.zero, Vector3.zero, 0);
+                    while (planner.Poll(t) < DpJobState.Done) System.Threading.Thread.Sleep(1);
+                    using (var r = planner.TakeResult(t)) Expect(r.Waypoints.Length == 3, "replan " + k);
+                }
+                long grown = GC.GetTotalMemory(true) - start;
+                Expect(grown < 64 * 1024, "100 replans grow managed memory by " + grown + " bytes");
+                Throws<DragonPathException>(() => planner.Poll(987654321), e => e.Status == DpStatus.ErrUnknownTicket, "stale ticket");
+            }
+            var disposed = SceneData.FromBytes(bytes);
+            disposed.Dispose();
+            Throws<ObjectDisposedException>(() => disposed.FindAction("sit"), e => true, "a disposed handle is refused, not dereferenced");
+        }
+
+        var trig = new ReplanTrigger();
+        Expect(trig.Check(Vector3.zero, Vector3.forward), "first check replans");
+        Expect(!trig.Check(new Vector3(0.5f, 0, 0), Vector3.forward), "half a metre does not");
+        Expect(trig.Check(new Vector3(1.1f, 0, 0), Vector3.forward), "a metre does");
+        Expect(trig.Check(new Vector3(1.1f, 0, 0), new Vector3(0.5f, 0, 0.86f)), "a 30° turn does");
+
+        Console.WriteLine(passed + " passed, " + failed + " failed");
+        Environment.Exit(failed == 0 ? 0 : 1);
+    }
+}

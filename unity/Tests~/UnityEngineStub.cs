@@ -1,0 +1,83 @@
+// A tiny stand-in for the UnityEngine types the Runtime sources use, so they compile and run
+// under Mono in CI. Only behaviour the tests rely on is implemented.
+using System;
+
+namespace UnityEngine
+{
+    public struct Vector3
+    {
+        public float x, y, z;
+        public Vector3(float x, float y, float z) { this.x = x; this.y = y; this.z = z; }
+        public static Vector3 zero { get { return new Vector3(0, 0, 0); } }
+        public static Vector3 up { get { return new Vector3(0, 1, 0); } }
+        public static Vector3 forward { get { return new Vector3(0, 0, 1); } }
+        public float sqrMagnitude { get { return x * x + y * y + z * z; } }
+        public float magnitude { get { return (float)Math.Sqrt(sqrMagnitude); } }
+        public Vector3 normalized { get { var m = magnitude; return m > 1e-9f ? this / m : zero; } }
+        public static Vector3 operator +(Vector3 a, Vector3 b) { return new Vector3(a.x + b.x, a.y + b.y, a.z + b.z); }
+        public static Vector3 operator -(Vector3 a, Vector3 b) { return new Vector3(a.x - b.x, a.y - b.y, a.z - b.z); }
+        public static Vector3 operator *(Vector3 a, float s) { return new Vector3(a.x * s, a.y * s, a.z * s); }
+        public static Vector3 operator /(Vector3 a, float s) { return new Vector3(a.x / s, a.y / s, a.z / s); }
+        public static float Dot(Vector3 a, Vector3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+        public static float Distance(Vector3 a, Vector3 b) { return (a - b).magnitude; }
+        public static float Angle(Vector3 a, Vector3 b)
+        {
+            var d = Dot(a.normalized, b.normalized);
+            return (float)(Math.Acos(Math.Max(-1.0, Math.Min(1.0, d))) * 180.0 / Math.PI);
+        }
+        public override string ToString() { return "(" + x + ", " + y + ", " + z + ")"; }
+    }
+
+    public struct Quaternion
+    {
+        public float x, y, z, w;
+        public Quaternion(float x, float y, float z, float w) { this.x = x; this.y = y; this.z = z; this.w = w; }
+        public static Quaternion identity { get { return new Quaternion(0, 0, 0, 1); } }
+        /// <summary>Rotation about +Y by degrees (Unity: left-handed, clockwise seen from above).</summary>
+        public static Quaternion AngleAxisY(float deg)
+        {
+            var h = deg * Math.PI / 360.0;
+            return new Quaternion(0, (float)Math.Sin(h), 0, (float)Math.Cos(h));
+        }
+        public static Quaternion LookRotation(Vector3 forward, Vector3 up) { return identity; }
+    }
+
+    public struct Color
+    {
+        public float r, g, b, a;
+        public Color(float r, float g, float b, float a) { this.r = r; this.g = g; this.b = b; this.a = a; }
+        public static Color red { get { return new Color(1, 0, 0, 1); } }
+        public static Color blue { get { return new Color(0, 0, 1, 1); } }
+    }
+
+    public class Object { }
+    public class Component : Object { public Transform transform = new Transform(); public T GetComponent<T>() { return default(T); } }
+    public class Behaviour : Component { public bool enabled = true; }
+    public class MonoBehaviour : Behaviour { }
+    public class Transform { public Vector3 position; public Quaternion rotation = Quaternion.identity; public Vector3 forward = Vector3.forward; }
+    public class Animator { public void SetTrigger(string name) { } }
+    public class Camera : Behaviour { public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f; }
+    public static class Time { public static float deltaTime = 0.02f; }
+    public static class Application { public static string streamingAssetsPath = "."; }
+    public static class Debug
+    {
+        public static void Log(object o) { Console.WriteLine(o); }
+        public static void LogError(object o) { Console.Error.WriteLine(o); }
+    }
+    public static class Gizmos
+    {
+        public static Color color;
+        public static void DrawLine(Vector3 a, Vector3 b) { }
+        public static void DrawSphere(Vector3 c, float r) { }
+    }
+}
+
+namespace UnityEngine.Events
+{
+    public class UnityEvent<T>
+    {
+        event Action<T> _e;
+        public void AddListener(Action<T> a) { _e += a; }
+        public void Invoke(T v) { if (_e != null) _e(v); }
+    }
+}
