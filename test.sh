@@ -65,3 +65,6 @@ gcc -std=c11 -Wall -Wextra -Wpedantic -Werror -Iinclude tests/c/abi_layout.c -o 
 cargo run --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 --out target/mono/small.dpscene --json > /dev/null
 mcs -langversion:7 -nologo -warnaserror -out:target/mono/BindingTests.exe $(find unity/Runtime -name "*.cs") unity/Tests~/*.cs
 mono target/mono/BindingTests.exe target/mono/layout.txt target/mono/small.dpscene
+# The editor sources only type-check (UnityEditor cannot run here).
+mcs -langversion:7 -nologo -warnaserror -target:library -out:target/mono/EditorCheck.dll \
+    $(find unity/Runtime unity/Editor -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/UnityEditorStub.cs

@@ -1,4 +1,4 @@
-// Editor bake: collects MeshFilters with a DragonPathLabel, bakes them natively with a
+// Editor bake: collects MeshFilters and Terrains with a DragonPathLabel, bakes them natively with a
 // cancellable progress bar, and writes the .dpscene into StreamingAssets.
 using System;
 using System.Collections.Generic;
@@ -37,6 +37,34 @@ namespace DragonPath.Editor
             return EditorUtility.DisplayCancelableProgressBar("DragonPath", "Baking octree", f) ? 0u : 1u;
         }
 
+        /// <summary>A Terrain's heightmap as triangles (every `step` samples).</summary>
+        static void AddTerrain(Terrain t, string label, List<float> positions, List<uint> indices, List<uint> triLabels, List<string> names)
+        {
+            int li = names.IndexOf(label);
+            if (li < 0) { names.Add(label); li = names.Count - 1; }
+            var data = t.terrainData;
+            int res = data.heightmapResolution;
+            int step = Math.Max(1, res / 256);
+            int n = (res - 1) / step + 1;
+            uint baseIndex = (uint)(positions.Count / 3);
+            var size = data.size;
+            var origin = t.transform.position;
+            for (int j = 0; j < n; j++)
+                for (int i = 0; i < n; i++)
+                {
+                    float u = (float)(i * step) / (res - 1), v = (float)(j * step) / (res - 1);
+                    var p = Frame.ToNative(origin + new Vector3(u * size.x, data.GetInterpolatedHeight(u, v), v * size.z));
+                    positions.Add(p.x); positions.Add(p.y); positions.Add(p.z);
+                }
+            for (int j = 0; j + 1 < n; j++)
+                for (int i = 0; i + 1 < n; i++)
+                {
+                    uint a = baseIndex + (uint)(j * n + i), b = a + 1, c = a + (uint)n, d = c + 1;
+                    indices.Add(a); indices.Add(c); indices.Add(b); triLabels.Add((uint)li);
+                    indices.Add(b); indices.Add(c); indices.Add(d); triLabels.Add((uint)li);
+                }
+        }
+
         void Bake(DragonPathLabel[] labelled)
         {
             var positions = new List<float>();
@@ -45,6 +73,12 @@ namespace DragonPath.Editor
             var names = new List<string>();
             foreach (var l in labelled)
             {
+                var terrain = l.GetComponent<Terrain>();
+                if (terrain != null)
+                {
+                    AddTerrain(terrain, l.label, positions, indices, triLabels, names);
+                    continue;
+                }
                 var mf = l.GetComponent<MeshFilter>();
                 if (mf == null || mf.sharedMesh == null) continue;
                 int li = names.IndexOf(l.label);
