@@ -29,6 +29,28 @@ fn check_glb_header(bytes: &[u8]) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// Parses and validates a glTF document. The gltf crate's own validation indexes accessors
+/// named by mesh primitives without a bounds check (a panic on a lying file, found by the
+/// fuzzer: `fuzz/artifacts`, regression test `primitive_naming_a_missing_accessor_is_an_error`),
+/// so those indices are checked first.
+fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
+    check_glb_header(bytes)?;
+    let g = gltf::Gltf::from_slice_without_validation(bytes).map_err(err)?;
+    let root = g.document.as_json();
+    let n = root.accessors.len();
+    for (mi, m) in root.meshes.iter().enumerate() {
+        for p in &m.primitives {
+            let bad = p.attributes.values().map(|a| a.value()).chain(p.indices.iter().map(|i| i.value())).find(|&a| a >= n);
+            if let Some(a) = bad {
+                return Err(err(format!("mesh {mi} refers to accessor {a} of {n}")));
+            }
+        }
+    }
+    let blob = g.blob;
+    let doc = gltf::Document::from_json(g.document.into_json()).map_err(err)?;
+    Ok((doc, blob))
+}
+
 fn convert(
     doc: &gltf::Document,
     buffers: &[gltf::buffer::Data],
@@ -101,21 +123,18 @@ pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, Scen
         source: e,
     })?;
     guarded("glTF", || {
-        check_glb_header(&bytes)?;
-        let g = gltf::Gltf::from_slice(&bytes).map_err(err)?;
-        let buffers =
-            gltf::import_buffers(&g.document, path.parent(), g.blob.clone()).map_err(err)?;
-        convert(&g.document, &buffers, rules)
+        let (doc, blob) = parse(&bytes)?;
+        let buffers = gltf::import_buffers(&doc, path.parent(), blob).map_err(err)?;
+        convert(&doc, &buffers, rules)
     })
 }
 
 /// Imports a GLB (or a `.gltf` with only embedded buffers) from memory.
 pub fn import_gltf_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
     guarded("glTF", || {
-        check_glb_header(bytes)?;
-        let g = gltf::Gltf::from_slice(bytes).map_err(err)?;
-        let buffers = gltf::import_buffers(&g.document, None, g.blob.clone()).map_err(err)?;
-        convert(&g.document, &buffers, rules)
+        let (doc, blob) = parse(bytes)?;
+        let buffers = gltf::import_buffers(&doc, None, blob).map_err(err)?;
+        convert(&doc, &buffers, rules)
     })
 }
 
@@ -168,6 +187,14 @@ mod tests {
         assert_eq!(s.triangles.len(), 1);
         assert_eq!(s.labels[0], s.builtin("water"));
         assert_eq!(s.vertices[1], Vec3::new(12.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn primitive_naming_a_missing_accessor_is_an_error() {
+        // The fuzzer's first find: POSITION refers to accessor 5 of 1.
+        let g = pond_gltf().replace(r#""POSITION":0"#, r#""POSITION":5"#);
+        let e = import_gltf_bytes(g.as_bytes(), &LabelRules::default()).unwrap_err();
+        assert!(e.to_string().contains("accessor 5 of 1"), "{e}");
     }
 
     #[test]
