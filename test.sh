@@ -8,7 +8,7 @@ export CARGO_TERM_COLOR=never
 
 step "install: C/C++/C# toolchain pieces (cmocka, CMake, valgrind, Mono) from Debian"
 need=()
-for p in libcmocka-dev cmake valgrind gcc g++ mono-mcs mono-runtime; do
+for p in libcmocka-dev cmake valgrind gcc g++ clang mono-mcs mono-runtime; do
     dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
 done
 if [ ${#need[@]} -gt 0 ]; then
@@ -50,6 +50,13 @@ VG=(valgrind -q --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=def
 "${VG[@]}" ./target/c/test_api
 DP_STRESS_SECONDS=3 "${VG[@]}" ./target/c/test_stress
 
+step "C tests under AddressSanitizer + UndefinedBehaviorSanitizer (clang)"
+SAN=(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_api.c -Ltarget/release -ldragonpath -lcmocka -lm -o target/c/test_api_asan
+clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_stress.c -Ltarget/release -ldragonpath -lpthread -lm -o target/c/test_stress_asan
+ASAN_OPTIONS=detect_leaks=1 ./target/c/test_api_asan
+DP_STRESS_SECONDS=3 ASAN_OPTIONS=detect_leaks=1 ./target/c/test_stress_asan
+
 step "C++ wrapper through the CMake package"
 cmake -S tests/cpp -B target/cpp -DDragonPath_DIR="$PWD/cmake" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build target/cpp >/dev/null
@@ -68,3 +75,6 @@ mono target/mono/BindingTests.exe target/mono/layout.txt target/mono/small.dpsce
 # The editor sources only type-check (UnityEditor cannot run here).
 mcs -langversion:7 -nologo -warnaserror -target:library -out:target/mono/EditorCheck.dll \
     $(find unity/Runtime unity/Editor -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/UnityEditorStub.cs
+
+step "fuzz smoke: every target ${DP_FUZZ_SECONDS:-20} s (tools/fuzz.sh; long campaigns: tools/fuzz.sh 3600)"
+tools/fuzz.sh "${DP_FUZZ_SECONDS:-20}"

@@ -155,3 +155,6 @@ pub(crate) unsafe fn write_str(
     }
     DpStatus::Ok
 }
+
+#[cfg(test)]
+mod tests;
