@@ -76,5 +76,9 @@ mono target/mono/BindingTests.exe target/mono/layout.txt target/mono/small.dpsce
 mcs -langversion:7 -nologo -warnaserror -target:library -out:target/mono/EditorCheck.dll \
     $(find unity/Runtime unity/Editor -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/UnityEditorStub.cs
 
+step "Miri on the C ABI's unsafe boundary (ffi driven from Rust, without the bake half)"
+rustup +nightly component add miri rust-src >/dev/null 2>&1 || true
+cargo +nightly miri test --lib --no-default-features miri_
+
 step "fuzz smoke: every target ${DP_FUZZ_SECONDS:-20} s (tools/fuzz.sh; long campaigns: tools/fuzz.sh 3600)"
 tools/fuzz.sh "${DP_FUZZ_SECONDS:-20}"

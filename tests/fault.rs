@@ -17,7 +17,18 @@ fn tmp(name: &str) -> PathBuf {
 
 fn bake_cmd(out: &PathBuf, seed: u32, voxel: &str) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_dragonpath"));
-    c.args(["bake", "--preset", "small", "--seed", &seed.to_string(), "--min-voxel", voxel, "--json", "--out"]).arg(out);
+    c.args([
+        "bake",
+        "--preset",
+        "small",
+        "--seed",
+        &seed.to_string(),
+        "--min-voxel",
+        voxel,
+        "--json",
+        "--out",
+    ])
+    .arg(out);
     c.stdout(std::process::Stdio::null());
     c
 }
@@ -35,7 +46,8 @@ fn killing_a_save_midway_leaves_the_old_file_intact() {
         let _ = child.wait();
         // Whatever happened, the file is a whole scene: the old one or the new one.
         let now = std::fs::read(&path).unwrap();
-        Scene::from_bytes(&now).unwrap_or_else(|e| panic!("round {round}: the scene file is damaged: {e}"));
+        Scene::from_bytes(&now)
+            .unwrap_or_else(|e| panic!("round {round}: the scene file is damaged: {e}"));
         if now != kept {
             kept = now;
         }
@@ -53,17 +65,29 @@ fn saving_into_an_unwritable_place_is_a_clear_error() {
     };
     let scene = Scene::from_bytes(&bytes).unwrap();
     // /proc refuses new files even to root; a missing folder is missing.
-    for bad in ["/proc/dragonpath-test.dpscene", "/nonexistent-folder/x.dpscene"] {
+    for bad in [
+        "/proc/dragonpath-test.dpscene",
+        "/nonexistent-folder/x.dpscene",
+    ] {
         match scene.save(std::path::Path::new(bad)) {
             Err(SceneError::Io { op, path, .. }) => {
                 assert_eq!(op, "creating");
-                assert!(path.to_string_lossy().contains("dragonpath-test") || path.to_string_lossy().contains("x.dpscene"));
+                assert!(
+                    path.to_string_lossy().contains("dragonpath-test")
+                        || path.to_string_lossy().contains("x.dpscene")
+                );
             }
             other => panic!("{bad}: {other:?}"),
         }
     }
-    let msg = scene.save(std::path::Path::new("/nonexistent-folder/x.dpscene")).unwrap_err().to_string();
-    assert!(msg.contains("/nonexistent-folder") && msg.contains("No such file"), "{msg}");
+    let msg = scene
+        .save(std::path::Path::new("/nonexistent-folder/x.dpscene"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("/nonexistent-folder") && msg.contains("No such file"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -88,7 +112,15 @@ fn loading_a_scene_while_a_planner_plans_on_the_previous_one_is_safe() {
     let mut done = 0;
     for k in 0..6 {
         let pose = UserPose::looking(Vec3::new(k as f32, 3.0, 10.0), 0.0, 0.0);
-        let t = svc.request(ReplanInput { viewers: vec![pose], creature: None, actions_done: 0 }, story.clone(), Arc::new(PlanParams::default()));
+        let t = svc.request(
+            ReplanInput {
+                viewers: vec![pose],
+                creature: None,
+                actions_done: 0,
+            },
+            story.clone(),
+            Arc::new(PlanParams::default()),
+        );
         match svc.wait(t, Duration::from_secs(60)).unwrap() {
             JobState::Done(p) => {
                 assert_eq!(p.waypoints.len(), 2);

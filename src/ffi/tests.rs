@@ -12,7 +12,10 @@ fn last_error_text() -> String {
     let mut buf = [0 as c_char; 256];
     let mut n = 0;
     // SAFETY: valid buffer and out-pointer.
-    assert_eq!(unsafe { dp_last_error_message(buf.as_mut_ptr(), buf.len(), &mut n) }, DpStatus::Ok);
+    assert_eq!(
+        unsafe { dp_last_error_message(buf.as_mut_ptr(), buf.len(), &mut n) },
+        DpStatus::Ok
+    );
     String::from_utf8(buf[..n].iter().map(|&c| c as u8).collect()).unwrap()
 }
 
@@ -20,16 +23,26 @@ fn last_error_text() -> String {
 fn miri_status_strings_and_last_error_buffers() {
     // SAFETY: static strings from the library, NULL-terminated.
     let s = unsafe { std::ffi::CStr::from_ptr(dp_status_string(DpStatus::ErrCorruptData as u32)) };
-    assert!(s.to_str().unwrap().starts_with("DP_STATUS_ERR_CORRUPT_DATA"));
+    assert!(
+        s.to_str()
+            .unwrap()
+            .starts_with("DP_STATUS_ERR_CORRUPT_DATA")
+    );
     // SAFETY: NULL scene on purpose; out-pointer valid.
     unsafe {
         let mut info = DpSceneInfo::default();
         assert_eq!(dp_scene_info(null(), &mut info), DpStatus::ErrNullArgument);
         let mut n = 0;
-        assert_eq!(dp_last_error_message(null_mut(), 0, &mut n), DpStatus::ErrBufferTooSmall);
+        assert_eq!(
+            dp_last_error_message(null_mut(), 0, &mut n),
+            DpStatus::ErrBufferTooSmall
+        );
         assert_eq!(n, "scene is NULL".len());
         let mut small = [0 as c_char; 4];
-        assert_eq!(dp_last_error_message(small.as_mut_ptr(), small.len(), &mut n), DpStatus::ErrBufferTooSmall);
+        assert_eq!(
+            dp_last_error_message(small.as_mut_ptr(), small.len(), &mut n),
+            DpStatus::ErrBufferTooSmall
+        );
     }
     assert_eq!(last_error_text(), "scene is NULL");
 }
@@ -37,17 +50,32 @@ fn miri_status_strings_and_last_error_buffers() {
 #[test]
 fn miri_corrupt_and_null_inputs_are_refused_without_touching_outputs() {
     let junk = [0x44u8, 0x50, 0x53, 0x43, 1, 0, 0, 0, 9, 9];
-    let sentinel = 0x1 as *mut DpScene;
+    let sentinel = std::ptr::NonNull::<DpScene>::dangling().as_ptr();
     let mut s = sentinel;
     // SAFETY: valid buffers; NULLs on purpose.
     unsafe {
-        assert_eq!(dp_scene_load_memory(junk.as_ptr(), junk.len(), &mut s), DpStatus::ErrCorruptData);
-        assert_eq!(dp_scene_load_memory(null(), 5, &mut s), DpStatus::ErrNullArgument);
-        assert_eq!(dp_scene_load_memory(junk.as_ptr(), junk.len(), null_mut()), DpStatus::ErrNullArgument);
+        assert_eq!(
+            dp_scene_load_memory(junk.as_ptr(), junk.len(), &mut s),
+            DpStatus::ErrCorruptData
+        );
+        assert_eq!(
+            dp_scene_load_memory(null(), 5, &mut s),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(
+            dp_scene_load_memory(junk.as_ptr(), junk.len(), null_mut()),
+            DpStatus::ErrNullArgument
+        );
         assert_eq!(s, sentinel);
         let mut t = 0;
-        assert_eq!(dp_planner_request_replan(null(), null(), &mut t), DpStatus::ErrNullArgument);
-        assert_eq!(dp_planner_poll(null(), 1, null_mut()), DpStatus::ErrNullArgument);
+        assert_eq!(
+            dp_planner_request_replan(null(), null(), &mut t),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(
+            dp_planner_poll(null(), 1, null_mut()),
+            DpStatus::ErrNullArgument
+        );
         let mut l = 0.0;
         assert_eq!(dp_result_length(null(), &mut l), DpStatus::ErrNullArgument);
         dp_scene_free(null_mut());
@@ -61,25 +89,61 @@ fn miri_scene_queries_and_caller_buffers() {
     // SAFETY: the tiny scene's bytes; every buffer sized as passed; handles freed once.
     unsafe {
         let mut s = null_mut();
-        assert_eq!(dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s), DpStatus::Ok);
-        let mut info = DpSceneInfo { struct_size: std::mem::size_of::<DpSceneInfo>() as u32, ..Default::default() };
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        let mut info = DpSceneInfo {
+            struct_size: std::mem::size_of::<DpSceneInfo>() as u32,
+            ..Default::default()
+        };
         assert_eq!(dp_scene_info(s, &mut info), DpStatus::Ok);
         assert_eq!(info.leaf_count, 148);
         let mut name = [0 as c_char; 8];
         let mut n = 0;
-        assert_eq!(dp_scene_action_name(s, 4, name.as_mut_ptr(), name.len(), &mut n), DpStatus::Ok);
+        assert_eq!(
+            dp_scene_action_name(s, 4, name.as_mut_ptr(), name.len(), &mut n),
+            DpStatus::Ok
+        );
         assert_eq!(n, 4);
-        assert_eq!(dp_scene_action_name(s, 4, name.as_mut_ptr(), 4, &mut n), DpStatus::ErrBufferTooSmall);
+        assert_eq!(
+            dp_scene_action_name(s, 4, name.as_mut_ptr(), 4, &mut n),
+            DpStatus::ErrBufferTooSmall
+        );
         let mut need = 0;
-        assert_eq!(dp_scene_export_surface_leaves(s, null(), 4, null_mut(), 0, &mut need), DpStatus::ErrBufferTooSmall);
+        assert_eq!(
+            dp_scene_export_surface_leaves(s, null(), 4, null_mut(), 0, &mut need),
+            DpStatus::ErrBufferTooSmall
+        );
         let mut leaves = vec![DpLeafInfo::default(); need];
         let mut got = 0;
-        assert_eq!(dp_scene_export_surface_leaves(s, null(), 4, leaves.as_mut_ptr(), need - 1, &mut got), DpStatus::ErrBufferTooSmall);
+        assert_eq!(
+            dp_scene_export_surface_leaves(s, null(), 4, leaves.as_mut_ptr(), need - 1, &mut got),
+            DpStatus::ErrBufferTooSmall
+        );
         assert_eq!(got, need);
-        assert_eq!(dp_scene_export_surface_leaves(s, null(), 4, leaves.as_mut_ptr(), need, &mut got), DpStatus::Ok);
-        assert!(leaves.iter().any(|l| l.compatibility > 0.9), "the pond suits swimming");
+        assert_eq!(
+            dp_scene_export_surface_leaves(s, null(), 4, leaves.as_mut_ptr(), need, &mut got),
+            DpStatus::Ok
+        );
+        assert!(
+            leaves.iter().any(|l| l.compatibility > 0.9),
+            "the pond suits swimming"
+        );
         let mut z = 0.0;
-        assert_eq!(dp_scene_compatibility_at(s, DpVec3 { x: f32::NAN, y: 0.0, z: 0.0 }, 0, &mut z), DpStatus::ErrInvalidArgument);
+        assert_eq!(
+            dp_scene_compatibility_at(
+                s,
+                DpVec3 {
+                    x: f32::NAN,
+                    y: 0.0,
+                    z: 0.0
+                },
+                0,
+                &mut z
+            ),
+            DpStatus::ErrInvalidArgument
+        );
         dp_scene_free(s);
     }
 }
@@ -89,23 +153,44 @@ fn miri_plan_through_the_worker_and_read_the_result() {
     // SAFETY: as above; the planner's worker thread runs the plan.
     unsafe {
         let mut s = null_mut();
-        assert_eq!(dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s), DpStatus::Ok);
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
         let mut params = DpPlannerParams::default();
         assert_eq!(dp_planner_params_default(&mut params), DpStatus::Ok);
         params.mode = 9;
         let mut p = null_mut();
-        assert_eq!(dp_planner_create(s, &params, &mut p), DpStatus::ErrInvalidArgument);
+        assert_eq!(
+            dp_planner_create(s, &params, &mut p),
+            DpStatus::ErrInvalidArgument
+        );
         assert!(last_error_text().contains("mode 9"));
         params.mode = DpMode::Flying as u32;
         assert_eq!(dp_planner_create(s, &params, &mut p), DpStatus::Ok);
         // The planner keeps the scene alive.
         dp_scene_free(s);
         let story = [4u32];
-        assert_eq!(dp_planner_set_story(p, story.as_ptr(), 1, null(), null()), DpStatus::Ok);
-        let mut r = DpReplanRequest { struct_size: std::mem::size_of::<DpReplanRequest>() as u32, ..Default::default() };
+        assert_eq!(
+            dp_planner_set_story(p, story.as_ptr(), 1, null(), null()),
+            DpStatus::Ok
+        );
+        let mut r = DpReplanRequest {
+            struct_size: std::mem::size_of::<DpReplanRequest>() as u32,
+            ..Default::default()
+        };
         r.pose = DpPose {
-            eye: DpVec3 { x: 0.0, y: 1.7, z: 8.0 },
-            orientation: DpQuat { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+            eye: DpVec3 {
+                x: 0.0,
+                y: 1.7,
+                z: 8.0,
+            },
+            orientation: DpQuat {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            },
             vfov_deg: 29.0,
             aspect: 1.52,
             near_m: 0.1,
@@ -120,7 +205,10 @@ fn miri_plan_through_the_worker_and_read_the_result() {
         assert_eq!(dp_planner_take_result(p, t, &mut res), DpStatus::Ok);
         let mut w = [DpWaypoint::default(); 1];
         let mut n = 0;
-        assert_eq!(dp_result_waypoints(res, w.as_mut_ptr(), 1, &mut n), DpStatus::Ok);
+        assert_eq!(
+            dp_result_waypoints(res, w.as_mut_ptr(), 1, &mut n),
+            DpStatus::Ok
+        );
         assert!(w[0].compatibility > 0.9);
         dp_planner_free(p);
         let mut len = -1.0;

@@ -40,7 +40,12 @@ fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> 
     let n = root.accessors.len();
     for (mi, m) in root.meshes.iter().enumerate() {
         for p in &m.primitives {
-            let bad = p.attributes.values().map(|a| a.value()).chain(p.indices.iter().map(|i| i.value())).find(|&a| a >= n);
+            let bad = p
+                .attributes
+                .values()
+                .map(|a| a.value())
+                .chain(p.indices.iter().map(|i| i.value()))
+                .find(|&a| a >= n);
             if let Some(a) = bad {
                 return Err(err(format!("mesh {mi} refers to accessor {a} of {n}")));
             }
