@@ -92,17 +92,6 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
         let req2 = replan_request(&first, done, creature, vec![moved], params)?;
         let next = plan_with(&scene, &prepared, &req2, None)?;
         warm.push(t.elapsed().as_secs_f64() * 1e3);
-        if std::env::var("DP_BENCH_DEBUG").is_ok() {
-            eprintln!(
-                "cold {:?} it {} exp {}\nwarm {:?} it {} exp {} done {done}",
-                first.timings,
-                first.iterations,
-                first.expansions,
-                next.timings,
-                next.iterations,
-                next.expansions
-            );
-        }
         exp += next.expansions;
         exp_ms += f64::from(next.timings.anneal_ms);
     }

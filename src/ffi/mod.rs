@@ -58,20 +58,16 @@ pub(crate) fn set_log(cb: DpLogCallback, userdata: *mut c_void) {
     });
 }
 
-fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
-}
-
 /// Runs an API body; a panic becomes `DP_STATUS_ERR_PANIC` with its message.
 pub(crate) fn boundary(f: impl FnOnce() -> DpStatus) -> DpStatus {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(s) => s,
         Err(p) => fail(
             DpStatus::ErrPanic,
-            format!("internal error (caught panic): {}", panic_text(&*p)),
+            format!(
+                "internal error (caught panic): {}",
+                crate::runtime::panic_message(&*p)
+            ),
         ),
     }
 }

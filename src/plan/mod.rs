@@ -569,13 +569,11 @@ fn build_curve(
         if bad.is_empty() {
             return (curve, keys);
         }
-        let mut inserted = false;
         for &i in bad.iter().rev() {
             let (a, b) = (keys[i], keys[i + 1]);
             if b > a + 1 {
                 keys.insert(i + 1, (a + b) / 2);
                 scale.insert(i + 1, 1.0);
-                inserted = true;
             } else {
                 scale[i] *= 0.5;
                 scale[i + 1] *= 0.5;
@@ -587,11 +585,12 @@ fn build_curve(
                 }
             }
         }
-        let _ = inserted;
     }
-    let pts: Vec<Vec3> = keys.iter().map(|&k| points[k]).collect();
+    // Still not clean: straight pieces through every leaf centre of the path. A segment
+    // between the centres of two face-adjacent leaves stays inside the two of them.
+    let keys: Vec<usize> = (0..points.len()).collect();
     let zero = vec![0.0; keys.len()];
-    (fit_through(&pts, heading, &zero), keys)
+    (fit_through(points, heading, &zero), keys)
 }
 
 /// Pieces of `curve` with a sample in a solid leaf, or in a non-flyable leaf other than the
