@@ -496,8 +496,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
     let name = path
         .file_name()
         .ok_or_else(|| SceneError::Invalid(format!("{} is not a file path", path.display())))?;
+    // Unique per process and call, so concurrent saves never share a temporary file.
+    static SAVES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = SAVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(
-        ".{}.tmp-{}",
+        ".{}.tmp-{}-{n}",
         name.to_string_lossy(),
         std::process::id()
     ));
@@ -692,5 +695,33 @@ mod tests {
         assert!(with(sec(b"VERT"), &f32::NAN.to_le_bytes()).contains("not finite"));
         assert!(with(sec(b"META") + 12, &(-1.0f32).to_le_bytes()).contains("voxel size"));
         assert!(with(sec(b"LABL") + 1, &[200]).contains("truncated"));
+    }
+}
+
+#[cfg(all(test, feature = "bake"))]
+mod concurrent_save_tests {
+    use crate::bake::procedural::{Preset, generate};
+    use crate::bake::{BakeParams, bake};
+    use crate::scene::Scene;
+
+    #[test]
+    fn concurrent_saves_to_one_path_never_leave_a_broken_file() {
+        let scene = bake(&generate(Preset::Small, 8), &BakeParams::default(), None).unwrap();
+        let dir = std::env::temp_dir().join(format!("dp-concurrent-save-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.dpscene");
+        std::thread::scope(|s| {
+            for _ in 0..4 {
+                s.spawn(|| {
+                    for _ in 0..5 {
+                        scene.save(&path).unwrap();
+                    }
+                });
+            }
+        });
+        assert!(Scene::load(&path).unwrap() == scene);
+        // Every temporary file was renamed into place: only the scene remains.
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
