@@ -104,6 +104,18 @@ pub(crate) fn guarded<T>(
     }
 }
 
+/// Checks that `path` can be opened, so a missing file reads as an I/O error, not as a
+/// malformed one.
+pub(crate) fn readable(path: &Path) -> Result<(), SceneError> {
+    std::fs::File::open(path)
+        .map(drop)
+        .map_err(|e| SceneError::Io {
+            op: "reading",
+            path: path.to_path_buf(),
+            source: e,
+        })
+}
+
 /// Imports a mesh file by extension: `.obj`, `.gltf`, `.glb`.
 pub fn import_mesh(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
     let ext = path
@@ -124,6 +136,17 @@ pub fn import_mesh(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, Scen
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_missing_file_is_an_io_error_naming_it() {
+        for p in ["/nonexistent/site.obj", "/nonexistent/site.glb"] {
+            let e = import_mesh(Path::new(p), &LabelRules::default()).unwrap_err();
+            assert!(matches!(e, SceneError::Io { .. }), "{e}");
+            assert!(e.to_string().contains(p), "{e}");
+        }
+        let e = osm::import_osm(Path::new("/nonexistent/x.osm.pbf")).unwrap_err();
+        assert!(matches!(e, SceneError::Io { .. }), "{e}");
+    }
 
     #[test]
     fn rules_match_in_order_then_builtin_names_then_default() {

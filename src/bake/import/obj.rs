@@ -64,6 +64,7 @@ fn convert(
 
 /// Imports an OBJ file and its `.mtl` materials (a missing `.mtl` only loses material names).
 pub fn import_obj(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
+    super::readable(path)?;
     guarded("OBJ", || {
         let (models, mats) = tobj::load_obj(path, &options())
             .map_err(|e| SceneError::Malformed(format!("{}: {e}", path.display())))?;

@@ -240,6 +240,7 @@ fn assemble_rings(mut parts: Vec<Vec<i64>>) -> Vec<Vec<i64>> {
 
 /// Imports a `.osm.pbf` file.
 pub fn import_osm(path: &Path) -> Result<(TriangleSoup, OsmStats), SceneError> {
+    super::readable(path)?;
     guarded("OSM", || {
         let reader = ElementReader::from_path(path)
             .map_err(|e| SceneError::Malformed(format!("{}: {e}", path.display())))?;
