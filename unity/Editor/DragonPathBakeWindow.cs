@@ -29,9 +29,6 @@ namespace DragonPath.Editor
             if (GUILayout.Button("Bake")) Bake(labelled);
         }
 
-        [UnmanagedFunctionPointer(CallingConvention.Cdecl)]
-        delegate uint Progress(IntPtr userdata, float f);
-
         static uint OnProgress(IntPtr userdata, float f)
         {
             return EditorUtility.DisplayCancelableProgressBar("DragonPath", "Baking octree", f) ? 0u : 1u;
@@ -106,7 +103,8 @@ namespace DragonPath.Editor
             var namePtrs = new IntPtr[names.Count];
             for (int i = 0; i < names.Count; i++) namePtrs[i] = Marshal.StringToCoTaskMemUTF8(names[i]);
             var np = GCHandle.Alloc(namePtrs, GCHandleType.Pinned);
-            Progress cb = OnProgress;
+            // Kept alive across the native call (and past it, below).
+            DpProgressCallback cb = OnProgress;
             try
             {
                 var mesh = new DpBakeMesh
@@ -126,7 +124,7 @@ namespace DragonPath.Editor
                 p.max_leaf_m = _maxLeaf;
                 p.clearance_m = _clearance;
                 SceneHandle scene;
-                Dp.Check(NativeMethods.dp_scene_bake(ref mesh, ref p, new DpProgressCallback(cb), IntPtr.Zero, out scene));
+                Dp.Check(NativeMethods.dp_scene_bake(ref mesh, ref p, cb, IntPtr.Zero, out scene));
                 using (scene)
                 {
                     Directory.CreateDirectory(Application.streamingAssetsPath);
