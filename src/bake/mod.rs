@@ -2,6 +2,8 @@
 //! virtual objects and the semantic compatibility prior.
 
 pub mod import;
+#[cfg(feature = "onnx")]
+pub mod predict;
 pub mod prior;
 pub mod procedural;
 pub mod soup;
