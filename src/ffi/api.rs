@@ -147,6 +147,26 @@ unsafe fn write_items<T: Copy>(
     DpStatus::Ok
 }
 
+/// Frees a handle this library made with `Box::into_raw` (NULL is ignored); never unwinds.
+///
+/// # Safety
+/// `p` is NULL or such a handle, not freed before.
+unsafe fn free_box<T>(p: *mut T) {
+    quiet((), || {
+        if !p.is_null() {
+            // SAFETY: per the contract above.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    })
+}
+
+/// A new scene handle owning `s`.
+fn new_scene(s: Scene) -> *mut DpScene {
+    Box::into_raw(Box::new(DpScene {
+        inner: SharedScene::new(s),
+    }))
+}
+
 // ---------------------------------------------------------------- version and errors
 
 /// The ABI version this library implements (`DP_ABI_VERSION` when the header was made).
@@ -226,11 +246,7 @@ pub unsafe extern "C" fn dp_scene_load_file(
         match Scene::load(&path) {
             Ok(s) => {
                 // SAFETY: out_scene checked non-NULL.
-                unsafe {
-                    *out_scene = Box::into_raw(Box::new(DpScene {
-                        inner: SharedScene::new(s),
-                    }))
-                };
+                unsafe { *out_scene = new_scene(s) };
                 DpStatus::Ok
             }
             Err(e) => fail(scene_status(&e), format!("{}: {e}", path.display())),
@@ -259,11 +275,7 @@ pub unsafe extern "C" fn dp_scene_load_memory(
         match Scene::from_bytes(bytes) {
             Ok(s) => {
                 // SAFETY: out_scene checked non-NULL.
-                unsafe {
-                    *out_scene = Box::into_raw(Box::new(DpScene {
-                        inner: SharedScene::new(s),
-                    }))
-                };
+                unsafe { *out_scene = new_scene(s) };
                 DpStatus::Ok
             }
             Err(e) => fail(scene_status(&e), e.to_string()),
@@ -297,12 +309,8 @@ pub unsafe extern "C" fn dp_scene_save(scene: *const DpScene, path: *const c_cha
 /// `scene` is NULL or a handle from this library not yet freed.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_scene_free(scene: *mut DpScene) {
-    quiet((), || {
-        if !scene.is_null() {
-            // SAFETY: created by Box::into_raw in this library, freed once.
-            drop(unsafe { Box::from_raw(scene) });
-        }
-    })
+    // SAFETY: forwarded contract: NULL or a handle of this library, freed once.
+    unsafe { free_box(scene) }
 }
 
 /// Fills `*out_info` (whose `struct_size` the caller sets).
@@ -615,11 +623,7 @@ pub unsafe extern "C" fn dp_scene_bake(
         match crate::bake::bake(&soup, &bp, Some(&mut cb)) {
             Ok(s) => {
                 // SAFETY: checked non-NULL.
-                unsafe {
-                    *out_scene = Box::into_raw(Box::new(DpScene {
-                        inner: SharedScene::new(s),
-                    }))
-                };
+                unsafe { *out_scene = new_scene(s) };
                 DpStatus::Ok
             }
             Err(e) => fail(scene_status(&e), e.to_string()),
@@ -777,12 +781,8 @@ pub unsafe extern "C" fn dp_planner_create(
 /// `planner` is NULL or a live planner, not used by other threads during or after the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_planner_free(planner: *mut DpPlanner) {
-    quiet((), || {
-        if !planner.is_null() {
-            // SAFETY: created by Box::into_raw in this library, freed once.
-            drop(unsafe { Box::from_raw(planner) });
-        }
-    })
+    // SAFETY: forwarded contract: NULL or a handle of this library, freed once.
+    unsafe { free_box(planner) }
 }
 
 /// Sets the story: `count` action indices (`dp_scene_find_action`); `fixed_positions` and
@@ -1054,12 +1054,8 @@ pub unsafe extern "C" fn dp_planner_take_result(
 /// `result` is NULL or a live result handle, freed once.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_result_free(result: *mut DpResult) {
-    quiet((), || {
-        if !result.is_null() {
-            // SAFETY: created by Box::into_raw in this library, freed once.
-            drop(unsafe { Box::from_raw(result) });
-        }
-    })
+    // SAFETY: forwarded contract: NULL or a handle of this library, freed once.
+    unsafe { free_box(result) }
 }
 
 /// Bézier control points, 4 per cubic piece (piece i spans curve parameter [i, i+1]).
