@@ -311,17 +311,18 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         ));
         plans.push(p);
     }
-    let all: Vec<(Vec3, bool)> = plans
+    // Exact-ray samples once per plan: they size the window and draw the panel.
+    let sampled: Vec<Vec<(Vec3, bool)>> = plans
         .iter()
-        .flat_map(|p| figures::curve_samples(&campus, &user, p))
+        .map(|p| figures::curve_samples(&campus, &user, p))
         .collect();
+    let all: Vec<(Vec3, bool)> = sampled.concat();
     let view = window(&user, &all, 180.0, 420);
     let base = figures::top_view(&campus, view);
     let mut grid = RgbImage::from_pixel(420 * 3 + 20, 420 * 2 + 10, Rgb([255, 255, 255]));
-    for (k, p) in plans.iter().enumerate() {
+    for (k, (p, s)) in plans.iter().zip(&sampled).enumerate() {
         let mut panel = base.clone();
-        let s = figures::curve_samples(&campus, &user, p);
-        figures::overlay(&mut panel, view, &user, &s, p, [230, 20, 20]);
+        figures::overlay(&mut panel, view, &user, s, p, [230, 20, 20]);
         figures::paste(
             &mut grid,
             &panel,
@@ -445,21 +446,21 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         current = next;
         curves.push((pose, current.clone()));
     }
-    let all: Vec<(Vec3, bool)> = curves
+    let sampled: Vec<Vec<(Vec3, bool)>> = curves
         .iter()
-        .flat_map(|(u, p)| figures::curve_samples(&campus, u, p))
+        .map(|(u, p)| figures::curve_samples(&campus, u, p))
         .collect();
+    let all: Vec<(Vec3, bool)> = sampled.concat();
     let view = window(&user, &all, 180.0, 800);
     let mut fig10 = figures::top_view(&campus, view);
-    for (k, (u, p)) in curves.iter().enumerate() {
+    for (k, ((u, p), s)) in curves.iter().zip(&sampled).enumerate() {
         let f = k as f32 / (curves.len() - 1) as f32;
         let c = [
             (120.0 + 120.0 * f) as u8,
             (20.0 + 60.0 * (1.0 - f)) as u8,
             (200.0 * (1.0 - f)) as u8,
         ];
-        let s = figures::curve_samples(&campus, u, p);
-        figures::overlay(&mut fig10, view, u, &s, p, c);
+        figures::overlay(&mut fig10, view, u, s, p, c);
     }
     save_png(&fig10, &out.join("fig10-changing-viewpoint.png"))?;
 
