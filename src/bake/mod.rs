@@ -1,11 +1,14 @@
 //! Build-time half: voxelize labelled triangles into a [`Scene`], importers, procedural scenes,
 //! virtual objects and the semantic compatibility prior.
 
+pub mod head;
 pub mod import;
 #[cfg(feature = "onnx")]
 pub mod predict;
 pub mod prior;
 pub mod procedural;
+pub mod render;
+pub mod sampling;
 pub mod soup;
 pub mod virtual_objects;
 pub mod voxelize;

@@ -6,9 +6,13 @@
 //! (`load-dynamic`: nothing is downloaded at build time); a missing or incompatible library is
 //! an error with the path in it.
 
-use crate::scene::SceneError;
+use super::head::Head;
+use super::render::render_location;
+use super::sampling::{LocationSample, average_per_leaf, sample_locations};
+use crate::scene::{LeafId, Scene, SceneError};
 use ort::session::Session;
 use ort::value::Tensor;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 fn ort_err(what: &str, e: impl std::fmt::Display) -> SceneError {
@@ -32,10 +36,23 @@ pub fn runtime_library(explicit: Option<&Path>) -> Result<PathBuf, SceneError> {
     Ok(p)
 }
 
+/// ImageNet channel means the models expect (RGB, after scaling to `[0, 1]`).
+pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+/// ImageNet channel standard deviations.
+pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
+/// Input side used when a model leaves its height or width dynamic, pixels (ResNet's).
+pub const DEFAULT_INPUT_SIDE: usize = 224;
+/// ONNX metadata key naming a full predictor's output columns, comma-separated.
+pub const ACTIONS_METADATA_KEY: &str = "dragonpath.actions";
+
 /// A loaded ONNX model of either contract.
 pub struct Model {
     session: Session,
     input: String,
+    /// Input height and width, pixels.
+    pub input_hw: (usize, usize),
+    /// Output names from the model's [`ACTIONS_METADATA_KEY`] metadata, if it has it.
+    pub declared_actions: Option<Vec<String>>,
     /// Provenance recorded in baked scenes: `model:<file>#<crc32 of the bytes>`.
     pub source: String,
 }
@@ -49,34 +66,34 @@ impl Model {
             path: model.to_path_buf(),
             source: e,
         })?;
-        // ONNX Runtime allows one environment per process: made on first use, shared after.
-        static ENV: parking_lot::Mutex<Option<(PathBuf, ort::environment::Environment)>> =
-            parking_lot::Mutex::new(None);
-        let mut g = ENV.lock();
-        if g.is_none() {
-            let env = ort::init_from(&lib)
-                .map_err(|e| ort_err(&format!("loading {}", lib.display()), e))?
-                .build()
-                .map_err(|e| ort_err("creating the environment", e))?;
-            *g = Some((lib.clone(), env));
-        }
-        let (loaded, env) = g.as_ref().expect("set above");
-        if *loaded != lib {
-            return Err(SceneError::Invalid(format!(
-                "ONNX Runtime is already loaded from {} in this process; cannot switch to {}",
-                loaded.display(),
-                lib.display()
-            )));
-        }
-        let session = Session::builder(env)
-            .map_err(|e| ort_err("session builder", e))?
-            .commit_from_memory(&bytes)
-            .map_err(|e| ort_err(&format!("loading model {}", model.display()), e))?;
-        let input = session
+        let session = session_from_memory(&lib, &bytes)
+            .map_err(|e| SceneError::Invalid(format!("{}: {e}", model.display())))?;
+        let input_meta = session
             .inputs()
             .first()
-            .map(|i| i.name().to_string())
             .ok_or_else(|| ort_err("model", "no inputs"))?;
+        let input = input_meta.name().to_string();
+        let shape: Vec<i64> = input_meta
+            .dtype()
+            .tensor_shape()
+            .map(|s| s.to_vec())
+            .unwrap_or_default();
+        let side = |d: Option<&i64>| match d {
+            Some(&v) if v > 0 => v as usize,
+            _ => DEFAULT_INPUT_SIDE,
+        };
+        if shape.len() != 4 || (shape[1] > 0 && shape[1] != 3) {
+            return Err(SceneError::Invalid(format!(
+                "{}: input {input:?} has shape {shape:?}; the contract is float32 [N, 3, H, W]",
+                model.display()
+            )));
+        }
+        let input_hw = (side(shape.get(2)), side(shape.get(3)));
+        let declared_actions = session
+            .metadata()
+            .ok()
+            .and_then(|m| m.custom(ACTIONS_METADATA_KEY))
+            .map(|s| s.split(',').map(|a| a.trim().to_string()).collect());
         let name = model
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -84,15 +101,17 @@ impl Model {
         Ok(Model {
             session,
             input,
+            input_hw,
+            declared_actions,
             source: format!("model:{name}#{:08x}", crc32fast::hash(&bytes)),
         })
     }
 
-    /// Runs a batch of `n` images laid out `[n, 3, h, w]`; returns `[n, outputs]` row-major and
-    /// the number of outputs per image.
+    /// Runs a batch of `n` images laid out `[n, 3, h, w]` (taken by value: it becomes the
+    /// input tensor without a copy); returns `[n, outputs]` row-major and the outputs per image.
     pub fn run(
         &mut self,
-        images: &[f32],
+        images: Vec<f32>,
         n: usize,
         h: usize,
         w: usize,
@@ -103,8 +122,8 @@ impl Model {
                 images.len()
             )));
         }
-        let t = Tensor::from_array(([n, 3, h, w], images.to_vec()))
-            .map_err(|e| ort_err("input tensor", e))?;
+        let t =
+            Tensor::from_array(([n, 3, h, w], images)).map_err(|e| ort_err("input tensor", e))?;
         let out = self
             .session
             .run(ort::inputs![self.input.as_str() => t])
@@ -122,6 +141,339 @@ impl Model {
         };
         Ok((data.to_vec(), d))
     }
+}
+
+/// A session on `bytes` in the process's one ONNX Runtime environment (ONNX Runtime allows one
+/// per process: made from `lib` on first use, shared after).
+pub fn session_from_memory(lib: &Path, bytes: &[u8]) -> Result<Session, SceneError> {
+    static ENV: parking_lot::Mutex<Option<(PathBuf, ort::environment::Environment)>> =
+        parking_lot::Mutex::new(None);
+    let mut g = ENV.lock();
+    if g.is_none() {
+        let env = ort::init_from(lib)
+            .map_err(|e| ort_err(&format!("loading {}", lib.display()), e))?
+            .build()
+            .map_err(|e| ort_err("creating the environment", e))?;
+        *g = Some((lib.to_path_buf(), env));
+    }
+    let (loaded, env) = g.as_ref().expect("set above");
+    if *loaded != lib {
+        return Err(SceneError::Invalid(format!(
+            "ONNX Runtime is already loaded from {} in this process; cannot switch to {}",
+            loaded.display(),
+            lib.display()
+        )));
+    }
+    Session::builder(env)
+        .map_err(|e| ort_err("session builder", e))?
+        .commit_from_memory(bytes)
+        .map_err(|e| ort_err("loading the model", e))
+}
+
+/// Resizes an RGB8 image (`w × h × 3`, rows top to bottom) to `out_w × out_h` (bilinear),
+/// scales to `[0, 1]`, normalises with [`IMAGENET_MEAN`] / [`IMAGENET_STD`] and writes it
+/// planar (`[3, out_h, out_w]`) into `dst`.
+pub fn preprocess_rgb8(
+    pixels: &[u8],
+    w: usize,
+    h: usize,
+    out_w: usize,
+    out_h: usize,
+    dst: &mut [f32],
+) -> Result<(), SceneError> {
+    if w == 0 || h == 0 || pixels.len() != w * h * 3 {
+        return Err(SceneError::Invalid(format!(
+            "{} bytes for a {w}×{h} RGB8 image",
+            pixels.len()
+        )));
+    }
+    if dst.len() != 3 * out_w * out_h {
+        return Err(SceneError::Invalid(
+            "preprocess: output size mismatch".into(),
+        ));
+    }
+    let resized;
+    let src: &[u8] = if (w, h) == (out_w, out_h) {
+        pixels
+    } else {
+        let img = image::RgbImage::from_raw(w as u32, h as u32, pixels.to_vec())
+            .expect("length checked above");
+        resized = image::imageops::resize(
+            &img,
+            out_w as u32,
+            out_h as u32,
+            image::imageops::FilterType::Triangle,
+        );
+        resized.as_raw()
+    };
+    let plane = out_w * out_h;
+    for (i, px) in src.chunks_exact(3).enumerate() {
+        for c in 0..3 {
+            dst[c * plane + i] = (f32::from(px[c]) / 255.0 - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+        }
+    }
+    Ok(())
+}
+
+/// A location-compatibility predictor: a full model (contract a), or a backbone with a
+/// prototype [`Head`] (contract b).
+pub struct Predictor {
+    model: Model,
+    head: Option<Head>,
+    actions: Vec<String>,
+    /// Provenance recorded in baked scenes: the model's, plus the head's file and hash.
+    pub source: String,
+}
+
+impl Predictor {
+    /// Loads a full predictor (`head` = `None`) or a backbone and its head file.
+    ///
+    /// A full predictor's output columns are named by its [`ACTIONS_METADATA_KEY`] metadata;
+    /// without it they are taken to be `default_actions` (the scene's), if the counts agree.
+    pub fn load(
+        model: &Path,
+        head: Option<&Path>,
+        ort_lib: Option<&Path>,
+        default_actions: &[String],
+    ) -> Result<Predictor, SceneError> {
+        let m = Model::load(model, ort_lib)?;
+        match head {
+            Some(hp) => {
+                let h = Head::load(hp)?;
+                if h.backbone != m.source {
+                    return Err(SceneError::Invalid(format!(
+                        "{} was trained on backbone {}, not {}",
+                        hp.display(),
+                        h.backbone,
+                        m.source
+                    )));
+                }
+                let bytes = std::fs::read(hp).unwrap_or_default();
+                let name = hp
+                    .file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned();
+                Ok(Predictor {
+                    source: format!("{}+head:{name}#{:08x}", m.source, crc32fast::hash(&bytes)),
+                    actions: h.actions.clone(),
+                    head: Some(h),
+                    model: m,
+                })
+            }
+            None => {
+                let actions = m
+                    .declared_actions
+                    .clone()
+                    .unwrap_or_else(|| default_actions.to_vec());
+                Ok(Predictor {
+                    source: m.source.clone(),
+                    actions,
+                    head: None,
+                    model: m,
+                })
+            }
+        }
+    }
+
+    /// Action names, one output column each.
+    pub fn actions(&self) -> &[String] {
+        &self.actions
+    }
+
+    /// Model input `(width, height)`, pixels.
+    pub fn input_size(&self) -> (usize, usize) {
+        (self.model.input_hw.1, self.model.input_hw.0)
+    }
+
+    /// Backbone features `[n, d]` for already preprocessed images (`[n, 3, H, W]`).
+    pub fn features(&mut self, input: Vec<f32>, n: usize) -> Result<(Vec<f32>, usize), SceneError> {
+        let (h, w) = self.model.input_hw;
+        self.model.run(input, n, h, w)
+    }
+
+    /// Compatibility `[n, |A|]` in `[0, 1]` for preprocessed images (`[n, 3, H, W]`).
+    pub fn predict_preprocessed(
+        &mut self,
+        input: Vec<f32>,
+        n: usize,
+    ) -> Result<Vec<f32>, SceneError> {
+        let (y, d) = self.features(input, n)?;
+        let z = match &self.head {
+            Some(h) => {
+                if d != h.dim {
+                    return Err(SceneError::Invalid(format!(
+                        "the backbone gives {d} features, the head expects {}",
+                        h.dim
+                    )));
+                }
+                h.predict(&y)?
+            }
+            None => {
+                if d != self.actions.len() {
+                    return Err(SceneError::Invalid(format!(
+                        "the model has {d} outputs for {} actions ({}); name its columns with \
+                         ONNX metadata {ACTIONS_METADATA_KEY}=a,b,… or pass a head for a backbone",
+                        self.actions.len(),
+                        self.actions.join(",")
+                    )));
+                }
+                y
+            }
+        };
+        if let Some(v) = z.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+            return Err(SceneError::Invalid(format!(
+                "the model output {v}, outside [0, 1] (contract a ends in a sigmoid)"
+            )));
+        }
+        Ok(z)
+    }
+
+    /// Compatibility `[n, |A|]` for RGB8 images of `w × h` pixels laid out one after another.
+    pub fn predict_rgb8(
+        &mut self,
+        pixels: &[u8],
+        n: usize,
+        w: usize,
+        h: usize,
+    ) -> Result<Vec<f32>, SceneError> {
+        let input = preprocess_batch(pixels, n, (w, h), self.input_size())?;
+        self.predict_preprocessed(input, n)
+    }
+}
+
+/// Preprocesses `n` RGB8 images of `w × h`, one after another in `pixels`, into one input
+/// batch `[n, 3, out_h, out_w]` ([`preprocess_rgb8`] each, in parallel).
+pub fn preprocess_batch(
+    pixels: &[u8],
+    n: usize,
+    (w, h): (usize, usize),
+    (out_w, out_h): (usize, usize),
+) -> Result<Vec<f32>, SceneError> {
+    let size = w.checked_mul(h).and_then(|p| p.checked_mul(3));
+    if n == 0 || w == 0 || h == 0 || size.and_then(|s| s.checked_mul(n)) != Some(pixels.len()) {
+        return Err(SceneError::Invalid(format!(
+            "{} bytes for {n} RGB8 images of {w}×{h}",
+            pixels.len()
+        )));
+    }
+    let mut input = vec![0.0f32; n * 3 * out_w * out_h];
+    input
+        .par_chunks_mut(3 * out_w * out_h)
+        .zip(pixels.par_chunks(w * h * 3))
+        .try_for_each(|(dst, src)| preprocess_rgb8(src, w, h, out_w, out_h, dst))?;
+    Ok(input)
+}
+
+/// Settings of [`predict_scene`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PredictParams {
+    /// Locations per finest-voxel footprint of each surface leaf (1..=64).
+    pub images_per_voxel: u32,
+    /// Images per model run.
+    pub batch: usize,
+    /// Side of the built-in renderer's images, pixels (resized to the model's input after);
+    /// `0` renders at the model's input size.
+    pub render_side: u32,
+}
+
+impl Default for PredictParams {
+    fn default() -> Self {
+        PredictParams {
+            images_per_voxel: 2,
+            batch: 64,
+            render_side: 64,
+        }
+    }
+}
+
+/// Counts and timings of a [`predict_scene`] run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PredictStats {
+    /// Location images evaluated.
+    pub images: usize,
+    /// Leaves that got a predicted value.
+    pub leaves: usize,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// Of which inside the model, seconds.
+    pub model_seconds: f64,
+}
+
+/// Replaces `scene`'s compatibility by the predictor's (paper section 4): samples locations in
+/// every open surface leaf, renders each with the built-in renderer, runs the model in batches
+/// (the next batch is rendered while the model runs the current one) and averages per leaf
+/// (eq. 3). `progress(fraction)` returning `false` cancels.
+pub fn predict_scene(
+    scene: &mut Scene,
+    predictor: &mut Predictor,
+    params: &PredictParams,
+    mut progress: Option<&mut dyn FnMut(f32) -> bool>,
+) -> Result<PredictStats, SceneError> {
+    let t0 = std::time::Instant::now();
+    let samples = sample_locations(scene, params.images_per_voxel)?;
+    let input_size = predictor.input_size();
+    let side = |s: usize| match params.render_side {
+        0 => s,
+        r => r as usize,
+    };
+    let render = (side(input_size.0), side(input_size.1));
+    let batch = params.batch.clamp(1, 4096);
+    let actions = predictor.actions().to_vec();
+    let mut values = Vec::with_capacity(samples.len() * actions.len());
+    let mut model_seconds = 0.0;
+    let shared: &Scene = scene;
+    let produce = |chunk: &[LocationSample]| -> Result<Vec<f32>, SceneError> {
+        let (rw, rh) = render;
+        let mut pixels = vec![0u8; chunk.len() * rw * rh * 3];
+        pixels
+            .par_chunks_mut(rw * rh * 3)
+            .zip(chunk.par_iter())
+            .try_for_each(|(img, s)| render_location(shared, s, rw as u32, rh as u32, img))?;
+        preprocess_batch(&pixels, chunk.len(), render, input_size)
+    };
+    std::thread::scope(|sc| -> Result<(), SceneError> {
+        // The next batch is rendered while the model runs this one; one ahead is enough.
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Vec<f32>, SceneError>>(1);
+        let chunks = samples.chunks(batch);
+        let sizes: Vec<usize> = chunks.clone().map(<[_]>::len).collect();
+        sc.spawn(move || {
+            for c in chunks {
+                if tx.send(produce(c)).is_err() {
+                    break; // the consumer stopped (error or cancel)
+                }
+            }
+        });
+        let mut done = 0usize;
+        for (input, n) in rx.iter().zip(sizes) {
+            let t = std::time::Instant::now();
+            values.extend(predictor.predict_preprocessed(input?, n)?);
+            model_seconds += t.elapsed().as_secs_f64();
+            done += n;
+            if let Some(p) = progress.as_mut()
+                && !p(done as f32 / samples.len().max(1) as f32)
+            {
+                return Err(SceneError::Cancelled);
+            }
+        }
+        Ok(())
+    })?;
+    let leaf_of: Vec<LeafId> = samples.iter().map(|s| s.leaf).collect();
+    let z = average_per_leaf(
+        scene.octree().leaf_count(),
+        actions.len(),
+        &leaf_of,
+        &values,
+    )?;
+    let mut leaves = leaf_of;
+    leaves.dedup();
+    scene.set_compatibility(actions, &z, predictor.source.clone())?;
+    Ok(PredictStats {
+        images: samples.len(),
+        leaves: leaves.len(),
+        seconds: t0.elapsed().as_secs_f64(),
+        model_seconds,
+    })
 }
 
 #[cfg(test)]
@@ -156,7 +508,7 @@ mod tests {
             let mut m = Model::load(&fixtures().join(file), None).expect(
                 "ONNX Runtime: ./test.sh installs onnxruntime==1.31.1 and sets ORT_DYLIB_PATH",
             );
-            let (y, dd) = m.run(&x, 4, 8, 8).unwrap();
+            let (y, dd) = m.run(x.clone(), 4, 8, 8).unwrap();
             assert_eq!(dd, d);
             let want = floats(&r[key]);
             let worst = y
