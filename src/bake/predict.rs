@@ -42,6 +42,8 @@ pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
 pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
 /// Input side used when a model leaves its height or width dynamic, pixels (ResNet's).
 pub const DEFAULT_INPUT_SIDE: usize = 224;
+/// Largest side the built-in renderer uses by default, pixels ([`PredictParams::render_side`]).
+pub const DEFAULT_RENDER_SIDE: u32 = 64;
 /// ONNX metadata key naming a full predictor's output columns, comma-separated.
 pub const ACTIONS_METADATA_KEY: &str = "dragonpath.actions";
 
@@ -373,7 +375,8 @@ pub struct PredictParams {
     /// Images per model run.
     pub batch: usize,
     /// Side of the built-in renderer's images, pixels (resized to the model's input after);
-    /// `0` renders at the model's input size.
+    /// `0` renders at the model's input size up to [`DEFAULT_RENDER_SIDE`]. Flat-shaded label
+    /// colours carry no detail a larger render would add, and rays cost.
     pub render_side: u32,
 }
 
@@ -382,7 +385,7 @@ impl Default for PredictParams {
         PredictParams {
             images_per_voxel: 2,
             batch: 64,
-            render_side: 64,
+            render_side: 0,
         }
     }
 }
@@ -414,7 +417,7 @@ pub fn predict_scene(
     let samples = sample_locations(scene, params.images_per_voxel)?;
     let input_size = predictor.input_size();
     let side = |s: usize| match params.render_side {
-        0 => s,
+        0 => s.min(DEFAULT_RENDER_SIDE as usize),
         r => r as usize,
     };
     let render = (side(input_size.0), side(input_size.1));
@@ -479,6 +482,7 @@ pub fn predict_scene(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bake::head::TrainParams;
 
     fn fixtures() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
@@ -540,5 +544,147 @@ mod tests {
             e.to_string().contains("model.onnx") || e.to_string().contains("ORT_DYLIB_PATH"),
             "{e}"
         );
+    }
+
+    /// 8×8 RGB8 images: class 0 reddish, class 1 bluish, with per-pixel noise.
+    fn two_classes(n: usize, seed: u64) -> (Vec<u8>, Vec<f32>) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (mut px, mut t) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            let c = i % 2;
+            for _ in 0..64 {
+                let base: [f32; 3] = if c == 0 {
+                    [170.0, 90.0, 80.0]
+                } else {
+                    [80.0, 100.0, 170.0]
+                };
+                for b in base {
+                    px.push((b + rng.random_range(-60.0..60.0f32)).clamp(0.0, 255.0) as u8);
+                }
+            }
+            t.extend(if c == 0 { [1.0, 0.0] } else { [0.0, 1.0] });
+        }
+        (px, t)
+    }
+
+    #[test]
+    fn the_head_on_the_fixture_backbone_separates_two_synthetic_image_classes() {
+        let mut m = Model::load(&fixtures().join("backbone.onnx"), None).unwrap();
+        let mut features = |px: &[u8], n: usize| {
+            let x = preprocess_batch(px, n, (8, 8), (8, 8)).unwrap();
+            m.run(x, n, 8, 8).unwrap()
+        };
+        let (px, t) = two_classes(120, 1);
+        let (f, d) = features(&px, 120);
+        assert_eq!(d, 16);
+        let actions = vec!["swim".to_string(), "sit".to_string()];
+        let mut head =
+            Head::from_prototypes("model:backbone.onnx#0".into(), actions, &f, d, &t).unwrap();
+        let r = head.fine_tune(&f, &t, &TrainParams::default()).unwrap();
+        assert!(r.bce_final < r.bce_initial, "{r:?}");
+        let (px2, t2) = two_classes(60, 2);
+        let (g, _) = features(&px2, 60);
+        let p = head.predict(&g).unwrap();
+        let right = p
+            .chunks(2)
+            .zip(t2.chunks(2))
+            .filter(|(p, t)| (p[0] > 0.5) == (t[0] > 0.5) && (p[1] > 0.5) == (t[1] > 0.5))
+            .count();
+        assert!(right >= 57, "{right} of 60 held-out images right; {r:?}");
+    }
+
+    #[test]
+    fn predicting_a_scene_averages_each_leafs_own_rendered_locations() {
+        use crate::bake::procedural::{Preset, generate};
+        use crate::bake::sampling::is_sampled;
+        use crate::bake::{BakeParams, bake};
+        let mut scene = bake(&generate(Preset::Small, 1), &BakeParams::default(), None).unwrap();
+        let actions = scene.actions().to_vec();
+        let mut p =
+            Predictor::load(&fixtures().join("predictor.onnx"), None, None, &actions).unwrap();
+        assert_eq!(p.input_size(), (8, 8));
+        let params = PredictParams {
+            images_per_voxel: 2,
+            batch: 7, // not a divisor of the location count: the last batch is partial
+            render_side: 16,
+        };
+        let samples = sample_locations(&scene, 2).unwrap();
+        let stats = predict_scene(&mut scene, &mut p, &params, None).unwrap();
+        assert_eq!(stats.images, samples.len());
+        assert!(scene.compat_source().starts_with("model:predictor.onnx#"));
+        // Leaf by leaf, independently: render its locations, predict one image at a time, mean.
+        let o = scene.octree();
+        let mut checked = 0;
+        for leaf in (0..o.leaf_count() as LeafId).step_by(97) {
+            let mine: Vec<&LocationSample> = samples.iter().filter(|s| s.leaf == leaf).collect();
+            if !is_sampled(&scene, leaf) {
+                assert!(mine.is_empty());
+                assert!((0..actions.len()).all(|a| scene.compatibility(leaf, a) == 0.0));
+                continue;
+            }
+            let mut mean = vec![0.0f32; actions.len()];
+            for s in &mine {
+                let mut img = vec![0u8; 16 * 16 * 3];
+                render_location(&scene, s, 16, 16, &mut img).unwrap();
+                let z = p.predict_rgb8(&img, 1, 16, 16).unwrap();
+                for (m, v) in mean.iter_mut().zip(z) {
+                    *m += v / mine.len() as f32;
+                }
+            }
+            for (a, m) in mean.iter().enumerate() {
+                let got = scene.compatibility(leaf, a);
+                assert!(
+                    (got - m).abs() <= 0.5 / 255.0 + 1e-5,
+                    "leaf {leaf} action {a}: {got} vs {m}"
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked > 10, "{checked} surface leaves checked");
+    }
+
+    #[test]
+    fn a_model_whose_outputs_do_not_match_the_actions_is_a_clear_error() {
+        let three: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
+        let mut p =
+            Predictor::load(&fixtures().join("predictor.onnx"), None, None, &three).unwrap();
+        let e = p
+            .predict_rgb8(&[0u8; 8 * 8 * 3], 1, 8, 8)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("5 outputs") && e.contains(ACTIONS_METADATA_KEY),
+            "{e}"
+        );
+        // A backbone with no head: its 16 features are not 5 compatibilities.
+        let five: Vec<String> = crate::scene::labels::DEFAULT_ACTIONS
+            .map(String::from)
+            .to_vec();
+        let mut b = Predictor::load(&fixtures().join("backbone.onnx"), None, None, &five).unwrap();
+        assert!(b.predict_rgb8(&[0u8; 192], 1, 8, 8).is_err());
+        // A head trained on another backbone is refused.
+        let dir = std::env::temp_dir().join(format!("dp-pred-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let h = Head::from_prototypes(
+            "model:other.onnx#1".into(),
+            vec!["a".into()],
+            &[1.0; 16],
+            16,
+            &[1.0],
+        )
+        .unwrap();
+        h.save(&dir.join("h.json")).unwrap();
+        let e = Predictor::load(
+            &fixtures().join("backbone.onnx"),
+            Some(&dir.join("h.json")),
+            None,
+            &five,
+        )
+        .err()
+        .unwrap()
+        .to_string();
+        assert!(e.contains("other.onnx"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

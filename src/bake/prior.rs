@@ -158,3 +158,87 @@ pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::procedural::{Preset, generate_with_layout};
+    use crate::bake::{BakeParams, bake};
+    use glam::Vec2;
+
+    #[test]
+    fn the_prior_on_the_baked_campus_puts_swim_on_the_lake_and_sleep_under_trees() {
+        let (soup, layout) = generate_with_layout(Preset::Campus, 1);
+        let scene = bake(&soup, &BakeParams::default(), None).unwrap();
+        assert_eq!(scene.compat_source(), PRIOR_SOURCE);
+        let o = scene.octree();
+        let (swim, sleep) = (
+            scene.action_index("swim").unwrap(),
+            scene.action_index("sleep").unwrap(),
+        );
+        let surfaces: Vec<LeafId> = (0..o.leaf_count() as LeafId)
+            .filter(|&i| crate::bake::sampling::is_sampled(&scene, i))
+            .collect();
+        // Within one voxel diagonal of the shore counts as on it (leaf centres vs a circle).
+        let margin = 2.0 * o.min_voxel();
+        let within = |i: LeafId, r: f32| {
+            let c = o.leaf_center(i);
+            Vec2::new(c.x, c.z).distance(layout.lake_center) < r
+        };
+        let on_lake = |i: LeafId| within(i, layout.lake_radius + margin);
+        // Swim: high on the lake, nowhere else.
+        let swimmable: Vec<LeafId> = surfaces
+            .iter()
+            .copied()
+            .filter(|&i| scene.compatibility(i, swim) > 0.9)
+            .collect();
+        assert!(swimmable.len() > 50, "{} swimmable leaves", swimmable.len());
+        for &i in &swimmable {
+            assert!(on_lake(i), "swim at {} off the lake", o.leaf_center(i));
+        }
+        let lake: Vec<LeafId> = surfaces
+            .iter()
+            .copied()
+            .filter(|&i| within(i, layout.lake_radius - margin))
+            .collect();
+        let swim_on_lake = lake
+            .iter()
+            .filter(|&&i| scene.compatibility(i, swim) > 0.9)
+            .count();
+        assert!(
+            swim_on_lake * 10 >= lake.len() * 8,
+            "{swim_on_lake} of {}",
+            lake.len()
+        );
+        // Sleep: the best places are under a canopy, within a crown of a trunk.
+        let best_sleep: Vec<LeafId> = surfaces
+            .iter()
+            .copied()
+            .filter(|&i| scene.compatibility(i, sleep) > 0.9)
+            .collect();
+        assert!(
+            best_sleep.len() > 20,
+            "{} sleeping places",
+            best_sleep.len()
+        );
+        for &i in &best_sleep {
+            let c = o.leaf_center(i);
+            let near = layout
+                .trees
+                .iter()
+                .map(|t| Vec2::new(t.x - c.x, t.z - c.z).length())
+                .fold(f32::INFINITY, f32::min);
+            // Crowns reach 4 m from the trunk; solid voxels hold them up to a voxel further.
+            let reach = 4.0 + std::f32::consts::SQRT_2 * o.min_voxel();
+            assert!(
+                near < reach,
+                "sleep 0.95 at {c}, {near} m from the nearest tree"
+            );
+        }
+        assert!(
+            best_sleep
+                .iter()
+                .all(|&i| !within(i, layout.lake_radius - margin))
+        );
+    }
+}

@@ -41,11 +41,15 @@ fn radical_inverse(mut i: u32, base: u32) -> f32 {
     r
 }
 
+/// Footprints counted at most per leaf: a roof leaf of 16 × 16 voxels is one place, and its
+/// mean settles long before 256 × `per_voxel` images.
+pub const MAX_FOOTPRINTS_PER_LEAF: usize = 16;
+
 /// Locations per open surface leaf: `per_voxel` per finest-voxel footprint, so a leaf of edge
-/// `k` voxels gets `per_voxel · k²`.
+/// `k` voxels gets `per_voxel · min(k², MAX_FOOTPRINTS_PER_LEAF)`.
 fn count_for(scene: &Scene, id: LeafId, per_voxel: u32) -> usize {
     let k = 1usize << scene.octree().leaf_level(id);
-    per_voxel as usize * k * k
+    per_voxel as usize * (k * k).min(MAX_FOOTPRINTS_PER_LEAF)
 }
 
 /// `true` for the leaves that get locations: free, resting on geometry and open to the sky.
@@ -280,9 +284,10 @@ mod tests {
         for l in &s {
             *per_leaf.entry(l.leaf).or_insert(0usize) += 1;
         }
+        assert!(per_leaf.values().any(|&n| n > 1), "no large surface leaf in the scene");
         for (&leaf, &n) in &per_leaf {
             let k = 1usize << o.leaf_level(leaf);
-            assert_eq!(n, k * k);
+            assert_eq!(n, (k * k).min(MAX_FOOTPRINTS_PER_LEAF));
         }
     }
 

@@ -1,8 +1,9 @@
-//! Command-line front end: `bake`, `info`, `plan`, `bench`, `demo`.
+//! Command-line front end: `bake`, `info`, `plan`, `bench`, `demo`, `train-head`, `predict`.
 
 mod bench;
 mod demo;
 mod figures;
+mod predict;
 
 use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
@@ -49,6 +50,45 @@ enum Cmd {
         /// Plans to time (each followed by a replan).
         #[arg(long, default_value_t = 30)]
         runs: usize,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Fit the prototype head (paper eq. 1–2) on a backbone's features of labelled images.
+    TrainHead {
+        /// Backbone ONNX model (contract b: image [N,3,H,W] → features [N,d]).
+        #[arg(long)]
+        backbone: PathBuf,
+        /// Folder of labelled images: one sub-folder per action (`swim/`, or `drink+sit/`).
+        #[arg(long)]
+        images: PathBuf,
+        /// Output head file (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// ONNX Runtime library (default: $ORT_DYLIB_PATH).
+        #[arg(long)]
+        ort_lib: Option<PathBuf>,
+        /// Fine-tuning steps (full-batch Adam on the binary cross-entropy).
+        #[arg(long, default_value_t = 300)]
+        epochs: u32,
+        /// Machine-readable output, no progress bar.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Action compatibility of image files under a predictor (or a backbone + head).
+    Predict {
+        /// ONNX model: a full predictor (contract a) or, with --head, a backbone (contract b).
+        #[arg(long)]
+        model: PathBuf,
+        /// Head file from `train-head`, for a backbone model.
+        #[arg(long)]
+        head: Option<PathBuf>,
+        /// ONNX Runtime library (default: $ORT_DYLIB_PATH).
+        #[arg(long)]
+        ort_lib: Option<PathBuf>,
+        /// PNG or JPEG images.
+        #[arg(required = true)]
+        images: Vec<PathBuf>,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -182,6 +222,25 @@ struct BakeArgs {
     /// Add a virtual pond: X,Y,Z,RADIUS (metres; Y is the ground height). Repeatable.
     #[arg(long, value_parser = parse_pond)]
     pond: Vec<[f32; 4]>,
+    /// Predict compatibility with this ONNX model instead of the semantic prior: a full
+    /// predictor (contract a) or, with --head, a backbone (contract b).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Head file from `train-head`, for a backbone --model.
+    #[arg(long, requires = "model")]
+    head: Option<PathBuf>,
+    /// ONNX Runtime library (default: $ORT_DYLIB_PATH).
+    #[arg(long, requires = "model")]
+    ort_lib: Option<PathBuf>,
+    /// Location images per finest-voxel footprint of each surface leaf (1..=64).
+    #[arg(long, default_value_t = 2, requires = "model")]
+    images_per_voxel: u32,
+    /// Images per model run.
+    #[arg(long, default_value_t = 64, requires = "model")]
+    batch: usize,
+    /// Side of the built-in renderer's location images, pixels (0: the model's input, ≤ 64).
+    #[arg(long, default_value_t = 0, requires = "model")]
+    render_side: u32,
     /// Output .dpscene file.
     #[arg(long)]
     out: PathBuf,
@@ -256,9 +315,34 @@ fn run(cli: Cli) -> Res<()> {
             let scene =
                 Scene::from_bytes(&bytes).map_err(|e| format!("{}: {e}", file.display()))?;
             let load_ms = t.elapsed().as_secs_f64() * 1e3;
-            print_info(&scene.info(), bytes.len(), Some(load_ms), json);
+            print_info(&scene.info(), bytes.len(), Some(load_ms), None, json);
             Ok(())
         }
+        Cmd::TrainHead {
+            backbone,
+            images,
+            out,
+            ort_lib,
+            epochs,
+            json,
+        } => predict::train_head(
+            &backbone,
+            &images,
+            &out,
+            ort_lib.as_deref(),
+            &dragonpath::bake::head::TrainParams {
+                epochs,
+                ..Default::default()
+            },
+            json,
+        ),
+        Cmd::Predict {
+            model,
+            head,
+            ort_lib,
+            images,
+            json,
+        } => predict::predict_files(&model, head.as_deref(), ort_lib.as_deref(), &images, json),
         Cmd::Demo { out, seed, json } => {
             let summary = demo::run(&out, seed, json)?;
             if json {
@@ -335,23 +419,56 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
         clearance: a.clearance,
         ..Default::default()
     };
-    let scene = bake_with_bar(&soup, &params, a.json)?;
+    let mut scene = bake_with_bar(&soup, &params, a.json)?;
+    let predicted = match &a.model {
+        Some(m) => Some(predict::predict_into(
+            &mut scene,
+            m,
+            a.head.as_deref(),
+            a.ort_lib.as_deref(),
+            &dragonpath::bake::predict::PredictParams {
+                images_per_voxel: a.images_per_voxel,
+                batch: a.batch,
+                render_side: a.render_side,
+            },
+            a.json,
+        )?),
+        None => None,
+    };
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;
     scene.save(&a.out)?;
+    if let (Some(p), false) = (&predicted, a.json) {
+        println!(
+            "predicted {} location images in {:.2} s ({:.0} images/s; model {:.2} s)",
+            p.images,
+            p.seconds,
+            p.images as f64 / p.seconds.max(1e-9),
+            p.model_seconds
+        );
+    }
     let size = std::fs::metadata(&a.out)
         .map(|m| m.len() as usize)
         .unwrap_or(0);
     if !a.json {
         println!("baked {} in {bake_ms:.0} ms", a.out.display());
     }
-    print_info(&scene.info(), size, None, a.json);
+    print_info(&scene.info(), size, None, predicted.as_ref(), a.json);
     Ok(())
 }
 
-fn print_info(info: &SceneInfo, file_bytes: usize, load_ms: Option<f64>, json: bool) {
+fn print_info(
+    info: &SceneInfo,
+    file_bytes: usize,
+    load_ms: Option<f64>,
+    predicted: Option<&dragonpath::bake::predict::PredictStats>,
+    json: bool,
+) {
     if json {
         let mut v = serde_json::to_value(info).expect("serializable");
         v["file_bytes"] = serde_json::json!(file_bytes);
+        if let Some(p) = predicted {
+            v["predicted"] = serde_json::to_value(p).expect("serializable");
+        }
         if let Some(ms) = load_ms {
             v["load_ms"] = serde_json::json!(ms);
         }

@@ -1,0 +1,276 @@
+//! `bake --model`, `train-head` and `predict`: the learned location-compatibility predictor.
+
+use super::Res;
+use dragonpath::bake::head::{Head, TrainParams, TrainReport};
+use dragonpath::bake::predict::{
+    Model, PredictParams, PredictStats, Predictor, predict_scene, preprocess_batch,
+};
+use dragonpath::scene::Scene;
+use dragonpath::scene::labels::DEFAULT_ACTIONS;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Largest image file `train-head` and `predict` read, bytes.
+const MAX_IMAGE_FILE: u64 = 64 << 20;
+/// Images per backbone run in `train-head` and `predict`.
+const BATCH: usize = 32;
+
+fn bar(quiet: bool, what: &str) -> Option<ProgressBar> {
+    (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = ProgressBar::new(1000);
+        b.set_style(
+            ProgressStyle::with_template(&format!("{what} {{bar:40}} {{percent:>3}}% {{elapsed}}"))
+                .expect("static template"),
+        );
+        b
+    })
+}
+
+/// Replaces `scene`'s compatibility with the model's (the bake path of `--model`).
+pub fn predict_into(
+    scene: &mut Scene,
+    model: &Path,
+    head: Option<&Path>,
+    ort_lib: Option<&Path>,
+    params: &PredictParams,
+    quiet: bool,
+) -> Res<PredictStats> {
+    let mut p = Predictor::load(model, head, ort_lib, scene.actions())?;
+    let b = bar(quiet, "predicting");
+    let mut cb = |f: f32| {
+        if let Some(b) = &b {
+            b.set_position((f * 1000.0) as u64);
+        }
+        true
+    };
+    let stats = predict_scene(scene, &mut p, params, Some(&mut cb))?;
+    if let Some(b) = b {
+        b.finish_and_clear();
+    }
+    Ok(stats)
+}
+
+/// Reads an image file (PNG or JPEG) as RGB8.
+fn read_rgb8(path: &Path) -> Res<image::RgbImage> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .len();
+    if len > MAX_IMAGE_FILE {
+        return Err(format!(
+            "{}: {len} bytes, larger than {MAX_IMAGE_FILE}",
+            path.display()
+        )
+        .into());
+    }
+    let img = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .decode()
+        .map_err(|e| format!("{}: not a readable PNG or JPEG image: {e}", path.display()))?;
+    Ok(img.to_rgb8())
+}
+
+/// Runs `model` on image files in batches, each resized to the model's input; returns the
+/// outputs `[n, d]` and `d`.
+fn run_files(model: &mut Model, files: &[PathBuf], quiet: bool) -> Res<(Vec<f32>, usize)> {
+    let (h, w) = model.input_hw;
+    let b = bar(quiet, "images");
+    let (mut out, mut d) = (Vec::new(), 0);
+    for (k, chunk) in files.chunks(BATCH).enumerate() {
+        let mut input = Vec::with_capacity(chunk.len() * 3 * h * w);
+        for f in chunk {
+            let img = read_rgb8(f)?;
+            let (iw, ih) = (img.width() as usize, img.height() as usize);
+            input.extend(preprocess_batch(img.as_raw(), 1, (iw, ih), (w, h))?);
+        }
+        let (y, dd) = model.run(input, chunk.len(), h, w)?;
+        out.extend(y);
+        d = dd;
+        if let Some(b) = &b {
+            b.set_position(((k + 1) * BATCH * 1000 / files.len().max(1)).min(1000) as u64);
+        }
+    }
+    if let Some(b) = b {
+        b.finish_and_clear();
+    }
+    Ok((out, d))
+}
+
+fn is_image(p: &Path) -> bool {
+    matches!(
+        p.extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
+        Some("png" | "jpg" | "jpeg")
+    )
+}
+
+/// Labelled images under `dir`: one folder per label set, named by its actions joined with
+/// `+` (`swim/`, `drink+sit/`). Returns the files, the action names (the paper's five first,
+/// in their order, then others sorted) and the 0/1 targets `[n, |A|]`.
+pub fn labelled_images(dir: &Path) -> Res<(Vec<PathBuf>, Vec<String>, Vec<f32>)> {
+    let read = |d: &Path| -> Res<Vec<PathBuf>> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .map_err(|e| format!("{}: {e}", d.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        v.sort();
+        Ok(v)
+    };
+    let mut groups = Vec::new();
+    for sub in read(dir)?.into_iter().filter(|p| p.is_dir()) {
+        let name = sub
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_lowercase();
+        let labels: Vec<String> = name.split('+').map(|s| s.trim().to_string()).collect();
+        if labels.iter().any(|l| l.is_empty()) {
+            return Err(
+                format!("{}: an empty action name in the folder name", sub.display()).into(),
+            );
+        }
+        let files: Vec<PathBuf> = read(&sub)?.into_iter().filter(|p| is_image(p)).collect();
+        groups.push((labels, files));
+    }
+    let mut actions: Vec<String> = DEFAULT_ACTIONS
+        .iter()
+        .map(|s| s.to_string())
+        .filter(|a| groups.iter().any(|(l, _)| l.contains(a)))
+        .collect();
+    let mut others: Vec<String> = groups
+        .iter()
+        .flat_map(|(l, _)| l.iter().cloned())
+        .filter(|a| !actions.contains(a))
+        .collect();
+    others.sort();
+    others.dedup();
+    actions.extend(others);
+    let (mut files, mut targets) = (Vec::new(), Vec::new());
+    for (labels, fs) in groups {
+        for f in fs {
+            files.push(f);
+            targets.extend(
+                actions
+                    .iter()
+                    .map(|a| if labels.contains(a) { 1.0 } else { 0.0 }),
+            );
+        }
+    }
+    if files.is_empty() {
+        return Err(format!(
+            "{}: no PNG or JPEG images in sub-folders named by action (e.g. swim/, drink+sit/)",
+            dir.display()
+        )
+        .into());
+    }
+    Ok((files, actions, targets))
+}
+
+/// `dragonpath train-head`: prototypes (eq. 1) then BCE fine-tuning (eq. 2) on backbone features.
+pub fn train_head(
+    backbone: &Path,
+    images: &Path,
+    out: &Path,
+    ort_lib: Option<&Path>,
+    train: &TrainParams,
+    json: bool,
+) -> Res<()> {
+    let (files, actions, targets) = labelled_images(images)?;
+    let mut m = Model::load(backbone, ort_lib)?;
+    let (features, d) = run_files(&mut m, &files, json)?;
+    let mut head =
+        Head::from_prototypes(m.source.clone(), actions.clone(), &features, d, &targets)?;
+    let TrainReport {
+        bce_initial,
+        bce_final,
+    } = head.fine_tune(&features, &targets, train)?;
+    let p = head.predict(&features)?;
+    let a = actions.len();
+    let accuracy: Vec<f64> = (0..a)
+        .map(|k| {
+            let right = (0..files.len())
+                .filter(|&i| (p[i * a + k] > 0.5) == (targets[i * a + k] > 0.5))
+                .count();
+            right as f64 / files.len() as f64
+        })
+        .collect();
+    head.save(out)?;
+    if json {
+        let r = serde_json::json!({
+            "images": files.len(), "feature_length": d, "actions": actions,
+            "bce_initial": bce_initial, "bce_final": bce_final,
+            "training_accuracy": accuracy, "out": out.display().to_string(),
+        });
+        println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+    } else {
+        println!(
+            "{} images, {} actions, {d} features; BCE {bce_initial:.4} (prototypes) → {bce_final:.4} (fine-tuned)",
+            files.len(),
+            a
+        );
+        for (name, acc) in actions.iter().zip(&accuracy) {
+            println!("  {name:<10} training accuracy {:.1} %", acc * 100.0);
+        }
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// `dragonpath predict`: compatibility of each action for each image file.
+pub fn predict_files(
+    model: &Path,
+    head: Option<&Path>,
+    ort_lib: Option<&Path>,
+    files: &[PathBuf],
+    json: bool,
+) -> Res<()> {
+    let defaults: Vec<String> = DEFAULT_ACTIONS.iter().map(|s| s.to_string()).collect();
+    let mut p = Predictor::load(model, head, ort_lib, &defaults)?;
+    let (w, h) = p.input_size();
+    let mut rows = Vec::new();
+    for chunk in files.chunks(BATCH) {
+        let mut input = Vec::with_capacity(chunk.len() * 3 * h * w);
+        for f in chunk {
+            let img = read_rgb8(f)?;
+            let (iw, ih) = (img.width() as usize, img.height() as usize);
+            input.extend(preprocess_batch(img.as_raw(), 1, (iw, ih), (w, h))?);
+        }
+        rows.extend(p.predict_preprocessed(input, chunk.len())?);
+    }
+    let a = p.actions().len();
+    if json {
+        let v: Vec<_> = files
+            .iter()
+            .zip(rows.chunks(a))
+            .map(|(f, z)| {
+                let m: serde_json::Map<_, _> = p
+                    .actions()
+                    .iter()
+                    .zip(z)
+                    .map(|(n, v)| (n.clone(), serde_json::json!(v)))
+                    .collect();
+                serde_json::json!({"image": f.display().to_string(), "compatibility": m})
+            })
+            .collect();
+        let r = serde_json::json!({"model": p.source, "images": v});
+        println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+    } else {
+        println!("model {}", p.source);
+        print!("{:<40}", "image");
+        for n in p.actions() {
+            print!(" {n:>7}");
+        }
+        println!();
+        for (f, z) in files.iter().zip(rows.chunks(a)) {
+            print!("{:<40}", f.display());
+            for v in z {
+                print!(" {v:>7.3}");
+            }
+            println!();
+        }
+    }
+    Ok(())
+}
