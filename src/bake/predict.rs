@@ -68,8 +68,7 @@ impl Model {
             path: model.to_path_buf(),
             source: e,
         })?;
-        let session = session_from_memory(&lib, &bytes)
-            .map_err(|e| SceneError::Invalid(format!("{}: {e}", model.display())))?;
+        let session = session_from_memory(&lib, &bytes, &model.display().to_string())?;
         let input_meta = session
             .inputs()
             .first()
@@ -145,9 +144,9 @@ impl Model {
     }
 }
 
-/// A session on `bytes` in the process's one ONNX Runtime environment (ONNX Runtime allows one
-/// per process: made from `lib` on first use, shared after).
-pub fn session_from_memory(lib: &Path, bytes: &[u8]) -> Result<Session, SceneError> {
+/// A session on the model `bytes` (called `name` in errors) in the process's one ONNX Runtime
+/// environment (ONNX Runtime allows one per process: made from `lib` on first use, shared after).
+pub fn session_from_memory(lib: &Path, bytes: &[u8], name: &str) -> Result<Session, SceneError> {
     static ENV: parking_lot::Mutex<Option<(PathBuf, ort::environment::Environment)>> =
         parking_lot::Mutex::new(None);
     let mut g = ENV.lock();
@@ -169,7 +168,7 @@ pub fn session_from_memory(lib: &Path, bytes: &[u8]) -> Result<Session, SceneErr
     Session::builder(env)
         .map_err(|e| ort_err("session builder", e))?
         .commit_from_memory(bytes)
-        .map_err(|e| ort_err("loading the model", e))
+        .map_err(|e| ort_err(&format!("loading model {name}"), e))
 }
 
 /// Resizes an RGB8 image (`w × h × 3`, rows top to bottom) to `out_w × out_h` (bilinear),

@@ -284,7 +284,10 @@ mod tests {
         for l in &s {
             *per_leaf.entry(l.leaf).or_insert(0usize) += 1;
         }
-        assert!(per_leaf.values().any(|&n| n > 1), "no large surface leaf in the scene");
+        assert!(
+            per_leaf.values().any(|&n| n > 1),
+            "no large surface leaf in the scene"
+        );
         for (&leaf, &n) in &per_leaf {
             let k = 1usize << o.leaf_level(leaf);
             assert_eq!(n, (k * k).min(MAX_FOOTPRINTS_PER_LEAF));
