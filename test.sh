@@ -29,7 +29,7 @@ export ORT_DYLIB_PATH
 step "format and lints"
 cargo fmt --all -- --check
 cargo clippy --all-targets --release -- -D warnings
-cargo clippy --lib --release --features onnx -- -D warnings
+cargo clippy --lib --release --no-default-features --features bake -- -D warnings
 
 step "the run-time half builds without the bake half"
 cargo check --lib --no-default-features
@@ -38,16 +38,13 @@ step "HoloLens 2 (Windows ARM64) type-check"
 rustup target add aarch64-pc-windows-msvc >/dev/null 2>&1 || true
 cargo check --lib --target aarch64-pc-windows-msvc
 
-step "Rust tests (unit, integration, doc; header staleness)"
+step "Rust tests (unit, integration, doc; header staleness; the predictor on real ONNX Runtime)"
 cargo test --release
-
-step "the predictor on real ONNX Runtime (feature onnx; fixtures from tools/make_test_models.py)"
-cargo test --release --features onnx --lib predict
 
 step "C tests (cmocka), -Wall -Wextra -Wpedantic -Werror"
 cargo build --release --lib
 mkdir -p target/c
-CFLAGS=(-std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Werror -g -DDRAGONPATH_BAKE -Iinclude -Itests/c)
+CFLAGS=(-std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Werror -g -DDRAGONPATH_BAKE -DDRAGONPATH_ONNX -Iinclude -Itests/c)
 gcc "${CFLAGS[@]}" tests/c/test_api.c -Ltarget/release -ldragonpath -lcmocka -lm -o target/c/test_api
 gcc "${CFLAGS[@]}" tests/c/test_stress.c -Ltarget/release -ldragonpath -lpthread -lm -o target/c/test_stress
 export LD_LIBRARY_PATH="$PWD/target/release${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
@@ -55,7 +52,7 @@ export LD_LIBRARY_PATH="$PWD/target/release${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
 DP_STRESS_SECONDS=3 ./target/c/test_stress
 
 step "C tests under valgrind (errors and definite/indirect leaks fail)"
-VG=(valgrind -q --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=definite,indirect --show-leak-kinds=definite,indirect)
+VG=(valgrind -q --suppressions=tests/c/valgrind.supp --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=definite,indirect --show-leak-kinds=definite,indirect)
 "${VG[@]}" ./target/c/test_api
 DP_STRESS_SECONDS=3 "${VG[@]}" ./target/c/test_stress
 

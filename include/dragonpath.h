@@ -1,6 +1,7 @@
 /*
- * Build note: define DRAGONPATH_BAKE (the CMake package does) to declare the bake functions,
- * present in libraries built with the default `bake` feature.
+ * Build note: define DRAGONPATH_BAKE and DRAGONPATH_ONNX (the CMake package does) to declare
+ * the bake and predictor functions, present in libraries built with the default features
+ * (`bake`, `onnx`); dp_has_predictor() tells at run time.
  *
  * DragonPath C ABI.
  *
@@ -107,6 +108,12 @@ enum DpStatus
    * Anything else (e.g. the OS refused a thread).
    */
   DP_STATUS_ERR_INTERNAL = 14,
+  /**
+   * A component the call needs is missing or incompatible: the ONNX Runtime library (not
+   * found, not ONNX Runtime, or too old), or a library built without the `onnx` feature.
+   * The scene's semantic prior still works.
+   */
+  DP_STATUS_ERR_UNAVAILABLE = 15,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -187,6 +194,14 @@ typedef uint32_t DpMode;
  * thread-safe.
  */
 typedef struct DpPlanner DpPlanner;
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * A loaded location-compatibility predictor (ONNX Runtime session). Thread-safe: calls on one
+ * predictor are serialised.
+ */
+typedef struct DpPredictor DpPredictor;
+#endif
 
 /**
  * A finished plan. Immutable and thread-safe.
@@ -657,6 +672,34 @@ typedef struct DpPlanMetrics {
   uint32_t flags;
 } DpPlanMetrics;
 
+/**
+ * A sampled location for the compatibility predictor and the camera that photographs it
+ * (paper section 4): render an RGB8 image from `eye` along `forward` (up is +Y) with vertical
+ * field of view `vfov_deg`.
+ */
+typedef struct DpLocationSample {
+  /**
+   * Index of the surface leaf the location lies in.
+   */
+  uint32_t leaf;
+  /**
+   * The location on the geometry, metres.
+   */
+  struct DpVec3 point;
+  /**
+   * Camera position, metres.
+   */
+  struct DpVec3 eye;
+  /**
+   * Unit view direction, towards `point`.
+   */
+  struct DpVec3 forward;
+  /**
+   * Vertical field of view, degrees.
+   */
+  float vfov_deg;
+} DpLocationSample;
+
 
 
 #ifdef __cplusplus
@@ -994,6 +1037,153 @@ DpStatus dp_result_length_at(const struct DpResult *result, float t, float *out_
  * `result` is live; `out_length` valid.
  */
 DpStatus dp_result_length(const struct DpResult *result, float *out_length);
+
+/**
+ * 1 if this library has the learned predictor (`dp_predictor_*`, built with the `onnx`
+ * feature), else 0; scenes and their semantic prior work either way. Thread-safe.
+ */
+uint32_t dp_has_predictor(void);
+
+#if defined(DRAGONPATH_BAKE)
+/**
+ * Sampled locations of every open surface leaf, `images_per_voxel` (1..=64) per finest-voxel
+ * footprint (several in large leaves, never a leaf's centre), each with the camera to render
+ * its location image from. Deterministic. Call with a NULL buffer to learn the count.
+ *
+ * # Safety
+ * `scene` is live; `out` NULL or valid for `cap`; `out_count` valid.
+ */
+DpStatus dp_scene_sample_locations(const struct DpScene *scene,
+                                   uint32_t images_per_voxel,
+                                   struct DpLocationSample *out,
+                                   size_t cap,
+                                   size_t *out_count);
+#endif
+
+#if defined(DRAGONPATH_BAKE)
+/**
+ * Renders a location image with the built-in CPU renderer (label colours, simple shading) into
+ * `out_rgb`: `width × height × 3` bytes, rows top to bottom. For engines without their own
+ * render of the scene; an engine's own render is closer to what a model was trained on.
+ *
+ * # Safety
+ * `scene` live; `sample` valid; `out_rgb` valid for `cap` bytes.
+ */
+DpStatus dp_scene_render_location(const struct DpScene *scene,
+                                  const struct DpLocationSample *sample,
+                                  uint32_t width,
+                                  uint32_t height,
+                                  uint8_t *out_rgb,
+                                  size_t cap);
+#endif
+
+#if defined(DRAGONPATH_BAKE)
+/**
+ * A new scene whose compatibility is the per-leaf mean (paper eq. 3) of per-location values
+ * the engine computed itself (e.g. its own model on its own renders): `values` holds
+ * `action_count` values in [0, 1] per sample, named by `action_names`; `source` (UTF-8, may
+ * be NULL) is recorded as the values' provenance. Leaves without samples get 0. `scene` is
+ * unchanged.
+ *
+ * # Safety
+ * `scene` live; `samples` valid for `sample_count`; `values` for `sample_count ×
+ * action_count`; `action_names` for `action_count` NUL-terminated strings; `out_scene` valid.
+ */
+DpStatus dp_scene_apply_location_values(const struct DpScene *scene,
+                                        const struct DpLocationSample *samples,
+                                        size_t sample_count,
+                                        const float *values,
+                                        uint32_t action_count,
+                                        const char *const *action_names,
+                                        const char *source,
+                                        struct DpScene **out_scene);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Loads a predictor: `model_path` is a full predictor (contract a: `image` float32
+ * [N,3,H,W] ImageNet-normalised RGB → [N,|A|] in [0,1]) or, with `head_path` (a
+ * `dragonpath train-head` file), a backbone (contract b: → [N,d] features). `ort_library`
+ * is the ONNX Runtime shared library to load, or NULL for `$ORT_DYLIB_PATH`; a missing or
+ * incompatible one is `DP_STATUS_ERR_UNAVAILABLE`. One ONNX Runtime per process: the first
+ * library loaded stays. A full model's columns are named by its `dragonpath.actions`
+ * metadata, else drink, eat, sit, sleep, swim.
+ *
+ * # Safety
+ * Paths are NUL-terminated (`head_path`, `ort_library` may be NULL); `out_predictor` valid.
+ */
+DpStatus dp_predictor_load(const char *model_path,
+                           const char *head_path,
+                           const char *ort_library,
+                           struct DpPredictor **out_predictor);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Frees a predictor. NULL is ignored.
+ *
+ * # Safety
+ * `predictor` is NULL or from `dp_predictor_load`, not freed before.
+ */
+void dp_predictor_free(struct DpPredictor *predictor);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * The model's input size in pixels and its number of actions (output columns).
+ *
+ * # Safety
+ * `predictor` live; out-pointers valid.
+ */
+DpStatus dp_predictor_info(const struct DpPredictor *predictor,
+                           uint32_t *out_width,
+                           uint32_t *out_height,
+                           uint32_t *out_action_count);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Runs the predictor on `image_count` RGB8 images of `width × height` (one after another,
+ * rows top to bottom; resized to the model's input in the library) and writes
+ * `image_count × action_count` values in [0, 1] to `out_values`.
+ *
+ * # Safety
+ * `predictor` live; `rgb` valid for `image_count × width × height × 3` bytes; `out_values`
+ * NULL or valid for `cap` floats; `out_count` valid.
+ */
+DpStatus dp_predictor_predict(const struct DpPredictor *predictor,
+                              const uint8_t *rgb,
+                              uint32_t width,
+                              uint32_t height,
+                              size_t image_count,
+                              float *out_values,
+                              size_t cap,
+                              size_t *out_count);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * A new scene whose compatibility comes from the predictor (paper section 4): the engine
+ * rendered one RGB8 image of `width × height` per sample (from `dp_scene_sample_locations`,
+ * in that order); they run in batches and each leaf gets the mean over its samples (eq. 3).
+ * The new scene records the model's name and hash. Runs on the calling thread; `progress`
+ * (may be NULL) is called after each batch, returning 0 cancels. `scene` is unchanged.
+ *
+ * # Safety
+ * `scene`, `predictor` live; `samples` valid for `sample_count`; `rgb` for `sample_count ×
+ * width × height × 3` bytes; `out_scene` valid.
+ */
+DpStatus dp_scene_predict(const struct DpScene *scene,
+                          const struct DpPredictor *predictor,
+                          const struct DpLocationSample *samples,
+                          size_t sample_count,
+                          const uint8_t *rgb,
+                          uint32_t width,
+                          uint32_t height,
+                          DpProgressCallback progress,
+                          void *userdata,
+                          struct DpScene **out_scene);
+#endif
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -24,11 +24,11 @@ pub fn runtime_library(explicit: Option<&Path>) -> Result<PathBuf, SceneError> {
     let p = match explicit {
         Some(p) => p.to_path_buf(),
         None => std::env::var_os("ORT_DYLIB_PATH").map(PathBuf::from).ok_or_else(|| {
-            SceneError::Invalid("ONNX Runtime not found: pass --ort-lib PATH or set ORT_DYLIB_PATH to libonnxruntime".into())
+            SceneError::Unavailable("ONNX Runtime not found: pass --ort-lib PATH or set ORT_DYLIB_PATH to libonnxruntime".into())
         })?,
     };
     if !p.is_file() {
-        return Err(SceneError::Invalid(format!(
+        return Err(SceneError::Unavailable(format!(
             "ONNX Runtime library {} does not exist",
             p.display()
         )));
@@ -151,15 +151,18 @@ pub fn session_from_memory(lib: &Path, bytes: &[u8], name: &str) -> Result<Sessi
         parking_lot::Mutex::new(None);
     let mut g = ENV.lock();
     if g.is_none() {
+        fn unavailable(what: String, e: impl std::fmt::Display) -> SceneError {
+            SceneError::Unavailable(format!("ONNX Runtime: {what}: {e}"))
+        }
         let env = ort::init_from(lib)
-            .map_err(|e| ort_err(&format!("loading {}", lib.display()), e))?
+            .map_err(|e| unavailable(format!("loading {}", lib.display()), e))?
             .build()
-            .map_err(|e| ort_err("creating the environment", e))?;
+            .map_err(|e| unavailable("creating the environment".into(), e))?;
         *g = Some((lib.to_path_buf(), env));
     }
     let (loaded, env) = g.as_ref().expect("set above");
     if *loaded != lib {
-        return Err(SceneError::Invalid(format!(
+        return Err(SceneError::Unavailable(format!(
             "ONNX Runtime is already loaded from {} in this process; cannot switch to {}",
             loaded.display(),
             lib.display()

@@ -1280,3 +1280,507 @@ pub unsafe extern "C" fn dp_result_length(
         DpStatus::Ok
     })
 }
+
+// ---------------------------------------------------------------- location compatibility
+
+/// 1 if this library has the learned predictor (`dp_predictor_*`, built with the `onnx`
+/// feature), else 0; scenes and their semantic prior work either way. Thread-safe.
+#[unsafe(no_mangle)]
+pub extern "C" fn dp_has_predictor() -> u32 {
+    u32::from(cfg!(feature = "onnx"))
+}
+
+#[cfg(feature = "bake")]
+fn sample_to_c(s: &crate::bake::sampling::LocationSample) -> DpLocationSample {
+    DpLocationSample {
+        leaf: s.leaf,
+        point: dv3(s.point),
+        eye: dv3(s.eye),
+        forward: dv3(s.forward),
+        vfov_deg: crate::bake::sampling::CAMERA_FOV_Y_DEG,
+    }
+}
+
+/// Checks engine-given samples against `scene` and converts them.
+#[cfg(feature = "bake")]
+fn samples_from_c(
+    scene: &Scene,
+    samples: &[DpLocationSample],
+) -> Result<Vec<crate::bake::sampling::LocationSample>, DpStatus> {
+    let leaves = scene.octree().leaf_count();
+    samples
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let ok = [s.point, s.eye, s.forward]
+                .iter()
+                .all(|v| v3(*v).is_finite())
+                && v3(s.forward).length() > 1e-6;
+            if (s.leaf as usize) >= leaves || !ok {
+                return Err(fail(
+                    DpStatus::ErrInvalidArgument,
+                    format!(
+                        "samples[{i}]: leaf {} of {leaves}, or a non-finite point / zero forward",
+                        s.leaf
+                    ),
+                ));
+            }
+            Ok(crate::bake::sampling::LocationSample {
+                leaf: s.leaf,
+                point: v3(s.point),
+                eye: v3(s.eye),
+                forward: v3(s.forward).normalize(),
+            })
+        })
+        .collect()
+}
+
+/// Sampled locations of every open surface leaf, `images_per_voxel` (1..=64) per finest-voxel
+/// footprint (several in large leaves, never a leaf's centre), each with the camera to render
+/// its location image from. Deterministic. Call with a NULL buffer to learn the count.
+///
+/// # Safety
+/// `scene` is live; `out` NULL or valid for `cap`; `out_count` valid.
+#[cfg(feature = "bake")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_sample_locations(
+    scene: *const DpScene,
+    images_per_voxel: u32,
+    out: *mut DpLocationSample,
+    cap: usize,
+    out_count: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        let sc = &s.inner.scene;
+        match crate::bake::sampling::sample_locations(sc, images_per_voxel) {
+            Ok(v) => {
+                let items: Vec<DpLocationSample> = v.iter().map(sample_to_c).collect();
+                // SAFETY: forwarded contract.
+                unsafe { write_items(&items, out, cap, out_count) }
+            }
+            Err(e) => fail(scene_status(&e), e.to_string()),
+        }
+    })
+}
+
+/// Renders a location image with the built-in CPU renderer (label colours, simple shading) into
+/// `out_rgb`: `width × height × 3` bytes, rows top to bottom. For engines without their own
+/// render of the scene; an engine's own render is closer to what a model was trained on.
+///
+/// # Safety
+/// `scene` live; `sample` valid; `out_rgb` valid for `cap` bytes.
+#[cfg(feature = "bake")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_render_location(
+    scene: *const DpScene,
+    sample: *const DpLocationSample,
+    width: u32,
+    height: u32,
+    out_rgb: *mut u8,
+    cap: usize,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        let smp = arg!(sample, "sample");
+        out!(out_rgb, "out_rgb");
+        let sc = &s.inner.scene;
+        let sample = match samples_from_c(sc, std::slice::from_ref(smp)) {
+            Ok(v) => v[0],
+            Err(st) => return st,
+        };
+        let max = crate::bake::render::MAX_SIDE;
+        if width == 0 || height == 0 || width > max || height > max {
+            return fail(
+                DpStatus::ErrInvalidArgument,
+                format!("image size {width}×{height}: each side must be 1..={max}"),
+            );
+        }
+        let need = width as usize * height as usize * 3;
+        if cap < need {
+            return fail(
+                DpStatus::ErrBufferTooSmall,
+                format!("out_rgb holds {cap} bytes, {width}×{height} RGB needs {need}"),
+            );
+        }
+        let mut img = vec![0u8; need];
+        if let Err(e) = crate::bake::render::render_location(sc, &sample, width, height, &mut img) {
+            return fail(scene_status(&e), e.to_string());
+        }
+        // SAFETY: valid for cap ≥ need bytes per the contract.
+        unsafe { std::ptr::copy_nonoverlapping(img.as_ptr(), out_rgb, need) };
+        DpStatus::Ok
+    })
+}
+
+/// A new scene whose compatibility is the per-leaf mean (paper eq. 3) of per-location values
+/// the engine computed itself (e.g. its own model on its own renders): `values` holds
+/// `action_count` values in [0, 1] per sample, named by `action_names`; `source` (UTF-8, may
+/// be NULL) is recorded as the values' provenance. Leaves without samples get 0. `scene` is
+/// unchanged.
+///
+/// # Safety
+/// `scene` live; `samples` valid for `sample_count`; `values` for `sample_count ×
+/// action_count`; `action_names` for `action_count` NUL-terminated strings; `out_scene` valid.
+#[cfg(feature = "bake")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_apply_location_values(
+    scene: *const DpScene,
+    samples: *const DpLocationSample,
+    sample_count: usize,
+    values: *const f32,
+    action_count: u32,
+    action_names: *const *const c_char,
+    source: *const c_char,
+    out_scene: *mut *mut DpScene,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        out!(out_scene, "out_scene");
+        let sc = &s.inner.scene;
+        let max_a = crate::scene::labels::MAX_ACTIONS as u32;
+        let max_n = crate::bake::sampling::MAX_SAMPLES;
+        if action_count == 0 || action_count > max_a || sample_count > max_n {
+            return fail(
+                DpStatus::ErrLimit,
+                format!("{action_count} actions (1..={max_a}), {sample_count} samples (≤ {max_n})"),
+            );
+        }
+        if (sample_count > 0 && (samples.is_null() || values.is_null())) || action_names.is_null() {
+            return fail(
+                DpStatus::ErrNullArgument,
+                "samples, values or action_names is NULL",
+            );
+        }
+        // SAFETY: valid for their counts per the contract (counts bounded above).
+        let (smp, vals, names) = unsafe {
+            (
+                if sample_count == 0 {
+                    &[][..]
+                } else {
+                    std::slice::from_raw_parts(samples, sample_count)
+                },
+                if sample_count == 0 {
+                    &[][..]
+                } else {
+                    std::slice::from_raw_parts(values, sample_count * action_count as usize)
+                },
+                std::slice::from_raw_parts(action_names, action_count as usize),
+            )
+        };
+        let mut actions = Vec::with_capacity(names.len());
+        for (i, &n) in names.iter().enumerate() {
+            if n.is_null() {
+                return fail(
+                    DpStatus::ErrNullArgument,
+                    format!("action_names[{i}] is NULL"),
+                );
+            }
+            // SAFETY: NUL-terminated per the contract.
+            match unsafe { CStr::from_ptr(n) }.to_str() {
+                Ok(a) => actions.push(a.to_string()),
+                Err(_) => {
+                    return fail(
+                        DpStatus::ErrInvalidArgument,
+                        format!("action_names[{i}] is not UTF-8"),
+                    );
+                }
+            }
+        }
+        let source = if source.is_null() {
+            "engine".to_string()
+        } else {
+            // SAFETY: NUL-terminated per the contract.
+            match unsafe { CStr::from_ptr(source) }.to_str() {
+                Ok(t) => format!("engine:{t}"),
+                Err(_) => return fail(DpStatus::ErrInvalidArgument, "source is not UTF-8"),
+            }
+        };
+        let leaf_of: Vec<u32> = match samples_from_c(sc, smp) {
+            Ok(v) => v.iter().map(|s| s.leaf).collect(),
+            Err(st) => return st,
+        };
+        let n = sc.octree().leaf_count();
+        let made = crate::bake::sampling::average_per_leaf(n, actions.len(), &leaf_of, vals)
+            .and_then(|z| sc.with_compatibility(actions, &z, source));
+        match made {
+            Ok(new) => {
+                // SAFETY: checked non-NULL.
+                unsafe { *out_scene = new_scene(new) };
+                DpStatus::Ok
+            }
+            Err(e) => fail(scene_status(&e), e.to_string()),
+        }
+    })
+}
+
+/// A loaded location-compatibility predictor (ONNX Runtime session). Thread-safe: calls on one
+/// predictor are serialised.
+#[cfg(feature = "onnx")]
+pub struct DpPredictor {
+    inner: Mutex<crate::bake::predict::Predictor>,
+}
+
+/// Loads a predictor: `model_path` is a full predictor (contract a: `image` float32
+/// [N,3,H,W] ImageNet-normalised RGB → [N,|A|] in [0,1]) or, with `head_path` (a
+/// `dragonpath train-head` file), a backbone (contract b: → [N,d] features). `ort_library`
+/// is the ONNX Runtime shared library to load, or NULL for `$ORT_DYLIB_PATH`; a missing or
+/// incompatible one is `DP_STATUS_ERR_UNAVAILABLE`. One ONNX Runtime per process: the first
+/// library loaded stays. A full model's columns are named by its `dragonpath.actions`
+/// metadata, else drink, eat, sit, sleep, swim.
+///
+/// # Safety
+/// Paths are NUL-terminated (`head_path`, `ort_library` may be NULL); `out_predictor` valid.
+#[cfg(feature = "onnx")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_predictor_load(
+    model_path: *const c_char,
+    head_path: *const c_char,
+    ort_library: *const c_char,
+    out_predictor: *mut *mut DpPredictor,
+) -> DpStatus {
+    boundary(|| {
+        out!(out_predictor, "out_predictor");
+        // SAFETY: NUL-terminated or NULL per the contract.
+        let (model, head, lib) = unsafe {
+            (
+                path_arg(model_path),
+                (!head_path.is_null())
+                    .then(|| path_arg(head_path))
+                    .transpose(),
+                (!ort_library.is_null())
+                    .then(|| path_arg(ort_library))
+                    .transpose(),
+            )
+        };
+        let (model, head, lib) = match (model, head, lib) {
+            (Ok(m), Ok(h), Ok(l)) => (m, h, l),
+            (Err(st), _, _) | (_, Err(st), _) | (_, _, Err(st)) => return st,
+        };
+        let defaults: Vec<String> = crate::scene::labels::DEFAULT_ACTIONS
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        match crate::bake::predict::Predictor::load(
+            &model,
+            head.as_deref(),
+            lib.as_deref(),
+            &defaults,
+        ) {
+            Ok(p) => {
+                let b = Box::new(DpPredictor {
+                    inner: Mutex::new(p),
+                });
+                // SAFETY: checked non-NULL.
+                unsafe { *out_predictor = Box::into_raw(b) };
+                DpStatus::Ok
+            }
+            Err(e) => fail(scene_status(&e), e.to_string()),
+        }
+    })
+}
+
+/// Frees a predictor. NULL is ignored.
+///
+/// # Safety
+/// `predictor` is NULL or from `dp_predictor_load`, not freed before.
+#[cfg(feature = "onnx")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_predictor_free(predictor: *mut DpPredictor) {
+    // SAFETY: forwarded contract.
+    unsafe { free_box(predictor) }
+}
+
+/// The model's input size in pixels and its number of actions (output columns).
+///
+/// # Safety
+/// `predictor` live; out-pointers valid.
+#[cfg(feature = "onnx")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_predictor_info(
+    predictor: *const DpPredictor,
+    out_width: *mut u32,
+    out_height: *mut u32,
+    out_action_count: *mut u32,
+) -> DpStatus {
+    boundary(|| {
+        let p = arg!(predictor, "predictor");
+        out!(out_width, "out_width");
+        out!(out_height, "out_height");
+        out!(out_action_count, "out_action_count");
+        let g = p.inner.lock();
+        let (w, h) = g.input_size();
+        // SAFETY: checked non-NULL.
+        unsafe {
+            *out_width = w as u32;
+            *out_height = h as u32;
+            *out_action_count = g.actions().len() as u32;
+        }
+        DpStatus::Ok
+    })
+}
+
+/// Checks `image_count` RGB8 images of `width × height` and returns them as one slice.
+#[cfg(feature = "onnx")]
+unsafe fn images_arg<'a>(
+    rgb: *const u8,
+    width: u32,
+    height: u32,
+    image_count: usize,
+) -> Result<&'a [u8], DpStatus> {
+    let max = crate::bake::render::MAX_SIDE;
+    let max_n = crate::bake::sampling::MAX_SAMPLES;
+    if width == 0 || height == 0 || width > max || height > max || image_count > max_n {
+        return Err(fail(
+            DpStatus::ErrInvalidArgument,
+            format!("{image_count} images of {width}×{height}: sides 1..={max}, at most {max_n}"),
+        ));
+    }
+    let Some(len) = (width as usize * height as usize * 3).checked_mul(image_count) else {
+        return Err(fail(DpStatus::ErrLimit, "image bytes overflow"));
+    };
+    if image_count > 0 && rgb.is_null() {
+        return Err(fail(DpStatus::ErrNullArgument, "rgb is NULL"));
+    }
+    if len == 0 {
+        return Ok(&[]);
+    }
+    // SAFETY: valid for `len` bytes per the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts(rgb, len) })
+}
+
+/// Runs the predictor on `image_count` RGB8 images of `width × height` (one after another,
+/// rows top to bottom; resized to the model's input in the library) and writes
+/// `image_count × action_count` values in [0, 1] to `out_values`.
+///
+/// # Safety
+/// `predictor` live; `rgb` valid for `image_count × width × height × 3` bytes; `out_values`
+/// NULL or valid for `cap` floats; `out_count` valid.
+#[cfg(feature = "onnx")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_predictor_predict(
+    predictor: *const DpPredictor,
+    rgb: *const u8,
+    width: u32,
+    height: u32,
+    image_count: usize,
+    out_values: *mut f32,
+    cap: usize,
+    out_count: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let p = arg!(predictor, "predictor");
+        out!(out_count, "out_count");
+        // SAFETY: forwarded contract.
+        let px = match unsafe { images_arg(rgb, width, height, image_count) } {
+            Ok(px) => px,
+            Err(st) => return st,
+        };
+        let mut g = p.inner.lock();
+        let need = image_count * g.actions().len();
+        if out_values.is_null() || cap < need {
+            // SAFETY: checked non-NULL.
+            unsafe { *out_count = need };
+            return fail(
+                DpStatus::ErrBufferTooSmall,
+                format!("out_values holds {cap}, needs {need}"),
+            );
+        }
+        if image_count == 0 {
+            // SAFETY: checked non-NULL.
+            unsafe { *out_count = 0 };
+            return DpStatus::Ok;
+        }
+        match g.predict_rgb8(px, image_count, width as usize, height as usize) {
+            Ok(z) => {
+                // SAFETY: valid for cap ≥ need floats per the contract.
+                unsafe {
+                    std::ptr::copy_nonoverlapping(z.as_ptr(), out_values, z.len());
+                    *out_count = z.len();
+                }
+                DpStatus::Ok
+            }
+            Err(e) => fail(scene_status(&e), e.to_string()),
+        }
+    })
+}
+
+/// A new scene whose compatibility comes from the predictor (paper section 4): the engine
+/// rendered one RGB8 image of `width × height` per sample (from `dp_scene_sample_locations`,
+/// in that order); they run in batches and each leaf gets the mean over its samples (eq. 3).
+/// The new scene records the model's name and hash. Runs on the calling thread; `progress`
+/// (may be NULL) is called after each batch, returning 0 cancels. `scene` is unchanged.
+///
+/// # Safety
+/// `scene`, `predictor` live; `samples` valid for `sample_count`; `rgb` for `sample_count ×
+/// width × height × 3` bytes; `out_scene` valid.
+#[cfg(feature = "onnx")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_predict(
+    scene: *const DpScene,
+    predictor: *const DpPredictor,
+    samples: *const DpLocationSample,
+    sample_count: usize,
+    rgb: *const u8,
+    width: u32,
+    height: u32,
+    progress: DpProgressCallback,
+    userdata: *mut c_void,
+    out_scene: *mut *mut DpScene,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        let p = arg!(predictor, "predictor");
+        out!(out_scene, "out_scene");
+        let sc = &s.inner.scene;
+        // SAFETY: forwarded contract.
+        let px = match unsafe { images_arg(rgb, width, height, sample_count) } {
+            Ok(px) => px,
+            Err(st) => return st,
+        };
+        if sample_count > 0 && samples.is_null() {
+            return fail(DpStatus::ErrNullArgument, "samples is NULL");
+        }
+        let smp = if sample_count == 0 {
+            &[][..]
+        } else {
+            // SAFETY: valid for sample_count per the contract (bounded by images_arg).
+            unsafe { std::slice::from_raw_parts(samples, sample_count) }
+        };
+        let leaf_of: Vec<u32> = match samples_from_c(sc, smp) {
+            Ok(v) => v.iter().map(|s| s.leaf).collect(),
+            Err(st) => return st,
+        };
+        let mut g = p.inner.lock();
+        let img = width as usize * height as usize * 3;
+        let batch = crate::bake::predict::PredictParams::default().batch;
+        let mut values = Vec::with_capacity(sample_count * g.actions().len());
+        for (k, chunk) in px.chunks(img * batch).enumerate() {
+            let n = chunk.len() / img;
+            match g.predict_rgb8(chunk, n, width as usize, height as usize) {
+                Ok(z) => values.extend(z),
+                Err(e) => return fail(scene_status(&e), e.to_string()),
+            }
+            let done = ((k * batch + n) as f32 / sample_count as f32).min(1.0);
+            if progress.is_some_and(|cb| cb(userdata, done) == 0) {
+                return fail(DpStatus::ErrCancelled, "cancelled by the progress callback");
+            }
+        }
+        let actions = g.actions().to_vec();
+        let made = crate::bake::sampling::average_per_leaf(
+            sc.octree().leaf_count(),
+            actions.len(),
+            &leaf_of,
+            &values,
+        )
+        .and_then(|z| sc.with_compatibility(actions, &z, g.source.clone()));
+        match made {
+            Ok(new) => {
+                // SAFETY: checked non-NULL.
+                unsafe { *out_scene = new_scene(new) };
+                DpStatus::Ok
+            }
+            Err(e) => fail(scene_status(&e), e.to_string()),
+        }
+    })
+}

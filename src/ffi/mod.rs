@@ -88,6 +88,7 @@ pub(crate) fn scene_status(e: &SceneError) -> DpStatus {
         SceneError::Limit { .. } => DpStatus::ErrLimit,
         SceneError::Invalid(_) => DpStatus::ErrInvalidArgument,
         SceneError::Cancelled => DpStatus::ErrCancelled,
+        SceneError::Unavailable(_) => DpStatus::ErrUnavailable,
     }
 }
 
@@ -121,6 +122,7 @@ pub(crate) fn status_name(s: u32) -> &'static [u8] {
         12 => b"DP_STATUS_ERR_NO_CANDIDATES: no place for a story action within reach\0",
         13 => b"DP_STATUS_ERR_PANIC: internal error caught at the boundary\0",
         14 => b"DP_STATUS_ERR_INTERNAL: internal error\0",
+        15 => b"DP_STATUS_ERR_UNAVAILABLE: a needed component (ONNX Runtime) is missing or incompatible\0",
         _ => b"unknown status\0",
     }
 }

@@ -37,6 +37,10 @@ pub enum DpStatus {
     ErrPanic = 13,
     /// Anything else (e.g. the OS refused a thread).
     ErrInternal = 14,
+    /// A component the call needs is missing or incompatible: the ONNX Runtime library (not
+    /// found, not ONNX Runtime, or too old), or a library built without the `onnx` feature.
+    /// The scene's semantic prior still works.
+    ErrUnavailable = 15,
 }
 
 /// State of a replan request (`uint32_t`).
@@ -325,6 +329,24 @@ pub struct DpLeafInfo {
     pub compatibility: f32,
     /// Visibility σ / V_max for the given pose, or −1 when no pose was given.
     pub visibility: f32,
+}
+
+/// A sampled location for the compatibility predictor and the camera that photographs it
+/// (paper section 4): render an RGB8 image from `eye` along `forward` (up is +Y) with vertical
+/// field of view `vfov_deg`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpLocationSample {
+    /// Index of the surface leaf the location lies in.
+    pub leaf: u32,
+    /// The location on the geometry, metres.
+    pub point: DpVec3,
+    /// Camera position, metres.
+    pub eye: DpVec3,
+    /// Unit view direction, towards `point`.
+    pub forward: DpVec3,
+    /// Vertical field of view, degrees.
+    pub vfov_deg: f32,
 }
 
 /// Bake progress: called on the baking thread with the fraction done; return 0 to cancel.

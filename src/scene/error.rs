@@ -64,4 +64,7 @@ pub enum SceneError {
     /// The operation was cancelled by the caller.
     #[error("cancelled")]
     Cancelled,
+    /// A component the operation needs is missing or incompatible (the ONNX Runtime library).
+    #[error("unavailable: {0}")]
+    Unavailable(String),
 }

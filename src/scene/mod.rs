@@ -29,6 +29,9 @@ pub struct SceneMesh {
     pub labels: Vec<LabelId>,
 }
 
+/// Longest provenance string of a scene's compatibility, bytes.
+pub const MAX_SOURCE_LEN: usize = 1024;
+
 /// A baked scene.
 pub struct Scene {
     pub(crate) octree: Octree,
@@ -185,8 +188,32 @@ impl Scene {
         values: &[f32],
         source: String,
     ) -> Result<(), SceneError> {
+        if actions.len() > labels::MAX_ACTIONS {
+            return Err(SceneError::Limit {
+                what: "actions",
+                value: actions.len() as u64,
+                max: labels::MAX_ACTIONS as u64,
+            });
+        }
+        for (i, a) in actions.iter().enumerate() {
+            labels::check_name(a).map_err(|e| SceneError::Invalid(format!("action {i}: {e}")))?;
+            if actions[..i].iter().any(|b| b.eq_ignore_ascii_case(a)) {
+                return Err(SceneError::Invalid(format!("action {a:?} given twice")));
+            }
+        }
+        if source.len() > MAX_SOURCE_LEN {
+            return Err(SceneError::Invalid(format!(
+                "compatibility source of {} bytes, at most {MAX_SOURCE_LEN}",
+                source.len()
+            )));
+        }
         if values.len() != self.octree.leaf_count() * actions.len() {
-            return Err(SceneError::Invalid("compatibility size mismatch".into()));
+            return Err(SceneError::Invalid(format!(
+                "{} compatibility values for {} leaves × {} actions",
+                values.len(),
+                self.octree.leaf_count(),
+                actions.len()
+            )));
         }
         if let Some(v) = values.iter().find(|v| !(0.0..=1.0).contains(*v)) {
             return Err(SceneError::Invalid(format!(
@@ -197,6 +224,27 @@ impl Scene {
         self.actions = actions;
         self.compat_source = source;
         Ok(())
+    }
+
+    /// A copy of this scene with other compatibility values (see [`Scene::set_compatibility`]);
+    /// the original, which planners may be using, is untouched.
+    pub fn with_compatibility(
+        &self,
+        actions: Vec<String>,
+        values: &[f32],
+        source: String,
+    ) -> Result<Scene, SceneError> {
+        let mut s = Scene::from_parts(
+            self.octree.clone(),
+            self.labels.clone(),
+            Vec::new(),
+            Vec::new(),
+            String::new(),
+            self.mesh.clone(),
+            self.clearance,
+        )?;
+        s.set_compatibility(actions, values, source)?;
+        Ok(s)
     }
 
     /// Summary counts.

@@ -448,6 +448,101 @@ static void test_log_callback(void **state) {
     assert_int_equal(g_log_calls, before);
 }
 
+/* Location compatibility from engine-rendered images (issue 5): sample, render, predict with the
+ * committed fixture model on the real ONNX Runtime ($ORT_DYLIB_PATH), average per leaf (eq. 3). */
+static void test_predictor_on_engine_images(void **state) {
+    (void)state;
+    assert_int_equal(dp_has_predictor(), 1);
+    size_t n = 0;
+    assert_int_equal(dp_scene_sample_locations(g_scene, 1, NULL, 0, &n), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_true(n > 100);
+    assert_int_equal(dp_scene_sample_locations(g_scene, 0, NULL, 0, &n), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_sample_locations(g_scene, 1, NULL, 0, &n), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    DpLocationSample *smp = calloc(n, sizeof *smp);
+    size_t got = 0;
+    assert_int_equal(dp_scene_sample_locations(g_scene, 1, smp, n, &got), DP_STATUS_OK);
+    assert_int_equal(got, n);
+
+    DpPredictor *p = NULL;
+    assert_int_equal(dp_predictor_load("tests/fixtures/missing.onnx", NULL, NULL, &p), DP_STATUS_ERR_IO);
+    assert_int_equal(dp_predictor_load("tests/fixtures/predictor.onnx", NULL, "/nonexistent/libonnxruntime.so", &p),
+                     DP_STATUS_ERR_UNAVAILABLE);
+    assert_null(p); /* untouched on failure */
+    assert_int_equal(dp_predictor_load(NULL, NULL, NULL, &p), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_predictor_load("tests/fixtures/predictor.onnx", NULL, NULL, &p), DP_STATUS_OK);
+    uint32_t w = 0, h = 0, a = 0;
+    assert_int_equal(dp_predictor_info(p, &w, &h, &a), DP_STATUS_OK);
+    assert_int_equal(w, 8);
+    assert_int_equal(h, 8);
+    assert_int_equal(a, 5);
+
+    /* The engine renders each location; here the library's own renderer stands in, at 12×10
+     * so the library must resize to the model's 8×8. */
+    const uint32_t iw = 12, ih = 10;
+    const size_t img = (size_t)iw * ih * 3;
+    uint8_t *rgb = malloc(n * img);
+    for (size_t i = 0; i < n; i++)
+        assert_int_equal(dp_scene_render_location(g_scene, &smp[i], iw, ih, rgb + i * img, img), DP_STATUS_OK);
+    assert_int_equal(dp_scene_render_location(g_scene, &smp[0], iw, ih, rgb, img - 1), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+
+    DpScene *predicted = NULL;
+    assert_int_equal(dp_scene_predict(g_scene, p, smp, n, NULL, iw, ih, NULL, NULL, &predicted), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_scene_predict(g_scene, p, smp, n, rgb, 0, ih, NULL, NULL, &predicted), DP_STATUS_ERR_INVALID_ARGUMENT);
+    DpLocationSample bad = smp[0];
+    bad.leaf = 0xFFFFFFFFu;
+    assert_int_equal(dp_scene_predict(g_scene, p, &bad, 1, rgb, iw, ih, NULL, NULL, &predicted), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_null(predicted);
+    assert_int_equal(dp_scene_predict(g_scene, p, smp, n, rgb, iw, ih, NULL, NULL, &predicted), DP_STATUS_OK);
+
+    /* Leaves holding one location carry exactly that location's prediction. */
+    float z[5];
+    size_t zn = 0;
+    assert_int_equal(dp_predictor_predict(p, rgb, iw, ih, 1, z, 4, &zn), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_int_equal(zn, 5);
+    int checked = 0;
+    for (size_t i = 0; i < n && checked < 20; i += 7) {
+        int alone = (i == 0 || smp[i - 1].leaf != smp[i].leaf) && (i + 1 == n || smp[i + 1].leaf != smp[i].leaf);
+        if (!alone) continue;
+        assert_int_equal(dp_predictor_predict(p, rgb + i * img, iw, ih, 1, z, 5, &zn), DP_STATUS_OK);
+        DpVec3 in_leaf = {smp[i].point.x, smp[i].point.y + 0.9f, smp[i].point.z};
+        for (uint32_t k = 0; k < 5; k++) {
+            float v = -1;
+            assert_int_equal(dp_scene_compatibility_at(predicted, in_leaf, k, &v), DP_STATUS_OK);
+            assert_true(fabsf(v - z[k]) <= 0.5f / 255.0f + 1e-5f);
+        }
+        checked++;
+    }
+    assert_true(checked > 5);
+
+    /* Values from the engine's own model, averaged the same way: one action, 0.25 everywhere. */
+    float *vals = malloc(n * sizeof *vals);
+    for (size_t i = 0; i < n; i++) vals[i] = 0.25f;
+    const char *names[] = {"rest"};
+    DpScene *own = NULL;
+    assert_int_equal(dp_scene_apply_location_values(g_scene, smp, n, vals, 1, names, "sentis:v1", &own), DP_STATUS_OK);
+    DpVec3 lawn = {smp[0].point.x, smp[0].point.y + 0.9f, smp[0].point.z};
+    float v = -1;
+    uint32_t rest = 9;
+    assert_int_equal(dp_scene_find_action(own, "rest", &rest), DP_STATUS_OK);
+    assert_int_equal(rest, 0);
+    assert_int_equal(dp_scene_compatibility_at(own, lawn, 0, &v), DP_STATUS_OK);
+    assert_true(fabsf(v - 0.25f) <= 0.5f / 255.0f);
+    vals[3] = 1.5f;
+    DpScene *none = NULL;
+    assert_int_equal(dp_scene_apply_location_values(g_scene, smp, n, vals, 1, names, NULL, &none), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_null(none);
+    const char *dup[] = {"rest", "REST"};
+    assert_int_equal(dp_scene_apply_location_values(g_scene, smp, 0, vals, 2, dup, NULL, &none), DP_STATUS_ERR_INVALID_ARGUMENT);
+
+    dp_scene_free(own);
+    dp_scene_free(predicted);
+    dp_predictor_free(p);
+    dp_predictor_free(NULL);
+    free(vals);
+    free(rgb);
+    free(smp);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_version_and_status_strings),
@@ -460,6 +555,7 @@ int main(void) {
         cmocka_unit_test(test_planner_argument_errors),
         cmocka_unit_test(test_supersede_cancel_and_free_while_running),
         cmocka_unit_test(test_log_callback),
+        cmocka_unit_test(test_predictor_on_engine_images),
     };
     return cmocka_run_group_tests(tests, setup_scene, teardown_scene);
 }

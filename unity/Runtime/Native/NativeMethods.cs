@@ -11,7 +11,7 @@ namespace DragonPath.Native
         Ok = 0, ErrNullArgument = 1, ErrInvalidArgument = 2, ErrBufferTooSmall = 3, ErrIo = 4,
         ErrCorruptData = 5, ErrUnsupportedVersion = 6, ErrLimit = 7, ErrUnknownTicket = 8,
         ErrNotReady = 9, ErrCancelled = 10, ErrUnreachable = 11, ErrNoCandidates = 12,
-        ErrPanic = 13, ErrInternal = 14,
+        ErrPanic = 13, ErrInternal = 14, ErrUnavailable = 15,
     }
 
     public enum DpJobState : uint { Pending = 0, Running = 1, Done = 2, Failed = 3, Cancelled = 4 }
