@@ -5,6 +5,7 @@
 - predictor.onnx (contract a): image float32 [N,3,8,8] -> Flatten -> Gemm(192x5) -> Sigmoid
   -> compat [N,5], one column per action (drink, eat, sit, sleep, swim).
 - backbone.onnx (contract b): image [N,3,8,8] -> Flatten -> Gemm(192x16) -> Relu -> features [N,16].
+- predictor_named.onnx: predictor.onnx with metadata dragonpath.actions=rest,graze,perch,nap,wade.
 """
 import json
 import os
@@ -17,7 +18,7 @@ OUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "f
 rng = np.random.default_rng(0)
 
 
-def model(name, w, b, act, out_name):
+def model(name, w, b, act, out_name, actions=None):
     d = w.shape[1]
     nodes = [
         helper.make_node("Flatten", ["image"], ["flat"], axis=1),
@@ -32,6 +33,8 @@ def model(name, w, b, act, out_name):
         [numpy_helper.from_array(w, "W"), numpy_helper.from_array(b, "b")],
     )
     m = helper.make_model(graph, ir_version=9, opset_imports=[helper.make_opsetid("", 13)])
+    if actions:
+        helper.set_model_props(m, {"dragonpath.actions": actions})
     onnx.checker.check_model(m)
     onnx.save(m, os.path.join(OUT, name + ".onnx"))
 
@@ -42,6 +45,8 @@ w_b = (rng.standard_normal((192, 16)) * 0.1).astype(np.float32)
 b_b = (rng.standard_normal(16) * 0.1).astype(np.float32)
 model("predictor", w_a, b_a, "Sigmoid", "compat")
 model("backbone", w_b, b_b, "Relu", "features")
+# The same predictor naming its five columns in the metadata the loader reads.
+model("predictor_named", w_a, b_a, "Sigmoid", "compat", "rest,graze,perch,nap,wade")
 
 x = rng.standard_normal((4, 3, 8, 8)).astype(np.float32)
 flat = x.reshape(4, -1).astype(np.float64)

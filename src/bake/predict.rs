@@ -406,17 +406,47 @@ pub struct PredictStats {
 }
 
 /// Replaces `scene`'s compatibility by the predictor's (paper section 4): samples locations in
-/// every open surface leaf, renders each with the built-in renderer, runs the model in batches
-/// (the next batch is rendered while the model runs the current one) and averages per leaf
-/// (eq. 3). `progress(fraction)` returning `false` cancels.
+/// every open surface leaf, predicts each ([`predict_samples`]) and averages per leaf (eq. 3).
+/// `progress(fraction)` returning `false` cancels.
 pub fn predict_scene(
     scene: &mut Scene,
     predictor: &mut Predictor,
     params: &PredictParams,
-    mut progress: Option<&mut dyn FnMut(f32) -> bool>,
+    progress: Option<&mut dyn FnMut(f32) -> bool>,
 ) -> Result<PredictStats, SceneError> {
     let t0 = std::time::Instant::now();
     let samples = sample_locations(scene, params.images_per_voxel)?;
+    let (values, model_seconds) = predict_samples(scene, predictor, &samples, params, progress)?;
+    let actions = predictor.actions().to_vec();
+    let leaf_of: Vec<LeafId> = samples.iter().map(|s| s.leaf).collect();
+    let z = average_per_leaf(
+        scene.octree().leaf_count(),
+        actions.len(),
+        &leaf_of,
+        &values,
+    )?;
+    let mut leaves = leaf_of;
+    leaves.dedup();
+    scene.set_compatibility(actions, &z, predictor.source.clone())?;
+    Ok(PredictStats {
+        images: samples.len(),
+        leaves: leaves.len(),
+        seconds: t0.elapsed().as_secs_f64(),
+        model_seconds,
+    })
+}
+
+/// Compatibility `[samples, |A|]` of each location: rendered with the built-in renderer,
+/// preprocessed and run through the model in batches of `params.batch`; the next batch is
+/// rendered on another thread while the model runs the current one. Returns the values and
+/// the seconds spent in the model.
+pub fn predict_samples(
+    scene: &Scene,
+    predictor: &mut Predictor,
+    samples: &[LocationSample],
+    params: &PredictParams,
+    mut progress: Option<&mut dyn FnMut(f32) -> bool>,
+) -> Result<(Vec<f32>, f64), SceneError> {
     let input_size = predictor.input_size();
     let side = |s: usize| match params.render_side {
         0 => s.min(DEFAULT_RENDER_SIDE as usize),
@@ -424,21 +454,19 @@ pub fn predict_scene(
     };
     let render = (side(input_size.0), side(input_size.1));
     let batch = params.batch.clamp(1, 4096);
-    let actions = predictor.actions().to_vec();
-    let mut values = Vec::with_capacity(samples.len() * actions.len());
+    let mut values = Vec::with_capacity(samples.len() * predictor.actions().len());
     let mut model_seconds = 0.0;
-    let shared: &Scene = scene;
     let produce = |chunk: &[LocationSample]| -> Result<Vec<f32>, SceneError> {
         let (rw, rh) = render;
         let mut pixels = vec![0u8; chunk.len() * rw * rh * 3];
         pixels
             .par_chunks_mut(rw * rh * 3)
             .zip(chunk.par_iter())
-            .try_for_each(|(img, s)| render_location(shared, s, rw as u32, rh as u32, img))?;
+            .try_for_each(|(img, s)| render_location(scene, s, rw as u32, rh as u32, img))?;
         preprocess_batch(&pixels, chunk.len(), render, input_size)
     };
     std::thread::scope(|sc| -> Result<(), SceneError> {
-        // The next batch is rendered while the model runs this one; one ahead is enough.
+        // One batch ahead is enough to keep the model busy.
         let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Vec<f32>, SceneError>>(1);
         let chunks = samples.chunks(batch);
         let sizes: Vec<usize> = chunks.clone().map(<[_]>::len).collect();
@@ -463,22 +491,7 @@ pub fn predict_scene(
         }
         Ok(())
     })?;
-    let leaf_of: Vec<LeafId> = samples.iter().map(|s| s.leaf).collect();
-    let z = average_per_leaf(
-        scene.octree().leaf_count(),
-        actions.len(),
-        &leaf_of,
-        &values,
-    )?;
-    let mut leaves = leaf_of;
-    leaves.dedup();
-    scene.set_compatibility(actions, &z, predictor.source.clone())?;
-    Ok(PredictStats {
-        images: samples.len(),
-        leaves: leaves.len(),
-        seconds: t0.elapsed().as_secs_f64(),
-        model_seconds,
-    })
+    Ok((values, model_seconds))
 }
 
 #[cfg(test)]
@@ -688,5 +701,23 @@ mod tests {
         .to_string();
         assert!(e.contains("other.onnx"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_full_models_action_names_come_from_its_metadata() {
+        let five: Vec<String> = crate::scene::labels::DEFAULT_ACTIONS
+            .map(String::from)
+            .to_vec();
+        let mut named =
+            Predictor::load(&fixtures().join("predictor_named.onnx"), None, None, &five).unwrap();
+        assert_eq!(named.actions(), ["rest", "graze", "perch", "nap", "wade"]);
+        let mut plain =
+            Predictor::load(&fixtures().join("predictor.onnx"), None, None, &five).unwrap();
+        assert_eq!(plain.actions(), five.as_slice());
+        let img: Vec<u8> = (0..8 * 8 * 3).map(|i| (i * 37 % 256) as u8).collect();
+        assert_eq!(
+            named.predict_rgb8(&img, 1, 8, 8).unwrap(),
+            plain.predict_rgb8(&img, 1, 8, 8).unwrap()
+        );
     }
 }

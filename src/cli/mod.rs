@@ -42,14 +42,27 @@ enum Cmd {
     },
     /// Plan a story on a baked scene.
     Plan(PlanArgs),
-    /// Time cold plans and warm replans on a procedural scene.
+    /// Time cold plans and warm replans on a procedural scene; with --model, the predictor's
+    /// images/s against a bare ONNX Runtime session instead.
     Bench {
         /// Procedural scene: small, campus or city.
         #[arg(long, default_value = "campus")]
         preset: Preset,
-        /// Plans to time (each followed by a replan).
+        /// Plans to time (each followed by a replan), or predictor rounds.
         #[arg(long, default_value_t = 30)]
         runs: usize,
+        /// ONNX model to benchmark (contract a, or b with --head).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Head file for a backbone --model.
+        #[arg(long, requires = "model")]
+        head: Option<PathBuf>,
+        /// ONNX Runtime library (default: $ORT_DYLIB_PATH).
+        #[arg(long, requires = "model")]
+        ort_lib: Option<PathBuf>,
+        /// Images per model run.
+        #[arg(long, default_value_t = 64, requires = "model")]
+        batch: usize,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -278,7 +291,22 @@ fn run(cli: Cli) -> Res<()> {
     match cli.cmd {
         Cmd::Bake(a) => cmd_bake(a),
         Cmd::Plan(a) => cmd_plan(a),
-        Cmd::Bench { preset, runs, json } => {
+        Cmd::Bench {
+            model: Some(model),
+            head,
+            ort_lib,
+            batch,
+            runs,
+            ..
+        } => {
+            let r =
+                predict::bench_predictor(&model, head.as_deref(), ort_lib.as_deref(), batch, runs)?;
+            println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+            Ok(())
+        }
+        Cmd::Bench {
+            preset, runs, json, ..
+        } => {
             let r = bench::run(preset, runs.max(1))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r).expect("json"));

@@ -274,3 +274,80 @@ pub fn predict_files(
     }
     Ok(())
 }
+
+/// `dragonpath bench --model FILE`: images/s of a bare ONNX Runtime session against the bake
+/// path on the same model and batch, measured in alternating rounds; medians.
+///
+/// - `bare`: `Session::run` on one ready input tensor per batch (nothing else);
+/// - `engine_images`: [`Predictor::predict_rgb8`] on RGB8 images at the model's input size —
+///   what `dp_scene_predict` does per batch (preprocessing, tensor, run, range check);
+/// - `bake`: [`predict_samples`] on campus locations — render, preprocess, run, overlapped.
+pub fn bench_predictor(
+    model: &Path,
+    head: Option<&Path>,
+    ort_lib: Option<&Path>,
+    batch: usize,
+    rounds: usize,
+) -> Res<serde_json::Value> {
+    use dragonpath::bake::predict::{predict_samples, runtime_library, session_from_memory};
+    use dragonpath::bake::procedural::{Preset, generate};
+    use dragonpath::bake::sampling::sample_locations;
+    use dragonpath::bake::{BakeParams, bake};
+    use std::time::Instant;
+    let scene = bake(&generate(Preset::Campus, 1), &BakeParams::default(), None)?;
+    let mut p = Predictor::load(model, head, ort_lib, scene.actions())?;
+    let (w, h) = p.input_size();
+    let batch = batch.max(1);
+    let samples: Vec<_> = sample_locations(&scene, 1)?
+        .into_iter()
+        .step_by(97)
+        .take(batch)
+        .collect();
+    if samples.len() < batch {
+        return Err(format!("the campus has fewer than {batch} sampled locations").into());
+    }
+    let mut pixels = vec![0u8; batch * w * h * 3];
+    for (img, s) in pixels.chunks_mut(w * h * 3).zip(&samples) {
+        dragonpath::bake::render::render_location(&scene, s, w as u32, h as u32, img)?;
+    }
+    let input = preprocess_batch(&pixels, batch, (w, h), (w, h))?;
+    let bytes = std::fs::read(model).map_err(|e| format!("{}: {e}", model.display()))?;
+    let mut bare = session_from_memory(
+        &runtime_library(ort_lib)?,
+        &bytes,
+        &model.display().to_string(),
+    )?;
+    let name = bare.inputs()[0].name().to_string();
+    let tensor = ort::value::Tensor::from_array(([batch, 3, h, w], input))?;
+    let params = PredictParams {
+        batch,
+        ..Default::default()
+    };
+    // One warm-up of each, then alternate.
+    bare.run(ort::inputs![name.as_str() => &tensor])?;
+    p.predict_rgb8(&pixels, batch, w, h)?;
+    let (mut t_bare, mut t_engine, mut t_bake) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..rounds.max(1) {
+        let t = Instant::now();
+        bare.run(ort::inputs![name.as_str() => &tensor])?;
+        t_bare.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        p.predict_rgb8(&pixels, batch, w, h)?;
+        t_engine.push(t.elapsed().as_secs_f64());
+        // Three batches, so rendering the next overlaps the model as in a bake.
+        let three: Vec<_> = samples.iter().cycle().take(3 * batch).copied().collect();
+        let t = Instant::now();
+        predict_samples(&scene, &mut p, &three, &params, None)?;
+        t_bake.push(t.elapsed().as_secs_f64() / 3.0);
+    }
+    let per_s = |v: &[f64]| batch as f64 / super::bench::percentile(v, 0.5);
+    let (bare_ips, engine_ips, bake_ips) = (per_s(&t_bare), per_s(&t_engine), per_s(&t_bake));
+    Ok(serde_json::json!({
+        "model": p.source, "input": [w, h], "batch": batch, "rounds": rounds,
+        "bare_images_per_s": bare_ips,
+        "engine_images_per_s": engine_ips,
+        "bake_images_per_s": bake_ips,
+        "engine_vs_bare": engine_ips / bare_ips,
+        "bake_vs_bare": bake_ips / bare_ips,
+    }))
+}
