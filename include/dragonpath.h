@@ -110,8 +110,7 @@ enum DpStatus
   DP_STATUS_ERR_INTERNAL = 14,
   /**
    * A component the call needs is missing or incompatible: the ONNX Runtime library (not
-   * found, not ONNX Runtime, or too old), or a library built without the `onnx` feature.
-   * The scene's semantic prior still works.
+   * found, not ONNX Runtime, or too old). The scene's semantic prior still works.
    */
   DP_STATUS_ERR_UNAVAILABLE = 15,
 };

@@ -38,8 +38,7 @@ pub enum DpStatus {
     /// Anything else (e.g. the OS refused a thread).
     ErrInternal = 14,
     /// A component the call needs is missing or incompatible: the ONNX Runtime library (not
-    /// found, not ONNX Runtime, or too old), or a library built without the `onnx` feature.
-    /// The scene's semantic prior still works.
+    /// found, not ONNX Runtime, or too old). The scene's semantic prior still works.
     ErrUnavailable = 15,
 }
 

@@ -120,6 +120,40 @@ fn convert(
     Ok(soup)
 }
 
+/// Refuses relative buffer URIs whose percent-escapes do not decode to UTF-8: the gltf crate
+/// unwraps that decoding, and a panic is no answer even where it is caught.
+fn check_buffer_uris(doc: &gltf::Document) -> Result<(), SceneError> {
+    for b in doc.buffers() {
+        let gltf::buffer::Source::Uri(uri) = b.source() else {
+            continue;
+        };
+        if uri.contains(':') {
+            continue; // a scheme (data:, file:): the crate does not percent-decode these
+        }
+        let (mut bytes, mut rest) = (Vec::with_capacity(uri.len()), uri.as_bytes());
+        while let Some((&c, tail)) = rest.split_first() {
+            let hex = |d: u8| (d as char).to_digit(16);
+            match (c, tail) {
+                (b'%', [h, l, more @ ..]) if hex(*h).is_some() && hex(*l).is_some() => {
+                    bytes.push((hex(*h).unwrap_or(0) * 16 + hex(*l).unwrap_or(0)) as u8);
+                    rest = more;
+                }
+                _ => {
+                    bytes.push(c);
+                    rest = tail;
+                }
+            }
+        }
+        if String::from_utf8(bytes).is_err() {
+            return Err(err(format!(
+                "buffer {}: URI {uri:?} does not decode to UTF-8",
+                b.index()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Imports a `.gltf` (with external or embedded buffers) or `.glb` file.
 pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
     let bytes = std::fs::read(path).map_err(|e| SceneError::Io {
@@ -129,6 +163,7 @@ pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, Scen
     })?;
     guarded("glTF", || {
         let (doc, blob) = parse(&bytes)?;
+        check_buffer_uris(&doc)?;
         let buffers = gltf::import_buffers(&doc, path.parent(), blob).map_err(err)?;
         convert(&doc, &buffers, rules)
     })
@@ -138,6 +173,7 @@ pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, Scen
 pub fn import_gltf_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
     guarded("glTF", || {
         let (doc, blob) = parse(bytes)?;
+        check_buffer_uris(&doc)?;
         let buffers = gltf::import_buffers(&doc, None, blob).map_err(err)?;
         convert(&doc, &buffers, rules)
     })
@@ -200,6 +236,18 @@ mod tests {
         let g = pond_gltf().replace(r#""POSITION":0"#, r#""POSITION":5"#);
         let e = import_gltf_bytes(g.as_bytes(), &LabelRules::default()).unwrap_err();
         assert!(e.to_string().contains("accessor 5 of 1"), "{e}");
+    }
+
+    #[test]
+    fn a_buffer_uri_with_non_utf8_percent_escapes_is_an_error_not_a_panic() {
+        // Found by fuzzing (fuzz/artifacts/gltf): "%AA" decodes to a lone 0xAA byte.
+        let g = pond_gltf().replace("data:application/octet-stream;base64,", "bad%AAname");
+        let e = import_gltf_bytes(g.as_bytes(), &LabelRules::default()).unwrap_err();
+        assert!(e.to_string().contains("UTF-8"), "{e}");
+        // Valid escapes still pass through to the crate (which then looks for the file).
+        let ok = pond_gltf().replace("data:application/octet-stream;base64,", "caf%C3%A9");
+        let e = import_gltf_bytes(ok.as_bytes(), &LabelRules::default()).unwrap_err();
+        assert!(!e.to_string().contains("UTF-8"), "{e}");
     }
 
     #[test]
