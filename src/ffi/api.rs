@@ -1676,6 +1676,11 @@ pub unsafe extern "C" fn dp_predictor_predict(
             Ok(px) => px,
             Err(st) => return st,
         };
+        if image_count == 0 {
+            // SAFETY: checked non-NULL.
+            unsafe { *out_count = 0 };
+            return DpStatus::Ok;
+        }
         let mut g = p.inner.lock();
         let need = image_count * g.actions().len();
         if out_values.is_null() || cap < need {
@@ -1685,11 +1690,6 @@ pub unsafe extern "C" fn dp_predictor_predict(
                 DpStatus::ErrBufferTooSmall,
                 format!("out_values holds {cap}, needs {need}"),
             );
-        }
-        if image_count == 0 {
-            // SAFETY: checked non-NULL.
-            unsafe { *out_count = 0 };
-            return DpStatus::Ok;
         }
         match g.predict_rgb8(px, image_count, width as usize, height as usize) {
             Ok(z) => {

@@ -499,6 +499,9 @@ static void test_predictor_on_engine_images(void **state) {
     size_t zn = 0;
     assert_int_equal(dp_predictor_predict(p, rgb, iw, ih, 1, z, 4, &zn), DP_STATUS_ERR_BUFFER_TOO_SMALL);
     assert_int_equal(zn, 5);
+    zn = 9;
+    assert_int_equal(dp_predictor_predict(p, NULL, iw, ih, 0, NULL, 0, &zn), DP_STATUS_OK);
+    assert_int_equal(zn, 0); /* no images, no values */
     int checked = 0;
     for (size_t i = 0; i < n && checked < 20; i += 7) {
         int alone = (i == 0 || smp[i - 1].leaf != smp[i].leaf) && (i + 1 == n || smp[i + 1].leaf != smp[i].leaf);
