@@ -139,16 +139,20 @@ static class BindingTests
                 }
 
                 // Many replans: managed memory does not grow.
-                long start = 0;
+                // Two windows of 50: a leak grows both; the runtime taking one more heap chunk
+                // (64 KiB steps under Mono) grows only one.
+                long start = 0, middle = 0;
                 for (int k = 0; k < 120; k++)
                 {
                     if (k == 20) start = GC.GetTotalMemory(true);
+                    if (k == 70) middle = GC.GetTotalMemory(true);
                     var t = planner.Request(UserPose(new Vector3(k % 7, 2, 0), k * 3f), false, Vector3.zero, Vector3.zero, 0);
                     while (planner.Poll(t) < DpJobState.Done) System.Threading.Thread.Sleep(1);
                     using (var r = planner.TakeResult(t)) Expect(r.Waypoints.Length == 3, "replan " + k);
                 }
-                long grown = GC.GetTotalMemory(true) - start;
-                Expect(grown < 64 * 1024, "100 replans grow managed memory by " + grown + " bytes");
+                long after100 = GC.GetTotalMemory(true);
+                long grown = Math.Min(middle - start, after100 - middle);
+                Expect(grown < 64 * 1024, "50 replans grow managed memory by " + grown + " bytes in both windows");
                 Throws<DragonPathException>(() => planner.Poll(987654321), e => e.Status == DpStatus.ErrUnknownTicket, "stale ticket");
             }
             var disposed = SceneData.FromBytes(bytes);
