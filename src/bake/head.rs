@@ -243,14 +243,19 @@ impl Head {
 
     /// Reads and checks a head file.
     pub fn load(path: &Path) -> Result<Head, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+        Head::load_hashed(path).map(|(h, _)| h)
+    }
+
+    /// [`Head::load`], also giving the CRC-32 of the file's bytes (for provenance).
+    pub fn load_hashed(path: &Path) -> Result<(Head, u32), SceneError> {
+        let bytes = std::fs::read(path).map_err(|e| SceneError::Io {
             op: "reading",
             path: path.to_path_buf(),
             source: e,
         })?;
         let bad = |m: String| SceneError::Invalid(format!("{}: {m}", path.display()));
         let h: Head =
-            serde_json::from_str(&text).map_err(|e| bad(format!("not a head file: {e}")))?;
+            serde_json::from_slice(&bytes).map_err(|e| bad(format!("not a head file: {e}")))?;
         if h.format != HEAD_FORMAT {
             return Err(bad(format!(
                 "format {:?}, expected {HEAD_FORMAT:?}",
@@ -279,7 +284,7 @@ impl Head {
         if h.weights.iter().chain(&h.bias).any(|v| !v.is_finite()) {
             return Err(bad("a weight is not a finite number".into()));
         }
-        Ok(h)
+        Ok((h, crc32fast::hash(&bytes)))
     }
 
     /// Writes the head as JSON (atomically: a temporary file renamed into place).

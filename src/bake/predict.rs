@@ -243,7 +243,7 @@ impl Predictor {
         let m = Model::load(model, ort_lib)?;
         match head {
             Some(hp) => {
-                let h = Head::load(hp)?;
+                let (h, crc) = Head::load_hashed(hp)?;
                 if h.backbone != m.source {
                     return Err(SceneError::Invalid(format!(
                         "{} was trained on backbone {}, not {}",
@@ -252,14 +252,13 @@ impl Predictor {
                         m.source
                     )));
                 }
-                let bytes = std::fs::read(hp).unwrap_or_default();
                 let name = hp
                     .file_name()
                     .unwrap_or_default()
                     .to_string_lossy()
                     .into_owned();
                 Ok(Predictor {
-                    source: format!("{}+head:{name}#{:08x}", m.source, crc32fast::hash(&bytes)),
+                    source: format!("{}+head:{name}#{crc:08x}", m.source),
                     actions: h.actions.clone(),
                     head: Some(h),
                     model: m,

@@ -71,6 +71,17 @@ fn read_rgb8(path: &Path) -> Res<image::RgbImage> {
     Ok(img.to_rgb8())
 }
 
+/// Reads image files (any sizes) into one model input batch of `(w, h)` images.
+fn read_batch(files: &[PathBuf], (w, h): (usize, usize)) -> Res<Vec<f32>> {
+    let mut input = Vec::with_capacity(files.len() * 3 * h * w);
+    for f in files {
+        let img = read_rgb8(f)?;
+        let (iw, ih) = (img.width() as usize, img.height() as usize);
+        input.extend(preprocess_batch(img.as_raw(), 1, (iw, ih), (w, h))?);
+    }
+    Ok(input)
+}
+
 /// Runs `model` on image files in batches, each resized to the model's input; returns the
 /// outputs `[n, d]` and `d`.
 fn run_files(model: &mut Model, files: &[PathBuf], quiet: bool) -> Res<(Vec<f32>, usize)> {
@@ -78,13 +89,7 @@ fn run_files(model: &mut Model, files: &[PathBuf], quiet: bool) -> Res<(Vec<f32>
     let b = bar(quiet, "images");
     let (mut out, mut d) = (Vec::new(), 0);
     for (k, chunk) in files.chunks(BATCH).enumerate() {
-        let mut input = Vec::with_capacity(chunk.len() * 3 * h * w);
-        for f in chunk {
-            let img = read_rgb8(f)?;
-            let (iw, ih) = (img.width() as usize, img.height() as usize);
-            input.extend(preprocess_batch(img.as_raw(), 1, (iw, ih), (w, h))?);
-        }
-        let (y, dd) = model.run(input, chunk.len(), h, w)?;
+        let (y, dd) = model.run(read_batch(chunk, (w, h))?, chunk.len(), h, w)?;
         out.extend(y);
         d = dd;
         if let Some(b) = &b {
@@ -232,13 +237,7 @@ pub fn predict_files(
     let (w, h) = p.input_size();
     let mut rows = Vec::new();
     for chunk in files.chunks(BATCH) {
-        let mut input = Vec::with_capacity(chunk.len() * 3 * h * w);
-        for f in chunk {
-            let img = read_rgb8(f)?;
-            let (iw, ih) = (img.width() as usize, img.height() as usize);
-            input.extend(preprocess_batch(img.as_raw(), 1, (iw, ih), (w, h))?);
-        }
-        rows.extend(p.predict_preprocessed(input, chunk.len())?);
+        rows.extend(p.predict_preprocessed(read_batch(chunk, (w, h))?, chunk.len())?);
     }
     let a = p.actions().len();
     if json {

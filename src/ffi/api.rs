@@ -1335,6 +1335,33 @@ fn samples_from_c(
         .collect()
 }
 
+/// Writes to `out_scene` a copy of `scene` whose compatibility is the per-leaf mean (eq. 3)
+/// of `values` (`actions.len()` per location, locations in leaves `leaf_of`).
+///
+/// # Safety
+/// `out_scene` is valid.
+#[cfg(feature = "bake")]
+unsafe fn scene_from_location_values(
+    scene: &Scene,
+    leaf_of: &[u32],
+    actions: Vec<String>,
+    values: &[f32],
+    source: String,
+    out_scene: *mut *mut DpScene,
+) -> DpStatus {
+    let n = scene.octree().leaf_count();
+    let made = crate::bake::sampling::average_per_leaf(n, actions.len(), leaf_of, values)
+        .and_then(|z| scene.with_compatibility(actions, &z, source));
+    match made {
+        Ok(new) => {
+            // SAFETY: valid per the contract.
+            unsafe { *out_scene = new_scene(new) };
+            DpStatus::Ok
+        }
+        Err(e) => fail(scene_status(&e), e.to_string()),
+    }
+}
+
 /// Sampled locations of every open surface leaf, `images_per_voxel` (1..=64) per finest-voxel
 /// footprint (several in large leaves, never a leaf's centre), each with the camera to render
 /// its location image from. Deterministic. Call with a NULL buffer to learn the count.
@@ -1500,17 +1527,8 @@ pub unsafe extern "C" fn dp_scene_apply_location_values(
             Ok(v) => v.iter().map(|s| s.leaf).collect(),
             Err(st) => return st,
         };
-        let n = sc.octree().leaf_count();
-        let made = crate::bake::sampling::average_per_leaf(n, actions.len(), &leaf_of, vals)
-            .and_then(|z| sc.with_compatibility(actions, &z, source));
-        match made {
-            Ok(new) => {
-                // SAFETY: checked non-NULL.
-                unsafe { *out_scene = new_scene(new) };
-                DpStatus::Ok
-            }
-            Err(e) => fail(scene_status(&e), e.to_string()),
-        }
+        // SAFETY: out_scene checked non-NULL.
+        unsafe { scene_from_location_values(sc, &leaf_of, actions, vals, source, out_scene) }
     })
 }
 
@@ -1767,20 +1785,9 @@ pub unsafe extern "C" fn dp_scene_predict(
             }
         }
         let actions = g.actions().to_vec();
-        let made = crate::bake::sampling::average_per_leaf(
-            sc.octree().leaf_count(),
-            actions.len(),
-            &leaf_of,
-            &values,
-        )
-        .and_then(|z| sc.with_compatibility(actions, &z, g.source.clone()));
-        match made {
-            Ok(new) => {
-                // SAFETY: checked non-NULL.
-                unsafe { *out_scene = new_scene(new) };
-                DpStatus::Ok
-            }
-            Err(e) => fail(scene_status(&e), e.to_string()),
+        // SAFETY: out_scene checked non-NULL.
+        unsafe {
+            scene_from_location_values(sc, &leaf_of, actions, &values, g.source.clone(), out_scene)
         }
     })
 }
