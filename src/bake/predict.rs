@@ -466,20 +466,19 @@ pub fn predict_samples(
     };
     std::thread::scope(|sc| -> Result<(), SceneError> {
         // One batch ahead is enough to keep the model busy.
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Vec<f32>, SceneError>>(1);
-        let chunks = samples.chunks(batch);
-        let sizes: Vec<usize> = chunks.clone().map(<[_]>::len).collect();
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(Vec<f32>, usize), SceneError>>(1);
         sc.spawn(move || {
-            for c in chunks {
-                if tx.send(produce(c)).is_err() {
+            for c in samples.chunks(batch) {
+                if tx.send(produce(c).map(|input| (input, c.len()))).is_err() {
                     break; // the consumer stopped (error or cancel)
                 }
             }
         });
         let mut done = 0usize;
-        for (input, n) in rx.iter().zip(sizes) {
+        for batch in rx {
+            let (input, n) = batch?;
             let t = std::time::Instant::now();
-            values.extend(predictor.predict_preprocessed(input?, n)?);
+            values.extend(predictor.predict_preprocessed(input, n)?);
             model_seconds += t.elapsed().as_secs_f64();
             done += n;
             if let Some(p) = progress.as_mut()
