@@ -38,23 +38,29 @@ ORT_DYLIB_PATH="$(ls "$(pkg_dir onnxruntime)"/capi/libonnxruntime.so.* | head -n
 test -f "$DRAGONPATH_OSM_DIR/test.osm.pbf" && test -f "$ORT_DYLIB_PATH"
 export DRAGONPATH_OSM_DIR ORT_DYLIB_PATH
 
-step "format and lints"
+step "format and lints (the workspace: the plugin and cli/)"
 cargo fmt --all -- --check
-cargo clippy --all-targets --release -- -D warnings
-cargo clippy --lib --release --no-default-features --features bake -- -D warnings
+cargo clippy --workspace --all-targets --release -- -D warnings
+cargo clippy -p dragonpath --lib --release --no-default-features --features bake -- -D warnings
 
-step "the run-time half builds without the bake half"
-cargo check --lib --no-default-features
+step "the run-time half builds without the bake half, and links none of the CLI's or bake's crates"
+cargo check -p dragonpath --lib --no-default-features
+run_deps="$(cargo tree -p dragonpath -e normal --no-default-features --prefix none --format '{p}' | awk '{print $1}' | sort -u)"
+for c in clap indicatif image rayon serde_json tobj gltf osmpbf earcutr ort; do
+    if grep -qx "$c" <<<"$run_deps"; then
+        echo "the run-time half depends on $c:"; cargo tree -p dragonpath -e normal --no-default-features -i "$c"; exit 1
+    fi
+done
 
 step "HoloLens 2 (Windows ARM64) type-check"
 rustup target add aarch64-pc-windows-msvc >/dev/null 2>&1 || true
-cargo check --lib --target aarch64-pc-windows-msvc
+cargo check -p dragonpath --lib --target aarch64-pc-windows-msvc
 
-step "Rust tests (unit, integration, doc; header staleness; the predictor on real ONNX Runtime)"
-cargo test --release
+step "Rust tests of the workspace (unit, integration, doc; header staleness; the CLI; the predictor on real ONNX Runtime)"
+cargo test --workspace --release
 
 step "C tests (cmocka), -Wall -Wextra -Wpedantic -Werror"
-cargo build --release --lib
+cargo build -p dragonpath --release --lib
 mkdir -p "$T/c"
 CFLAGS=(-std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Werror -g -DDRAGONPATH_BAKE -DDRAGONPATH_ONNX -Iinclude -Itests/c)
 gcc "${CFLAGS[@]}" tests/c/test_api.c -L"$T/release" -ldragonpath -lcmocka -lm -o "$T/c/test_api"
@@ -87,7 +93,7 @@ step "C# bindings and components under Mono against the real library"
 mkdir -p "$T/mono"
 gcc -std=c11 -Wall -Wextra -Wpedantic -Werror -Iinclude tests/c/abi_layout.c -o "$T/c/abi_layout"
 "$T/c/abi_layout" > "$T/mono/layout.txt"
-cargo run --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 --out "$T/mono/small.dpscene" --json > /dev/null
+cargo run -p dragonpath-cli --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 --out "$T/mono/small.dpscene" --json > /dev/null
 mcs -langversion:7 -nologo -warnaserror -out:"$T/mono/BindingTests.exe" $(find unity/Runtime -name "*.cs") unity/Tests~/*.cs
 mono "$T/mono/BindingTests.exe" "$T/mono/layout.txt" "$T/mono/small.dpscene"
 # The editor sources only type-check (UnityEditor cannot run here).
@@ -96,7 +102,7 @@ mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/EditorChec
 
 step "Miri on the C ABI's unsafe boundary (ffi driven from Rust, without the bake half)"
 rustup +nightly component add miri rust-src >/dev/null 2>&1 || true
-cargo +nightly miri test --lib --no-default-features miri_
+cargo +nightly miri test -p dragonpath --lib --no-default-features miri_
 
 step "fuzz smoke: every target ${DP_FUZZ_SECONDS:-20} s (tools/fuzz.sh; long campaigns: tools/fuzz.sh 3600)"
 tools/fuzz.sh "${DP_FUZZ_SECONDS:-20}"

@@ -1,4 +1,6 @@
-//! Command-line front end: `bake`, `info`, `plan`, `bench`, `demo`, `train-head`, `predict`.
+//! The `dragonpath` command-line tool: `bake`, `info`, `plan`, `bench`, `demo`, `train-head`,
+//! `predict`. A workspace member of its own, so the plugin a game links (the root crate) carries
+//! none of clap, indicatif or the figure code.
 
 mod bench;
 mod demo;
@@ -274,7 +276,7 @@ fn parse_pond(s: &str) -> Result<[f32; 4], String> {
 }
 
 /// Runs the CLI; returns the process exit code.
-pub fn main() -> i32 {
+fn exit_code() -> i32 {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => 0,
@@ -636,4 +638,14 @@ fn print_plan(p: &Plan) {
             ""
         }
     );
+}
+
+fn main() {
+    // Behave like other Unix tools when the reader of our output goes away (`| head`).
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    std::process::exit(exit_code());
 }
