@@ -230,6 +230,9 @@ pub fn bake(
     mark_surfaces(&mut octree, &prio);
     mark_open(&mut octree);
     mark_clear(&mut octree, &solid, params.clearance);
+    // The bake's octree passes the same checks as one read from a file.
+    let octree = Octree::from_parts(octree.into_parts(), soup.label_set.len())
+        .map_err(|e| SceneError::Invalid(format!("the bake broke an octree invariant: {e}")))?;
     report(&mut progress, 0.9)?;
 
     let mesh = SceneMesh {

@@ -20,8 +20,8 @@
 //! size in the file before that size has been checked against the bytes actually present.
 
 use super::labels::{LabelSet, MAX_ACTIONS, MAX_LABELS, check_name};
-use super::morton::{self, MAX_DEPTH};
-use super::octree::{LeafId, NO_LABEL, Octree, flags};
+use super::morton::MAX_DEPTH;
+use super::octree::{LeafId, Octree, OctreeParts};
 use super::{Scene, SceneError, SceneMesh};
 use glam::Vec3;
 use std::io::Write;
@@ -411,44 +411,6 @@ impl Scene {
             .map(|c| [u32_at(c, 0), u32_at(c, 4), u32_at(c, 8)])
             .collect();
 
-        // Octree invariants: leaves tile the root in Morton order.
-        let root_span = morton::span(depth);
-        let mut next_code = 0u64;
-        for (i, &k) in keys.iter().enumerate() {
-            let (code, level) = (k >> 5, (k & 31) as u32);
-            if level > depth || code != next_code || code % morton::span(level) != 0 {
-                return Err(malformed(format!(
-                    "leaf {i} breaks the Morton tiling of the root"
-                )));
-            }
-            next_code = code + morton::span(level);
-        }
-        if next_code != root_span {
-            return Err(malformed("leaves do not cover the root"));
-        }
-        if let Some(i) = flags_b.iter().position(|f| f & !flags::ALL != 0) {
-            return Err(malformed(format!("leaf {i} has unknown flag bits")));
-        }
-        if let Some(i) = lbid_b
-            .iter()
-            .position(|&l| l != NO_LABEL && u64::from(l) >= n_labels)
-        {
-            return Err(malformed(format!(
-                "leaf {i} has label id {} of {n_labels}",
-                lbid_b[i]
-            )));
-        }
-        if adj_offsets[0] != 0
-            || adj_offsets[n as usize] as u64 != n_adj
-            || adj_offsets.windows(2).any(|w| w[0] > w[1])
-        {
-            return Err(malformed(
-                "adjacency offsets are not a monotone run from 0 to the adjacency length",
-            ));
-        }
-        if adj.iter().any(|&a| u64::from(a) >= n) {
-            return Err(malformed("adjacency refers to a leaf that does not exist"));
-        }
         if triangles.iter().flatten().any(|&v| u64::from(v) >= n_vert) {
             return Err(malformed(
                 "a triangle refers to a vertex that does not exist",
@@ -460,16 +422,20 @@ impl Scene {
         if tlab_b.iter().any(|&l| u64::from(l) >= n_labels) {
             return Err(malformed("a triangle has an unknown label id"));
         }
-        let octree = Octree {
-            origin,
-            cell,
-            depth,
-            keys,
-            flags: flags_b.to_vec(),
-            labels: lbid_b.to_vec(),
-            adj_offsets,
-            adj,
-        };
+        let octree = Octree::from_parts(
+            OctreeParts {
+                origin,
+                cell,
+                depth,
+                keys,
+                flags: flags_b.to_vec(),
+                labels: lbid_b.to_vec(),
+                adj_offsets,
+                adj,
+            },
+            n_labels as usize,
+        )
+        .map_err(malformed)?;
         let mesh = SceneMesh {
             vertices,
             triangles,

@@ -85,6 +85,30 @@ pub(crate) fn make_key(code: u64, level: u32) -> u64 {
     (code << LEVEL_BITS) | u64::from(level)
 }
 
+/// The arrays an [`Octree`] is made of, before [`Octree::from_parts`] checks them.
+pub(crate) struct OctreeParts {
+    pub origin: Vec3,
+    pub cell: f32,
+    pub depth: u32,
+    pub keys: Vec<u64>,
+    pub flags: Vec<u8>,
+    pub labels: Vec<u8>,
+    pub adj_offsets: Vec<u32>,
+    pub adj: Vec<LeafId>,
+}
+
+/// Morton code of a leaf key.
+#[inline]
+pub(crate) fn key_code(key: u64) -> u64 {
+    key >> LEVEL_BITS
+}
+
+/// Level of a leaf key.
+#[inline]
+pub(crate) fn key_level(key: u64) -> u32 {
+    (key & ((1 << LEVEL_BITS) - 1)) as u32
+}
+
 /// The adaptive octree over a cubic root.
 ///
 /// Level 0 leaves are `cell` metres wide; a level-`k` leaf is `cell · 2^k` wide; the root is
@@ -103,6 +127,90 @@ pub struct Octree {
 }
 
 impl Octree {
+    /// The one way to make an octree, used by the bake and the file loader alike: checks every
+    /// invariant the run half relies on, so no query can index out of bounds on either path.
+    /// `label_count` is the size of the scene's label set. The error says which invariant broke.
+    pub(crate) fn from_parts(p: OctreeParts, label_count: usize) -> Result<Octree, String> {
+        if !(p.origin.is_finite() && p.cell.is_finite() && p.cell > 0.0) {
+            return Err("origin or voxel size is not a finite positive number".into());
+        }
+        if p.depth > morton::MAX_DEPTH {
+            return Err(format!(
+                "octree depth {}, at most {}",
+                p.depth,
+                morton::MAX_DEPTH
+            ));
+        }
+        let n = p.keys.len();
+        if n == 0 || n > u32::MAX as usize / 2 {
+            return Err(format!("{n} leaves, need 1 to {}", u32::MAX / 2));
+        }
+        if p.flags.len() != n || p.labels.len() != n || p.adj_offsets.len() != n + 1 {
+            return Err("flag, label and adjacency-offset arrays do not match the leaves".into());
+        }
+        // Leaves tile the root in Morton order, each aligned to its own size.
+        let mut next_code = 0u64;
+        for (i, &k) in p.keys.iter().enumerate() {
+            let (code, level) = (key_code(k), key_level(k));
+            if level > p.depth || code != next_code || code % morton::span(level) != 0 {
+                return Err(format!("leaf {i} breaks the Morton tiling of the root"));
+            }
+            next_code = code + morton::span(level);
+        }
+        if next_code != morton::span(p.depth) {
+            return Err("leaves do not cover the root".into());
+        }
+        if let Some(i) = p.flags.iter().position(|f| f & !flags::ALL != 0) {
+            return Err(format!("leaf {i} has unknown flag bits"));
+        }
+        if let Some(i) = p
+            .labels
+            .iter()
+            .position(|&l| l != NO_LABEL && usize::from(l) >= label_count)
+        {
+            return Err(format!(
+                "leaf {i} has label id {} of {label_count}",
+                p.labels[i]
+            ));
+        }
+        if p.adj_offsets[0] != 0
+            || p.adj_offsets[n] as usize != p.adj.len()
+            || p.adj_offsets.windows(2).any(|w| w[0] > w[1])
+        {
+            return Err(
+                "adjacency offsets are not a monotone run from 0 to the adjacency length".into(),
+            );
+        }
+        if p.adj.iter().any(|&a| a as usize >= n) {
+            return Err("adjacency refers to a leaf that does not exist".into());
+        }
+        Ok(Octree {
+            origin: p.origin,
+            cell: p.cell,
+            depth: p.depth,
+            keys: p.keys,
+            flags: p.flags,
+            labels: p.labels,
+            adj_offsets: p.adj_offsets,
+            adj: p.adj,
+        })
+    }
+
+    /// Gives the arrays back (the bake builds adjacency and flags in place, then re-checks).
+    #[cfg_attr(not(feature = "bake"), allow(dead_code))]
+    pub(crate) fn into_parts(self) -> OctreeParts {
+        OctreeParts {
+            origin: self.origin,
+            cell: self.cell,
+            depth: self.depth,
+            keys: self.keys,
+            flags: self.flags,
+            labels: self.labels,
+            adj_offsets: self.adj_offsets,
+            adj: self.adj,
+        }
+    }
+
     /// Minimum corner of the root cube, metres, scene frame.
     pub fn origin(&self) -> Vec3 {
         self.origin
@@ -134,12 +242,12 @@ impl Octree {
     /// Morton code of the leaf's minimum finest cell.
     #[inline]
     pub fn leaf_code(&self, id: LeafId) -> u64 {
-        self.keys[id as usize] >> LEVEL_BITS
+        key_code(self.keys[id as usize])
     }
     /// Level of the leaf (0 = finest).
     #[inline]
     pub fn leaf_level(&self, id: LeafId) -> u32 {
-        (self.keys[id as usize] & ((1 << LEVEL_BITS) - 1)) as u32
+        key_level(self.keys[id as usize])
     }
     /// Minimum corner in finest-cell coordinates and edge length in cells.
     #[inline]
@@ -266,5 +374,72 @@ impl Octree {
             + self.labels.len()
             + self.adj_offsets.len() * 4
             + self.adj.len() * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A root of depth 1 split into its 8 finest cells, with a valid face adjacency.
+    fn eight_cells() -> OctreeParts {
+        let keys: Vec<u64> = (0..8).map(|c| make_key(c, 0)).collect();
+        let mut adj_offsets = vec![0u32];
+        let mut adj = Vec::new();
+        for a in 0..8u64 {
+            let ca = morton::decode(a);
+            for b in 0..8u64 {
+                let cb = morton::decode(b);
+                let d: u32 = (0..3).map(|i| ca[i].abs_diff(cb[i])).sum();
+                if d == 1 {
+                    adj.push(b as LeafId);
+                }
+            }
+            adj_offsets.push(adj.len() as u32);
+        }
+        OctreeParts {
+            origin: Vec3::ZERO,
+            cell: 1.0,
+            depth: 1,
+            keys,
+            flags: vec![flags::OPEN | flags::CLEAR; 8],
+            labels: vec![NO_LABEL; 8],
+            adj_offsets,
+            adj,
+        }
+    }
+
+    #[test]
+    fn from_parts_accepts_a_valid_tiling_and_rejects_each_broken_invariant() {
+        let o = Octree::from_parts(eight_cells(), 1).expect("valid");
+        assert_eq!(o.leaf_count(), 8);
+        assert_eq!(o.neighbours(0).len(), 3);
+        let breaks: [(&str, fn(&mut OctreeParts)); 10] = [
+            ("voxel size", |p| p.cell = f32::NAN),
+            ("depth", |p| p.depth = morton::MAX_DEPTH + 1),
+            ("order", |p| p.keys.swap(1, 2)),
+            ("cover", |p| {
+                p.keys.pop();
+                p.flags.pop();
+                p.labels.pop();
+                p.adj_offsets.pop();
+                let m = *p.adj_offsets.last().unwrap() as usize;
+                p.adj.truncate(m);
+                p.adj.iter_mut().for_each(|a| *a = (*a).min(6));
+            }),
+            ("alignment", |p| p.keys[0] = make_key(0, 1)),
+            ("flags", |p| p.flags[3] = 0x80),
+            ("label", |p| p.labels[2] = 1),
+            ("offsets", |p| p.adj_offsets[4] = 0),
+            ("neighbour", |p| p.adj[0] = 8),
+            ("lengths", |p| {
+                p.flags.pop();
+            }),
+        ];
+        for (what, brk) in breaks {
+            let mut p = eight_cells();
+            brk(&mut p);
+            assert!(Octree::from_parts(p, 1).is_err(), "{what} not caught");
+        }
     }
 }
