@@ -6,7 +6,7 @@
 //! (the usual form of prototype classifiers; raw ReLU features would make every score large
 //! and positive and every sigmoid saturate at 1).
 
-use crate::scene::SceneError;
+use crate::bake::BakeError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -76,9 +76,9 @@ fn sigmoid(x: f32) -> f32 {
 }
 
 impl Head {
-    fn check_features(&self, features: &[f32]) -> Result<usize, SceneError> {
+    fn check_features(&self, features: &[f32]) -> Result<usize, BakeError> {
         if self.dim == 0 || !features.len().is_multiple_of(self.dim) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "{} feature values are not whole vectors of {} (the head's feature length)",
                 features.len(),
                 self.dim
@@ -88,7 +88,7 @@ impl Head {
     }
 
     /// Compatibility `[n, |A|]` in `[0, 1]` for `n` feature vectors laid out `[n, d]`.
-    pub fn predict(&self, features: &[f32]) -> Result<Vec<f32>, SceneError> {
+    pub fn predict(&self, features: &[f32]) -> Result<Vec<f32>, BakeError> {
         let n = self.check_features(features)?;
         let a = self.actions.len();
         let mut out = Vec::with_capacity(n * a);
@@ -104,12 +104,10 @@ impl Head {
     }
 
     /// Mean binary cross-entropy of the head on features `[n, d]` against 0/1 `targets [n, |A|]`.
-    pub fn bce(&self, features: &[f32], targets: &[f32]) -> Result<f32, SceneError> {
+    pub fn bce(&self, features: &[f32], targets: &[f32]) -> Result<f32, BakeError> {
         let p = self.predict(features)?;
         if p.len() != targets.len() {
-            return Err(SceneError::Invalid(
-                "one target per image and action".into(),
-            ));
+            return Err(BakeError::Invalid("one target per image and action".into()));
         }
         let eps = 1e-7;
         let s: f64 = p
@@ -133,17 +131,17 @@ impl Head {
         features: &[f32],
         dim: usize,
         targets: &[f32],
-    ) -> Result<Head, SceneError> {
+    ) -> Result<Head, BakeError> {
         let a = actions.len();
         if dim == 0 || a == 0 || !features.len().is_multiple_of(dim) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "{} feature values for feature length {dim} and {a} actions",
                 features.len()
             )));
         }
         let n = features.len() / dim;
         if targets.len() != n * a {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "{} targets for {n} images × {a} actions",
                 targets.len()
             )));
@@ -154,7 +152,7 @@ impl Head {
         for k in 0..a {
             let pos: Vec<usize> = (0..n).filter(|&i| targets[i * a + k] > 0.5).collect();
             if pos.is_empty() {
-                return Err(SceneError::Invalid(format!(
+                return Err(BakeError::Invalid(format!(
                     "action {:?} has no labelled image",
                     actions[k]
                 )));
@@ -195,7 +193,7 @@ impl Head {
         features: &[f32],
         targets: &[f32],
         p: &TrainParams,
-    ) -> Result<TrainReport, SceneError> {
+    ) -> Result<TrainReport, BakeError> {
         let bce_initial = self.bce(features, targets)?;
         let n = self.check_features(features)?;
         let (a, d) = (self.actions.len(), self.dim);
@@ -242,18 +240,18 @@ impl Head {
     }
 
     /// Reads and checks a head file.
-    pub fn load(path: &Path) -> Result<Head, SceneError> {
+    pub fn load(path: &Path) -> Result<Head, BakeError> {
         Head::load_hashed(path).map(|(h, _)| h)
     }
 
     /// [`Head::load`], also giving the CRC-32 of the file's bytes (for provenance).
-    pub fn load_hashed(path: &Path) -> Result<(Head, u32), SceneError> {
-        let bytes = std::fs::read(path).map_err(|e| SceneError::Io {
+    pub fn load_hashed(path: &Path) -> Result<(Head, u32), BakeError> {
+        let bytes = std::fs::read(path).map_err(|e| BakeError::Io {
             op: "reading",
             path: path.to_path_buf(),
             source: e,
         })?;
-        let bad = |m: String| SceneError::Invalid(format!("{}: {m}", path.display()));
+        let bad = |m: String| BakeError::Invalid(format!("{}: {m}", path.display()));
         let h: Head =
             serde_json::from_slice(&bytes).map_err(|e| bad(format!("not a head file: {e}")))?;
         if h.format != HEAD_FORMAT {
@@ -288,8 +286,8 @@ impl Head {
     }
 
     /// Writes the head as JSON (atomically: a temporary file renamed into place).
-    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
-        let io = |e| SceneError::Io {
+    pub fn save(&self, path: &Path) -> Result<(), BakeError> {
+        let io = |e| BakeError::Io {
             op: "writing",
             path: path.to_path_buf(),
             source: e,

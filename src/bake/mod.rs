@@ -13,12 +13,14 @@ pub mod soup;
 pub mod virtual_objects;
 pub mod voxelize;
 
+mod error;
+pub use error::BakeError;
 pub use soup::TriangleSoup;
 
 use crate::scene::labels::{DEFAULT_ACTIONS, MAX_ACTIONS, check_name};
 use crate::scene::morton::{self, MAX_DEPTH};
 use crate::scene::octree::{LeafId, NO_LABEL, Octree, flags, make_key};
-use crate::scene::{LabelId, Scene, SceneError, SceneMesh};
+use crate::scene::{LabelId, Scene, SceneMesh};
 use glam::Vec3;
 use rayon::prelude::*;
 use voxelize::Grid;
@@ -60,8 +62,8 @@ impl Default for BakeParams {
 
 impl BakeParams {
     /// Checks every field; errors name the field and the bad value.
-    pub fn validate(&self) -> Result<(), SceneError> {
-        let bad = |s: String| Err(SceneError::Invalid(s));
+    pub fn validate(&self) -> Result<(), BakeError> {
+        let bad = |s: String| Err(BakeError::Invalid(s));
         if !(self.min_voxel.is_finite() && self.min_voxel > 0.0) {
             return bad(format!(
                 "min_voxel must be a positive number of metres, got {}",
@@ -97,7 +99,7 @@ impl BakeParams {
             ));
         }
         for (i, a) in self.actions.iter().enumerate() {
-            check_name(a).map_err(SceneError::Invalid)?;
+            check_name(a).map_err(BakeError::Invalid)?;
             if self.actions[..i].iter().any(|b| b.eq_ignore_ascii_case(a)) {
                 return bad(format!("action {a:?} listed twice"));
             }
@@ -110,13 +112,13 @@ impl BakeParams {
 /// returning `false` cancels the bake.
 pub type Progress<'a> = &'a mut dyn FnMut(f32) -> bool;
 
-fn report(progress: &mut Option<Progress<'_>>, f: f32) -> Result<(), SceneError> {
+fn report(progress: &mut Option<Progress<'_>>, f: f32) -> Result<(), BakeError> {
     match progress {
         Some(p) => {
             if p(f) {
                 Ok(())
             } else {
-                Err(SceneError::Cancelled)
+                Err(BakeError::Cancelled)
             }
         }
         None => Ok(()),
@@ -130,7 +132,7 @@ pub fn bake(
     soup: &TriangleSoup,
     params: &BakeParams,
     mut progress: Option<Progress<'_>>,
-) -> Result<Scene, SceneError> {
+) -> Result<Scene, BakeError> {
     params.validate()?;
     soup.validate()?;
     let grid = fit_grid(soup, params)?;
@@ -204,7 +206,7 @@ pub fn bake(
         &mut labels,
     );
     if keys.len() > u32::MAX as usize / 2 {
-        return Err(SceneError::Limit {
+        return Err(BakeError::Limit {
             what: "leaf count",
             value: keys.len() as u64,
             max: u32::MAX as u64 / 2,
@@ -232,7 +234,7 @@ pub fn bake(
     mark_clear(&mut octree, &solid, params.clearance);
     // The bake's octree passes the same checks as one read from a file.
     let octree = Octree::from_parts(octree.into_parts(), soup.label_set.len())
-        .map_err(|e| SceneError::Invalid(format!("the bake broke an octree invariant: {e}")))?;
+        .map_err(|e| BakeError::Invalid(format!("the bake broke an octree invariant: {e}")))?;
     report(&mut progress, 0.9)?;
 
     let mesh = SceneMesh {
@@ -261,12 +263,12 @@ pub fn bake(
 }
 
 /// Chooses the root cube: bottom just below the lowest geometry, centred in x and z.
-fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, SceneError> {
+fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, BakeError> {
     let (lo, hi) = match params.bounds {
         Some(b) => b,
         None => {
             let (lo, hi) = soup.bounds().ok_or_else(|| {
-                SceneError::Invalid("no geometry to bake and no bounds given".into())
+                BakeError::Invalid("no geometry to bake and no bounds given".into())
             })?;
             // A bottom margin of 3/8 voxel keeps the usual flat ground at y = 0 off a cell
             // face (a plane on a face would mark two layers solid).
@@ -277,7 +279,7 @@ fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, SceneError
     let cells = (ext.max_element() / params.min_voxel).ceil().max(2.0);
     let depth = cells.log2().ceil() as u32;
     if depth > MAX_DEPTH {
-        return Err(SceneError::Limit {
+        return Err(BakeError::Limit {
             what: "scene extent in finest voxels (per side, as a power of two)",
             value: 1u64 << depth.min(63),
             max: 1 << MAX_DEPTH,
@@ -890,7 +892,7 @@ mod tests {
         };
         assert!(matches!(
             bake(&soup, &BakeParams::default(), Some(&mut cancel)),
-            Err(SceneError::Cancelled)
+            Err(BakeError::Cancelled)
         ));
     }
 }

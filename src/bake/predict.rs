@@ -9,26 +9,27 @@
 use super::head::Head;
 use super::render::render_location;
 use super::sampling::{LocationSample, average_per_leaf, sample_locations};
-use crate::scene::{LeafId, Scene, SceneError};
+use crate::bake::BakeError;
+use crate::scene::{LeafId, Scene};
 use ort::session::Session;
 use ort::value::Tensor;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-fn ort_err(what: &str, e: impl std::fmt::Display) -> SceneError {
-    SceneError::Invalid(format!("ONNX Runtime: {what}: {e}"))
+fn ort_err(what: &str, e: impl std::fmt::Display) -> BakeError {
+    BakeError::Invalid(format!("ONNX Runtime: {what}: {e}"))
 }
 
 /// Where the ONNX Runtime shared library is: `explicit`, else `ORT_DYLIB_PATH`.
-pub fn runtime_library(explicit: Option<&Path>) -> Result<PathBuf, SceneError> {
+pub fn runtime_library(explicit: Option<&Path>) -> Result<PathBuf, BakeError> {
     let p = match explicit {
         Some(p) => p.to_path_buf(),
         None => std::env::var_os("ORT_DYLIB_PATH").map(PathBuf::from).ok_or_else(|| {
-            SceneError::Unavailable("ONNX Runtime not found: pass --ort-lib PATH or set ORT_DYLIB_PATH to libonnxruntime".into())
+            BakeError::Unavailable("ONNX Runtime not found: pass --ort-lib PATH or set ORT_DYLIB_PATH to libonnxruntime".into())
         })?,
     };
     if !p.is_file() {
-        return Err(SceneError::Unavailable(format!(
+        return Err(BakeError::Unavailable(format!(
             "ONNX Runtime library {} does not exist",
             p.display()
         )));
@@ -61,9 +62,9 @@ pub struct Model {
 
 impl Model {
     /// Loads `model` with the ONNX Runtime library at `ort_lib` (or `ORT_DYLIB_PATH`).
-    pub fn load(model: &Path, ort_lib: Option<&Path>) -> Result<Model, SceneError> {
+    pub fn load(model: &Path, ort_lib: Option<&Path>) -> Result<Model, BakeError> {
         let lib = runtime_library(ort_lib)?;
-        let bytes = std::fs::read(model).map_err(|e| SceneError::Io {
+        let bytes = std::fs::read(model).map_err(|e| BakeError::Io {
             op: "reading",
             path: model.to_path_buf(),
             source: e,
@@ -84,7 +85,7 @@ impl Model {
             _ => DEFAULT_INPUT_SIDE,
         };
         if shape.len() != 4 || (shape[1] > 0 && shape[1] != 3) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "{}: input {input:?} has shape {shape:?}; the contract is float32 [N, 3, H, W]",
                 model.display()
             )));
@@ -116,9 +117,9 @@ impl Model {
         n: usize,
         h: usize,
         w: usize,
-    ) -> Result<(Vec<f32>, usize), SceneError> {
+    ) -> Result<(Vec<f32>, usize), BakeError> {
         if images.len() != n * 3 * h * w || n == 0 {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "{} floats for {n} images of 3×{h}×{w}",
                 images.len()
             )));
@@ -146,13 +147,13 @@ impl Model {
 
 /// A session on the model `bytes` (called `name` in errors) in the process's one ONNX Runtime
 /// environment (ONNX Runtime allows one per process: made from `lib` on first use, shared after).
-pub fn session_from_memory(lib: &Path, bytes: &[u8], name: &str) -> Result<Session, SceneError> {
+pub fn session_from_memory(lib: &Path, bytes: &[u8], name: &str) -> Result<Session, BakeError> {
     static ENV: parking_lot::Mutex<Option<(PathBuf, ort::environment::Environment)>> =
         parking_lot::Mutex::new(None);
     let mut g = ENV.lock();
     if g.is_none() {
-        fn unavailable(what: String, e: impl std::fmt::Display) -> SceneError {
-            SceneError::Unavailable(format!("ONNX Runtime: {what}: {e}"))
+        fn unavailable(what: String, e: impl std::fmt::Display) -> BakeError {
+            BakeError::Unavailable(format!("ONNX Runtime: {what}: {e}"))
         }
         let env = ort::init_from(lib)
             .map_err(|e| unavailable(format!("loading {}", lib.display()), e))?
@@ -162,7 +163,7 @@ pub fn session_from_memory(lib: &Path, bytes: &[u8], name: &str) -> Result<Sessi
     }
     let (loaded, env) = g.as_ref().expect("set above");
     if *loaded != lib {
-        return Err(SceneError::Unavailable(format!(
+        return Err(BakeError::Unavailable(format!(
             "ONNX Runtime is already loaded from {} in this process; cannot switch to {}",
             loaded.display(),
             lib.display()
@@ -184,15 +185,15 @@ pub fn preprocess_rgb8(
     out_w: usize,
     out_h: usize,
     dst: &mut [f32],
-) -> Result<(), SceneError> {
+) -> Result<(), BakeError> {
     if w == 0 || h == 0 || pixels.len() != w * h * 3 {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "{} bytes for a {w}×{h} RGB8 image",
             pixels.len()
         )));
     }
     if dst.len() != 3 * out_w * out_h {
-        return Err(SceneError::Invalid(
+        return Err(BakeError::Invalid(
             "preprocess: output size mismatch".into(),
         ));
     }
@@ -239,13 +240,13 @@ impl Predictor {
         head: Option<&Path>,
         ort_lib: Option<&Path>,
         default_actions: &[String],
-    ) -> Result<Predictor, SceneError> {
+    ) -> Result<Predictor, BakeError> {
         let m = Model::load(model, ort_lib)?;
         match head {
             Some(hp) => {
                 let (h, crc) = Head::load_hashed(hp)?;
                 if h.backbone != m.source {
-                    return Err(SceneError::Invalid(format!(
+                    return Err(BakeError::Invalid(format!(
                         "{} was trained on backbone {}, not {}",
                         hp.display(),
                         h.backbone,
@@ -290,7 +291,7 @@ impl Predictor {
     }
 
     /// Backbone features `[n, d]` for already preprocessed images (`[n, 3, H, W]`).
-    pub fn features(&mut self, input: Vec<f32>, n: usize) -> Result<(Vec<f32>, usize), SceneError> {
+    pub fn features(&mut self, input: Vec<f32>, n: usize) -> Result<(Vec<f32>, usize), BakeError> {
         let (h, w) = self.model.input_hw;
         self.model.run(input, n, h, w)
     }
@@ -300,12 +301,12 @@ impl Predictor {
         &mut self,
         input: Vec<f32>,
         n: usize,
-    ) -> Result<Vec<f32>, SceneError> {
+    ) -> Result<Vec<f32>, BakeError> {
         let (y, d) = self.features(input, n)?;
         let z = match &self.head {
             Some(h) => {
                 if d != h.dim {
-                    return Err(SceneError::Invalid(format!(
+                    return Err(BakeError::Invalid(format!(
                         "the backbone gives {d} features, the head expects {}",
                         h.dim
                     )));
@@ -314,7 +315,7 @@ impl Predictor {
             }
             None => {
                 if d != self.actions.len() {
-                    return Err(SceneError::Invalid(format!(
+                    return Err(BakeError::Invalid(format!(
                         "the model has {d} outputs for {} actions ({}); name its columns with \
                          ONNX metadata {ACTIONS_METADATA_KEY}=a,b,… or pass a head for a backbone",
                         self.actions.len(),
@@ -325,7 +326,7 @@ impl Predictor {
             }
         };
         if let Some(v) = z.iter().find(|v| !(0.0..=1.0).contains(*v)) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "the model output {v}, outside [0, 1] (contract a ends in a sigmoid)"
             )));
         }
@@ -339,7 +340,7 @@ impl Predictor {
         n: usize,
         w: usize,
         h: usize,
-    ) -> Result<Vec<f32>, SceneError> {
+    ) -> Result<Vec<f32>, BakeError> {
         let input = preprocess_batch(pixels, n, (w, h), self.input_size())?;
         self.predict_preprocessed(input, n)
     }
@@ -352,10 +353,10 @@ pub fn preprocess_batch(
     n: usize,
     (w, h): (usize, usize),
     (out_w, out_h): (usize, usize),
-) -> Result<Vec<f32>, SceneError> {
+) -> Result<Vec<f32>, BakeError> {
     let size = w.checked_mul(h).and_then(|p| p.checked_mul(3));
     if n == 0 || w == 0 || h == 0 || size.and_then(|s| s.checked_mul(n)) != Some(pixels.len()) {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "{} bytes for {n} RGB8 images of {w}×{h}",
             pixels.len()
         )));
@@ -412,7 +413,7 @@ pub fn predict_scene(
     predictor: &mut Predictor,
     params: &PredictParams,
     progress: Option<&mut dyn FnMut(f32) -> bool>,
-) -> Result<PredictStats, SceneError> {
+) -> Result<PredictStats, BakeError> {
     let t0 = std::time::Instant::now();
     let samples = sample_locations(scene, params.images_per_voxel)?;
     let (values, model_seconds) = predict_samples(scene, predictor, &samples, params, progress)?;
@@ -445,7 +446,7 @@ pub fn predict_samples(
     samples: &[LocationSample],
     params: &PredictParams,
     mut progress: Option<&mut dyn FnMut(f32) -> bool>,
-) -> Result<(Vec<f32>, f64), SceneError> {
+) -> Result<(Vec<f32>, f64), BakeError> {
     let input_size = predictor.input_size();
     let side = |s: usize| match params.render_side {
         0 => s.min(DEFAULT_RENDER_SIDE as usize),
@@ -455,7 +456,7 @@ pub fn predict_samples(
     let batch = params.batch.clamp(1, 4096);
     let mut values = Vec::with_capacity(samples.len() * predictor.actions().len());
     let mut model_seconds = 0.0;
-    let produce = |chunk: &[LocationSample]| -> Result<Vec<f32>, SceneError> {
+    let produce = |chunk: &[LocationSample]| -> Result<Vec<f32>, BakeError> {
         let (rw, rh) = render;
         let mut pixels = vec![0u8; chunk.len() * rw * rh * 3];
         pixels
@@ -464,9 +465,9 @@ pub fn predict_samples(
             .try_for_each(|(img, s)| render_location(scene, s, rw as u32, rh as u32, img))?;
         preprocess_batch(&pixels, chunk.len(), render, input_size)
     };
-    std::thread::scope(|sc| -> Result<(), SceneError> {
+    std::thread::scope(|sc| -> Result<(), BakeError> {
         // One batch ahead is enough to keep the model busy.
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(Vec<f32>, usize), SceneError>>(1);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(Vec<f32>, usize), BakeError>>(1);
         sc.spawn(move || {
             for c in samples.chunks(batch) {
                 if tx.send(produce(c).map(|input| (input, c.len()))).is_err() {
@@ -484,7 +485,7 @@ pub fn predict_samples(
             if let Some(p) = progress.as_mut()
                 && !p(done as f32 / samples.len().max(1) as f32)
             {
-                return Err(SceneError::Cancelled);
+                return Err(BakeError::Cancelled);
             }
         }
         Ok(())

@@ -3,7 +3,8 @@
 //! CLI and the demo where no engine renders the location images.
 
 use super::sampling::{CAMERA_FOV_Y_DEG, LocationSample};
-use crate::scene::{LabelId, Scene, SceneError};
+use crate::bake::BakeError;
+use crate::scene::{LabelId, Scene};
 use glam::Vec3;
 use parry3d::query::{Ray, RayCast};
 
@@ -40,14 +41,14 @@ pub fn render_location(
     w: u32,
     h: u32,
     out: &mut [u8],
-) -> Result<(), SceneError> {
+) -> Result<(), BakeError> {
     if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "image size {w}×{h}: each side must be 1..={MAX_SIDE}"
         )));
     }
     if out.len() != w as usize * h as usize * 3 {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "image buffer of {} bytes for {w}×{h} RGB",
             out.len()
         )));

@@ -2,8 +2,9 @@
 //! open surface leaf gets several locations on its geometry — more in larger leaves, never the
 //! leaf centre — and a camera that looks at each, as a person photographing the place would.
 
+use crate::bake::BakeError;
+use crate::scene::Scene;
 use crate::scene::octree::{LeafId, flags};
-use crate::scene::{Scene, SceneError};
 use glam::Vec3;
 
 /// Vertical field of view of a location camera, degrees.
@@ -75,15 +76,15 @@ pub fn sample_count(scene: &Scene, per_voxel: u32) -> usize {
 ///
 /// # Errors
 /// `per_voxel` outside `1..=`[`MAX_PER_VOXEL`], or more than [`MAX_SAMPLES`] locations.
-pub fn sample_locations(scene: &Scene, per_voxel: u32) -> Result<Vec<LocationSample>, SceneError> {
+pub fn sample_locations(scene: &Scene, per_voxel: u32) -> Result<Vec<LocationSample>, BakeError> {
     if !(1..=MAX_PER_VOXEL).contains(&per_voxel) {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "images per voxel must be 1..={MAX_PER_VOXEL}, got {per_voxel}"
         )));
     }
     let total = sample_count(scene, per_voxel);
     if total > MAX_SAMPLES {
-        return Err(SceneError::Limit {
+        return Err(BakeError::Limit {
             what: "sampled locations",
             value: total as u64,
             max: MAX_SAMPLES as u64,
@@ -158,9 +159,9 @@ pub fn average_per_leaf(
     actions: usize,
     leaf_of: &[LeafId],
     values: &[f32],
-) -> Result<Vec<f32>, SceneError> {
+) -> Result<Vec<f32>, BakeError> {
     if values.len() != leaf_of.len() * actions {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "{} values for {} locations × {actions} actions",
             values.len(),
             leaf_of.len()
@@ -171,13 +172,13 @@ pub fn average_per_leaf(
     for (k, &leaf) in leaf_of.iter().enumerate() {
         let l = leaf as usize;
         if l >= leaves {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "location {k} is in leaf {leaf}, the scene has {leaves}"
             )));
         }
         let row = &values[k * actions..(k + 1) * actions];
         if let Some(v) = row.iter().find(|v| !(0.0..=1.0).contains(*v)) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "location {k}: compatibility {v} outside [0, 1]"
             )));
         }

@@ -1,6 +1,7 @@
 //! A labelled triangle soup: what the importers and generators produce and the voxelizer eats.
 
-use crate::scene::{LabelId, LabelSet, SceneError};
+use crate::bake::BakeError;
+use crate::scene::{LabelId, LabelSet};
 use glam::{Mat4, Vec3};
 
 /// Most triangles one bake accepts.
@@ -27,8 +28,8 @@ impl TriangleSoup {
         Self::default()
     }
     /// Id of a label by name, adding it if new.
-    pub fn label(&mut self, name: &str) -> Result<LabelId, SceneError> {
-        self.label_set.get_or_add(name).map_err(SceneError::Invalid)
+    pub fn label(&mut self, name: &str) -> Result<LabelId, BakeError> {
+        self.label_set.get_or_add(name).map_err(BakeError::Invalid)
     }
     /// Id of a built-in label (panics on an unknown name: only for the fixed built-ins).
     pub fn builtin(&self, name: &str) -> LabelId {
@@ -105,7 +106,7 @@ impl TriangleSoup {
         }
     }
     /// Appends another soup, mapping its labels by name into this soup's label set.
-    pub fn merge(&mut self, other: &TriangleSoup) -> Result<(), SceneError> {
+    pub fn merge(&mut self, other: &TriangleSoup) -> Result<(), BakeError> {
         let map: Vec<LabelId> = other
             .label_set
             .names()
@@ -136,23 +137,23 @@ impl TriangleSoup {
         )
     }
     /// Checks sizes, indices, labels and that every vertex is finite.
-    pub fn validate(&self) -> Result<(), SceneError> {
+    pub fn validate(&self) -> Result<(), BakeError> {
         if self.triangles.len() > MAX_TRIANGLES {
-            return Err(SceneError::Limit {
+            return Err(BakeError::Limit {
                 what: "triangle count",
                 value: self.triangles.len() as u64,
                 max: MAX_TRIANGLES as u64,
             });
         }
         if self.vertices.len() > MAX_VERTICES {
-            return Err(SceneError::Limit {
+            return Err(BakeError::Limit {
                 what: "vertex count",
                 value: self.vertices.len() as u64,
                 max: MAX_VERTICES as u64,
             });
         }
         if self.labels.len() != self.triangles.len() {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "{} labels for {} triangles",
                 self.labels.len(),
                 self.triangles.len()
@@ -164,20 +165,20 @@ impl TriangleSoup {
             .iter()
             .position(|t| t.iter().any(|&i| i >= nv))
         {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "triangle {t} refers to vertex {:?} of {nv}",
                 self.triangles[t]
             )));
         }
         if let Some(i) = self.vertices.iter().position(|v| !v.is_finite()) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "vertex {i} is not finite: {}",
                 self.vertices[i]
             )));
         }
         let nl = self.label_set.len();
         if let Some(t) = self.labels.iter().position(|&l| l as usize >= nl) {
-            return Err(SceneError::Invalid(format!(
+            return Err(BakeError::Invalid(format!(
                 "triangle {t} has label id {} of {nl}",
                 self.labels[t]
             )));

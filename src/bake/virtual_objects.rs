@@ -2,7 +2,7 @@
 //! baking, such as a pond where the real place has no water.
 
 use super::TriangleSoup;
-use crate::scene::SceneError;
+use crate::bake::BakeError;
 use glam::{Mat4, Vec3};
 
 /// A flat disc of `label` geometry `lift` metres above `center`, radius `radius` metres.
@@ -12,9 +12,9 @@ pub fn disc(
     lift: f32,
     label: &str,
     segments: u32,
-) -> Result<TriangleSoup, SceneError> {
+) -> Result<TriangleSoup, BakeError> {
     if !(center.is_finite() && radius.is_finite() && radius > 0.0 && lift.is_finite()) {
-        return Err(SceneError::Invalid(format!(
+        return Err(BakeError::Invalid(format!(
             "disc at {center} radius {radius}: need finite values, radius > 0"
         )));
     }
@@ -34,7 +34,7 @@ pub fn disc(
 
 /// A virtual pond: a water disc just above the ground at `center` (its y is the ground height)
 /// ringed by a few rocks, so *swim* and *drink* have a place.
-pub fn pond(center: Vec3, radius: f32) -> Result<TriangleSoup, SceneError> {
+pub fn pond(center: Vec3, radius: f32) -> Result<TriangleSoup, BakeError> {
     let mut s = disc(center, radius, 0.05, "water", 32)?;
     let rock = s.label("rock")?;
     for k in 0..6 {
@@ -50,7 +50,7 @@ pub fn add_virtual(
     base: &mut TriangleSoup,
     object: &TriangleSoup,
     transform: Mat4,
-) -> Result<(), SceneError> {
+) -> Result<(), BakeError> {
     let mut o = object.clone();
     o.transform(transform);
     o.validate()?;

@@ -1,5 +1,7 @@
 //! The exported functions. Each body runs inside [`boundary`]; outputs are written last.
 
+#[cfg(feature = "bake")]
+use super::bake_status;
 use super::types::*;
 use super::{
     DP_ABI_VERSION, boundary, fail, last_error, plan_status, quiet, scene_status, set_log,
@@ -602,7 +604,7 @@ pub unsafe extern "C" fn dp_scene_bake(
             let name = unsafe { CStr::from_ptr(n) }.to_string_lossy();
             match soup.label(&name) {
                 Ok(id) => map.push(id),
-                Err(e) => return fail(scene_status(&e), format!("label {i}: {e}")),
+                Err(e) => return fail(bake_status(&e), format!("label {i}: {e}")),
             }
         }
         soup.vertices = pos
@@ -626,7 +628,7 @@ pub unsafe extern "C" fn dp_scene_bake(
                 unsafe { *out_scene = new_scene(s) };
                 DpStatus::Ok
             }
-            Err(e) => fail(scene_status(&e), e.to_string()),
+            Err(e) => fail(bake_status(&e), e.to_string()),
         }
     })
 }
@@ -1351,14 +1353,14 @@ unsafe fn scene_from_location_values(
 ) -> DpStatus {
     let n = scene.octree().leaf_count();
     let made = crate::bake::sampling::average_per_leaf(n, actions.len(), leaf_of, values)
-        .and_then(|z| scene.with_compatibility(actions, &z, source));
+        .and_then(|z| Ok(scene.with_compatibility(actions, &z, source)?));
     match made {
         Ok(new) => {
             // SAFETY: valid per the contract.
             unsafe { *out_scene = new_scene(new) };
             DpStatus::Ok
         }
-        Err(e) => fail(scene_status(&e), e.to_string()),
+        Err(e) => fail(bake_status(&e), e.to_string()),
     }
 }
 
@@ -1386,7 +1388,7 @@ pub unsafe extern "C" fn dp_scene_sample_locations(
                 // SAFETY: forwarded contract.
                 unsafe { write_items(&items, out, cap, out_count) }
             }
-            Err(e) => fail(scene_status(&e), e.to_string()),
+            Err(e) => fail(bake_status(&e), e.to_string()),
         }
     })
 }
@@ -1432,7 +1434,7 @@ pub unsafe extern "C" fn dp_scene_render_location(
         }
         let mut img = vec![0u8; need];
         if let Err(e) = crate::bake::render::render_location(sc, &sample, width, height, &mut img) {
-            return fail(scene_status(&e), e.to_string());
+            return fail(bake_status(&e), e.to_string());
         }
         // SAFETY: valid for cap ≥ need bytes per the contract.
         unsafe { std::ptr::copy_nonoverlapping(img.as_ptr(), out_rgb, need) };
@@ -1593,7 +1595,7 @@ pub unsafe extern "C" fn dp_predictor_load(
                 unsafe { *out_predictor = Box::into_raw(b) };
                 DpStatus::Ok
             }
-            Err(e) => fail(scene_status(&e), e.to_string()),
+            Err(e) => fail(bake_status(&e), e.to_string()),
         }
     })
 }
@@ -1718,7 +1720,7 @@ pub unsafe extern "C" fn dp_predictor_predict(
                 }
                 DpStatus::Ok
             }
-            Err(e) => fail(scene_status(&e), e.to_string()),
+            Err(e) => fail(bake_status(&e), e.to_string()),
         }
     })
 }
@@ -1777,7 +1779,7 @@ pub unsafe extern "C" fn dp_scene_predict(
             let n = chunk.len() / img;
             match g.predict_rgb8(chunk, n, width as usize, height as usize) {
                 Ok(z) => values.extend(z),
-                Err(e) => return fail(scene_status(&e), e.to_string()),
+                Err(e) => return fail(bake_status(&e), e.to_string()),
             }
             let done = ((k * batch + n) as f32 / sample_count as f32).min(1.0);
             if progress.is_some_and(|cb| cb(userdata, done) == 0) {

@@ -87,8 +87,20 @@ pub(crate) fn scene_status(e: &SceneError) -> DpStatus {
         SceneError::UnsupportedVersion { .. } => DpStatus::ErrUnsupportedVersion,
         SceneError::Limit { .. } => DpStatus::ErrLimit,
         SceneError::Invalid(_) => DpStatus::ErrInvalidArgument,
-        SceneError::Cancelled => DpStatus::ErrCancelled,
-        SceneError::Unavailable(_) => DpStatus::ErrUnavailable,
+    }
+}
+
+#[cfg(feature = "bake")]
+pub(crate) fn bake_status(e: &crate::bake::BakeError) -> DpStatus {
+    use crate::bake::BakeError;
+    match e {
+        BakeError::Io { .. } => DpStatus::ErrIo,
+        BakeError::Malformed(_) => DpStatus::ErrCorruptData,
+        BakeError::Limit { .. } => DpStatus::ErrLimit,
+        BakeError::Invalid(_) => DpStatus::ErrInvalidArgument,
+        BakeError::Cancelled => DpStatus::ErrCancelled,
+        BakeError::Unavailable(_) => DpStatus::ErrUnavailable,
+        BakeError::Scene(s) => scene_status(s),
     }
 }
 

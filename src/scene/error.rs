@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-/// Why a scene could not be loaded, saved or built.
+/// Why a scene could not be loaded, saved or assembled (the bake half has its own
+/// [`BakeError`](crate::bake::BakeError), which wraps this one).
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// Reading or writing a file failed.
@@ -61,10 +62,4 @@ pub enum SceneError {
     /// Invalid parameters or input geometry.
     #[error("invalid input: {0}")]
     Invalid(String),
-    /// The operation was cancelled by the caller.
-    #[error("cancelled")]
-    Cancelled,
-    /// A component the operation needs is missing or incompatible (the ONNX Runtime library).
-    #[error("unavailable: {0}")]
-    Unavailable(String),
 }

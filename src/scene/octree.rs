@@ -414,7 +414,8 @@ mod tests {
         let o = Octree::from_parts(eight_cells(), 1).expect("valid");
         assert_eq!(o.leaf_count(), 8);
         assert_eq!(o.neighbours(0).len(), 3);
-        let breaks: [(&str, fn(&mut OctreeParts)); 10] = [
+        type Break = (&'static str, fn(&mut OctreeParts));
+        let breaks: [Break; 10] = [
             ("voxel size", |p| p.cell = f32::NAN),
             ("depth", |p| p.depth = morton::MAX_DEPTH + 1),
             ("order", |p| p.keys.swap(1, 2)),

@@ -1,19 +1,19 @@
 //! glTF 2.0 / GLB import (gltf crate): metres, +Y up, right-handed, as the format defines.
 
 use super::{LabelRules, guarded};
+use crate::bake::BakeError;
 use crate::bake::TriangleSoup;
 use crate::bake::soup::MAX_TRIANGLES;
-use crate::scene::SceneError;
 use glam::{Mat4, Vec3};
 use std::path::Path;
 
-fn err(e: impl std::fmt::Display) -> SceneError {
-    SceneError::Malformed(format!("glTF: {e}"))
+fn err(e: impl std::fmt::Display) -> BakeError {
+    BakeError::Malformed(format!("glTF: {e}"))
 }
 
 /// Rejects GLB headers whose declared length is shorter than the header itself (the gltf crate
 /// would underflow on them).
-fn check_glb_header(bytes: &[u8]) -> Result<(), SceneError> {
+fn check_glb_header(bytes: &[u8]) -> Result<(), BakeError> {
     if bytes.starts_with(b"glTF") {
         if bytes.len() < 12 {
             return Err(err("GLB header truncated"));
@@ -33,7 +33,7 @@ fn check_glb_header(bytes: &[u8]) -> Result<(), SceneError> {
 /// named by mesh primitives without a bounds check (a panic on a lying file, found by the
 /// fuzzer: `fuzz/artifacts`, regression test `primitive_naming_a_missing_accessor_is_an_error`),
 /// so those indices are checked first.
-fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
+fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), BakeError> {
     check_glb_header(bytes)?;
     let g = gltf::Gltf::from_slice_without_validation(bytes).map_err(err)?;
     let root = g.document.as_json();
@@ -60,7 +60,7 @@ fn convert(
     doc: &gltf::Document,
     buffers: &[gltf::buffer::Data],
     rules: &LabelRules,
-) -> Result<TriangleSoup, SceneError> {
+) -> Result<TriangleSoup, BakeError> {
     let mut soup = TriangleSoup::new();
     let scene = doc.default_scene().or_else(|| doc.scenes().next());
     let roots: Vec<gltf::Node> = match &scene {
@@ -98,7 +98,7 @@ fn convert(
                     None => (0..nv).collect(),
                 };
                 if soup.triangles.len() + idx.len() / 3 > MAX_TRIANGLES {
-                    return Err(SceneError::Limit {
+                    return Err(BakeError::Limit {
                         what: "triangle count",
                         value: (soup.triangles.len() + idx.len() / 3) as u64,
                         max: MAX_TRIANGLES as u64,
@@ -122,7 +122,7 @@ fn convert(
 
 /// Refuses relative buffer URIs whose percent-escapes do not decode to UTF-8: the gltf crate
 /// unwraps that decoding, and a panic is no answer even where it is caught.
-fn check_buffer_uris(doc: &gltf::Document) -> Result<(), SceneError> {
+fn check_buffer_uris(doc: &gltf::Document) -> Result<(), BakeError> {
     for b in doc.buffers() {
         let gltf::buffer::Source::Uri(uri) = b.source() else {
             continue;
@@ -155,8 +155,8 @@ fn check_buffer_uris(doc: &gltf::Document) -> Result<(), SceneError> {
 }
 
 /// Imports a `.gltf` (with external or embedded buffers) or `.glb` file.
-pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
-    let bytes = std::fs::read(path).map_err(|e| SceneError::Io {
+pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, BakeError> {
+    let bytes = std::fs::read(path).map_err(|e| BakeError::Io {
         op: "reading",
         path: path.to_path_buf(),
         source: e,
@@ -170,7 +170,7 @@ pub fn import_gltf(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, Scen
 }
 
 /// Imports a GLB (or a `.gltf` with only embedded buffers) from memory.
-pub fn import_gltf_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
+pub fn import_gltf_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup, BakeError> {
     guarded("glTF", || {
         let (doc, blob) = parse(bytes)?;
         check_buffer_uris(&doc)?;

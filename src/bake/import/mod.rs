@@ -5,7 +5,8 @@ pub mod obj;
 pub mod osm;
 
 use super::TriangleSoup;
-use crate::scene::{LabelId, SceneError};
+use crate::bake::BakeError;
+use crate::scene::LabelId;
 use std::path::Path;
 
 /// How imported geometry gets its labels.
@@ -27,7 +28,7 @@ pub struct LabelRules {
 impl LabelRules {
     /// Parses a mapping file: one `pattern = label` per line, `#` comments, and optionally
     /// `* = label` for the default.
-    pub fn parse(text: &str) -> Result<LabelRules, SceneError> {
+    pub fn parse(text: &str) -> Result<LabelRules, BakeError> {
         let mut r = LabelRules::default();
         for (n, line) in text.lines().enumerate() {
             let line = line.split('#').next().unwrap_or("").trim();
@@ -35,18 +36,18 @@ impl LabelRules {
                 continue;
             }
             let Some((p, l)) = line.split_once('=') else {
-                return Err(SceneError::Invalid(format!(
+                return Err(BakeError::Invalid(format!(
                     "label map line {}: expected `pattern = label`",
                     n + 1
                 )));
             };
             let (p, l) = (p.trim(), l.trim());
             crate::scene::labels::check_name(l)
-                .map_err(|e| SceneError::Invalid(format!("label map line {}: {e}", n + 1)))?;
+                .map_err(|e| BakeError::Invalid(format!("label map line {}: {e}", n + 1)))?;
             if p == "*" {
                 r.default = Some(l.to_string());
             } else if p.is_empty() {
-                return Err(SceneError::Invalid(format!(
+                return Err(BakeError::Invalid(format!(
                     "label map line {}: empty pattern",
                     n + 1
                 )));
@@ -57,8 +58,8 @@ impl LabelRules {
         Ok(r)
     }
     /// Reads and parses a mapping file.
-    pub fn load(path: &Path) -> Result<LabelRules, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+    pub fn load(path: &Path) -> Result<LabelRules, BakeError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BakeError::Io {
             op: "reading",
             path: path.to_path_buf(),
             source: e,
@@ -66,7 +67,7 @@ impl LabelRules {
         Self::parse(&text)
     }
     /// Label id for the given names (most specific first), added to `soup`'s label set.
-    pub fn resolve(&self, soup: &mut TriangleSoup, names: &[&str]) -> Result<LabelId, SceneError> {
+    pub fn resolve(&self, soup: &mut TriangleSoup, names: &[&str]) -> Result<LabelId, BakeError> {
         if let Some(s) = &self.single {
             return soup.label(s);
         }
@@ -94,11 +95,11 @@ impl LabelRules {
 /// file must never take the host down.
 pub(crate) fn guarded<T>(
     what: &str,
-    f: impl FnOnce() -> Result<T, SceneError>,
-) -> Result<T, SceneError> {
+    f: impl FnOnce() -> Result<T, BakeError>,
+) -> Result<T, BakeError> {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(r) => r,
-        Err(_) => Err(SceneError::Malformed(format!(
+        Err(_) => Err(BakeError::Malformed(format!(
             "{what}: the parser failed on this input"
         ))),
     }
@@ -106,10 +107,10 @@ pub(crate) fn guarded<T>(
 
 /// Checks that `path` can be opened, so a missing file reads as an I/O error, not as a
 /// malformed one.
-pub(crate) fn readable(path: &Path) -> Result<(), SceneError> {
+pub(crate) fn readable(path: &Path) -> Result<(), BakeError> {
     std::fs::File::open(path)
         .map(drop)
-        .map_err(|e| SceneError::Io {
+        .map_err(|e| BakeError::Io {
             op: "reading",
             path: path.to_path_buf(),
             source: e,
@@ -117,7 +118,7 @@ pub(crate) fn readable(path: &Path) -> Result<(), SceneError> {
 }
 
 /// Imports a mesh file by extension: `.obj`, `.gltf`, `.glb`.
-pub fn import_mesh(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
+pub fn import_mesh(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, BakeError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -126,7 +127,7 @@ pub fn import_mesh(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, Scen
     match ext.as_str() {
         "obj" => obj::import_obj(path, rules),
         "gltf" | "glb" => gltf::import_gltf(path, rules),
-        _ => Err(SceneError::Invalid(format!(
+        _ => Err(BakeError::Invalid(format!(
             "{}: unknown mesh format (expected .obj, .gltf or .glb)",
             path.display()
         ))),
@@ -141,11 +142,11 @@ mod tests {
     fn a_missing_file_is_an_io_error_naming_it() {
         for p in ["/nonexistent/site.obj", "/nonexistent/site.glb"] {
             let e = import_mesh(Path::new(p), &LabelRules::default()).unwrap_err();
-            assert!(matches!(e, SceneError::Io { .. }), "{e}");
+            assert!(matches!(e, BakeError::Io { .. }), "{e}");
             assert!(e.to_string().contains(p), "{e}");
         }
         let e = osm::import_osm(Path::new("/nonexistent/x.osm.pbf")).unwrap_err();
-        assert!(matches!(e, SceneError::Io { .. }), "{e}");
+        assert!(matches!(e, BakeError::Io { .. }), "{e}");
     }
 
     #[test]

@@ -1,9 +1,9 @@
 //! Wavefront OBJ import (tobj). Units are taken as metres, +Y up.
 
 use super::{LabelRules, guarded};
+use crate::bake::BakeError;
 use crate::bake::TriangleSoup;
 use crate::bake::soup::MAX_TRIANGLES;
-use crate::scene::SceneError;
 use glam::Vec3;
 use std::path::Path;
 
@@ -19,11 +19,11 @@ fn convert(
     models: Vec<tobj::Model>,
     materials: &[tobj::Material],
     rules: &LabelRules,
-) -> Result<TriangleSoup, SceneError> {
+) -> Result<TriangleSoup, BakeError> {
     let mut soup = TriangleSoup::new();
     let total: usize = models.iter().map(|m| m.mesh.indices.len() / 3).sum();
     if total > MAX_TRIANGLES {
-        return Err(SceneError::Limit {
+        return Err(BakeError::Limit {
             what: "triangle count",
             value: total as u64,
             max: MAX_TRIANGLES as u64,
@@ -39,7 +39,7 @@ fn convert(
         let label = rules.resolve(&mut soup, &[mat, &m.name])?;
         let p = &m.mesh.positions;
         if p.len() % 3 != 0 {
-            return Err(SceneError::Malformed(format!(
+            return Err(BakeError::Malformed(format!(
                 "OBJ object {:?}: positions not in triples",
                 m.name
             )));
@@ -50,7 +50,7 @@ fn convert(
             .extend(p.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
         for t in m.mesh.indices.chunks_exact(3) {
             if t.iter().any(|&i| i >= nv) {
-                return Err(SceneError::Malformed(format!(
+                return Err(BakeError::Malformed(format!(
                     "OBJ object {:?}: face index out of range",
                     m.name
                 )));
@@ -63,23 +63,23 @@ fn convert(
 }
 
 /// Imports an OBJ file and its `.mtl` materials (a missing `.mtl` only loses material names).
-pub fn import_obj(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
+pub fn import_obj(path: &Path, rules: &LabelRules) -> Result<TriangleSoup, BakeError> {
     super::readable(path)?;
     guarded("OBJ", || {
         let (models, mats) = tobj::load_obj(path, &options())
-            .map_err(|e| SceneError::Malformed(format!("{}: {e}", path.display())))?;
+            .map_err(|e| BakeError::Malformed(format!("{}: {e}", path.display())))?;
         let mats = mats.unwrap_or_default();
         convert(models, &mats, rules)
     })
 }
 
 /// Imports OBJ text from memory (materials are not resolved; object names still label).
-pub fn import_obj_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup, SceneError> {
+pub fn import_obj_bytes(bytes: &[u8], rules: &LabelRules) -> Result<TriangleSoup, BakeError> {
     guarded("OBJ", || {
         let mut r = std::io::BufReader::new(bytes);
         let (models, _) =
             tobj::load_obj_buf(&mut r, &options(), |_| Err(tobj::LoadError::OpenFileFailed))
-                .map_err(|e| SceneError::Malformed(format!("OBJ: {e}")))?;
+                .map_err(|e| BakeError::Malformed(format!("OBJ: {e}")))?;
         convert(models, &[], rules)
     })
 }

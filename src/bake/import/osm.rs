@@ -6,9 +6,10 @@
 //! OpenStreetMap data is © OpenStreetMap contributors, ODbL: credit it wherever it is shown.
 
 use super::guarded;
+use crate::bake::BakeError;
 use crate::bake::TriangleSoup;
 use crate::bake::soup::MAX_TRIANGLES;
-use crate::scene::{LabelId, SceneError};
+use crate::scene::LabelId;
 use glam::{DVec2, Vec2, Vec3};
 use osmpbf::{Element, ElementReader, RelMemberType};
 use std::collections::HashMap;
@@ -140,7 +141,7 @@ struct Raw {
     relations: Vec<(Vec<i64>, Area)>,
 }
 
-fn read(reader: ElementReader<impl std::io::Read + Send>) -> Result<Raw, SceneError> {
+fn read(reader: ElementReader<impl std::io::Read + Send>) -> Result<Raw, BakeError> {
     let mut raw = Raw {
         nodes: HashMap::new(),
         trees: Vec::new(),
@@ -208,7 +209,7 @@ fn read(reader: ElementReader<impl std::io::Read + Send>) -> Result<Raw, SceneEr
                 }
             }
         })
-        .map_err(|e| SceneError::Malformed(format!("OSM PBF: {e}")))?;
+        .map_err(|e| BakeError::Malformed(format!("OSM PBF: {e}")))?;
     Ok(raw)
 }
 
@@ -239,23 +240,23 @@ fn assemble_rings(mut parts: Vec<Vec<i64>>) -> Vec<Vec<i64>> {
 }
 
 /// Imports a `.osm.pbf` file.
-pub fn import_osm(path: &Path) -> Result<(TriangleSoup, OsmStats), SceneError> {
+pub fn import_osm(path: &Path) -> Result<(TriangleSoup, OsmStats), BakeError> {
     super::readable(path)?;
     guarded("OSM", || {
         let reader = ElementReader::from_path(path)
-            .map_err(|e| SceneError::Malformed(format!("{}: {e}", path.display())))?;
+            .map_err(|e| BakeError::Malformed(format!("{}: {e}", path.display())))?;
         build(read(reader)?)
     })
 }
 
 /// Imports `.osm.pbf` bytes.
-pub fn import_osm_bytes(bytes: &[u8]) -> Result<(TriangleSoup, OsmStats), SceneError> {
+pub fn import_osm_bytes(bytes: &[u8]) -> Result<(TriangleSoup, OsmStats), BakeError> {
     guarded("OSM", || {
         build(read(ElementReader::new(std::io::Cursor::new(bytes)))?)
     })
 }
 
-fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
+fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), BakeError> {
     let mut areas = raw.areas;
     for (outers, a) in raw.relations {
         let parts: Vec<Vec<i64>> = outers
@@ -277,7 +278,7 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
         hi = hi.max(*p);
     }
     if !lo.is_finite() {
-        return Err(SceneError::Invalid(
+        return Err(BakeError::Invalid(
             "the OSM data holds no buildings, trees, water, lawns or roads".into(),
         ));
     }
@@ -372,7 +373,7 @@ fn build(raw: Raw) -> Result<(TriangleSoup, OsmStats), SceneError> {
             }
         }
         if soup.triangles.len() > MAX_TRIANGLES {
-            return Err(SceneError::Limit {
+            return Err(BakeError::Limit {
                 what: "triangle count",
                 value: soup.triangles.len() as u64,
                 max: MAX_TRIANGLES as u64,
