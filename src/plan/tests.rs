@@ -379,6 +379,62 @@ fn replan_continues_from_the_creature_position_and_tangent() {
 }
 
 #[test]
+fn replan_warm_starts_only_steps_the_previous_plan_had_at_that_index() {
+    let s = wall_scene();
+    let story = vec![StoryStep::new("swim"), StoryStep::new("sit")];
+    let first = plan(s, &PlanRequest::new(user(), story.clone()), None).unwrap();
+    let pos = |k: usize| Some(first.waypoints[k].position);
+    let params = PlanParams::default();
+    let replan = |prev: Option<PreviousPlan>, story: &[StoryStep], done| {
+        PlanRequest::replan(prev, story, done, None, vec![user()], params.clone())
+    };
+    let prev = |first_step| {
+        Some(PreviousPlan {
+            plan: &first,
+            first_step,
+        })
+    };
+    // Same story: every step warm; no creature is allowed.
+    let r = replan(prev(0), &story, 0).unwrap();
+    assert_eq!(r.warm_start, vec![pos(0), pos(1)]);
+    assert_eq!(r.creature, None);
+    // No previous plan: cold.
+    assert_eq!(
+        replan(None, &story, 0).unwrap().warm_start,
+        vec![None, None]
+    );
+    // A changed step (now fixed) starts cold; the unchanged one stays warm.
+    let changed = vec![StoryStep::new("swim"), StoryStep::fixed("sit", SIT)];
+    assert_eq!(
+        replan(prev(0), &changed, 0).unwrap().warm_start,
+        vec![pos(0), None]
+    );
+    // The previous plan began at story step 1: its waypoint 0 is step 1 of the full story.
+    let longer = vec![
+        StoryStep::new("sit"),
+        StoryStep::new("swim"),
+        StoryStep::new("sit"),
+    ];
+    let r = replan(prev(1), &longer, 1).unwrap();
+    assert_eq!(r.story, longer[1..]);
+    assert_eq!(r.warm_start, vec![pos(0), pos(1)]);
+    // Matching is by index: shifted by one, nothing matches.
+    assert_eq!(
+        replan(prev(0), &longer, 1).unwrap().warm_start,
+        vec![None, None]
+    );
+    // Everything done.
+    assert!(matches!(
+        replan(prev(0), &story, 2),
+        Err(PlanError::Invalid(_))
+    ));
+    assert!(matches!(
+        replan(prev(0), &story, 9),
+        Err(PlanError::Invalid(_))
+    ));
+}
+
+#[test]
 fn a_closed_box_is_unreachable_and_the_error_names_the_step() {
     let s = wall_scene();
     let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);

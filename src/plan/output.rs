@@ -1,0 +1,70 @@
+//! What a plan is: placed waypoints, the curve, the path, costs, metrics and timings.
+
+use super::bezier::Bezier;
+use super::metrics::{CostBreakdown, CurveMetrics};
+use super::request::StoryStep;
+use crate::scene::LeafId;
+use glam::Vec3;
+
+/// One placed action.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PlannedWaypoint {
+    /// Action name.
+    pub action: String,
+    /// Action index in the scene.
+    pub action_index: usize,
+    /// The leaf.
+    pub leaf: LeafId,
+    /// Where the action happens (leaf centre), metres.
+    pub position: Vec3,
+    /// `Z_a(v)` in `[0, 1]`.
+    pub compatibility: f32,
+    /// `σ_v / V_max` in `[0, 1]` from the first viewer (depth map).
+    pub visibility: f32,
+    /// Fixed by the designer.
+    pub fixed: bool,
+    /// Global curve parameter at this waypoint.
+    pub curve_t: f32,
+}
+
+/// Where the time went, milliseconds.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timings {
+    /// Depth maps and candidate sets.
+    pub setup_ms: f32,
+    /// Annealing including path searches.
+    pub anneal_ms: f32,
+    /// Curve fitting and checking.
+    pub curve_ms: f32,
+    /// Curve metrics (exact ray casts).
+    pub metrics_ms: f32,
+    /// Everything.
+    pub total_ms: f32,
+}
+
+/// A plan: where each action happens and the curve through them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The story it plans.
+    pub story: Vec<StoryStep>,
+    /// One per story step.
+    pub waypoints: Vec<PlannedWaypoint>,
+    /// The flight path.
+    pub curve: Bezier,
+    /// Leaves of the path in order (the A* result).
+    pub path: Vec<LeafId>,
+    /// Costs.
+    pub costs: CostBreakdown,
+    /// Curve metrics.
+    pub metrics: CurveMetrics,
+    /// Time spent.
+    pub timings: Timings,
+    /// The deadline cut annealing short: best plan so far.
+    pub deadline_hit: bool,
+    /// Annealing iterations.
+    pub iterations: u32,
+    /// Proposals rejected by the cost bound without a path search.
+    pub pruned: u32,
+    /// A* expansions.
+    pub expansions: u64,
+}
