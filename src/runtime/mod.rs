@@ -2,7 +2,8 @@
 //! mailbox, non-blocking polls. Nothing here knows about C.
 
 use crate::plan::{
-    Creature, Plan, PlanError, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
+    Creature, Plan, PlanError, PlanParams, PlanRequest, Prepared, PreviousPlan, StoryStep,
+    UserPose, plan_with,
 };
 use crate::scene::Scene;
 use parking_lot::{Condvar, Mutex};
@@ -287,8 +288,23 @@ pub(crate) fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
-/// Plans one job: the story from `actions_done` on, warm-started from the previous plan's
-/// places for the same story steps.
+/// The request of one job: the story from `actions_done` on, warm-started from the previous
+/// plan's places for the same story steps ([`PlanRequest::replan`]).
+fn job_request(job: &Job, previous: Option<&(Arc<Plan>, usize)>) -> Result<PlanRequest, PlanError> {
+    PlanRequest::replan(
+        previous.map(|(plan, first_step)| PreviousPlan {
+            plan,
+            first_step: *first_step,
+        }),
+        &job.story,
+        job.input.actions_done,
+        job.input.creature,
+        job.input.viewers.clone(),
+        (*job.params).clone(),
+    )
+}
+
+/// Plans one job ([`job_request`]).
 fn run_job(
     scene: &SharedScene,
     job: &Job,
@@ -298,29 +314,7 @@ fn run_job(
     if job.story.iter().any(|s| s.action == "__panic__") {
         panic!("forced test panic");
     }
-    let done = job.input.actions_done;
-    if done >= job.story.len() {
-        return Err(PlanError::Invalid(format!(
-            "{done} of {} story actions are done: nothing to plan",
-            job.story.len()
-        )));
-    }
-    let story = job.story[done..].to_vec();
-    let warm_start = (done..job.story.len())
-        .map(|abs| {
-            let (plan, first) = previous?;
-            let k = abs.checked_sub(*first)?;
-            let w = plan.waypoints.get(k)?;
-            (plan.story.get(k) == Some(&job.story[abs])).then_some(w.position)
-        })
-        .collect();
-    let req = PlanRequest {
-        viewers: job.input.viewers.clone(),
-        story,
-        creature: job.input.creature,
-        warm_start,
-        params: (*job.params).clone(),
-    };
+    let req = job_request(job, previous)?;
     plan_with(&scene.scene, scene.prepared(), &req, Some(&job.cancel))
 }
 
@@ -458,6 +452,70 @@ mod tests {
         drop(svc);
         // The scene outlives the service and is still usable.
         assert!(scene.scene.octree().leaf_count() > 0);
+    }
+
+    /// The shipped replan (this worker, behind the C ABI) and the benchmarked one (CLI,
+    /// benches, tests: `plan::replan_request`) build the same request, over two generations of
+    /// replans (the second from a plan whose first waypoint is story step 1) and at all-done.
+    #[test]
+    fn runtime_and_cli_replan_build_the_same_request() {
+        use crate::plan::replan_request;
+        let (scene, pose) = setup();
+        let story = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
+        let params = PlanParams {
+            seed: 7,
+            ..Default::default()
+        };
+        let plan = |req: &PlanRequest| plan_with(&scene.scene, scene.prepared(), req, None);
+        let first = plan(&PlanRequest::new(pose, story.clone())).unwrap();
+        let creature = Creature {
+            position: first.curve.eval(0.3),
+            heading: first.curve.tangent(0.3),
+        };
+        let moved = UserPose {
+            eye: pose.eye + Vec3::X,
+            ..pose
+        };
+        let job = |done: usize| Job {
+            ticket: 1,
+            input: ReplanInput {
+                viewers: vec![moved],
+                creature: Some(creature),
+                actions_done: done,
+            },
+            story: Arc::new(story.clone()),
+            params: Arc::new(params.clone()),
+            cancel: Arc::new(AtomicBool::new(false)),
+        };
+        let cli = |previous: &Plan, done: usize| {
+            replan_request(previous, done, creature, vec![moved], params.clone())
+        };
+
+        let prev = (Arc::new(first.clone()), 0);
+        for done in 0..story.len() {
+            let runtime = job_request(&job(done), Some(&prev)).unwrap();
+            assert_eq!(runtime, cli(&first, done).unwrap(), "done = {done}");
+            assert_eq!(runtime.story, story[done..]);
+            assert_eq!(runtime.creature, Some(creature));
+            let warm: Vec<_> = first.waypoints[done..]
+                .iter()
+                .map(|w| Some(w.position))
+                .collect();
+            assert_eq!(runtime.warm_start, warm);
+        }
+
+        // Second generation: the worker keeps (plan, actions done when it was planned); the
+        // CLI counts done from that plan's first waypoint.
+        let second = plan(&job_request(&job(1), Some(&prev)).unwrap()).unwrap();
+        let prev = (Arc::new(second.clone()), 1);
+        let runtime = job_request(&job(2), Some(&prev)).unwrap();
+        assert_eq!(runtime, cli(&second, 1).unwrap());
+        assert_eq!(runtime.warm_start, vec![Some(second.waypoints[1].position)]);
+
+        // Everything done: both refuse (their messages count from different steps).
+        for all in [job_request(&job(3), Some(&prev)), cli(&second, 2)] {
+            assert!(matches!(all, Err(PlanError::Invalid(_))), "{all:?}");
+        }
     }
 
     #[test]
