@@ -2,13 +2,14 @@
 //!
 //! A step from leaf `u` (reached from `p`) to a neighbour `v` costs its length in finest-voxel
 //! units times the per-voxel path cost of `v` (eq. 6): `λ_vp C_v + λ_d C_d + λ_s C_s(p, u, v)`,
-//! so a path's cost does not depend on how finely the octree happened to split. The priority
+//! so a path's cost does not depend on how finely the octree happened to split (the step cost
+//! is [`CostField::step`], shared with the cost breakdown). The priority
 //! is `λ_g g + λ_h h` where `h` prices the straight line to the goal at the current leaf's
 //! per-voxel rate (`λ_vp C_v + λ_d C_d`): the paper's estimate of the remaining path cost.
 //! Traditional mode costs length only,
 //! with the Euclidean heuristic, and so returns shortest paths.
 
-use super::cost::{CostField, turn_cost};
+use super::cost::CostField;
 use super::params::Mode;
 use crate::scene::octree::flags;
 use crate::scene::{LeafId, Octree};
@@ -209,17 +210,9 @@ pub fn search(
                 continue;
             }
             let vc = centers[v as usize];
-            let len = uc.distance(vc) / cell;
-            let rate = if plain { 1.0 } else { field.node_rate(v) };
-            let step = if plain {
-                len
-            } else {
-                let mut r = rate;
-                if p.lambda_s > 0.0 {
-                    r += p.lambda_s * turn_cost(from, uc, vc);
-                }
-                len * r
-            };
+            let step = field.step(from, u, v, plain);
+            let rate = step.rate;
+            let step = step.cost();
             let gv = gu + step;
             if space.stamp[v as usize] != now || gv < space.g[v as usize] {
                 space.stamp[v as usize] = now;

@@ -89,23 +89,68 @@ impl<'a> CostField<'a> {
         ((elev - self.params.neck_free_deg) / (90.0 - self.params.neck_free_deg)).max(0.0)
     }
 
-    /// Per-voxel path cost without smoothness: `λ_vp C_v + λ_d C_d` (+ neck), eq. 6.
+    /// The unweighted per-voxel path cost terms at `leaf` (eq. 6 without smoothness); a term
+    /// whose weight is zero is not evaluated and reads 0.
+    #[inline]
+    pub fn node_costs(&mut self, leaf: LeafId) -> NodeCosts {
+        let p = self.centers[leaf as usize];
+        NodeCosts {
+            distance: self.distance_cost(p),
+            visibility: if self.params.lambda_vp > 0.0 {
+                self.vis.cost(self.scene, leaf)
+            } else {
+                0.0
+            },
+            neck: if self.params.neck_weight > 0.0 {
+                self.neck_cost(p)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// Per-voxel path cost without smoothness: `λ_vp C_v + λ_d C_d` (+ neck), eq. 6
+    /// ([`NodeCosts::rate`] of [`CostField::node_costs`], memoised).
     #[inline]
     pub fn node_rate(&mut self, leaf: LeafId) -> f32 {
         let cached = self.rate[leaf as usize];
         if !cached.is_nan() {
             return cached;
         }
-        let p = self.centers[leaf as usize];
-        let mut r = self.params.lambda_d * self.distance_cost(p);
-        if self.params.lambda_vp > 0.0 {
-            r += self.params.lambda_vp * self.vis.cost(self.scene, leaf);
-        }
-        if self.params.neck_weight > 0.0 {
-            r += self.params.neck_weight * self.neck_cost(p);
-        }
+        let r = self.node_costs(leaf).rate(self.params);
         self.rate[leaf as usize] = r;
         r
+    }
+
+    /// One step of a path from leaf `u` to its neighbour `v`, the creature arriving at `u`
+    /// from the point `from` (`u`'s own centre for no turn). `plain` prices length only
+    /// (traditional A*). This is the one step cost: the A* search ([`super::astar::search`])
+    /// adds up [`Step::cost`], the cost breakdown ([`super::metrics::segment_terms`]) splits
+    /// the same steps into their terms.
+    #[inline]
+    pub fn step(&mut self, from: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
+        let (uc, vc) = (self.centers[u as usize], self.centers[v as usize]);
+        let len = uc.distance(vc) / self.scene.octree().min_voxel();
+        if plain {
+            return Step {
+                len,
+                rate: 1.0,
+                turn: 0.0,
+                smoothness: 0.0,
+            };
+        }
+        let (turn, smoothness) = if self.params.lambda_s > 0.0 {
+            let t = turn_cost(from, uc, vc);
+            (t, self.params.lambda_s * t)
+        } else {
+            (0.0, 0.0)
+        };
+        Step {
+            len,
+            rate: self.node_rate(v),
+            turn,
+            smoothness,
+        }
     }
 
     /// Waypoint cost of `leaf` for `action`: `λ_l C_l + λ_vw C_v` (eq. 5, one term).
@@ -121,6 +166,49 @@ impl<'a> CostField<'a> {
     /// `true` if the mode ignores the user (plain shortest paths).
     pub fn traditional(&self) -> bool {
         self.params.mode == Mode::Traditional
+    }
+}
+
+/// The unweighted per-voxel path cost terms at one leaf.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeCosts {
+    /// `C_d` (eq. 9).
+    pub distance: f32,
+    /// `C_v` (eq. 8); 0 when `λ_vp = 0`.
+    pub visibility: f32,
+    /// Neck-comfort cost; 0 when its weight is 0.
+    pub neck: f32,
+}
+
+impl NodeCosts {
+    /// The per-voxel rate `λ_d C_d + λ_vp C_v + w_neck · neck`.
+    #[inline]
+    pub fn rate(&self, p: &PlanParams) -> f32 {
+        p.lambda_d * self.distance + p.lambda_vp * self.visibility + p.neck_weight * self.neck
+    }
+}
+
+/// One step of a path ([`CostField::step`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// Length in finest-voxel units (so a path's cost does not depend on how finely the
+    /// octree split).
+    pub len: f32,
+    /// Per-voxel rate of the leaf stepped to ([`CostField::node_rate`]); 1 for a length-only
+    /// step.
+    pub rate: f32,
+    /// `C_s` of the turn into the step (eq. 10); 0 for a length-only step or when `λ_s = 0`.
+    pub turn: f32,
+    /// `λ_s C_s`.
+    pub smoothness: f32,
+}
+
+impl Step {
+    /// The step's path cost: `len · (rate + λ_s C_s)` (eq. 6 weighted by length); `len` for a
+    /// length-only step.
+    #[inline]
+    pub fn cost(&self) -> f32 {
+        self.len * (self.rate + self.smoothness)
     }
 }
 

@@ -3,7 +3,7 @@
 
 use super::anneal::Outcome;
 use super::bezier::Bezier;
-use super::cost::{CostField, turn_cost};
+use super::cost::CostField;
 use super::output::PlannedWaypoint;
 use super::pose::UserPose;
 use crate::scene::{LeafId, Scene};
@@ -45,6 +45,9 @@ pub struct CurveMetrics {
     pub min_distance: f32,
 }
 
+/// The cost breakdown of a plan: the waypoint terms of `wps`, and the path terms of every
+/// segment of `out` ([`segment_terms`]; the creature's `heading` applies to the segment that
+/// leaves its leaf `start`). `total` is the annealer's objective.
 pub(super) fn breakdown(
     field: &mut CostField,
     out: &Outcome,
@@ -53,39 +56,61 @@ pub(super) fn breakdown(
     start: Option<LeafId>,
 ) -> CostBreakdown {
     let p = field.params.clone();
-    let o = field.scene.octree();
-    let cell = o.min_voxel();
     let mut b = CostBreakdown::default();
     for w in wps {
         b.compatibility += p.lambda_way * p.lambda_l * field.compat_cost(w.leaf, w.action_index);
         b.waypoint_visibility += p.lambda_way * p.lambda_vw * field.vis.cost(field.scene, w.leaf);
     }
-    let traditional = field.traditional();
-    for (si, seg) in out.segments.iter().enumerate() {
-        for k in 1..seg.leaves.len() {
-            let (u, v) = (seg.leaves[k - 1], seg.leaves[k]);
-            let (uc, vc) = (o.leaf_center(u), o.leaf_center(v));
-            let len = uc.distance(vc) / cell;
-            if traditional {
-                continue;
-            }
-            b.path_visibility += p.lambda_path * len * p.lambda_vp * field.vis.cost(field.scene, v);
-            b.distance += p.lambda_path * len * p.lambda_d * field.distance_cost(vc);
-            b.neck += p.lambda_path * len * p.neck_weight * field.neck_cost(vc);
-            let from = if k >= 2 {
-                Some(o.leaf_center(seg.leaves[k - 2]))
-            } else if si == 0 && start == Some(u) {
-                (heading != Vec3::ZERO).then(|| uc - heading)
+    if !field.traditional() {
+        for (si, seg) in out.segments.iter().enumerate() {
+            let h = if si == 0 && start == seg.leaves.first().copied() {
+                heading
             } else {
-                None
+                Vec3::ZERO
             };
-            if let Some(a) = from {
-                b.smoothness += p.lambda_path * len * p.lambda_s * turn_cost(a, uc, vc);
-            }
+            add_segment_terms(field, &seg.leaves, h, &mut b);
         }
     }
     b.total = p.lambda_way * out.way_cost + p.lambda_path * out.path_cost;
     b
+}
+
+/// The path terms of one segment (`leaves` from start to goal; `heading` the creature's at the
+/// start, zero for none, as the search had it), each weighted by `λ_path` and its λ. Each step
+/// is the search's own [`CostField::step`], split into its terms, so for a segment the user-aware
+/// search found they add up to `λ_path` times its cost. (A segment between two fixed waypoints
+/// is searched length-only; its terms here still price the user-aware costs of that path, and
+/// only `total` counts what the planner minimised.)
+pub fn segment_terms(field: &mut CostField, leaves: &[LeafId], heading: Vec3) -> CostBreakdown {
+    let mut b = CostBreakdown::default();
+    add_segment_terms(field, leaves, heading, &mut b);
+    b.total = b.path_visibility + b.distance + b.neck + b.smoothness;
+    b
+}
+
+/// Adds [`segment_terms`] to `b` step by step (the order of the sums is the plan's).
+fn add_segment_terms(
+    field: &mut CostField,
+    leaves: &[LeafId],
+    heading: Vec3,
+    b: &mut CostBreakdown,
+) {
+    let p = field.params;
+    for k in 1..leaves.len() {
+        let (u, v) = (leaves[k - 1], leaves[k]);
+        let from = if k >= 2 {
+            field.centers[leaves[k - 2] as usize]
+        } else {
+            field.centers[u as usize] - heading
+        };
+        let step = field.step(from, u, v, false);
+        let c = field.node_costs(v);
+        let w = p.lambda_path * step.len;
+        b.path_visibility += w * p.lambda_vp * c.visibility;
+        b.distance += w * p.lambda_d * c.distance;
+        b.neck += w * p.neck_weight * c.neck;
+        b.smoothness += w * p.lambda_s * step.turn;
+    }
 }
 
 /// Samples the curve every 0.5 m for visibility and distance, every 1 m for turns;

@@ -434,6 +434,96 @@ fn replan_warm_starts_only_steps_the_previous_plan_had_at_that_index() {
     ));
 }
 
+/// The cost breakdown re-accounts each planned segment with the search's own step cost: its
+/// path terms add up to the A* cost of that segment, and to an independent sum of eq. 6.
+#[test]
+fn the_breakdown_of_a_planned_segment_equals_its_astar_cost() {
+    let s = wall_scene();
+    let o = s.octree();
+    let params = PlanParams {
+        neck_weight: 0.5,
+        ..Default::default()
+    };
+    assert!(params.lambda_vp > 0.0 && params.lambda_d > 0.0 && params.lambda_s > 0.0);
+    let heading = Vec3::X;
+    let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit"), StoryStep::new("swim")]);
+    req.creature = Some(Creature {
+        position: SWIM + Vec3::new(0.0, 3.0, 0.0),
+        heading,
+    });
+    req.params = params.clone();
+    let planned = plan(s, &req, None).unwrap();
+    let prep = Prepared::new(s);
+    let mut field = cost::CostField::new(s, &prep, &params, &req.viewers);
+    let mut space = astar::SearchSpace::new(o.leaf_count());
+    // The planned segments: creature → sit (arriving with its heading), sit → swim.
+    let ends = [
+        (planned.path[0], planned.waypoints[0].leaf, heading),
+        (
+            planned.waypoints[0].leaf,
+            planned.waypoints[1].leaf,
+            Vec3::ZERO,
+        ),
+    ];
+    let mut path = vec![planned.path[0]];
+    let mut sum = metrics::CostBreakdown::default();
+    for (a, b, h) in ends {
+        let seg = astar::search(
+            &mut field,
+            &mut space,
+            a,
+            b,
+            h,
+            false,
+            astar::MAX_EXPANSIONS,
+        )
+        .expect("the planned segment is found again");
+        path.extend(&seg.leaves[1..]);
+        let t = metrics::segment_terms(&mut field, &seg.leaves, h);
+        assert!(t.distance > 0.0 && t.path_visibility > 0.0 && t.smoothness > 0.0);
+        let terms = t.path_visibility + t.distance + t.neck + t.smoothness;
+        assert_eq!(t.total, terms);
+        let tol = 1e-5 * seg.cost;
+        assert!(
+            (terms / params.lambda_path - seg.cost).abs() <= tol,
+            "breakdown {terms} vs A* {}",
+            seg.cost
+        );
+        // Eq. 6 summed independently of both: length × (λ_vp C_v + λ_d C_d + neck + λ_s C_s).
+        let mut eq6 = 0.0f64;
+        for k in 1..seg.leaves.len() {
+            let (u, v) = (seg.leaves[k - 1], seg.leaves[k]);
+            let (uc, vc) = (o.leaf_center(u), o.leaf_center(v));
+            let from = if k >= 2 {
+                o.leaf_center(seg.leaves[k - 2])
+            } else {
+                uc - h
+            };
+            let rate = params.lambda_vp * field.vis.cost(s, v)
+                + params.lambda_d * field.distance_cost(vc)
+                + params.neck_weight * field.neck_cost(vc)
+                + params.lambda_s * cost::turn_cost(from, uc, vc);
+            eq6 += f64::from(uc.distance(vc) / o.min_voxel() * rate);
+        }
+        assert!(
+            (eq6 - f64::from(seg.cost)).abs() <= f64::from(tol),
+            "eq. 6 {eq6} vs A* {}",
+            seg.cost
+        );
+        sum.path_visibility += t.path_visibility;
+        sum.distance += t.distance;
+        sum.neck += t.neck;
+        sum.smoothness += t.smoothness;
+    }
+    assert_eq!(path, planned.path, "these are the planned segments");
+    // The plan's own breakdown is the same re-accounting (summed in one run, not per segment).
+    let close = |a: f32, b: f32| (a - b).abs() <= 1e-5 * a.abs().max(b.abs());
+    assert!(close(planned.costs.path_visibility, sum.path_visibility));
+    assert!(close(planned.costs.distance, sum.distance));
+    assert!(close(planned.costs.neck, sum.neck));
+    assert!(close(planned.costs.smoothness, sum.smoothness));
+}
+
 #[test]
 fn a_closed_box_is_unreachable_and_the_error_names_the_step() {
     let s = wall_scene();
