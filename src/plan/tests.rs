@@ -1,5 +1,8 @@
 //! Planner tests: the paper's Figure 8 as properties, baselines, determinism, constraints,
 //! replanning and the beyond-the-paper options.
+//!
+//! Over 700 lines on purpose: every test here plans on the one shared wall scene and its
+//! helpers below, and reads best as one list of the planner's properties.
 
 use super::*;
 use crate::bake::procedural::{Preset, generate_with_layout};
