@@ -30,14 +30,36 @@
 #define DP_ABI_VERSION 1
 
 /**
- * Longest story accepted by `dp_planner_set_story`.
- */
-#define DP_MAX_STORY 64
-
-/**
  * Result flag: the deadline cut annealing short (best plan so far).
  */
 #define DP_RESULT_DEADLINE_HIT 1
+
+/**
+ * `DpLeafInfo::flags` bit: the leaf is a finest cell that intersects scene geometry.
+ */
+#define DP_LEAF_SOLID 1
+
+/**
+ * `DpLeafInfo::flags` bit: a free leaf with geometry directly below (ground, roof, water).
+ */
+#define DP_LEAF_SURFACE 2
+
+/**
+ * `DpLeafInfo::flags` bit: a free leaf connected to the sky through free leaves (not inside
+ * a closed building, not under the terrain).
+ */
+#define DP_LEAF_OPEN 4
+
+/**
+ * `DpLeafInfo::flags` bit: the leaf centre is at least the creature clearance radius away
+ * from all solid leaves.
+ */
+#define DP_LEAF_CLEAR 8
+
+/**
+ * Longest story accepted by `dp_planner_set_story`.
+ */
+#define DP_MAX_STORY 64
 
 /**
  * Status of every fallible call. `DP_STATUS_OK` is 0; everything else is an error whose text
@@ -225,164 +247,6 @@ typedef struct Face Face;
 typedef void (*DpLogCallback)(void *userdata, uint32_t level, const char *message);
 
 /**
- * A point or direction, metres, scene frame (right-handed, +Y up).
- */
-typedef struct DpVec3 {
-  /**
-   * x, metres.
-   */
-  float x;
-  /**
-   * y (up), metres.
-   */
-  float y;
-  /**
-   * z, metres.
-   */
-  float z;
-} DpVec3;
-
-/**
- * Counts describing a scene. Set `struct_size` to `sizeof(DpSceneInfo)` before the call.
- */
-typedef struct DpSceneInfo {
-  /**
-   * `sizeof(DpSceneInfo)`, set by the caller.
-   */
-  uint32_t struct_size;
-  /**
-   * All leaves.
-   */
-  uint32_t leaf_count;
-  /**
-   * Leaves holding geometry.
-   */
-  uint32_t solid_count;
-  /**
-   * Free leaves resting on geometry.
-   */
-  uint32_t surface_count;
-  /**
-   * Free leaves the creature may occupy.
-   */
-  uint32_t flyable_count;
-  /**
-   * Triangles kept for occlusion.
-   */
-  uint32_t triangle_count;
-  /**
-   * Actions with compatibility values.
-   */
-  uint32_t action_count;
-  /**
-   * Semantic labels.
-   */
-  uint32_t label_count;
-  /**
-   * Finest voxel edge, metres.
-   */
-  float min_voxel_m;
-  /**
-   * Creature clearance radius, metres.
-   */
-  float clearance_m;
-  /**
-   * Root cube min corner, metres.
-   */
-  struct DpVec3 bounds_min;
-  /**
-   * Root cube max corner, metres.
-   */
-  struct DpVec3 bounds_max;
-  /**
-   * Bytes held in memory.
-   */
-  uint64_t bytes_in_memory;
-} DpSceneInfo;
-
-/**
- * A unit quaternion (x, y, z, w), scene frame.
- */
-typedef struct DpQuat {
-  /**
-   * x.
-   */
-  float x;
-  /**
-   * y.
-   */
-  float y;
-  /**
-   * z.
-   */
-  float z;
-  /**
-   * w.
-   */
-  float w;
-} DpQuat;
-
-/**
- * The user's head: the camera looks along its local −Z with +Y up (glTF convention).
- */
-typedef struct DpPose {
-  /**
-   * Eye position, metres.
-   */
-  struct DpVec3 eye;
-  /**
-   * Head orientation, unit quaternion.
-   */
-  struct DpQuat orientation;
-  /**
-   * Vertical field of view, degrees (HoloLens 2: 29).
-   */
-  float vfov_deg;
-  /**
-   * Width / height of the view (HoloLens 2: 1.52).
-   */
-  float aspect;
-  /**
-   * Near plane, metres (> 0).
-   */
-  float near_m;
-  /**
-   * Far plane, metres (> near).
-   */
-  float far_m;
-} DpPose;
-
-/**
- * One leaf for debug overlays.
- */
-typedef struct DpLeafInfo {
-  /**
-   * Centre, metres.
-   */
-  struct DpVec3 center;
-  /**
-   * Edge length, metres.
-   */
-  float size_m;
-  /**
-   * Leaf flag bits: 1 solid, 2 surface, 4 open to the sky, 8 clear of geometry.
-   */
-  uint32_t flags;
-  /**
-   * Label index, or 255 for none.
-   */
-  uint32_t label;
-  /**
-   * Compatibility for the requested action, [0, 1].
-   */
-  float compatibility;
-  /**
-   * Visibility σ / V_max for the given pose, or −1 when no pose was given.
-   */
-  float visibility;
-} DpLeafInfo;
-
-/**
  * Bake parameters. Fill with `dp_bake_params_default`, then change fields.
  */
 typedef struct DpBakeParams {
@@ -452,6 +316,52 @@ typedef struct DpBakeMesh {
  * NULL for none.
  */
 typedef uint32_t (*DpProgressCallback)(void *userdata, float fraction);
+
+/**
+ * A point or direction, metres, scene frame (right-handed, +Y up).
+ */
+typedef struct DpVec3 {
+  /**
+   * x, metres.
+   */
+  float x;
+  /**
+   * y (up), metres.
+   */
+  float y;
+  /**
+   * z, metres.
+   */
+  float z;
+} DpVec3;
+
+/**
+ * A sampled location for the compatibility predictor and the camera that photographs it
+ * (paper section 4): render an RGB8 image from `eye` along `forward` (up is +Y) with vertical
+ * field of view `vfov_deg`.
+ */
+typedef struct DpLocationSample {
+  /**
+   * Index of the surface leaf the location lies in.
+   */
+  uint32_t leaf;
+  /**
+   * The location on the geometry, metres.
+   */
+  struct DpVec3 point;
+  /**
+   * Camera position, metres.
+   */
+  struct DpVec3 eye;
+  /**
+   * Unit view direction, towards `point`.
+   */
+  struct DpVec3 forward;
+  /**
+   * Vertical field of view, degrees.
+   */
+  float vfov_deg;
+} DpLocationSample;
 
 /**
  * Planner parameters (paper defaults from `dp_planner_params_default`).
@@ -538,6 +448,58 @@ typedef struct DpPlannerParams {
    */
   uint32_t viewer_combine;
 } DpPlannerParams;
+
+/**
+ * A unit quaternion (x, y, z, w), scene frame.
+ */
+typedef struct DpQuat {
+  /**
+   * x.
+   */
+  float x;
+  /**
+   * y.
+   */
+  float y;
+  /**
+   * z.
+   */
+  float z;
+  /**
+   * w.
+   */
+  float w;
+} DpQuat;
+
+/**
+ * The user's head: the camera looks along its local −Z with +Y up (glTF convention).
+ */
+typedef struct DpPose {
+  /**
+   * Eye position, metres.
+   */
+  struct DpVec3 eye;
+  /**
+   * Head orientation, unit quaternion.
+   */
+  struct DpQuat orientation;
+  /**
+   * Vertical field of view, degrees (HoloLens 2: 29).
+   */
+  float vfov_deg;
+  /**
+   * Width / height of the view (HoloLens 2: 1.52).
+   */
+  float aspect;
+  /**
+   * Near plane, metres (> 0).
+   */
+  float near_m;
+  /**
+   * Far plane, metres (> near).
+   */
+  float far_m;
+} DpPose;
 
 /**
  * One replan request: the user now and, if flying, the creature now.
@@ -672,32 +634,92 @@ typedef struct DpPlanMetrics {
 } DpPlanMetrics;
 
 /**
- * A sampled location for the compatibility predictor and the camera that photographs it
- * (paper section 4): render an RGB8 image from `eye` along `forward` (up is +Y) with vertical
- * field of view `vfov_deg`.
+ * Counts describing a scene. Set `struct_size` to `sizeof(DpSceneInfo)` before the call.
  */
-typedef struct DpLocationSample {
+typedef struct DpSceneInfo {
   /**
-   * Index of the surface leaf the location lies in.
+   * `sizeof(DpSceneInfo)`, set by the caller.
    */
-  uint32_t leaf;
+  uint32_t struct_size;
   /**
-   * The location on the geometry, metres.
+   * All leaves.
    */
-  struct DpVec3 point;
+  uint32_t leaf_count;
   /**
-   * Camera position, metres.
+   * Leaves holding geometry.
    */
-  struct DpVec3 eye;
+  uint32_t solid_count;
   /**
-   * Unit view direction, towards `point`.
+   * Free leaves resting on geometry.
    */
-  struct DpVec3 forward;
+  uint32_t surface_count;
   /**
-   * Vertical field of view, degrees.
+   * Free leaves the creature may occupy.
    */
-  float vfov_deg;
-} DpLocationSample;
+  uint32_t flyable_count;
+  /**
+   * Triangles kept for occlusion.
+   */
+  uint32_t triangle_count;
+  /**
+   * Actions with compatibility values.
+   */
+  uint32_t action_count;
+  /**
+   * Semantic labels.
+   */
+  uint32_t label_count;
+  /**
+   * Finest voxel edge, metres.
+   */
+  float min_voxel_m;
+  /**
+   * Creature clearance radius, metres.
+   */
+  float clearance_m;
+  /**
+   * Root cube min corner, metres.
+   */
+  struct DpVec3 bounds_min;
+  /**
+   * Root cube max corner, metres.
+   */
+  struct DpVec3 bounds_max;
+  /**
+   * Bytes held in memory.
+   */
+  uint64_t bytes_in_memory;
+} DpSceneInfo;
+
+/**
+ * One leaf for debug overlays.
+ */
+typedef struct DpLeafInfo {
+  /**
+   * Centre, metres.
+   */
+  struct DpVec3 center;
+  /**
+   * Edge length, metres.
+   */
+  float size_m;
+  /**
+   * Leaf flag bits, `DP_LEAF_*`: solid, surface, open to the sky, clear of geometry.
+   */
+  uint32_t flags;
+  /**
+   * Label index, or 255 for none.
+   */
+  uint32_t label;
+  /**
+   * Compatibility for the requested action, [0, 1].
+   */
+  float compatibility;
+  /**
+   * Visibility σ / V_max for the given pose, or −1 when no pose was given.
+   */
+  float visibility;
+} DpLeafInfo;
 
 
 
@@ -741,93 +763,10 @@ DpStatus dp_last_error_message(char *buf, size_t cap, size_t *out_len);
 DpStatus dp_set_log_callback(DpLogCallback callback, void *userdata);
 
 /**
- * Loads a `.dpscene` file. On success `*out_scene` owns a new scene (free it with
- * `dp_scene_free`). Blocking I/O: call it off the render thread for big files.
- *
- * # Safety
- * `path` is a NUL-terminated UTF-8 string; `out_scene` is valid.
+ * 1 if this library has the learned predictor (`dp_predictor_*`, built with the `onnx`
+ * feature), else 0; scenes and their semantic prior work either way. Thread-safe.
  */
-DpStatus dp_scene_load_file(const char *path, struct DpScene **out_scene);
-
-/**
- * Loads a scene from `.dpscene` bytes (e.g. a StreamingAssets file read as bytes). The bytes
- * are copied; the caller keeps ownership of `data`.
- *
- * # Safety
- * `data` is valid for `len` bytes; `out_scene` is valid.
- */
-DpStatus dp_scene_load_memory(const uint8_t *data, size_t len, struct DpScene **out_scene);
-
-/**
- * Saves a scene atomically (temporary file + rename: a crash never leaves half a file).
- *
- * # Safety
- * `scene` is a live scene; `path` is a NUL-terminated UTF-8 string.
- */
-DpStatus dp_scene_save(const struct DpScene *scene, const char *path);
-
-/**
- * Frees a scene handle (NULL is ignored). Planners created from it keep the scene alive.
- *
- * # Safety
- * `scene` is NULL or a handle from this library not yet freed.
- */
-void dp_scene_free(struct DpScene *scene);
-
-/**
- * Fills `*out_info` (whose `struct_size` the caller sets).
- *
- * # Safety
- * `scene` is a live scene; `out_info` is valid.
- */
-DpStatus dp_scene_info(const struct DpScene *scene, struct DpSceneInfo *out_info);
-
-/**
- * Copies the name of action `index` (see `DpSceneInfo::action_count`) like
- * `dp_last_error_message` does.
- *
- * # Safety
- * `scene` is a live scene; `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
- */
-DpStatus dp_scene_action_name(const struct DpScene *scene,
-                              uint32_t index,
-                              char *buf,
-                              size_t cap,
-                              size_t *out_len);
-
-/**
- * Finds an action by name (case-insensitive).
- *
- * # Safety
- * `scene` is a live scene; `name` is NUL-terminated; `out_index` is valid.
- */
-DpStatus dp_scene_find_action(const struct DpScene *scene, const char *name, uint32_t *out_index);
-
-/**
- * Compatibility in [0, 1] of the leaf containing `point` for `action`.
- *
- * # Safety
- * `scene` is a live scene; `out_value` is valid.
- */
-DpStatus dp_scene_compatibility_at(const struct DpScene *scene,
-                                   struct DpVec3 point,
-                                   uint32_t action,
-                                   float *out_value);
-
-/**
- * Exports the non-solid surface leaves (centre, size, flags, label, compatibility for
- * `action`, visibility from `pose` or −1 if `pose` is NULL) for debug overlays. Call with a
- * NULL buffer to learn the count. Rendering visibility costs a depth map per call.
- *
- * # Safety
- * `scene` is live; `pose` NULL or valid; `out` NULL or valid for `cap`; `out_count` valid.
- */
-DpStatus dp_scene_export_surface_leaves(const struct DpScene *scene,
-                                        const struct DpPose *pose,
-                                        uint32_t action,
-                                        struct DpLeafInfo *out,
-                                        size_t cap,
-                                        size_t *out_count);
+uint32_t dp_has_predictor(void);
 
 #if defined(DRAGONPATH_BAKE)
 /**
@@ -844,7 +783,7 @@ DpStatus dp_bake_params_default(struct DpBakeParams *out_params);
  * Bakes engine meshes into a scene on the calling thread (seconds for a campus: not on the
  * render thread). `params` may be NULL for defaults. `progress` (may be NULL) is called on
  * this thread; returning 0 cancels with `DP_STATUS_ERR_CANCELLED`. Compatibility comes from
- * the semantic prior.
+ * the semantic prior. Label names are UTF-8.
  *
  * # Safety
  * `mesh` and its arrays are valid for their counts; `out_scene` is valid.
@@ -854,6 +793,62 @@ DpStatus dp_scene_bake(const struct DpBakeMesh *mesh,
                        DpProgressCallback progress,
                        void *userdata,
                        struct DpScene **out_scene);
+#endif
+
+#if defined(DRAGONPATH_BAKE)
+/**
+ * Sampled locations of every open surface leaf, `images_per_voxel` (1..=64) per finest-voxel
+ * footprint (several in large leaves, never a leaf's centre), each with the camera to render
+ * its location image from. Deterministic. Call with a NULL buffer to learn the count (the
+ * probe leaves the last error alone).
+ *
+ * # Safety
+ * `scene` is live; `out` NULL or valid for `cap`; `out_count` valid.
+ */
+DpStatus dp_scene_sample_locations(const struct DpScene *scene,
+                                   uint32_t images_per_voxel,
+                                   struct DpLocationSample *out,
+                                   size_t cap,
+                                   size_t *out_count);
+#endif
+
+#if defined(DRAGONPATH_BAKE)
+/**
+ * Renders a location image with the built-in CPU renderer (label colours, simple shading) into
+ * `out_rgb`: `width × height × 3` bytes, rows top to bottom. For engines without their own
+ * render of the scene; an engine's own render is closer to what a model was trained on.
+ *
+ * # Safety
+ * `scene` live; `sample` valid; `out_rgb` valid for `cap` bytes.
+ */
+DpStatus dp_scene_render_location(const struct DpScene *scene,
+                                  const struct DpLocationSample *sample,
+                                  uint32_t width,
+                                  uint32_t height,
+                                  uint8_t *out_rgb,
+                                  size_t cap);
+#endif
+
+#if defined(DRAGONPATH_BAKE)
+/**
+ * A new scene whose compatibility is the per-leaf mean (paper eq. 3) of per-location values
+ * the engine computed itself (e.g. its own model on its own renders): `values` holds
+ * `action_count` values in [0, 1] per sample, named by `action_names` (UTF-8); `source`
+ * (UTF-8, may be NULL) is recorded as the values' provenance. Leaves without samples get 0.
+ * `scene` is unchanged.
+ *
+ * # Safety
+ * `scene` live; `samples` valid for `sample_count`; `values` for `sample_count ×
+ * action_count`; `action_names` for `action_count` NUL-terminated strings; `out_scene` valid.
+ */
+DpStatus dp_scene_apply_location_values(const struct DpScene *scene,
+                                        const struct DpLocationSample *samples,
+                                        size_t sample_count,
+                                        const float *values,
+                                        uint32_t action_count,
+                                        const char *const *action_names,
+                                        const char *source,
+                                        struct DpScene **out_scene);
 #endif
 
 /**
@@ -892,7 +887,7 @@ void dp_planner_free(struct DpPlanner *planner);
  * # Safety
  * `planner` is live; the arrays are valid for `count` elements when non-NULL.
  */
-DpStatus dp_planner_set_story(const struct DpPlanner *planner,
+DpStatus dp_planner_set_story(struct DpPlanner *planner,
                               const uint32_t *actions,
                               size_t count,
                               const struct DpVec3 *fixed_positions,
@@ -902,10 +897,27 @@ DpStatus dp_planner_set_story(const struct DpPlanner *planner,
  * Queues a replan and returns at once with a ticket (never 0). A newer request supersedes an
  * unfinished older one. The request is copied. Costs microseconds: call it from the main loop.
  *
+ * The plan is for the story set last by `dp_planner_set_story`:
+ * * `request.actions_done` counts the story actions already performed, from the start of the
+ *   story in story order (0 = none). The plan covers the rest: `story[actions_done..]`, so the
+ *   result's first waypoint is story action `actions_done` and `dp_result_waypoints` lists
+ *   only the remaining ones. Where the previous finished plan placed the same story steps, its
+ *   waypoints are the annealer's starting positions (warm start).
+ * * `actions_done >= count` (nothing left) is an error, reported by the job, not by this
+ *   call: the request gets a ticket, the job ends `DP_JOB_STATE_FAILED` and
+ *   `dp_planner_take_result` returns `DP_STATUS_ERR_INVALID_ARGUMENT`.
+ * * With `has_creature = 1` the curve starts at `creature_position`, leaving along
+ *   `creature_heading`; a position outside the scene or inside geometry fails the job the
+ *   same way. With `has_creature = 0` there is no start: the curve starts at the first
+ *   remaining waypoint.
+ *
+ * Returns `DP_STATUS_ERR_INVALID_ARGUMENT` at once for a bad pose, `has_creature` not 0 or 1,
+ * a non-finite creature position or heading, or no story set yet.
+ *
  * # Safety
  * `planner` is live; `request` and `out_ticket` are valid.
  */
-DpStatus dp_planner_request_replan(const struct DpPlanner *planner,
+DpStatus dp_planner_request_replan(struct DpPlanner *planner,
                                    const struct DpReplanRequest *request,
                                    uint64_t *out_ticket);
 
@@ -935,7 +947,7 @@ DpStatus dp_planner_wait(const struct DpPlanner *planner,
  * # Safety
  * `planner` is live.
  */
-DpStatus dp_planner_cancel(const struct DpPlanner *planner, uint64_t ticket);
+DpStatus dp_planner_cancel(struct DpPlanner *planner, uint64_t ticket);
 
 /**
  * A finished request's result as a new handle (free with `dp_result_free`). Returns
@@ -949,6 +961,94 @@ DpStatus dp_planner_take_result(const struct DpPlanner *planner,
                                 uint64_t ticket,
                                 struct DpResult **out_result);
 
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Loads a predictor: `model_path` is a full predictor (contract a: `image` float32
+ * [N,3,H,W] ImageNet-normalised RGB → [N,|A|] in [0,1]) or, with `head_path` (a
+ * `dragonpath train-head` file), a backbone (contract b: → [N,d] features). `ort_library`
+ * is the ONNX Runtime shared library to load, or NULL for `$ORT_DYLIB_PATH`; a missing or
+ * incompatible one is `DP_STATUS_ERR_UNAVAILABLE`. One ONNX Runtime per process: the first
+ * library loaded stays. A full model's columns are named by its `dragonpath.actions`
+ * metadata, else drink, eat, sit, sleep, swim. Paths are UTF-8.
+ *
+ * # Safety
+ * Paths are NUL-terminated (`head_path`, `ort_library` may be NULL); `out_predictor` valid.
+ */
+DpStatus dp_predictor_load(const char *model_path,
+                           const char *head_path,
+                           const char *ort_library,
+                           struct DpPredictor **out_predictor);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Frees a predictor. NULL is ignored.
+ *
+ * # Safety
+ * `predictor` is NULL or from `dp_predictor_load`, not freed before.
+ */
+void dp_predictor_free(struct DpPredictor *predictor);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * The model's input size in pixels and its number of actions (output columns).
+ *
+ * # Safety
+ * `predictor` live; out-pointers valid.
+ */
+DpStatus dp_predictor_info(const struct DpPredictor *predictor,
+                           uint32_t *out_width,
+                           uint32_t *out_height,
+                           uint32_t *out_action_count);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Runs the predictor on `image_count` RGB8 images of `width × height` (one after another,
+ * rows top to bottom; resized to the model's input in the library) and writes
+ * `image_count × action_count` values in [0, 1] to `out_values`. A NULL `out_values` is the
+ * size probe (`*out_count` = values needed, the last error left alone); zero images is OK
+ * with count 0.
+ *
+ * # Safety
+ * `predictor` live; `rgb` valid for `image_count × width × height × 3` bytes; `out_values`
+ * NULL or valid for `cap` floats; `out_count` valid.
+ */
+DpStatus dp_predictor_predict(const struct DpPredictor *predictor,
+                              const uint8_t *rgb,
+                              uint32_t width,
+                              uint32_t height,
+                              size_t image_count,
+                              float *out_values,
+                              size_t cap,
+                              size_t *out_count);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * A new scene whose compatibility comes from the predictor (paper section 4): the engine
+ * rendered one RGB8 image of `width × height` per sample (from `dp_scene_sample_locations`,
+ * in that order); they run in batches and each leaf gets the mean over its samples (eq. 3).
+ * The new scene records the model's name and hash. Runs on the calling thread; `progress`
+ * (may be NULL) is called after each batch, returning 0 cancels. `scene` is unchanged.
+ *
+ * # Safety
+ * `scene`, `predictor` live; `samples` valid for `sample_count`; `rgb` for `sample_count ×
+ * width × height × 3` bytes; `out_scene` valid.
+ */
+DpStatus dp_scene_predict(const struct DpScene *scene,
+                          const struct DpPredictor *predictor,
+                          const struct DpLocationSample *samples,
+                          size_t sample_count,
+                          const uint8_t *rgb,
+                          uint32_t width,
+                          uint32_t height,
+                          DpProgressCallback progress,
+                          void *userdata,
+                          struct DpScene **out_scene);
+#endif
+
 /**
  * Frees a result (NULL is ignored).
  *
@@ -959,7 +1059,8 @@ void dp_result_free(struct DpResult *result);
 
 /**
  * Bézier control points, 4 per cubic piece (piece i spans curve parameter [i, i+1]).
- * NULL `out` or too small `cap`: `DP_STATUS_ERR_BUFFER_TOO_SMALL` with `*out_count` needed.
+ * NULL `out` or too small `cap`: `DP_STATUS_ERR_BUFFER_TOO_SMALL` with `*out_count` needed
+ * (a NULL `out` is the size probe and leaves the last error alone).
  *
  * # Safety
  * `result` is live; `out` NULL or valid for `cap`; `out_count` valid.
@@ -970,7 +1071,8 @@ DpStatus dp_result_control_points(const struct DpResult *result,
                                   size_t *out_count);
 
 /**
- * The waypoints, in story order (actions already done are not included).
+ * The waypoints, in story order (actions already done are not included). Buffers as
+ * `dp_result_control_points`.
  *
  * # Safety
  * `result` is live; `out` NULL or valid for `cap`; `out_count` valid.
@@ -1038,151 +1140,95 @@ DpStatus dp_result_length_at(const struct DpResult *result, float t, float *out_
 DpStatus dp_result_length(const struct DpResult *result, float *out_length);
 
 /**
- * 1 if this library has the learned predictor (`dp_predictor_*`, built with the `onnx`
- * feature), else 0; scenes and their semantic prior work either way. Thread-safe.
- */
-uint32_t dp_has_predictor(void);
-
-#if defined(DRAGONPATH_BAKE)
-/**
- * Sampled locations of every open surface leaf, `images_per_voxel` (1..=64) per finest-voxel
- * footprint (several in large leaves, never a leaf's centre), each with the camera to render
- * its location image from. Deterministic. Call with a NULL buffer to learn the count.
+ * Loads a `.dpscene` file. On success `*out_scene` owns a new scene (free it with
+ * `dp_scene_free`). Blocking I/O: call it off the render thread for big files.
  *
  * # Safety
- * `scene` is live; `out` NULL or valid for `cap`; `out_count` valid.
+ * `path` is a NUL-terminated UTF-8 string; `out_scene` is valid.
  */
-DpStatus dp_scene_sample_locations(const struct DpScene *scene,
-                                   uint32_t images_per_voxel,
-                                   struct DpLocationSample *out,
-                                   size_t cap,
-                                   size_t *out_count);
-#endif
+DpStatus dp_scene_load_file(const char *path, struct DpScene **out_scene);
 
-#if defined(DRAGONPATH_BAKE)
 /**
- * Renders a location image with the built-in CPU renderer (label colours, simple shading) into
- * `out_rgb`: `width × height × 3` bytes, rows top to bottom. For engines without their own
- * render of the scene; an engine's own render is closer to what a model was trained on.
+ * Loads a scene from `.dpscene` bytes (e.g. a StreamingAssets file read as bytes). The bytes
+ * are copied; the caller keeps ownership of `data`.
  *
  * # Safety
- * `scene` live; `sample` valid; `out_rgb` valid for `cap` bytes.
+ * `data` is valid for `len` bytes; `out_scene` is valid.
  */
-DpStatus dp_scene_render_location(const struct DpScene *scene,
-                                  const struct DpLocationSample *sample,
-                                  uint32_t width,
-                                  uint32_t height,
-                                  uint8_t *out_rgb,
-                                  size_t cap);
-#endif
+DpStatus dp_scene_load_memory(const uint8_t *data, size_t len, struct DpScene **out_scene);
 
-#if defined(DRAGONPATH_BAKE)
 /**
- * A new scene whose compatibility is the per-leaf mean (paper eq. 3) of per-location values
- * the engine computed itself (e.g. its own model on its own renders): `values` holds
- * `action_count` values in [0, 1] per sample, named by `action_names`; `source` (UTF-8, may
- * be NULL) is recorded as the values' provenance. Leaves without samples get 0. `scene` is
- * unchanged.
+ * Saves a scene atomically (temporary file + rename: a crash never leaves half a file).
  *
  * # Safety
- * `scene` live; `samples` valid for `sample_count`; `values` for `sample_count ×
- * action_count`; `action_names` for `action_count` NUL-terminated strings; `out_scene` valid.
+ * `scene` is a live scene; `path` is a NUL-terminated UTF-8 string.
  */
-DpStatus dp_scene_apply_location_values(const struct DpScene *scene,
-                                        const struct DpLocationSample *samples,
-                                        size_t sample_count,
-                                        const float *values,
-                                        uint32_t action_count,
-                                        const char *const *action_names,
-                                        const char *source,
-                                        struct DpScene **out_scene);
-#endif
+DpStatus dp_scene_save(const struct DpScene *scene, const char *path);
 
-#if defined(DRAGONPATH_ONNX)
 /**
- * Loads a predictor: `model_path` is a full predictor (contract a: `image` float32
- * [N,3,H,W] ImageNet-normalised RGB → [N,|A|] in [0,1]) or, with `head_path` (a
- * `dragonpath train-head` file), a backbone (contract b: → [N,d] features). `ort_library`
- * is the ONNX Runtime shared library to load, or NULL for `$ORT_DYLIB_PATH`; a missing or
- * incompatible one is `DP_STATUS_ERR_UNAVAILABLE`. One ONNX Runtime per process: the first
- * library loaded stays. A full model's columns are named by its `dragonpath.actions`
- * metadata, else drink, eat, sit, sleep, swim.
+ * Frees a scene handle (NULL is ignored). Planners created from it keep the scene alive.
  *
  * # Safety
- * Paths are NUL-terminated (`head_path`, `ort_library` may be NULL); `out_predictor` valid.
+ * `scene` is NULL or a handle from this library not yet freed.
  */
-DpStatus dp_predictor_load(const char *model_path,
-                           const char *head_path,
-                           const char *ort_library,
-                           struct DpPredictor **out_predictor);
-#endif
+void dp_scene_free(struct DpScene *scene);
 
-#if defined(DRAGONPATH_ONNX)
 /**
- * Frees a predictor. NULL is ignored.
+ * Fills `*out_info` (whose `struct_size` the caller sets). Cheap: the counts are computed
+ * once per scene.
  *
  * # Safety
- * `predictor` is NULL or from `dp_predictor_load`, not freed before.
+ * `scene` is a live scene; `out_info` is valid.
  */
-void dp_predictor_free(struct DpPredictor *predictor);
-#endif
+DpStatus dp_scene_info(const struct DpScene *scene, struct DpSceneInfo *out_info);
 
-#if defined(DRAGONPATH_ONNX)
 /**
- * The model's input size in pixels and its number of actions (output columns).
+ * Copies the name of action `index` (see `DpSceneInfo::action_count`) like
+ * `dp_last_error_message` does.
  *
  * # Safety
- * `predictor` live; out-pointers valid.
+ * `scene` is a live scene; `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
  */
-DpStatus dp_predictor_info(const struct DpPredictor *predictor,
-                           uint32_t *out_width,
-                           uint32_t *out_height,
-                           uint32_t *out_action_count);
-#endif
-
-#if defined(DRAGONPATH_ONNX)
-/**
- * Runs the predictor on `image_count` RGB8 images of `width × height` (one after another,
- * rows top to bottom; resized to the model's input in the library) and writes
- * `image_count × action_count` values in [0, 1] to `out_values`.
- *
- * # Safety
- * `predictor` live; `rgb` valid for `image_count × width × height × 3` bytes; `out_values`
- * NULL or valid for `cap` floats; `out_count` valid.
- */
-DpStatus dp_predictor_predict(const struct DpPredictor *predictor,
-                              const uint8_t *rgb,
-                              uint32_t width,
-                              uint32_t height,
-                              size_t image_count,
-                              float *out_values,
+DpStatus dp_scene_action_name(const struct DpScene *scene,
+                              uint32_t index,
+                              char *buf,
                               size_t cap,
-                              size_t *out_count);
-#endif
+                              size_t *out_len);
 
-#if defined(DRAGONPATH_ONNX)
 /**
- * A new scene whose compatibility comes from the predictor (paper section 4): the engine
- * rendered one RGB8 image of `width × height` per sample (from `dp_scene_sample_locations`,
- * in that order); they run in batches and each leaf gets the mean over its samples (eq. 3).
- * The new scene records the model's name and hash. Runs on the calling thread; `progress`
- * (may be NULL) is called after each batch, returning 0 cancels. `scene` is unchanged.
+ * Finds an action by name (UTF-8, case-insensitive).
  *
  * # Safety
- * `scene`, `predictor` live; `samples` valid for `sample_count`; `rgb` for `sample_count ×
- * width × height × 3` bytes; `out_scene` valid.
+ * `scene` is a live scene; `name` is NUL-terminated; `out_index` is valid.
  */
-DpStatus dp_scene_predict(const struct DpScene *scene,
-                          const struct DpPredictor *predictor,
-                          const struct DpLocationSample *samples,
-                          size_t sample_count,
-                          const uint8_t *rgb,
-                          uint32_t width,
-                          uint32_t height,
-                          DpProgressCallback progress,
-                          void *userdata,
-                          struct DpScene **out_scene);
-#endif
+DpStatus dp_scene_find_action(const struct DpScene *scene, const char *name, uint32_t *out_index);
+
+/**
+ * Compatibility in [0, 1] of the leaf containing `point` for `action`.
+ *
+ * # Safety
+ * `scene` is a live scene; `out_value` is valid.
+ */
+DpStatus dp_scene_compatibility_at(const struct DpScene *scene,
+                                   struct DpVec3 point,
+                                   uint32_t action,
+                                   float *out_value);
+
+/**
+ * Exports the non-solid surface leaves (centre, size, `DP_LEAF_*` flags, label,
+ * compatibility for `action`, visibility from `pose` or −1 if `pose` is NULL) for debug
+ * overlays. Call with a NULL buffer to learn the count (the probe leaves the last error
+ * alone). Rendering visibility costs a depth map per call.
+ *
+ * # Safety
+ * `scene` is live; `pose` NULL or valid; `out` NULL or valid for `cap`; `out_count` valid.
+ */
+DpStatus dp_scene_export_surface_leaves(const struct DpScene *scene,
+                                        const struct DpPose *pose,
+                                        uint32_t action,
+                                        struct DpLeafInfo *out,
+                                        size_t cap,
+                                        size_t *out_count);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -69,7 +69,7 @@ fn miri_corrupt_and_null_inputs_are_refused_without_touching_outputs() {
         assert_eq!(s, sentinel);
         let mut t = 0;
         assert_eq!(
-            dp_planner_request_replan(null(), null(), &mut t),
+            dp_planner_request_replan(null_mut(), null(), &mut t),
             DpStatus::ErrNullArgument
         );
         assert_eq!(
@@ -203,8 +203,22 @@ fn miri_plan_through_the_worker_and_read_the_result() {
         assert_eq!(st, DpJobState::Done as u32);
         let mut res = null_mut();
         assert_eq!(dp_planner_take_result(p, t, &mut res), DpStatus::Ok);
-        let mut w = [DpWaypoint::default(); 1];
+        // The bindings probe every result's sizes: no error recorded for it.
+        let mut l = 0.0;
+        assert_eq!(dp_result_length(null(), &mut l), DpStatus::ErrNullArgument);
         let mut n = 0;
+        assert_eq!(
+            dp_result_waypoints(res, null_mut(), 0, &mut n),
+            DpStatus::ErrBufferTooSmall
+        );
+        assert_eq!(n, 1);
+        assert_eq!(
+            dp_result_control_points(res, null_mut(), 0, &mut n),
+            DpStatus::ErrBufferTooSmall
+        );
+        assert!(n >= 4);
+        assert_eq!(last_error_text(), "result is NULL");
+        let mut w = [DpWaypoint::default(); 1];
         assert_eq!(
             dp_result_waypoints(res, w.as_mut_ptr(), 1, &mut n),
             DpStatus::Ok
@@ -215,5 +229,245 @@ fn miri_plan_through_the_worker_and_read_the_result() {
         assert_eq!(dp_result_length(res, &mut len), DpStatus::Ok);
         assert!(len >= 0.0);
         dp_result_free(res);
+    }
+}
+
+thread_local! {
+    static ERRORS_LOGGED_HERE: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+extern "C" fn count_errors(_: *mut std::ffi::c_void, level: u32, _: *const c_char) {
+    if level == 0 {
+        ERRORS_LOGGED_HERE.with(|c| c.set(c.get() + 1));
+    }
+}
+
+#[test]
+fn miri_size_probe_leaves_the_last_error_alone() {
+    // SAFETY: the tiny scene's bytes; NULL buffers on purpose; the callback is thread-safe.
+    unsafe {
+        let mut s = null_mut();
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        dp_set_log_callback(Some(count_errors), null_mut());
+        let mut info = DpSceneInfo::default();
+        assert_eq!(dp_scene_info(null(), &mut info), DpStatus::ErrNullArgument);
+        let logged = ERRORS_LOGGED_HERE.with(|c| c.get());
+        // The documented probe: NULL buffer, any capacity.
+        for cap in [0, 7] {
+            let mut need = 0;
+            assert_eq!(
+                dp_scene_export_surface_leaves(s, null(), 4, null_mut(), cap, &mut need),
+                DpStatus::ErrBufferTooSmall
+            );
+            assert!(need > 0);
+        }
+        assert_eq!(
+            last_error_text(),
+            "scene is NULL",
+            "a probe is not an error"
+        );
+        assert_eq!(
+            ERRORS_LOGGED_HERE.with(|c| c.get()),
+            logged,
+            "a probe logs nothing"
+        );
+        // A real buffer that is too small is still an error, with its message.
+        let mut one = [DpLeafInfo::default(); 1];
+        let mut n = 0;
+        assert_eq!(
+            dp_scene_export_surface_leaves(s, null(), 4, one.as_mut_ptr(), 1, &mut n),
+            DpStatus::ErrBufferTooSmall
+        );
+        assert!(last_error_text().contains("needed"));
+        assert_eq!(ERRORS_LOGGED_HERE.with(|c| c.get()), logged + 1);
+        dp_set_log_callback(None, null_mut());
+        dp_scene_free(s);
+    }
+}
+
+#[test]
+fn leaf_flag_constants_match_the_scene_flags() {
+    use crate::scene::octree::flags;
+    assert_eq!(DP_LEAF_SOLID, u32::from(flags::SOLID));
+    assert_eq!(DP_LEAF_SURFACE, u32::from(flags::SURFACE));
+    assert_eq!(DP_LEAF_OPEN, u32::from(flags::OPEN));
+    assert_eq!(DP_LEAF_CLEAR, u32::from(flags::CLEAR));
+    assert_eq!(
+        DP_LEAF_SOLID | DP_LEAF_SURFACE | DP_LEAF_OPEN | DP_LEAF_CLEAR,
+        u32::from(flags::ALL)
+    );
+    // SAFETY: the tiny scene's bytes; buffers sized as passed.
+    unsafe {
+        let mut s = null_mut();
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        let mut n = 0;
+        dp_scene_export_surface_leaves(s, null(), 0, null_mut(), 0, &mut n);
+        let mut leaves = vec![DpLeafInfo::default(); n];
+        assert_eq!(
+            dp_scene_export_surface_leaves(s, null(), 0, leaves.as_mut_ptr(), n, &mut n),
+            DpStatus::Ok
+        );
+        assert!(
+            leaves
+                .iter()
+                .all(|l| l.flags & DP_LEAF_SURFACE != 0 && l.flags & DP_LEAF_SOLID == 0)
+        );
+        dp_scene_free(s);
+    }
+}
+
+#[test]
+fn scene_info_is_computed_once_and_follows_set_compatibility() {
+    let mut sc = crate::scene::Scene::from_bytes(TINY).unwrap();
+    assert!(
+        std::ptr::eq(sc.info_ref(), sc.info_ref()),
+        "cached, not rescanned"
+    );
+    assert_eq!(sc.info_ref().actions.len(), 5);
+    let n = sc.octree().leaf_count();
+    sc.set_compatibility(vec!["fly".into()], &vec![0.5; n], "test".into())
+        .unwrap();
+    assert_eq!(sc.info().actions, ["fly"]);
+    assert_eq!(sc.info().compat_source, "test");
+    // Through the C ABI: the same counts on every call.
+    // SAFETY: the tiny scene's bytes; out-pointers valid.
+    unsafe {
+        let mut s = null_mut();
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        let first = std::ptr::from_ref((&*s).inner.scene.info_ref());
+        let mut info = DpSceneInfo {
+            struct_size: std::mem::size_of::<DpSceneInfo>() as u32,
+            ..Default::default()
+        };
+        for _ in 0..3 {
+            assert_eq!(dp_scene_info(s, &mut info), DpStatus::Ok);
+            assert_eq!(info.leaf_count, 148);
+        }
+        assert!(std::ptr::eq(first, (&*s).inner.scene.info_ref()));
+        dp_scene_free(s);
+    }
+}
+
+#[test]
+fn miri_string_arguments_are_strict_utf8() {
+    // SAFETY: the tiny scene's bytes; NUL-terminated byte strings.
+    unsafe {
+        let mut s = null_mut();
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        let mut a = 99;
+        let bad = b"sw\xffim\0";
+        assert_eq!(
+            dp_scene_find_action(s, bad.as_ptr() as *const c_char, &mut a),
+            DpStatus::ErrInvalidArgument
+        );
+        assert_eq!(last_error_text(), "name is not UTF-8");
+        assert_eq!(a, 99);
+        assert_eq!(
+            dp_scene_find_action(s, c"SWIM".as_ptr(), &mut a),
+            DpStatus::Ok
+        );
+        assert_eq!(a, 4);
+        assert_eq!(
+            dp_scene_find_action(s, null(), &mut a),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(last_error_text(), "name is NULL");
+        assert_eq!(
+            dp_scene_save(s, bad.as_ptr() as *const c_char),
+            DpStatus::ErrInvalidArgument
+        );
+        assert_eq!(last_error_text(), "path is not UTF-8");
+        dp_scene_free(s);
+    }
+}
+
+#[test]
+fn planner_mutators_take_a_mutable_handle() {
+    // The signatures the header declares (`DpPlanner *` for calls that change the planner).
+    let _: unsafe extern "C" fn(
+        *mut DpPlanner,
+        *const u32,
+        usize,
+        *const DpVec3,
+        *const u8,
+    ) -> DpStatus = dp_planner_set_story;
+    let _: unsafe extern "C" fn(*mut DpPlanner, *const DpReplanRequest, *mut u64) -> DpStatus =
+        dp_planner_request_replan;
+    let _: unsafe extern "C" fn(*mut DpPlanner, u64) -> DpStatus = dp_planner_cancel;
+    let _: unsafe extern "C" fn(*const DpPlanner, u64, *mut u32) -> DpStatus = dp_planner_poll;
+}
+
+#[test]
+fn planner_params_default_is_plan_params_default() {
+    let mut p = DpPlannerParams::default();
+    // SAFETY: valid out-pointer.
+    assert_eq!(unsafe { dp_planner_params_default(&mut p) }, DpStatus::Ok);
+    assert_eq!(
+        p.struct_size as usize,
+        std::mem::size_of::<DpPlannerParams>()
+    );
+    assert_eq!((p.lambda_way, p.d_max_m, p.seed), (50.0, 250.0, 1));
+    assert_eq!((p.mode, p.viewer_combine), (DpMode::Flying as u32, 0));
+    assert_eq!(
+        (p.deadline_ms, p.comfort_near_m, p.comfort_far_m),
+        (0.0, 0.0, 0.0)
+    );
+    assert_eq!(
+        crate::plan::PlanParams::try_from(&p).unwrap(),
+        crate::plan::PlanParams::default()
+    );
+}
+
+#[test]
+fn replan_with_every_action_done_is_accepted_then_fails_as_invalid() {
+    // SAFETY: the tiny scene's bytes; out-pointers valid; handles freed once.
+    unsafe {
+        let mut s = null_mut();
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        let mut p = null_mut();
+        assert_eq!(dp_planner_create(s, null(), &mut p), DpStatus::Ok);
+        dp_scene_free(s);
+        let story = [4u32];
+        assert_eq!(
+            dp_planner_set_story(p, story.as_ptr(), 1, null(), null()),
+            DpStatus::Ok
+        );
+        let mut r = DpReplanRequest {
+            struct_size: std::mem::size_of::<DpReplanRequest>() as u32,
+            actions_done: 1,
+            ..Default::default()
+        };
+        r.pose.eye.y = 1.7;
+        r.pose.eye.z = 8.0;
+        r.pose.orientation.w = 1.0;
+        (r.pose.vfov_deg, r.pose.aspect, r.pose.near_m, r.pose.far_m) = (29.0, 1.52, 0.1, 100.0);
+        let mut t = 0;
+        assert_eq!(dp_planner_request_replan(p, &r, &mut t), DpStatus::Ok);
+        let mut st = 0;
+        assert_eq!(dp_planner_wait(p, t, 600_000, &mut st), DpStatus::Ok);
+        assert_eq!(st, DpJobState::Failed as u32);
+        let mut res = null_mut();
+        assert_eq!(
+            dp_planner_take_result(p, t, &mut res),
+            DpStatus::ErrInvalidArgument
+        );
+        assert!(last_error_text().contains("nothing to plan"));
+        assert!(res.is_null());
+        dp_planner_free(p);
     }
 }

@@ -320,7 +320,7 @@ pub struct DpLeafInfo {
     pub center: DpVec3,
     /// Edge length, metres.
     pub size_m: f32,
-    /// Leaf flag bits: 1 solid, 2 surface, 4 open to the sky, 8 clear of geometry.
+    /// Leaf flag bits, `DP_LEAF_*`: solid, surface, open to the sky, clear of geometry.
     pub flags: u32,
     /// Label index, or 255 for none.
     pub label: u32,
@@ -329,6 +329,25 @@ pub struct DpLeafInfo {
     /// Visibility σ / V_max for the given pose, or −1 when no pose was given.
     pub visibility: f32,
 }
+
+/// `DpLeafInfo::flags` bit: the leaf is a finest cell that intersects scene geometry.
+pub const DP_LEAF_SOLID: u32 = 1;
+/// `DpLeafInfo::flags` bit: a free leaf with geometry directly below (ground, roof, water).
+pub const DP_LEAF_SURFACE: u32 = 2;
+/// `DpLeafInfo::flags` bit: a free leaf connected to the sky through free leaves (not inside
+/// a closed building, not under the terrain).
+pub const DP_LEAF_OPEN: u32 = 4;
+/// `DpLeafInfo::flags` bit: the leaf centre is at least the creature clearance radius away
+/// from all solid leaves.
+pub const DP_LEAF_CLEAR: u32 = 8;
+const _: () = {
+    use crate::scene::octree::flags;
+    assert!(DP_LEAF_SOLID == flags::SOLID as u32);
+    assert!(DP_LEAF_SURFACE == flags::SURFACE as u32);
+    assert!(DP_LEAF_OPEN == flags::OPEN as u32);
+    assert!(DP_LEAF_CLEAR == flags::CLEAR as u32);
+    assert!((DP_LEAF_SOLID | DP_LEAF_SURFACE | DP_LEAF_OPEN | DP_LEAF_CLEAR) == flags::ALL as u32);
+};
 
 /// A sampled location for the compatibility predictor and the camera that photographs it
 /// (paper section 4): render an RGB8 image from `eye` along `forward` (up is +Y) with vertical

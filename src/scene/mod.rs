@@ -44,6 +44,9 @@ pub struct Scene {
     pub(crate) clearance: f32,
     /// parry3d BVH over `mesh`, built on first exact query (`None` for an empty mesh).
     pub(crate) bvh: OnceLock<Option<TriMesh>>,
+    /// [`Scene::info`], computed on first use (a scan of every leaf); reset by
+    /// [`Scene::set_compatibility`], the only change a built scene allows.
+    pub(crate) info: OnceLock<SceneInfo>,
 }
 
 impl PartialEq for Scene {
@@ -143,6 +146,7 @@ impl Scene {
             mesh,
             clearance,
             bvh: OnceLock::new(),
+            info: OnceLock::new(),
         })
     }
     /// The octree.
@@ -223,6 +227,7 @@ impl Scene {
         self.compat = values.iter().map(|v| (v * 255.0).round() as u8).collect();
         self.actions = actions;
         self.compat_source = source;
+        self.info = OnceLock::new();
         Ok(())
     }
 
@@ -249,6 +254,15 @@ impl Scene {
 
     /// Summary counts.
     pub fn info(&self) -> SceneInfo {
+        self.info_ref().clone()
+    }
+
+    /// [`Scene::info`] without the copy: computed once per scene, then cached.
+    pub fn info_ref(&self) -> &SceneInfo {
+        self.info.get_or_init(|| self.compute_info())
+    }
+
+    fn compute_info(&self) -> SceneInfo {
         let o = &self.octree;
         let n = o.leaf_count();
         let (mut solid, mut surface, mut flyable) = (0, 0, 0);

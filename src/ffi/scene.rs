@@ -1,0 +1,271 @@
+//! `DpScene`: loading, saving and querying a scene.
+
+use super::boundary::{
+    Fallible, arg, boundary, fail, free_box, new_box, out, path_arg, scene_fail, scene_status,
+    sized, str_arg, write_items, write_str,
+};
+use super::types::*;
+use crate::plan::UserPose;
+use crate::runtime::SharedScene;
+use crate::scene::Scene;
+use glam::Vec3;
+use std::ffi::c_char;
+use std::sync::Arc;
+
+/// A loaded or baked scene. Immutable and thread-safe; planners keep it alive, so it may be
+/// freed before them.
+pub struct DpScene {
+    pub(crate) inner: Arc<SharedScene>,
+}
+
+/// A new scene handle owning `s`.
+pub(crate) fn new_scene(s: Scene) -> *mut DpScene {
+    new_box(DpScene {
+        inner: SharedScene::new(s),
+    })
+}
+
+/// `Ok` if `action` indexes one of the scene's actions.
+pub(crate) fn check_action(sc: &Scene, action: u32) -> Fallible {
+    if action as usize >= sc.actions().len() {
+        return Err(fail(
+            DpStatus::ErrInvalidArgument,
+            format!("action {action} of {}", sc.actions().len()),
+        ));
+    }
+    Ok(())
+}
+
+/// Loads a `.dpscene` file. On success `*out_scene` owns a new scene (free it with
+/// `dp_scene_free`). Blocking I/O: call it off the render thread for big files.
+///
+/// # Safety
+/// `path` is a NUL-terminated UTF-8 string; `out_scene` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_load_file(
+    path: *const c_char,
+    out_scene: *mut *mut DpScene,
+) -> DpStatus {
+    boundary(|| {
+        out!(out_scene, "out_scene");
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path") }?;
+        let s = Scene::load(&path)
+            .map_err(|e| fail(scene_status(&e), format!("{}: {e}", path.display())))?;
+        // SAFETY: out_scene checked non-NULL.
+        unsafe { *out_scene = new_scene(s) };
+        Ok(())
+    })
+}
+
+/// Loads a scene from `.dpscene` bytes (e.g. a StreamingAssets file read as bytes). The bytes
+/// are copied; the caller keeps ownership of `data`.
+///
+/// # Safety
+/// `data` is valid for `len` bytes; `out_scene` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_load_memory(
+    data: *const u8,
+    len: usize,
+    out_scene: *mut *mut DpScene,
+) -> DpStatus {
+    boundary(|| {
+        out!(out_scene, "out_scene");
+        out!(data, "data");
+        // SAFETY: data valid for len bytes per the contract.
+        let bytes = unsafe { std::slice::from_raw_parts(data, len) };
+        let s = Scene::from_bytes(bytes).map_err(|e| scene_fail(&e))?;
+        // SAFETY: out_scene checked non-NULL.
+        unsafe { *out_scene = new_scene(s) };
+        Ok(())
+    })
+}
+
+/// Saves a scene atomically (temporary file + rename: a crash never leaves half a file).
+///
+/// # Safety
+/// `scene` is a live scene; `path` is a NUL-terminated UTF-8 string.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_save(scene: *const DpScene, path: *const c_char) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path") }?;
+        s.inner.scene.save(&path).map_err(|e| scene_fail(&e))
+    })
+}
+
+/// Frees a scene handle (NULL is ignored). Planners created from it keep the scene alive.
+///
+/// # Safety
+/// `scene` is NULL or a handle from this library not yet freed.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_free(scene: *mut DpScene) {
+    // SAFETY: forwarded contract: NULL or a handle of this library, freed once.
+    unsafe { free_box(scene) }
+}
+
+/// Fills `*out_info` (whose `struct_size` the caller sets). Cheap: the counts are computed
+/// once per scene.
+///
+/// # Safety
+/// `scene` is a live scene; `out_info` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_info(
+    scene: *const DpScene,
+    out_info: *mut DpSceneInfo,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        let o = arg!(out_info, "out_info");
+        sized::<DpSceneInfo>(o.struct_size, "out_info")?;
+        let i = s.inner.scene.info_ref();
+        let info = DpSceneInfo {
+            struct_size: std::mem::size_of::<DpSceneInfo>() as u32,
+            leaf_count: i.leaves as u32,
+            solid_count: i.solid as u32,
+            surface_count: i.surface as u32,
+            flyable_count: i.flyable as u32,
+            triangle_count: i.triangles as u32,
+            action_count: i.actions.len() as u32,
+            label_count: s.inner.scene.labels().len() as u32,
+            min_voxel_m: i.min_voxel,
+            clearance_m: i.clearance,
+            bounds_min: i.bounds_min.into(),
+            bounds_max: i.bounds_max.into(),
+            bytes_in_memory: i.bytes_in_memory as u64,
+        };
+        // SAFETY: checked non-NULL and large enough.
+        unsafe { *out_info = info };
+        Ok(())
+    })
+}
+
+/// Copies the name of action `index` (see `DpSceneInfo::action_count`) like
+/// `dp_last_error_message` does.
+///
+/// # Safety
+/// `scene` is a live scene; `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_action_name(
+    scene: *const DpScene,
+    index: u32,
+    buf: *mut c_char,
+    cap: usize,
+    out_len: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        check_action(&s.inner.scene, index)?;
+        let name = &s.inner.scene.actions()[index as usize];
+        // SAFETY: forwarded contract.
+        unsafe { write_str(name, buf, cap, out_len) }
+    })
+}
+
+/// Finds an action by name (UTF-8, case-insensitive).
+///
+/// # Safety
+/// `scene` is a live scene; `name` is NUL-terminated; `out_index` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_find_action(
+    scene: *const DpScene,
+    name: *const c_char,
+    out_index: *mut u32,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        out!(out_index, "out_index");
+        // SAFETY: NUL-terminated per the contract.
+        let n = unsafe { str_arg(name, "name") }?;
+        let sc = &s.inner.scene;
+        let i = sc.action_index(n).ok_or_else(|| {
+            fail(
+                DpStatus::ErrInvalidArgument,
+                format!(
+                    "unknown action {n:?} (the scene has {})",
+                    sc.actions().join(", ")
+                ),
+            )
+        })?;
+        // SAFETY: checked non-NULL.
+        unsafe { *out_index = i as u32 };
+        Ok(())
+    })
+}
+
+/// Compatibility in [0, 1] of the leaf containing `point` for `action`.
+///
+/// # Safety
+/// `scene` is a live scene; `out_value` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_compatibility_at(
+    scene: *const DpScene,
+    point: DpVec3,
+    action: u32,
+    out_value: *mut f32,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        out!(out_value, "out_value");
+        let sc = &s.inner.scene;
+        check_action(sc, action)?;
+        let p = Vec3::from(point);
+        if !p.is_finite() {
+            return Err(fail(DpStatus::ErrInvalidArgument, "point is not finite"));
+        }
+        let leaf = sc.octree().locate(p).ok_or_else(|| {
+            fail(
+                DpStatus::ErrInvalidArgument,
+                format!("point {p} is outside the scene"),
+            )
+        })?;
+        // SAFETY: checked non-NULL.
+        unsafe { *out_value = sc.compatibility(leaf, action as usize) };
+        Ok(())
+    })
+}
+
+/// Exports the non-solid surface leaves (centre, size, `DP_LEAF_*` flags, label,
+/// compatibility for `action`, visibility from `pose` or −1 if `pose` is NULL) for debug
+/// overlays. Call with a NULL buffer to learn the count (the probe leaves the last error
+/// alone). Rendering visibility costs a depth map per call.
+///
+/// # Safety
+/// `scene` is live; `pose` NULL or valid; `out` NULL or valid for `cap`; `out_count` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_export_surface_leaves(
+    scene: *const DpScene,
+    pose: *const DpPose,
+    action: u32,
+    out: *mut DpLeafInfo,
+    cap: usize,
+    out_count: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        let sc = &s.inner.scene;
+        check_action(sc, action)?;
+        // SAFETY: NULL or valid per the contract.
+        let pose = unsafe { pose.as_ref() }
+            .map(UserPose::try_from)
+            .transpose()?;
+        let prep = s.inner.prepared();
+        let map = pose.map(|p| crate::plan::visibility::DepthMap::render_tiled(sc, prep, &p, 320));
+        let o = sc.octree();
+        let items: Vec<DpLeafInfo> = prep
+            .surface
+            .iter()
+            .map(|&l| DpLeafInfo {
+                center: o.leaf_center(l).into(),
+                size_m: o.leaf_size(l),
+                flags: u32::from(o.leaf_flags(l)),
+                label: u32::from(o.leaf_label(l).unwrap_or(255)),
+                compatibility: sc.compatibility(l, action as usize),
+                visibility: map.as_ref().map_or(-1.0, |m| m.sigma(sc, l) as f32 / 16.0),
+            })
+            .collect();
+        // SAFETY: forwarded contract.
+        unsafe { write_items(&items, out, cap, out_count) }
+    })
+}
