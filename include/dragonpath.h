@@ -236,11 +236,6 @@ typedef struct DpResult DpResult;
 typedef struct DpScene DpScene;
 
 /**
- * One of the six faces of an axis-aligned box.
- */
-typedef struct Face Face;
-
-/**
  * Log sink: level 0 error, 1 warning, 2 info; `message` is valid during the call only.
  * May be called on any thread, including planner worker threads. NULL for none.
  */
@@ -720,8 +715,6 @@ typedef struct DpLeafInfo {
    */
   float visibility;
 } DpLeafInfo;
-
-
 
 #ifdef __cplusplus
 extern "C" {
