@@ -12,9 +12,35 @@ if(NOT DRAGONPATH_LIBRARY)
   set(DragonPath_NOT_FOUND_MESSAGE "libdragonpath not found in ${DRAGONPATH_LIBRARY_DIR}: run `cargo build --release` first")
   return()
 endif()
+
+# Which halves the library was built with (cargo features `bake`, `onnx`), read from the
+# library itself so the macros cannot disagree with the binary that is linked: its exported
+# symbol names are NUL-terminated strings in the file (ELF .dynstr, PE export names, Mach-O
+# symbols with a leading underscore), and file(STRINGS) finds them without nm, a compiler or
+# running anything (works when cross-compiling). A name only counts as a whole string, so a
+# message mentioning it does not. `dp_bake_params_default` exists only with `bake`,
+# `dp_predictor_load` only with `onnx`.
+file(STRINGS "${DRAGONPATH_LIBRARY}" _dragonpath_features
+  REGEX "^_?(dp_bake_params_default|dp_predictor_load)$")
+set(DragonPath_HAS_BAKE FALSE)
+set(DragonPath_HAS_ONNX FALSE)
+set(_dragonpath_defs "")
+if(_dragonpath_features MATCHES "dp_bake_params_default")
+  set(DragonPath_HAS_BAKE TRUE)
+  list(APPEND _dragonpath_defs "DRAGONPATH_BAKE=1")
+endif()
+if(_dragonpath_features MATCHES "dp_predictor_load")
+  set(DragonPath_HAS_ONNX TRUE)
+  list(APPEND _dragonpath_defs "DRAGONPATH_ONNX=1")
+endif()
+
 add_library(DragonPath::dragonpath SHARED IMPORTED)
 set_target_properties(DragonPath::dragonpath PROPERTIES
   IMPORTED_LOCATION "${DRAGONPATH_LIBRARY}"
   INTERFACE_INCLUDE_DIRECTORIES "${_dragonpath_root}/include"
-  INTERFACE_COMPILE_DEFINITIONS "DRAGONPATH_BAKE=1;DRAGONPATH_ONNX=1")
+  INTERFACE_COMPILE_DEFINITIONS "${_dragonpath_defs}")
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  # The library's SONAME (build.rs): executables record this bare name, not the build path.
+  set_target_properties(DragonPath::dragonpath PROPERTIES IMPORTED_SONAME "libdragonpath.so")
+endif()
 set(DragonPath_FOUND TRUE)

@@ -1,7 +1,8 @@
 /*
- * Build note: define DRAGONPATH_BAKE and DRAGONPATH_ONNX (the CMake package does) to declare
- * the bake and predictor functions, present in libraries built with the default features
- * (`bake`, `onnx`); dp_has_predictor() tells at run time.
+ * Build note: define DRAGONPATH_BAKE and DRAGONPATH_ONNX to declare the bake and predictor
+ * functions, present in libraries built with the cargo features `bake` and `onnx` (the
+ * defaults). The CMake package defines each only if the library it found exports them;
+ * dp_has_predictor() tells at run time.
  *
  * DragonPath C ABI.
  *
