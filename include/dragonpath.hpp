@@ -4,11 +4,13 @@
 // DpStatus and the library's message for it. Handles are move-only and free themselves.
 // Thread-safety is the C API's: Scene and Result are immutable; Planner calls are thread-safe.
 // Units metres, frame right-handed +Y up (see dragonpath.h).
+//
+// Bake and predictor calls are declared by dragonpath.h only under DRAGONPATH_BAKE and
+// DRAGONPATH_ONNX, which the build defines when the library has them (the CMake package
+// reads that from the library); this header never defines them, so it cannot promise calls
+// the linked library lacks.
 #pragma once
 
-#ifndef DRAGONPATH_BAKE
-#define DRAGONPATH_BAKE 1
-#endif
 #include "dragonpath.h"
 
 #include <cstdint>
@@ -79,6 +81,7 @@ std::vector<T> fetch(F&& f) {
     size_t need = 0;
     DpStatus s = f(nullptr, 0, &need);
     if (s != DP_STATUS_ERR_BUFFER_TOO_SMALL && s != DP_STATUS_OK) check(s);
+    if (need == 0) return {};  // an empty vector's data() may be NULL: that is a probe again
     std::vector<T> v(need);
     size_t got = 0;
     check(f(v.data(), v.size(), &got));
@@ -112,6 +115,12 @@ public:
         check(dp_result_length(h_.get(), &l));
         return l;
     }
+    /// Arc length from the start to curve parameter t (e.g. a waypoint's curve_t), metres.
+    float length_at(float t) const {
+        float l = 0;
+        check(dp_result_length_at(h_.get(), t, &l));
+        return l;
+    }
     /// Position and tangent at curve parameter t.
     std::pair<DpVec3, DpVec3> evaluate(float t) const {
         DpVec3 p{}, d{};
@@ -142,12 +151,27 @@ public:
         check(dp_scene_load_memory(bytes.data(), bytes.size(), &s));
         return Scene(s);
     }
-    /// Bakes engine geometry (see DpBakeMesh); `params` may be null for defaults.
-    static Scene bake(const DpBakeMesh& mesh, const DpBakeParams* params = nullptr) {
+#if defined(DRAGONPATH_BAKE)
+    /// The bake defaults (dp_bake_params_default).
+    static DpBakeParams bake_params_default() {
+        DpBakeParams p{};
+        check(dp_bake_params_default(&p));
+        return p;
+    }
+    /// Bakes engine geometry (see DpBakeMesh); `params` may be null for defaults. The wrapper
+    /// sets both struct_size fields.
+    static Scene bake(DpBakeMesh mesh, const DpBakeParams* params = nullptr) {
+        mesh.struct_size = sizeof mesh;
+        DpBakeParams p{};
+        if (params) {
+            p = *params;
+            p.struct_size = sizeof p;
+        }
         DpScene* s = nullptr;
-        check(dp_scene_bake(&mesh, params, nullptr, nullptr, &s));
+        check(dp_scene_bake(&mesh, params ? &p : nullptr, nullptr, nullptr, &s));
         return Scene(s);
     }
+#endif
     void save(const std::string& path) const { check(dp_scene_save(h_.get(), path.c_str())); }
     DpSceneInfo info() const {
         DpSceneInfo i{};
@@ -165,6 +189,29 @@ public:
         check(dp_scene_compatibility_at(h_.get(), p, action, &z));
         return z;
     }
+    /// The name of action `index` (< info().action_count).
+    std::string action_name(uint32_t index) const {
+        size_t n = 0;
+        DpStatus st = dp_scene_action_name(h_.get(), index, nullptr, 0, &n);
+        if (st != DP_STATUS_ERR_BUFFER_TOO_SMALL) check(st);
+        std::string s(n + 1, '\0');
+        check(dp_scene_action_name(h_.get(), index, &s[0], s.size(), &n));
+        s.resize(n);
+        return s;
+    }
+    /// Every action name, in index order.
+    std::vector<std::string> action_names() const {
+        std::vector<std::string> v;
+        for (uint32_t i = 0; i < info().action_count; ++i) v.push_back(action_name(i));
+        return v;
+    }
+    /// The surface leaves for debug overlays (DP_LEAF_* flags), compatibility for `action`,
+    /// visibility from `pose` (or -1 without one).
+    std::vector<DpLeafInfo> export_surface_leaves(uint32_t action, const DpPose* pose = nullptr) const {
+        return detail::fetch<DpLeafInfo>([&](DpLeafInfo* b, size_t c, size_t* n) {
+            return dp_scene_export_surface_leaves(h_.get(), pose, action, b, c, n);
+        });
+    }
     DpScene* get() const noexcept { return h_.get(); }
 
 private:
@@ -175,15 +222,50 @@ private:
 /// A planner with its own worker thread.
 class Planner {
 public:
-    explicit Planner(const Scene& scene, const DpPlannerParams* params = nullptr) {
-        DpPlanner* p = nullptr;
-        check(dp_planner_create(scene.get(), params, &p));
-        h_ = detail::Handle<DpPlanner, dp_planner_free>(p);
+    /// The paper's defaults (dp_planner_params_default), to change before constructing.
+    static DpPlannerParams params_default() {
+        DpPlannerParams p{};
+        check(dp_planner_params_default(&p));
+        return p;
     }
+    /// A planner with `params`, or the defaults if null (struct_size is set by the wrapper).
+    explicit Planner(const Scene& scene, const DpPlannerParams* params = nullptr) {
+        DpPlannerParams p{};
+        if (params) {
+            p = *params;
+            p.struct_size = sizeof p;
+        }
+        DpPlanner* h = nullptr;
+        check(dp_planner_create(scene.get(), params ? &p : nullptr, &h));
+        h_ = detail::Handle<DpPlanner, dp_planner_free>(h);
+    }
+    /// A planner with `params` (e.g. params_default() changed).
+    Planner(const Scene& scene, const DpPlannerParams& params) : Planner(scene, &params) {}
     void set_story(const std::vector<uint32_t>& actions) {
         check(dp_planner_set_story(h_.get(), actions.data(), actions.size(), nullptr, nullptr));
     }
-    uint64_t request(const DpReplanRequest& r) {
+    /// A story step: an action and, optionally, the position it is fixed at (paper 6.3).
+    struct Step {
+        uint32_t action;
+        bool fixed = false;
+        DpVec3 position{};
+    };
+    /// Sets a story with some actions fixed in place.
+    void set_story(const std::vector<Step>& steps) {
+        std::vector<uint32_t> actions;
+        std::vector<DpVec3> positions;
+        std::vector<uint8_t> mask;
+        for (const Step& s : steps) {
+            actions.push_back(s.action);
+            positions.push_back(s.position);
+            mask.push_back(s.fixed ? 1 : 0);
+        }
+        check(dp_planner_set_story(h_.get(), actions.data(), actions.size(), positions.data(), mask.data()));
+    }
+    /// Queues a replan (struct_size is set by the wrapper); see dp_planner_request_replan for
+    /// actions_done and the creature.
+    uint64_t request(DpReplanRequest r) {
+        r.struct_size = sizeof r;
         uint64_t t = 0;
         check(dp_planner_request_replan(h_.get(), &r, &t));
         return t;

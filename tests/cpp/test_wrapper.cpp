@@ -24,8 +24,7 @@ static dragonpath::Scene lawn_with_pond() {
     static const uint32_t idx[] = {0, 2, 1, 0, 3, 2, 4, 6, 5, 4, 7, 6};
     static const uint32_t lab[] = {0, 0, 1, 1};
     static const char* names[] = {"grass", "water"};
-    DpBakeMesh m{};
-    m.struct_size = sizeof m;
+    DpBakeMesh m{};  // struct_size left 0 on purpose: the wrapper sets it
     m.positions = pos;
     m.vertex_count = 8;
     m.indices = idx;
@@ -33,8 +32,8 @@ static dragonpath::Scene lawn_with_pond() {
     m.triangle_labels = lab;
     m.label_names = names;
     m.label_count = 2;
-    DpBakeParams p{};
-    dragonpath::check(dp_bake_params_default(&p));
+    DpBakeParams p = dragonpath::Scene::bake_params_default();
+    p.struct_size = 0;  // the wrapper sets it
     p.min_voxel_m = 1.0f;
     return dragonpath::Scene::bake(m, &p);
 }
@@ -47,10 +46,28 @@ int main() {
     uint32_t swim = scene.find_action("swim");
     expect(scene.compatibility_at(DpVec3{-25, 1, -65}, swim) > 0.9f, "pond suits swimming");
 
-    dragonpath::Planner planner(scene);
+    // The macros follow what the linked library was built with (the CMake package reads it).
+#if defined(DRAGONPATH_ONNX)
+    expect(dp_has_predictor() == 1, "DRAGONPATH_ONNX defined for a library with the predictor");
+#else
+    expect(dp_has_predictor() == 0, "DRAGONPATH_ONNX undefined for a library without the predictor");
+#endif
+    std::vector<std::string> names = scene.action_names();
+    expect(names.size() == info.action_count && names[swim] == "swim" && scene.action_name(swim) == "swim",
+           "action names");
+    std::vector<DpLeafInfo> leaves = scene.export_surface_leaves(swim);
+    bool flags_ok = !leaves.empty();
+    for (const DpLeafInfo& l : leaves)
+        flags_ok = flags_ok && (l.flags & DP_LEAF_SURFACE) && !(l.flags & DP_LEAF_SOLID) && l.visibility == -1.0f;
+    expect(flags_ok, "export_surface_leaves: surface leaves, DP_LEAF_* flags, no pose");
+
+    DpPlannerParams pp = dragonpath::Planner::params_default();
+    expect(pp.lambda_way == 50.0f && pp.mode == DP_MODE_FLYING, "planner params default");
+    pp.struct_size = 0;  // the wrapper sets it
+    pp.seed = 7;
+    dragonpath::Planner planner(scene, pp);
     planner.set_story({scene.find_action("sit"), swim});
-    DpReplanRequest r{};
-    r.struct_size = sizeof r;
+    DpReplanRequest r{};  // struct_size left 0: the wrapper sets it
     r.pose.eye = DpVec3{0, 1.7f, 0};
     r.pose.orientation.w = 1;
     r.pose.vfov_deg = 29;
@@ -71,6 +88,20 @@ int main() {
     (void)pe;
     (void)d0;
     expect(res.metrics().length_m > 0 && res.costs().total > 0, "metrics and costs");
+    expect(res.length_at(0.0f) == 0.0f && std::fabs(res.length_at(wps.back().curve_t) - res.length()) < 0.05f * res.length() + 1e-3f &&
+               res.length_at(wps.front().curve_t) <= res.length_at(wps.back().curve_t),
+           "length_at along the waypoints");
+
+    // Fixed waypoints: the sit action pinned at a chosen spot on the lawn.
+    dragonpath::Planner fixed_planner(scene);
+    DpVec3 spot{10, 1.5f, -10};
+    fixed_planner.set_story({dragonpath::Planner::Step{scene.find_action("sit"), true, spot}, dragonpath::Planner::Step{swim}});
+    uint64_t tf = fixed_planner.request(r);
+    expect(fixed_planner.wait(tf, 60000) == DP_JOB_STATE_DONE, "fixed plan finishes");
+    std::vector<DpWaypoint> fw = fixed_planner.take_result(tf).waypoints();
+    expect(fw.size() == 2 && fw[0].fixed == 1 && fw[1].fixed == 0 && std::fabs(fw[0].position.x - spot.x) <= 1.0f &&
+               std::fabs(fw[0].position.z - spot.z) <= 1.0f,
+           "fixed waypoint stays in the leaf it was pinned to");
 
     // Errors arrive as exceptions with status and message.
     try {
