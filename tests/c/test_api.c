@@ -105,7 +105,8 @@ static void test_export_surface_leaves(void **state) {
     assert_int_equal(got, need);
     size_t seen = 0, wet = 0;
     for (size_t i = 0; i < got; i++) {
-        assert_true(leaves[i].flags & 2u); /* surface */
+        assert_true(leaves[i].flags & DP_LEAF_SURFACE);
+        assert_false(leaves[i].flags & DP_LEAF_SOLID);
         assert_true(leaves[i].visibility >= 0.0f && leaves[i].visibility <= 1.0f);
         seen += leaves[i].visibility > 0.5f;
         wet += leaves[i].compatibility > 0.9f;
@@ -114,6 +115,37 @@ static void test_export_surface_leaves(void **state) {
     pose.eye.x = NAN;
     assert_int_equal(dp_scene_export_surface_leaves(g_scene, &pose, 0, leaves, need, &got), DP_STATUS_ERR_INVALID_ARGUMENT);
     free(leaves);
+}
+
+static int g_errors_logged;
+static void count_errors(void *userdata, uint32_t level, const char *msg) {
+    (void)userdata;
+    (void)msg;
+    g_errors_logged += level == 0;
+}
+
+/* The documented NULL size probe (bindings make one per result) is not an error: it neither
+ * logs nor replaces the last error message. */
+static void test_size_probe_keeps_last_error(void **state) {
+    (void)state;
+    DpSceneInfo info;
+    assert_int_equal(dp_scene_info(NULL, &info), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_set_log_callback(count_errors, NULL), DP_STATUS_OK);
+    g_errors_logged = 0;
+    size_t need = 0;
+    assert_int_equal(dp_scene_export_surface_leaves(g_scene, NULL, 0, NULL, 0, &need), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_true(need > 0);
+    char buf[128];
+    size_t n = 0;
+    assert_int_equal(dp_last_error_message(buf, sizeof buf, &n), DP_STATUS_OK);
+    assert_string_equal(buf, "scene is NULL");
+    assert_int_equal(g_errors_logged, 0);
+    /* A real buffer too small is still reported. */
+    DpLeafInfo one;
+    assert_int_equal(dp_scene_export_surface_leaves(g_scene, NULL, 0, &one, 1, &n), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_int_equal(n, need);
+    assert_int_equal(g_errors_logged, 1);
+    assert_int_equal(dp_set_log_callback(NULL, NULL), DP_STATUS_OK);
 }
 
 static uint32_t progress_stop(void *userdata, float f) {
@@ -552,6 +584,7 @@ int main(void) {
         cmocka_unit_test(test_last_error_message_and_small_buffers),
         cmocka_unit_test(test_scene_info_actions_and_compatibility),
         cmocka_unit_test(test_export_surface_leaves),
+        cmocka_unit_test(test_size_probe_keeps_last_error),
         cmocka_unit_test(test_bake_errors),
         cmocka_unit_test(test_save_load_and_corrupt_bytes),
         cmocka_unit_test(test_plan_and_read_every_result),
