@@ -63,20 +63,17 @@ fn header_declares_only_dp_names() {
             ["define", n, ..] => names.push(*n),
             _ => {}
         }
-        if let Some(i) = line.find("dp_") {
-            if line.contains('(') {
-                let f: String = line[i..]
-                    .chars()
-                    .take_while(|c| c.is_alphanumeric() || *c == '_')
-                    .collect();
-                names.push(Box::leak(f.into_boxed_str()));
-            }
+        if let Some(i) = line.find("dp_")
+            && line.contains('(')
+        {
+            let f = line[i..]
+                .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .next()
+                .unwrap_or("");
+            names.push(f);
         }
     }
-    assert!(
-        names.iter().any(|n| *n == "DpScene"),
-        "the parse found the handles"
-    );
+    assert!(names.contains(&"DpScene"), "the parse found the handles");
     let foreign: Vec<&&str> = names
         .iter()
         .filter(|n| {

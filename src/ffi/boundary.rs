@@ -140,6 +140,7 @@ pub(crate) unsafe fn str_arg<'a>(
 ///
 /// # Safety
 /// As [`str_arg`].
+#[cfg_attr(not(feature = "bake"), allow(dead_code))] // used by the bake half
 pub(crate) unsafe fn opt_str_arg<'a>(
     p: *const c_char,
     name: impl std::fmt::Display,
@@ -168,6 +169,7 @@ pub(crate) unsafe fn path_arg(
 ///
 /// # Safety
 /// `p` is NULL or valid for `len` elements that outlive `'a`.
+#[cfg_attr(not(feature = "bake"), allow(dead_code))] // used by the bake half
 pub(crate) unsafe fn slice_arg<'a, T>(p: *const T, len: usize, name: &str) -> Fallible<&'a [T]> {
     if len == 0 {
         return Ok(&[]);
