@@ -20,7 +20,7 @@ fn benches(c: &mut Criterion) {
     let scene = bake(&soup, &BakeParams::default(), None).unwrap();
     scene.exact_mesh();
     let prepared = Prepared::new(&scene);
-    let eye = |x: f32, z: f32| Vec3::new(x, layout.ground_height(x, z) + 1.7, z);
+    let eye = |x: f32, z: f32| layout.eye_at(x, z);
     // Location 1 of the demo: east of the lake, looking west across it.
     let lc = layout.lake_center;
     let pose = UserPose::looking(eye(lc.x + 70.0, lc.y), 90.0, 5.0);

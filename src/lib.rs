@@ -35,3 +35,5 @@ pub mod ffi;
 pub mod plan;
 pub mod runtime;
 pub mod scene;
+#[cfg(all(test, feature = "bake"))]
+mod testutil;

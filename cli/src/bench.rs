@@ -35,14 +35,7 @@ pub fn poses(
     let mut out = Vec::new();
     while out.len() < n {
         let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-        let eye = Vec3::new(x, layout.ground_height(x, z) + 1.7, z);
-        let o = scene.octree();
-        if o.locate(eye).is_some_and(|l| o.is_flyable(l))
-            && layout
-                .buildings
-                .iter()
-                .all(|(lo, hi)| !(eye.cmpge(*lo - 3.0).all() && eye.cmple(*hi + 3.0).all()))
-        {
+        if let Some(eye) = layout.standing_eye(scene, x, z) {
             out.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 5.0));
         }
     }

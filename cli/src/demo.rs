@@ -28,17 +28,11 @@ fn load_or_bake(path: &Path, make: impl FnOnce() -> Res<Scene>) -> Res<Scene> {
 
 /// A pose on open ground at (x, z) looking toward `at`.
 fn pose_at(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> Option<UserPose> {
-    let eye = Vec3::new(x, layout.ground_height(x, z) + 1.7, z);
-    let o = scene.octree();
-    let open = o.locate(eye).is_some_and(|l| o.is_flyable(l));
-    let clear = layout
-        .buildings
-        .iter()
-        .all(|(lo, hi)| !(x > lo.x - 6.0 && x < hi.x + 6.0 && z > lo.z - 6.0 && z < hi.z + 6.0));
+    let eye = layout.standing_eye(scene, x, z)?;
     let d = at - Vec2::new(x, z);
     // Yaw 0 looks along −Z, 90 along −X.
     let yaw = (-d.x).atan2(-d.y).to_degrees();
-    (open && clear).then(|| UserPose::looking(eye, yaw, 3.0))
+    Some(UserPose::looking(eye, yaw, 3.0))
 }
 
 /// Searches outward from (x, z) for an open spot.
@@ -52,7 +46,7 @@ fn find_pose(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> UserPo
             }
         }
     }
-    UserPose::looking(Vec3::new(x, layout.ground_height(x, z) + 1.7, z), 0.0, 3.0)
+    UserPose::looking(layout.eye_at(x, z), 0.0, 3.0)
 }
 
 /// The paper's figure 9 weights (λ_l 0.7, λ_vw 0.3), other defaults.
@@ -95,10 +89,6 @@ fn rank(
                 .unwrap_or(0.0);
             let below = v.partition_point(|&x| x < w.compatibility);
             serde_json::json!({
-                "action": w.action,
-                "position": w.position.to_array(),
-                "compatibility": w.compatibility,
-                "visibility": w.visibility,
                 "top_decile_threshold": decile,
                 "in_top_decile": w.compatibility >= decile,
                 "percentile": below as f32 / v.len().max(1) as f32,
@@ -107,7 +97,9 @@ fn rank(
         .collect()
 }
 
-fn plan_json(
+/// A named plan in the summary: the `plan` command's JSON ([`super::plan_json`]) plus the user
+/// and, per waypoint, its rank among the candidates ([`rank`]).
+fn scenario_json(
     name: &str,
     scene: &Scene,
     prep: &Prepared,
@@ -115,19 +107,19 @@ fn plan_json(
     plan: &Plan,
     d_max: f32,
 ) -> serde_json::Value {
-    serde_json::json!({
-        "name": name,
-        "user": { "eye": user.eye.to_array(), "forward": user.forward().to_array() },
-        "waypoints": rank(scene, prep, user, plan, d_max),
-        "visible_fraction": plan.metrics.visible_fraction,
-        "length_m": plan.metrics.length,
-        "max_turn_deg": plan.metrics.max_turn_deg,
-        "mean_distance_m": plan.metrics.mean_distance,
-        "min_distance_m": plan.metrics.min_distance,
-        "plan_ms": plan.timings.total_ms,
-        "costs": plan.costs,
-        "deadline_hit": plan.deadline_hit,
-    })
+    let mut j = super::plan_json(plan);
+    j["name"] = serde_json::json!(name);
+    j["user"] =
+        serde_json::json!({ "eye": user.eye.to_array(), "forward": user.forward().to_array() });
+    let ranks = rank(scene, prep, user, plan, d_max);
+    if let Some(ws) = j["waypoints"].as_array_mut() {
+        for (w, r) in ws.iter_mut().zip(ranks) {
+            if let (Some(w), serde_json::Value::Object(r)) = (w.as_object_mut(), r) {
+                w.extend(r);
+            }
+        }
+    }
+    j
 }
 
 /// The window that holds the user and the curve, at least `min` metres.
@@ -276,24 +268,21 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
             &plan,
             &format!("{name}: {}", st.join(" - ")),
         )?;
-        sc_json.push(plan_json(name, scene, prep, &user, &plan, req.params.d_max));
+        sc_json.push(scenario_json(
+            name,
+            scene,
+            prep,
+            &user,
+            &plan,
+            req.params.d_max,
+        ));
     }
 
     // Figure 8: the ablation at location 1, story A.
     step("figure 8 ablation");
     let user = l1;
-    type Ablate = fn(&mut PlanParams);
-    let variants: [(&str, Ablate); 6] = [
-        ("all costs", |_| {}),
-        ("without visibility", |p| {
-            p.lambda_vp = 0.0;
-            p.lambda_vw = 0.0;
-        }),
-        ("without distance", |p| p.lambda_d = 0.0),
-        ("without smoothness", |p| p.lambda_s = 0.0),
-        ("traditional A*", |p| p.mode = Mode::Traditional),
-        ("without compatibility", |p| p.lambda_l = 0.0),
-    ];
+    let variants = std::iter::once(("all costs", (|_| {}) as fn(&mut PlanParams)))
+        .chain(super::ABLATIONS.iter().map(|a| (a.title, a.apply)));
     let mut plans = Vec::new();
     let mut ab_json = Vec::new();
     for (name, f) in variants {
@@ -301,7 +290,7 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         req.params = fig9_params(seed);
         f(&mut req.params);
         let p = plan_with(&campus, &prep_c, &req, None)?;
-        ab_json.push(plan_json(
+        ab_json.push(scenario_json(
             name,
             &campus,
             &prep_c,
@@ -401,7 +390,7 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         req.params = fig9_params(seed);
         req.params.mode = mode;
         let p = plan_with(&campus, &prep_c, &req, None)?;
-        let mut j = plan_json(name, &campus, &prep_c, &user, &p, req.params.d_max);
+        let mut j = scenario_json(name, &campus, &prep_c, &user, &p, req.params.d_max);
         j["mean_compatibility"] = serde_json::json!(
             p.waypoints.iter().map(|w| w.compatibility).sum::<f32>() / p.waypoints.len() as f32
         );
@@ -505,11 +494,11 @@ pub fn print(summary: &serde_json::Value, out: &Path) {
         println!(
             "  {:<46} {:>5.0} % {:>6.0} m {:>5.0}° {:>5.0} m {:>6.1} ms  {}",
             j["name"].as_str().unwrap_or(""),
-            j["visible_fraction"].as_f64().unwrap_or(0.0) * 100.0,
-            j["length_m"].as_f64().unwrap_or(0.0),
-            j["max_turn_deg"].as_f64().unwrap_or(0.0),
-            j["mean_distance_m"].as_f64().unwrap_or(0.0),
-            j["plan_ms"].as_f64().unwrap_or(0.0),
+            j["metrics"]["visible_fraction"].as_f64().unwrap_or(0.0) * 100.0,
+            j["metrics"]["length"].as_f64().unwrap_or(0.0),
+            j["metrics"]["max_turn_deg"].as_f64().unwrap_or(0.0),
+            j["metrics"]["mean_distance"].as_f64().unwrap_or(0.0),
+            j["timings"]["total_ms"].as_f64().unwrap_or(0.0),
             wps.join(", ")
         );
     };

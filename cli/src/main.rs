@@ -147,7 +147,8 @@ struct PlanArgs {
     /// flying or surface.
     #[arg(long, default_value = "flying")]
     mode: String,
-    /// Drop a cost term: visibility, distance, smoothness or compatibility (repeatable).
+    /// Drop a cost term: visibility, distance, smoothness or compatibility; or traditional
+    /// (repeatable; the figure-8 ablations).
     #[arg(long)]
     ablate: Vec<String>,
     /// Plain shortest paths (the paper's baseline).
@@ -177,30 +178,62 @@ fn parse_fix(s: &str) -> Result<(String, Vec3), String> {
     Ok((a.trim().to_string(), parse_vec3(p)?))
 }
 
+/// One ablation of the paper's figure 8: a cost term switched off, or the traditional A*.
+pub struct Ablation {
+    /// The `--ablate` value.
+    pub name: &'static str,
+    /// The figure's panel title.
+    pub title: &'static str,
+    /// What it changes in the parameters.
+    pub apply: fn(&mut PlanParams),
+}
+
+/// The ablations, in the order of the figure's panels (after "all costs"): the `plan`
+/// command's `--ablate` and `--traditional` and the demo's figure 8 both read this table.
+pub const ABLATIONS: [Ablation; 5] = [
+    Ablation {
+        name: "visibility",
+        title: "without visibility",
+        apply: |p| {
+            p.lambda_vw = 0.0;
+            p.lambda_vp = 0.0;
+        },
+    },
+    Ablation {
+        name: "distance",
+        title: "without distance",
+        apply: |p| p.lambda_d = 0.0,
+    },
+    Ablation {
+        name: "smoothness",
+        title: "without smoothness",
+        apply: |p| p.lambda_s = 0.0,
+    },
+    Ablation {
+        name: "traditional",
+        title: "traditional A*",
+        apply: |p| p.mode = Mode::Traditional,
+    },
+    Ablation {
+        name: "compatibility",
+        title: "without compatibility",
+        apply: |p| p.lambda_l = 0.0,
+    },
+];
+
 /// Applies `--ablate` names and `--traditional` to parameters.
 pub fn apply_ablations(
     p: &mut PlanParams,
     ablate: &[String],
     traditional: bool,
 ) -> Result<(), String> {
-    for a in ablate {
-        match a.as_str() {
-            "visibility" => {
-                p.lambda_vw = 0.0;
-                p.lambda_vp = 0.0;
-            }
-            "distance" => p.lambda_d = 0.0,
-            "smoothness" => p.lambda_s = 0.0,
-            "compatibility" => p.lambda_l = 0.0,
-            other => {
-                return Err(format!(
-                    "unknown --ablate {other:?} (visibility, distance, smoothness, compatibility)"
-                ));
-            }
-        }
-    }
-    if traditional {
-        p.mode = Mode::Traditional;
+    let traditional = traditional.then_some("traditional");
+    for name in ablate.iter().map(String::as_str).chain(traditional) {
+        let a = ABLATIONS.iter().find(|a| a.name == name).ok_or_else(|| {
+            let names: Vec<&str> = ABLATIONS.iter().map(|a| a.name).collect();
+            format!("unknown --ablate {name:?} ({})", names.join(", "))
+        })?;
+        (a.apply)(p);
     }
     Ok(())
 }
@@ -579,7 +612,8 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
     Ok(())
 }
 
-/// The JSON form of a plan (also used by the demo and bench).
+/// The JSON form of a plan: the one schema of `plan --json` and of every plan in the demo's
+/// `summary.json` (which adds a name, the user and per-waypoint ranks).
 pub fn plan_json(p: &Plan) -> serde_json::Value {
     serde_json::json!({
         "waypoints": p.waypoints,

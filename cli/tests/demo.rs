@@ -25,6 +25,11 @@ fn f(v: &Value, k: &str) -> f64 {
         .unwrap_or_else(|| panic!("{k} missing in {v}"))
 }
 
+/// A curve metric of a plan (the `plan --json` schema: `metrics.*`).
+fn m(v: &Value, k: &str) -> f64 {
+    f(&v["metrics"], k)
+}
+
 fn mean_compat(v: &Value) -> f64 {
     let w = v["waypoints"].as_array().unwrap();
     w.iter().map(|x| f(x, "compatibility")).sum::<f64>() / w.len() as f64
@@ -44,10 +49,10 @@ fn demo_scenarios_ablation_and_figures_meet_the_acceptance() {
             assert!(w["in_top_decile"].as_bool().unwrap(), "{}: {w}", sc["name"]);
         }
         assert!(
-            f(sc, "visible_fraction") >= 0.9,
+            m(sc, "visible_fraction") >= 0.9,
             "{}: {}",
             sc["name"],
-            sc["visible_fraction"]
+            sc["metrics"]["visible_fraction"]
         );
         let name = sc["name"].as_str().unwrap();
         let png = std::fs::read(dir.join(format!("fig9-{name}.png"))).unwrap();
@@ -70,14 +75,14 @@ fn demo_scenarios_ablation_and_figures_meet_the_acceptance() {
             .unwrap_or_else(|| panic!("{n}"))
     };
     let full = by("all costs");
-    assert!(f(by("without visibility"), "visible_fraction") < f(full, "visible_fraction") - 0.1);
-    assert!(f(by("without distance"), "mean_distance_m") > f(full, "mean_distance_m"));
-    assert!(f(by("without smoothness"), "max_turn_deg") > f(full, "max_turn_deg"));
+    assert!(m(by("without visibility"), "visible_fraction") < m(full, "visible_fraction") - 0.1);
+    assert!(m(by("without distance"), "mean_distance") > m(full, "mean_distance"));
+    assert!(m(by("without smoothness"), "max_turn_deg") > m(full, "max_turn_deg"));
     let trad = by("traditional A*");
-    assert!(f(trad, "length_m") < f(full, "length_m"));
+    assert!(m(trad, "length") < m(full, "length"));
     assert!(
-        f(trad, "mean_distance_m") > f(full, "mean_distance_m")
-            || f(trad, "visible_fraction") < f(full, "visible_fraction")
+        m(trad, "mean_distance") > m(full, "mean_distance")
+            || m(trad, "visible_fraction") < m(full, "visible_fraction")
     );
     assert!(mean_compat(by("without compatibility")) < mean_compat(full) - 0.2);
     assert!(
@@ -87,7 +92,7 @@ fn demo_scenarios_ablation_and_figures_meet_the_acceptance() {
     let study = s["user_study_conditions"].as_array().unwrap();
     assert_eq!(study.len(), 4);
     // Ours sees more of its path than the random baseline.
-    assert!(f(&study[3], "visible_fraction") > f(&study[0], "visible_fraction"));
+    assert!(m(&study[3], "visible_fraction") > m(&study[0], "visible_fraction"));
     assert_eq!(
         s["changing_viewpoint"]["replan_ms"]
             .as_array()

@@ -563,19 +563,7 @@ mod tests {
 
     /// The small campus at 1 m voxels: terrain, lake, buildings, trees, rocks.
     fn small() -> &'static Scene {
-        static S: OnceLock<Scene> = OnceLock::new();
-        S.get_or_init(|| {
-            bake(
-                &generate(Preset::Small, 5),
-                &BakeParams {
-                    min_voxel: 1.0,
-                    max_leaf: 16.0,
-                    ..Default::default()
-                },
-                None,
-            )
-            .unwrap()
-        })
+        &crate::testutil::fixture(Preset::Small, 5, 1.0, 16.0).scene
     }
 
     /// Random triangles of all sizes and orientations in a 40 m cube, at 0.7 m voxels.

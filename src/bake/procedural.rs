@@ -104,10 +104,39 @@ pub struct Layout {
     terrain: Terrain,
 }
 
+/// Nearest a standing user may be to a building's footprint, metres (see [`Layout::standing_eye`]).
+pub const STANDING_MARGIN: f32 = 6.0;
+
 impl Layout {
     /// Terrain height at (x, z), metres (before buildings and water).
     pub fn ground_height(&self, x: f32, z: f32) -> f32 {
         self.terrain.height(x, z)
+    }
+
+    /// The eye of a user standing on the terrain at (x, z): [`EYE_HEIGHT`] above the ground.
+    ///
+    /// [`EYE_HEIGHT`]: crate::plan::pose::EYE_HEIGHT
+    pub fn eye_at(&self, x: f32, z: f32) -> Vec3 {
+        Vec3::new(
+            x,
+            self.ground_height(x, z) + crate::plan::pose::EYE_HEIGHT,
+            z,
+        )
+    }
+
+    /// The eye of a user standing at (x, z) if that is open ground where people stand: the eye
+    /// is in a flyable leaf of `scene` (free, open to the sky, clear of geometry) and no
+    /// building footprint is within [`STANDING_MARGIN`]. The one placement rule of the demo,
+    /// the benchmarks and the tests.
+    pub fn standing_eye(&self, scene: &crate::scene::Scene, x: f32, z: f32) -> Option<Vec3> {
+        let eye = self.eye_at(x, z);
+        let o = scene.octree();
+        let m = STANDING_MARGIN;
+        let clear = self
+            .buildings
+            .iter()
+            .all(|(lo, hi)| !(x > lo.x - m && x < hi.x + m && z > lo.z - m && z < hi.z + m));
+        (clear && o.locate(eye).is_some_and(|l| o.is_flyable(l))).then_some(eye)
     }
 }
 

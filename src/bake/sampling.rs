@@ -205,11 +205,9 @@ pub fn average_per_leaf(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::procedural::{Preset, generate};
-    use crate::bake::{BakeParams, bake};
 
-    fn small() -> Scene {
-        bake(&generate(Preset::Small, 1), &BakeParams::default(), None).unwrap()
+    fn small() -> &'static Scene {
+        &crate::testutil::small(1).scene
     }
 
     #[test]
@@ -242,10 +240,10 @@ mod tests {
     fn locations_lie_in_their_leaf_on_geometry_never_at_the_centre() {
         let scene = small();
         let o = scene.octree();
-        let s = sample_locations(&scene, 2).unwrap();
-        assert_eq!(s.len(), sample_count(&scene, 2));
+        let s = sample_locations(scene, 2).unwrap();
+        assert_eq!(s.len(), sample_count(scene, 2));
         let surfaces = (0..o.leaf_count() as LeafId)
-            .filter(|&i| is_sampled(&scene, i))
+            .filter(|&i| is_sampled(scene, i))
             .count();
         assert!(s.len() >= 2 * surfaces);
         for l in &s {
@@ -280,7 +278,7 @@ mod tests {
     fn larger_leaves_get_more_locations() {
         let scene = small();
         let o = scene.octree();
-        let s = sample_locations(&scene, 1).unwrap();
+        let s = sample_locations(scene, 1).unwrap();
         let mut per_leaf = std::collections::HashMap::new();
         for l in &s {
             *per_leaf.entry(l.leaf).or_insert(0usize) += 1;
@@ -298,7 +296,7 @@ mod tests {
     #[test]
     fn per_voxel_out_of_range_is_an_error() {
         let scene = small();
-        assert!(sample_locations(&scene, 0).is_err());
-        assert!(sample_locations(&scene, MAX_PER_VOXEL + 1).is_err());
+        assert!(sample_locations(scene, 0).is_err());
+        assert!(sample_locations(scene, MAX_PER_VOXEL + 1).is_err());
     }
 }

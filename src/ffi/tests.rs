@@ -182,7 +182,7 @@ fn miri_plan_through_the_worker_and_read_the_result() {
         r.pose = DpPose {
             eye: DpVec3 {
                 x: 0.0,
-                y: 1.7,
+                y: crate::plan::pose::EYE_HEIGHT,
                 z: 8.0,
             },
             orientation: DpQuat {
@@ -452,7 +452,7 @@ fn replan_with_every_action_done_is_accepted_then_fails_as_invalid() {
             actions_done: 1,
             ..Default::default()
         };
-        r.pose.eye.y = 1.7;
+        r.pose.eye.y = crate::plan::pose::EYE_HEIGHT;
         r.pose.eye.z = 8.0;
         r.pose.orientation.w = 1.0;
         (r.pose.vfov_deg, r.pose.aspect, r.pose.near_m, r.pose.far_m) = (29.0, 1.52, 0.1, 100.0);

@@ -6,6 +6,9 @@ use glam::{Quat, Vec3};
 pub const HOLOLENS2_VFOV_DEG: f32 = 29.0;
 /// HoloLens 2 aspect ratio of the frustum (tan of half-angles, 43° / 29°).
 pub const HOLOLENS2_ASPECT: f32 = 1.52;
+/// Eye height of a standing user above the ground, metres: where the demo, the benchmarks and
+/// the tests put a user's eye.
+pub const EYE_HEIGHT: f32 = 1.7;
 
 /// Where the user is and looks. The camera looks along its local −Z with +Y up (the glTF
 /// camera convention), in the scene frame (metres, right-handed, +Y up).

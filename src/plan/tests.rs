@@ -7,6 +7,7 @@
 use super::*;
 use crate::bake::procedural::{Preset, generate_with_layout};
 use crate::bake::{BakeParams, TriangleSoup, bake};
+use crate::plan::pose::EYE_HEIGHT;
 use crate::scene::LeafKind;
 use crate::scene::octree::flags;
 use std::sync::OnceLock;
@@ -75,7 +76,7 @@ fn wall_scene() -> &'static Scene {
 use glam::Vec2;
 
 fn user() -> UserPose {
-    UserPose::looking(Vec3::new(0.0, 1.7, 0.0), 0.0, 0.0)
+    UserPose::looking(Vec3::new(0.0, EYE_HEIGHT, 0.0), 0.0, 0.0)
 }
 
 /// The creature waits at the *swim* spot and must fly to a place to sit.
@@ -287,7 +288,7 @@ fn same_seed_same_plan_and_the_seed_matters() {
     let (soup, layout) = generate_with_layout(Preset::Small, 3);
     let s = bake(&soup, &BakeParams::default(), None).unwrap();
     let c = layout.lake_center;
-    let eye = Vec3::new(c.x + 30.0, layout.ground_height(c.x + 30.0, c.y) + 1.7, c.y);
+    let eye = layout.eye_at(c.x + 30.0, c.y);
     let run = |seed| {
         let mut r = PlanRequest::new(
             UserPose::looking(eye, 90.0, 0.0),
@@ -356,7 +357,7 @@ fn replan_continues_from_the_creature_position_and_tangent() {
     let t = first.curve.t_at_length(first.curve.length() * 0.3);
     let here = first.curve.eval(t);
     let heading = first.curve.tangent(t);
-    let moved = UserPose::looking(Vec3::new(1.0, 1.7, 0.0), -5.0, 0.0);
+    let moved = UserPose::looking(Vec3::new(1.0, EYE_HEIGHT, 0.0), -5.0, 0.0);
     let done = first.waypoints.iter().filter(|w| w.curve_t <= t).count();
     let creature = Creature {
         position: here,
@@ -588,7 +589,7 @@ fn surface_mode_walks_on_surfaces_only() {
 #[test]
 fn option_several_viewers_best_visibility_sees_at_least_as_much() {
     let s = wall_scene();
-    let behind = UserPose::looking(Vec3::new(0.0, 1.7, -200.0), 180.0, 0.0);
+    let behind = UserPose::looking(Vec3::new(0.0, EYE_HEIGHT, -200.0), 180.0, 0.0);
     let mut one = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
     one.creature = Some(Creature {
         position: Vec3::new(0.0, 10.0, -50.0),
@@ -690,11 +691,7 @@ fn depth_map_visibility_agrees_with_exact_ray_casts() {
     let mut agree = 0usize;
     for (k, yaw) in [60.0f32, 90.0, 120.0, 200.0].into_iter().enumerate() {
         let ex = c.x + 25.0 + k as f32 * 5.0;
-        let pose = UserPose::looking(
-            Vec3::new(ex, layout.ground_height(ex, c.y) + 1.7, c.y),
-            yaw,
-            3.0,
-        );
+        let pose = UserPose::looking(layout.eye_at(ex, c.y), yaw, 3.0);
         let map = visibility::DepthMap::render(&s, &pose, 640);
         let f = pose.frustum();
         let cell = o.min_voxel();

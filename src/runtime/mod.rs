@@ -370,7 +370,7 @@ mod tests {
         let (soup, layout) = generate_with_layout(Preset::Small, 2);
         let s = bake(&soup, &BakeParams::default(), None).unwrap();
         let c = layout.lake_center;
-        let eye = Vec3::new(c.x + 30.0, layout.ground_height(c.x + 30.0, c.y) + 1.7, c.y);
+        let eye = layout.eye_at(c.x + 30.0, c.y);
         (SharedScene::new(s), UserPose::looking(eye, 90.0, 0.0))
     }
 

@@ -496,17 +496,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
 #[cfg(all(test, feature = "bake"))]
 mod tests {
     use super::*;
-    use crate::bake::procedural::{Preset, generate};
-    use crate::bake::{BakeParams, bake};
     use std::sync::OnceLock;
 
-    fn bytes() -> &'static (Scene, Vec<u8>) {
-        static B: OnceLock<(Scene, Vec<u8>)> = OnceLock::new();
-        B.get_or_init(|| {
-            let s = bake(&generate(Preset::Small, 3), &BakeParams::default(), None).unwrap();
-            let b = s.to_bytes();
-            (s, b)
-        })
+    fn bytes() -> (&'static Scene, &'static Vec<u8>) {
+        static B: OnceLock<Vec<u8>> = OnceLock::new();
+        let s = &crate::testutil::small(3).scene;
+        (s, B.get_or_init(|| s.to_bytes()))
     }
 
     fn resign(b: &mut [u8]) {

@@ -130,28 +130,13 @@ impl Scene {
 #[cfg(all(test, feature = "bake"))]
 mod tests {
     use super::*;
-    use crate::bake::procedural::{Preset, generate_with_layout};
-    use crate::bake::{BakeParams, bake};
+    use crate::bake::BakeParams;
+    use crate::bake::procedural::Preset;
     use rand::{RngExt, SeedableRng};
-    use std::sync::OnceLock;
 
-    fn small() -> &'static (Scene, crate::bake::procedural::Layout) {
-        static S: OnceLock<(Scene, crate::bake::procedural::Layout)> = OnceLock::new();
-        S.get_or_init(|| {
-            let (soup, layout) = generate_with_layout(Preset::Small, 11);
-            (
-                bake(
-                    &soup,
-                    &BakeParams {
-                        min_voxel: 1.0,
-                        ..Default::default()
-                    },
-                    None,
-                )
-                .unwrap(),
-                layout,
-            )
-        })
+    fn small() -> (&'static Scene, &'static crate::bake::procedural::Layout) {
+        let f = crate::testutil::fixture(Preset::Small, 11, 1.0, BakeParams::default().max_leaf);
+        (&f.scene, &f.layout)
     }
 
     /// Möller–Trumbore over every triangle: the brute-force reference.
@@ -188,7 +173,7 @@ mod tests {
             .map(|_| {
                 let ex = rng.random_range(-50.0..50.0);
                 let ez = rng.random_range(-50.0..50.0);
-                let eye = Vec3::new(ex, layout.ground_height(ex, ez) + 1.7, ez);
+                let eye = layout.eye_at(ex, ez);
                 let tx = rng.random_range(-64.0..64.0f32);
                 let tz = rng.random_range(-64.0..64.0f32);
                 let ty = layout.ground_height(tx, tz) + rng.random_range(-1.0..25.0);
