@@ -46,7 +46,7 @@ cargo clippy -p dragonpath --lib --release --no-default-features --features bake
 step "the run-time half builds without the bake half, and links none of the CLI's or bake's crates"
 cargo check -p dragonpath --lib --no-default-features
 run_deps="$(cargo tree -p dragonpath -e normal --no-default-features --prefix none --format '{p}' | awk '{print $1}' | sort -u)"
-for c in clap indicatif image rayon serde_json tobj gltf osmpbf earcutr ort; do
+for c in clap indicatif image rayon serde serde_json tobj gltf osmpbf earcutr ort; do
     if grep -qx "$c" <<<"$run_deps"; then
         echo "the run-time half depends on $c:"; cargo tree -p dragonpath -e normal --no-default-features -i "$c"; exit 1
     fi

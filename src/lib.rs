@@ -2,15 +2,23 @@
 //!
 //! User-centred flight paths for a virtual flying creature in outdoor AR, after the paper
 //! "Dragon's Path". The user's surroundings become an adaptive voxel octree ([`scene`]);
-//! places get a compatibility per story action; the planner (`plan`) picks where each action
+//! places get a compatibility per story action; the planner ([`plan`]) picks where each action
 //! happens and a visible, near and smooth path between them.
 //!
-//! The crate is split as Recast/Detour are (see `DESIGN.md`):
+//! This crate is the plugin an engine links (`cdylib`, `staticlib`, `rlib`); the `dragonpath`
+//! command-line tool is the workspace member `cli/`. It is split as Recast/Detour are (see
+//! `docs/ARCHITECTURE.md`):
 //!
 //! * [`scene`] — run-time scene data: the octree, labels, per-leaf compatibility, occlusion
 //!   queries and the `.dpscene` file format. Everything a headset needs to *play* a baked scene.
+//! * [`plan`] — the planner: pure functions of (scene, user pose, story, parameters).
+//! * [`runtime`] — the replan service: a worker thread per planner, non-blocking polls.
+//! * [`ffi`] — the C ABI (`include/dragonpath.h` is generated from it).
 //! * [`bake`] (cargo feature `bake`, on by default) — build-time: voxelizing labelled triangles,
-//!   importers (OBJ, glTF, OpenStreetMap), procedural scenes, virtual objects.
+//!   importers (OBJ, glTF, OpenStreetMap), procedural scenes, virtual objects, the prior and,
+//!   with feature `onnx`, the learned predictor.
+//!
+//! Without default features only the run half is built (no importer, no ONNX Runtime, no serde).
 //!
 //! Units are metres. The frame is right-handed with +Y up (glTF's); Unity callers negate z.
 //!

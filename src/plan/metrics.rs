@@ -10,7 +10,8 @@ use crate::scene::{LeafId, Scene};
 use glam::Vec3;
 
 /// The total cost (eq. 4) and its terms, each already weighted by its λ.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct CostBreakdown {
     /// `λ_way · Σ λ_l C_l`.
     pub compatibility: f32,
@@ -29,7 +30,8 @@ pub struct CostBreakdown {
 }
 
 /// Properties of the final curve.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct CurveMetrics {
     /// Share of arc length (sampled every 0.5 m) inside the first viewer's frustum with an
     /// unoccluded line to the eye (exact ray casts).

@@ -7,7 +7,8 @@ use crate::scene::LeafId;
 use glam::Vec3;
 
 /// One placed action.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PlannedWaypoint {
     /// Action name.
     pub action: String,
@@ -28,7 +29,8 @@ pub struct PlannedWaypoint {
 }
 
 /// Where the time went, milliseconds.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Timings {
     /// Depth maps and candidate sets.
     pub setup_ms: f32,

@@ -1,7 +1,8 @@
 //! Planner parameters with the paper's defaults (section 5), validated.
 
 /// How the creature may move between waypoints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum Mode {
     /// 3-D flight through flyable leaves with the modified A* (eq. 11).
     Flying,
@@ -12,7 +13,8 @@ pub enum Mode {
 }
 
 /// How visibility from several viewers combines (beyond the paper: its stated limitation).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum ViewerCombine {
     /// A place counts as seen as well as the viewer who sees it best.
     Best,
@@ -21,7 +23,8 @@ pub enum ViewerCombine {
 }
 
 /// Planner weights and settings. Defaults are the paper's; equation numbers refer to it.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PlanParams {
     /// λ_way, weight of the waypoint cost in the total (eq. 4). Default 50.
     pub lambda_way: f32,

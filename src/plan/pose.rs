@@ -12,7 +12,8 @@ pub const EYE_HEIGHT: f32 = 1.7;
 
 /// Where the user is and looks. The camera looks along its local −Z with +Y up (the glTF
 /// camera convention), in the scene frame (metres, right-handed, +Y up).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct UserPose {
     /// Eye position, metres.
     pub eye: Vec3,

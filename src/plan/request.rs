@@ -10,7 +10,8 @@ pub const MAX_STORY: usize = 64;
 pub const MAX_VIEWERS: usize = 16;
 
 /// Where an action may take place.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum Placement {
     /// On surface leaves (ground, roofs, water): flying creatures perform actions on surfaces.
     Surface,
@@ -19,7 +20,8 @@ pub enum Placement {
 }
 
 /// One story action.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct StoryStep {
     /// Action name, one of the scene's actions.
     pub action: String,
@@ -49,7 +51,8 @@ impl StoryStep {
 }
 
 /// The creature's current state (for replans, paper 6.2).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Creature {
     /// Position, metres.
     pub position: Vec3,

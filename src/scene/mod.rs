@@ -73,7 +73,8 @@ impl std::fmt::Debug for Scene {
 }
 
 /// Counts describing a scene, as `dragonpath info` prints them.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct SceneInfo {
     /// All leaves.
     pub leaves: usize,
