@@ -7,6 +7,7 @@ use dragonpath::bake::procedural::{Preset, generate_with_layout};
 use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::astar::{MAX_EXPANSIONS, SearchSpace, passable, search};
 use dragonpath::plan::cost::CostField;
+use dragonpath::plan::pose::EYE_HEIGHT;
 use dragonpath::plan::{
     Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
     replan_request,
@@ -20,7 +21,7 @@ fn benches(c: &mut Criterion) {
     let scene = bake(&soup, &BakeParams::default(), None).unwrap();
     scene.exact_mesh();
     let prepared = Prepared::new(&scene);
-    let eye = |x: f32, z: f32| layout.eye_at(x, z);
+    let eye = |x: f32, z: f32| layout.eye_at(x, z, EYE_HEIGHT);
     // Location 1 of the demo: east of the lake, looking west across it.
     let lc = layout.lake_center;
     let pose = UserPose::looking(eye(lc.x + 70.0, lc.y), 90.0, 5.0);

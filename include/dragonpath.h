@@ -13,8 +13,10 @@
  * out-parameters written only on success (except DP_STATUS_ERR_BUFFER_TOO_SMALL, which writes
  * the needed count); the calling thread's error text comes from dp_last_error_message.
  * Handles are opaque; *_free accepts NULL. Enums arrive as uint32_t and are validated.
- * Struct inputs start with struct_size = sizeof(the struct). No call blocks on planning
- * except dp_planner_wait. Check dp_abi_version() == DP_ABI_VERSION at load.
+ * Versioned structs (inputs, and DpSceneInfo) start with struct_size = sizeof(the struct).
+ * No call blocks on planning except dp_planner_wait, and dp_planner_free, which cancels the
+ * running plan and joins its worker (it returns when the plan reaches its next annealing
+ * iteration). Check dp_abi_version() == DP_ABI_VERSION at load.
  */
 
 #ifndef DRAGONPATH_H

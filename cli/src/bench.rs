@@ -4,6 +4,7 @@ use dragonpath::bake::procedural::{Preset, generate_with_layout};
 use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::astar::{SearchSpace, search};
 use dragonpath::plan::cost::CostField;
+use dragonpath::plan::pose::EYE_HEIGHT;
 use dragonpath::plan::{
     Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
     replan_request,
@@ -35,7 +36,7 @@ pub fn poses(
     let mut out = Vec::new();
     while out.len() < n {
         let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-        if let Some(eye) = layout.standing_eye(scene, x, z) {
+        if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
             out.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 5.0));
         }
     }

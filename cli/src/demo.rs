@@ -4,6 +4,7 @@
 use super::figures::{self, View};
 use dragonpath::bake::procedural::{Layout, Preset, generate_with_layout};
 use dragonpath::bake::{BakeParams, bake, virtual_objects};
+use dragonpath::plan::pose::EYE_HEIGHT;
 use dragonpath::plan::{
     Creature, Mode, Plan, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
     replan_request,
@@ -28,7 +29,7 @@ fn load_or_bake(path: &Path, make: impl FnOnce() -> Res<Scene>) -> Res<Scene> {
 
 /// A pose on open ground at (x, z) looking toward `at`.
 fn pose_at(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> Option<UserPose> {
-    let eye = layout.standing_eye(scene, x, z)?;
+    let eye = layout.standing_eye(scene, x, z, EYE_HEIGHT)?;
     let d = at - Vec2::new(x, z);
     // Yaw 0 looks along −Z, 90 along −X.
     let yaw = (-d.x).atan2(-d.y).to_degrees();
@@ -46,7 +47,7 @@ fn find_pose(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> UserPo
             }
         }
     }
-    UserPose::looking(layout.eye_at(x, z), 0.0, 3.0)
+    UserPose::looking(layout.eye_at(x, z, EYE_HEIGHT), 0.0, 3.0)
 }
 
 /// The paper's figure 9 weights (λ_l 0.7, λ_vw 0.3), other defaults.

@@ -4,6 +4,7 @@
 
 mod bench;
 mod demo;
+mod eval;
 mod figures;
 mod predict;
 
@@ -104,6 +105,37 @@ enum Cmd {
         /// PNG or JPEG images.
         #[arg(required = true)]
         images: Vec<PathBuf>,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Story quality over many situations: people standing on open ground facing an open view,
+    /// random 2–4-action stories, on procedural scenes, OSM extracts and scene files.
+    Eval {
+        /// Procedural scenes (small, campus, city), each baked for every --scene-seeds value.
+        #[arg(long, value_delimiter = ',', default_value = "campus")]
+        preset: Vec<Preset>,
+        /// Seeds of the procedural scenes.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        scene_seeds: Vec<u64>,
+        /// OpenStreetMap .osm.pbf extracts to bake and evaluate too (repeatable).
+        #[arg(long)]
+        osm: Vec<PathBuf>,
+        /// .dpscene files to evaluate too (repeatable).
+        #[arg(long)]
+        scene: Vec<PathBuf>,
+        /// Cases per scene.
+        #[arg(long, default_value_t = 20)]
+        cases: usize,
+        /// Seed of poses, stories and annealers.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Skip the reference optimum (16 chains at 4× the iterations) and the 8-seed spread.
+        #[arg(long)]
+        no_reference: bool,
+        /// Output folder (eval.json, visible-histogram.png).
+        #[arg(long, default_value = "dragonpath-eval")]
+        out: PathBuf,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -406,6 +438,95 @@ fn run(cli: Cli) -> Res<()> {
             images,
             json,
         } => predict::predict_files(&model, head.as_deref(), ort_lib.as_deref(), &images, json),
+        Cmd::Eval {
+            preset,
+            scene_seeds,
+            osm,
+            scene,
+            cases,
+            seed,
+            no_reference,
+            out,
+            json,
+        } => {
+            let opts = eval::EvalOptions {
+                cases,
+                seed,
+                reference: !no_reference,
+            };
+            type MakeScene = Box<dyn Fn() -> Res<Scene>>;
+            let mut sources: Vec<(String, MakeScene)> = Vec::new();
+            for p in preset {
+                for &ss in &scene_seeds {
+                    sources.push((
+                        format!("{p:?}-{ss}").to_lowercase(),
+                        Box::new(move || {
+                            Ok(bake(
+                                &procedural::generate(p, ss),
+                                &BakeParams::default(),
+                                None,
+                            )?)
+                        }),
+                    ));
+                }
+            }
+            for o in osm {
+                let name = o
+                    .file_name()
+                    .map_or("osm".into(), |n| n.to_string_lossy().into_owned());
+                sources.push((
+                    name,
+                    Box::new(move || {
+                        let (soup, _) = import::osm::import_osm(&o)?;
+                        Ok(bake(&soup, &BakeParams::default(), None)?)
+                    }),
+                ));
+            }
+            for f in scene {
+                let name = f.display().to_string();
+                sources.push((name, Box::new(move || Ok(Scene::load(&f)?))));
+            }
+            std::fs::create_dir_all(&out)
+                .map_err(|e| format!("creating {}: {e}", out.display()))?;
+            let mut scenes = Vec::new();
+            for (name, make) in sources {
+                if !json {
+                    eprintln!("eval: {name}: baking or loading");
+                }
+                let s = make()?;
+                let quiet = json || !std::io::stderr().is_terminal();
+                let report = |n: usize| {
+                    if !quiet {
+                        eprint!("\reval: {name}: {n}/{cases} cases");
+                    }
+                };
+                scenes.push(eval::eval_scene(&name, &s, &opts, &report));
+                if !quiet {
+                    eprintln!();
+                }
+            }
+            let report = serde_json::json!({
+                "seed": seed,
+                "cases_per_scene": cases,
+                "reference": !no_reference,
+                "summary": eval::summarize(&scenes),
+                "scenes": scenes,
+            });
+            let path = out.join("eval.json");
+            std::fs::write(&path, serde_json::to_vec_pretty(&report).expect("json"))
+                .map_err(|e| format!("writing {}: {e}", path.display()))?;
+            eval::histogram(
+                &report["scenes"].as_array().cloned().unwrap_or_default(),
+                &out.join("visible-histogram.png"),
+            )?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report).expect("json"));
+            } else {
+                eval::print(&report);
+                println!("\neval.json and visible-histogram.png in {}", out.display());
+            }
+            Ok(())
+        }
         Cmd::Demo { out, seed, json } => {
             let summary = demo::run(&out, seed, json)?;
             if json {

@@ -5,6 +5,9 @@
 //! ONNX Runtime library is loaded at run time from an explicit path or `ORT_DYLIB_PATH`
 //! (`load-dynamic`: nothing is downloaded at build time); a missing or incompatible library is
 //! an error with the path in it.
+//!
+//! Over 700 lines with its tests: the tests run the real ONNX Runtime on the committed fixture
+//! models against numpy references, and belong beside the pipeline they check.
 
 use super::head::Head;
 use super::render::render_location;

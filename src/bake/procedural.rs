@@ -113,23 +113,25 @@ impl Layout {
         self.terrain.height(x, z)
     }
 
-    /// The eye of a user standing on the terrain at (x, z): [`EYE_HEIGHT`] above the ground.
-    ///
-    /// [`EYE_HEIGHT`]: crate::plan::pose::EYE_HEIGHT
-    pub fn eye_at(&self, x: f32, z: f32) -> Vec3 {
-        Vec3::new(
-            x,
-            self.ground_height(x, z) + crate::plan::pose::EYE_HEIGHT,
-            z,
-        )
+    /// The eye of a user standing on the terrain at (x, z), `eye_height` metres above the
+    /// ground (callers pass `plan::pose::EYE_HEIGHT`; the bake half does not reach the planner).
+    pub fn eye_at(&self, x: f32, z: f32, eye_height: f32) -> Vec3 {
+        Vec3::new(x, self.ground_height(x, z) + eye_height, z)
     }
 
-    /// The eye of a user standing at (x, z) if that is open ground where people stand: the eye
+    /// The eye of a user standing at (x, z) (`eye_height` above the ground) if that is open
+    /// ground where people stand: the eye
     /// is in a flyable leaf of `scene` (free, open to the sky, clear of geometry) and no
     /// building footprint is within [`STANDING_MARGIN`]. The one placement rule of the demo,
     /// the benchmarks and the tests.
-    pub fn standing_eye(&self, scene: &crate::scene::Scene, x: f32, z: f32) -> Option<Vec3> {
-        let eye = self.eye_at(x, z);
+    pub fn standing_eye(
+        &self,
+        scene: &crate::scene::Scene,
+        x: f32,
+        z: f32,
+        eye_height: f32,
+    ) -> Option<Vec3> {
+        let eye = self.eye_at(x, z, eye_height);
         let o = scene.octree();
         let m = STANDING_MARGIN;
         let clear = self

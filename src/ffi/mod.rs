@@ -1,13 +1,14 @@
-//! The C ABI: the only place with `extern "C"`. Conventions (DESIGN §5): `dp_<object>_<verb>`,
-//! one status type, out-parameters written only on success, every pointer checked for NULL,
-//! enums taken as `uint32_t` and validated, floats checked for NaN, strings strictly UTF-8,
+//! The C ABI: the only place with `extern "C"`. Conventions (docs/ARCHITECTURE.md §5):
+//! `dp_<object>_<verb>`, one status type, out-parameters written only on success, every pointer checked for NULL,
+//! enums taken as `uint32_t` and validated, floats checked to be finite, strings strictly UTF-8,
 //! caller-owned buffers with capacity and count, and every body inside a panic-catching
 //! boundary.
 //!
 //! Laid out as rustls-ffi is, one file per C handle: `scene` (`DpScene`), `bake` (the
 //! bake half on scenes, feature `bake`), `planner` (`DpPlanner`), `result` (`DpResult`),
 //! `predictor` (`DpPredictor`, feature `onnx`); plus `library` (versions, errors, logging),
-//! `boundary` (what every body shares) and `convert` (C struct ⇄ crate type conversions).
+//! `boundary` (what every body shares), `convert` (C struct ⇄ crate type conversions) and
+//! `types` (the `repr(C)` types).
 //! The header is generated from this module alone (`tests/header.rs`).
 
 mod boundary;

@@ -1,5 +1,5 @@
 //! The C ABI driven from Rust. Tests prefixed `miri_` are small enough for Miri, which checks
-//! the unsafe boundary code for undefined behaviour (`cargo +nightly miri test --lib miri_`).
+//! the unsafe boundary code for undefined behaviour (`cargo +nightly miri test -p dragonpath --lib --no-default-features miri_`).
 
 use super::*;
 use std::ffi::c_char;

@@ -288,7 +288,7 @@ fn same_seed_same_plan_and_the_seed_matters() {
     let (soup, layout) = generate_with_layout(Preset::Small, 3);
     let s = bake(&soup, &BakeParams::default(), None).unwrap();
     let c = layout.lake_center;
-    let eye = layout.eye_at(c.x + 30.0, c.y);
+    let eye = layout.eye_at(c.x + 30.0, c.y, EYE_HEIGHT);
     let run = |seed| {
         let mut r = PlanRequest::new(
             UserPose::looking(eye, 90.0, 0.0),
@@ -691,7 +691,7 @@ fn depth_map_visibility_agrees_with_exact_ray_casts() {
     let mut agree = 0usize;
     for (k, yaw) in [60.0f32, 90.0, 120.0, 200.0].into_iter().enumerate() {
         let ex = c.x + 25.0 + k as f32 * 5.0;
-        let pose = UserPose::looking(layout.eye_at(ex, c.y), yaw, 3.0);
+        let pose = UserPose::looking(layout.eye_at(ex, c.y, EYE_HEIGHT), yaw, 3.0);
         let map = visibility::DepthMap::render(&s, &pose, 640);
         let f = pose.frustum();
         let cell = o.min_voxel();

@@ -1,4 +1,4 @@
-//! The replan service (DESIGN §6): one worker thread per planner, a latest-request-wins
+//! The replan service (docs/ARCHITECTURE.md §3): one worker thread per planner, a latest-request-wins
 //! mailbox, non-blocking polls. Nothing here knows about C.
 
 use crate::plan::{
@@ -370,7 +370,7 @@ mod tests {
         let (soup, layout) = generate_with_layout(Preset::Small, 2);
         let s = bake(&soup, &BakeParams::default(), None).unwrap();
         let c = layout.lake_center;
-        let eye = layout.eye_at(c.x + 30.0, c.y);
+        let eye = layout.eye_at(c.x + 30.0, c.y, crate::plan::pose::EYE_HEIGHT);
         (SharedScene::new(s), UserPose::looking(eye, 90.0, 0.0))
     }
 

@@ -173,7 +173,7 @@ mod tests {
             .map(|_| {
                 let ex = rng.random_range(-50.0..50.0);
                 let ez = rng.random_range(-50.0..50.0);
-                let eye = layout.eye_at(ex, ez);
+                let eye = layout.eye_at(ex, ez, crate::plan::pose::EYE_HEIGHT);
                 let tx = rng.random_range(-64.0..64.0f32);
                 let tz = rng.random_range(-64.0..64.0f32);
                 let ty = layout.ground_height(tx, tz) + rng.random_range(-1.0..25.0);

@@ -1,0 +1,509 @@
+//! `dragonpath eval`: the planner's story quality over many situations, as users of the plugin
+//! meet them — people standing where people stand, random stories, several scenes — rather than
+//! the demo's hand-picked poses. Deterministic for a seed (apart from the timings).
+//!
+//! Every figure is computed here from the scene and the plan's curve, independently of what the
+//! planner says about itself, except `visible_fraction`, `cost` and `plan_ms`, which are the
+//! plan's own (the visible fraction is the exact-ray curve metric, checked elsewhere).
+
+use super::Res;
+use super::bench::percentile;
+use dragonpath::plan::pose::EYE_HEIGHT;
+use dragonpath::plan::{Plan, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with};
+use dragonpath::scene::Scene;
+use glam::Vec3;
+use image::{Rgb, RgbImage};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use std::path::Path;
+
+/// Labels people stand on.
+const WALKABLE: [&str; 3] = ["ground", "grass", "road"];
+/// Nothing solid this close to a standing user, metres.
+const CLEAR_RADIUS: f32 = 4.0;
+/// How far the view the user faces is open, metres.
+const OPEN_VIEW: f32 = 30.0;
+/// A story action needs a place at least this compatible within [`STORY_RADIUS`].
+const COMPATIBLE: f32 = 0.5;
+/// Radius in which a story's actions must have a compatible place, metres.
+const STORY_RADIUS: f32 = 150.0;
+/// Independent chains of the reference optimum, and their iteration multiplier.
+const REFERENCE_CHAINS: u64 = 16;
+const REFERENCE_ITERATIONS: u32 = 4;
+/// Annealer seeds for the cost spread.
+const SPREAD_SEEDS: u64 = 8;
+
+/// What to evaluate.
+pub struct EvalOptions {
+    /// Cases per scene.
+    pub cases: usize,
+    /// Seed of poses, stories and annealers.
+    pub seed: u64,
+    /// Also compute the reference optimum and the seed spread (≈ 70 plans per case).
+    pub reference: bool,
+}
+
+/// A user standing on walkable open ground, facing a view open for [`OPEN_VIEW`] metres.
+fn stand(scene: &Scene, prep: &Prepared, rng: &mut ChaCha8Rng) -> Option<UserPose> {
+    let o = scene.octree();
+    let walkable: Vec<u8> = WALKABLE
+        .iter()
+        .filter_map(|n| scene.labels().id(n))
+        .collect();
+    for _ in 0..2000 {
+        let l = prep.surface[rng.random_range(0..prep.surface.len())];
+        if !o.leaf_label(l).is_some_and(|x| walkable.contains(&x)) {
+            continue;
+        }
+        let (lo, hi) = o.leaf_bounds(l);
+        // A random spot on the leaf's floor, not only its centre.
+        let (x, z) = (
+            rng.random_range(lo.x..hi.x.max(lo.x + 1e-3)),
+            rng.random_range(lo.z..hi.z.max(lo.z + 1e-3)),
+        );
+        // The ground itself, not the leaf's floor: it lies in the solid leaf below.
+        let top = Vec3::new(x, lo.y + 0.01, z);
+        let Some(t) = scene.ray_hit_exact(top, Vec3::NEG_Y, 2.0 * o.min_voxel()) else {
+            continue;
+        };
+        let ground = top.y - t;
+        let eye = Vec3::new(x, ground + EYE_HEIGHT, z);
+        if !o.locate(eye).is_some_and(|e| o.is_flyable(e)) {
+            continue;
+        }
+        let knee = Vec3::new(x, ground + 0.5, z);
+        let clear = (0..16).all(|k| {
+            let a = k as f32 * std::f32::consts::TAU / 16.0;
+            let d = Vec3::new(a.cos(), 0.0, a.sin()) * CLEAR_RADIUS;
+            !scene.segment_occluded_exact(eye, eye + d)
+                && !scene.segment_occluded_exact(knee, knee + d)
+        });
+        if !clear {
+            continue;
+        }
+        for _ in 0..8 {
+            let yaw: f32 = rng.random_range(0.0..360.0);
+            let pose = UserPose::looking(eye, yaw, 0.0);
+            let open = [-15.0f32, 0.0, 15.0].iter().all(|&dy| {
+                let p = UserPose::looking(eye, yaw + dy, 0.0);
+                let end = eye + p.forward() * OPEN_VIEW;
+                o.locate(end).is_some() && !scene.segment_occluded_exact(eye, end)
+            });
+            if open {
+                return Some(pose);
+            }
+        }
+    }
+    None
+}
+
+/// Candidate places of the planner for a surface action: surface leaves within `d` of the eye.
+fn candidates<'a>(prep: &'a Prepared, eye: Vec3, d: f32) -> impl Iterator<Item = (u32, Vec3)> + 'a {
+    prep.surface
+        .iter()
+        .zip(&prep.surface_centers)
+        .filter(move |(_, c)| c.distance_squared(eye) <= d * d)
+        .map(|(&l, &c)| (l, c))
+}
+
+/// Is there a place for `action` at least [`COMPATIBLE`] within `d_max` that the user sees
+/// (centre in the view frustum, exact ray to it unoccluded)?
+fn feasible_in_view(
+    scene: &Scene,
+    prep: &Prepared,
+    pose: &UserPose,
+    action: usize,
+    d_max: f32,
+) -> bool {
+    let f = pose.frustum();
+    candidates(prep, pose.eye, d_max).any(|(l, c)| {
+        scene.compatibility(l, action) >= COMPATIBLE
+            && f.contains(c)
+            && !scene.segment_occluded_exact(pose.eye, c + Vec3::Y * 0.25)
+    })
+}
+
+/// Largest angle between curve tangents 1 m apart over the whole curve, degrees (no
+/// exclusion around waypoints, unlike the plan's own metric).
+fn max_turn_everywhere(plan: &Plan) -> f32 {
+    let c = &plan.curve;
+    let n = c.length().floor() as usize;
+    let mut best = 0.0f32;
+    let mut prev: Option<Vec3> = None;
+    for k in 0..=n {
+        let t = c.tangent(c.t_at_length(k as f32)).normalize_or_zero();
+        if let Some(p) = prev
+            && t != Vec3::ZERO
+            && p != Vec3::ZERO
+        {
+            best = best.max(p.dot(t).clamp(-1.0, 1.0).acos().to_degrees());
+        }
+        prev = Some(t);
+    }
+    best
+}
+
+/// Distances from the eye along the curve, sampled every 0.5 m: (mean, min), metres.
+fn distances(plan: &Plan, eye: Vec3) -> (f32, f32) {
+    let c = &plan.curve;
+    let n = (c.length() / 0.5).floor() as usize;
+    let d: Vec<f32> = (0..=n)
+        .map(|k| c.point_at_length(k as f32 * 0.5).distance(eye))
+        .collect();
+    let mean = d.iter().sum::<f32>() / d.len().max(1) as f32;
+    (mean, d.iter().copied().fold(f32::INFINITY, f32::min))
+}
+
+fn plan_case(
+    scene: &Scene,
+    prep: &Prepared,
+    pose: UserPose,
+    story: &[String],
+    params: PlanParams,
+) -> Option<Plan> {
+    let mut req = PlanRequest::new(pose, story.iter().map(|a| StoryStep::new(a)).collect());
+    req.params = params;
+    plan_with(scene, prep, &req, None).ok()
+}
+
+/// One case: a pose, a story, the plan and what is measured on it.
+fn case(
+    scene: &Scene,
+    prep: &Prepared,
+    pose: UserPose,
+    story: &[String],
+    seed: u64,
+    opts: &EvalOptions,
+) -> Value {
+    let params = PlanParams {
+        seed,
+        ..Default::default()
+    };
+    let d_max = params.d_max;
+    let Some(plan) = plan_case(scene, prep, pose, story, params.clone()) else {
+        return json!({ "story": story, "eye": pose.eye.to_array(), "failed": true });
+    };
+    let mut below_with_alternative = 0usize;
+    let waypoints: Vec<Value> = plan
+        .waypoints
+        .iter()
+        .map(|w| {
+            let vals: Vec<f32> = candidates(prep, pose.eye, d_max)
+                .map(|(l, _)| scene.compatibility(l, w.action_index))
+                .collect();
+            let below = vals.iter().filter(|&&v| v < w.compatibility).count();
+            let alternative = vals.iter().any(|&v| v >= COMPATIBLE);
+            let bad = w.compatibility < COMPATIBLE && alternative;
+            below_with_alternative += bad as usize;
+            json!({
+                "action": w.action,
+                "compatibility": w.compatibility,
+                "percentile": below as f32 / vals.len().max(1) as f32,
+                "below_floor_with_alternative": bad,
+                "feasible_in_view": feasible_in_view(scene, prep, &pose, w.action_index, d_max),
+            })
+        })
+        .collect();
+    let all_feasible = waypoints.iter().all(|w| w["feasible_in_view"] == true);
+    let (mean_d, min_d) = distances(&plan, pose.eye);
+    let mut j = json!({
+        "story": story,
+        "eye": pose.eye.to_array(),
+        "forward": pose.forward().to_array(),
+        "visible_fraction": plan.metrics.visible_fraction,
+        "feasible_in_view": all_feasible,
+        "waypoints": waypoints,
+        "below_floor_with_alternative": below_with_alternative,
+        "mean_distance_m": mean_d,
+        "min_distance_m": min_d,
+        "max_turn_deg": plan.metrics.max_turn_deg,
+        "max_turn_everywhere_deg": max_turn_everywhere(&plan),
+        "cost": plan.costs.total,
+        "plan_ms": plan.timings.total_ms,
+        "iterations": plan.iterations,
+    });
+    if opts.reference {
+        let long = PlanParams {
+            max_iterations: params.max_iterations * REFERENCE_ITERATIONS,
+            window: params.window * REFERENCE_ITERATIONS,
+            ..params.clone()
+        };
+        let reference = (0..REFERENCE_CHAINS)
+            .filter_map(|k| {
+                let p = PlanParams {
+                    seed: seed.wrapping_mul(1000).wrapping_add(101 + k),
+                    ..long.clone()
+                };
+                plan_case(scene, prep, pose, story, p).map(|p| p.costs.total)
+            })
+            .fold(plan.costs.total, f32::min);
+        let spread: Vec<f64> = (0..SPREAD_SEEDS)
+            .filter_map(|k| {
+                let p = PlanParams {
+                    seed: seed.wrapping_mul(1000).wrapping_add(1 + k),
+                    ..params.clone()
+                };
+                plan_case(scene, prep, pose, story, p).map(|p| f64::from(p.costs.total))
+            })
+            .collect();
+        j["reference_cost"] = json!(reference);
+        j["cost_over_reference"] = json!(plan.costs.total / reference.max(1e-6));
+        j["seed_spread_p90_over_p10"] =
+            json!(percentile(&spread, 0.9) / percentile(&spread, 0.1).max(1e-9));
+    }
+    j
+}
+
+/// Evaluates `cases` situations on one scene.
+pub fn eval_scene(
+    name: &str,
+    scene: &Scene,
+    opts: &EvalOptions,
+    progress: &dyn Fn(usize),
+) -> Value {
+    let prep = Prepared::new(scene);
+    scene.exact_mesh();
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ salt(name));
+    let mut out = Vec::new();
+    let mut attempts = 0;
+    while out.len() < opts.cases && attempts < opts.cases * 20 && !prep.surface.is_empty() {
+        attempts += 1;
+        let Some(pose) = stand(scene, &prep, &mut rng) else {
+            break;
+        };
+        // Actions with a compatible place within the story radius, in random order.
+        let mut actions: Vec<usize> = (0..scene.actions().len())
+            .filter(|&a| {
+                candidates(&prep, pose.eye, STORY_RADIUS)
+                    .any(|(l, _)| scene.compatibility(l, a) >= COMPATIBLE)
+            })
+            .collect();
+        if actions.len() < 2 {
+            continue;
+        }
+        for i in (1..actions.len()).rev() {
+            actions.swap(i, rng.random_range(0..=i));
+        }
+        let k = rng.random_range(2..=actions.len().min(4));
+        let story: Vec<String> = actions[..k]
+            .iter()
+            .map(|&a| scene.actions()[a].clone())
+            .collect();
+        let seed = rng.random_range(0..u64::MAX >> 1);
+        out.push(case(scene, &prep, pose, &story, seed, opts));
+        progress(out.len());
+    }
+    json!({ "scene": name, "cases": out })
+}
+
+/// A stable per-scene salt for the case generator (FNV-1a of the scene's name).
+fn salt(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+        (h ^ u64::from(x)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+fn median(v: &[f64]) -> f64 {
+    percentile(v, 0.5)
+}
+
+/// Aggregates over every case of every scene.
+pub fn summarize(scenes: &[Value]) -> Value {
+    let cases: Vec<&Value> = scenes
+        .iter()
+        .flat_map(|s| s["cases"].as_array().into_iter().flatten())
+        .filter(|c| c["failed"] != true)
+        .collect();
+    let failed = scenes
+        .iter()
+        .flat_map(|s| s["cases"].as_array().into_iter().flatten())
+        .filter(|c| c["failed"] == true)
+        .count();
+    let vis = |f: &dyn Fn(&&Value) -> bool| -> Vec<f64> {
+        cases
+            .iter()
+            .filter(|c| f(c))
+            .filter_map(|c| c["visible_fraction"].as_f64())
+            .collect()
+    };
+    let feasible = vis(&|c| c["feasible_in_view"] == true);
+    let infeasible = vis(&|c| c["feasible_in_view"] != true);
+    let all = vis(&|_| true);
+    let share =
+        |v: &[f64], t: f64| v.iter().filter(|&&x| x >= t).count() as f64 / v.len().max(1) as f64;
+    let waypoints: usize = cases
+        .iter()
+        .map(|c| c["waypoints"].as_array().map_or(0, Vec::len))
+        .sum();
+    let below: u64 = cases
+        .iter()
+        .filter_map(|c| c["below_floor_with_alternative"].as_u64())
+        .sum();
+    let ratios: Vec<f64> = cases
+        .iter()
+        .filter_map(|c| c["cost_over_reference"].as_f64())
+        .collect();
+    let spreads: Vec<f64> = cases
+        .iter()
+        .filter_map(|c| c["seed_spread_p90_over_p10"].as_f64())
+        .collect();
+    let ms: Vec<f64> = cases.iter().filter_map(|c| c["plan_ms"].as_f64()).collect();
+    json!({
+        "cases": cases.len(),
+        "failed_plans": failed,
+        "visible_ge_0_9_share": share(&all, 0.9),
+        "visible_median": median(&all),
+        "feasible_in_view_cases": feasible.len(),
+        "feasible_visible_ge_0_9_share": share(&feasible, 0.9),
+        "feasible_visible_median": median(&feasible),
+        "infeasible_visible_median": median(&infeasible),
+        "waypoints": waypoints,
+        "waypoints_below_floor_with_alternative_share": below as f64 / waypoints.max(1) as f64,
+        "cost_within_5pct_of_reference_share": (!ratios.is_empty())
+            .then(|| ratios.iter().filter(|&&r| r <= 1.05).count() as f64 / ratios.len() as f64),
+        "seed_spread_median": (!spreads.is_empty()).then(|| median(&spreads)),
+        "seed_spread_le_1_10_share": (!spreads.is_empty())
+            .then(|| spreads.iter().filter(|&&s| s <= 1.10).count() as f64 / spreads.len() as f64),
+        "plan_ms_p50": median(&ms),
+    })
+}
+
+/// A PNG histogram of the visible fraction, ten bins, feasible-in-view cases stacked in blue
+/// under the others in orange.
+pub fn histogram(scenes: &[Value], path: &Path) -> Res<()> {
+    let mut bins = [[0u32; 2]; 10];
+    for c in scenes
+        .iter()
+        .flat_map(|s| s["cases"].as_array().into_iter().flatten())
+    {
+        if let Some(v) = c["visible_fraction"].as_f64() {
+            let b = ((v * 10.0) as usize).min(9);
+            bins[b][usize::from(c["feasible_in_view"] != true)] += 1;
+        }
+    }
+    let max = bins.iter().map(|b| b[0] + b[1]).max().unwrap_or(1).max(1);
+    let (w, h, bar) = (440u32, 240u32, 40u32);
+    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    for (i, b) in bins.iter().enumerate() {
+        let x0 = 20 + i as u32 * (bar + 2);
+        let mut y = h - 20;
+        for (k, colour) in [(0, Rgb([40, 90, 200])), (1, Rgb([230, 140, 30]))] {
+            let px = b[k] * (h - 40) / max;
+            for yy in y.saturating_sub(px)..y {
+                for xx in x0..x0 + bar {
+                    img.put_pixel(xx, yy, colour);
+                }
+            }
+            y = y.saturating_sub(px);
+        }
+    }
+    for xx in 10..w - 10 {
+        img.put_pixel(xx, h - 20, Rgb([0, 0, 0]));
+    }
+    img.save(path)
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// Prints the aggregate table and the worst cases.
+pub fn print(report: &Value) {
+    let f = |v: &Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2}"));
+    println!("{:<44} {:>8}", "scene", "cases");
+    for s in report["scenes"].as_array().into_iter().flatten() {
+        println!(
+            "{:<44} {:>8}",
+            s["scene"].as_str().unwrap_or("?"),
+            s["cases"].as_array().map_or(0, Vec::len)
+        );
+    }
+    let a = &report["summary"];
+    println!();
+    for (k, label) in [
+        ("cases", "cases planned"),
+        ("failed_plans", "plans that failed"),
+        ("visible_median", "visible fraction, median"),
+        ("visible_ge_0_9_share", "share of cases visible ≥ 0.9"),
+        (
+            "feasible_in_view_cases",
+            "cases with every action feasible in view",
+        ),
+        (
+            "feasible_visible_ge_0_9_share",
+            "  of those, share visible ≥ 0.9 (goal ≥ 0.95)",
+        ),
+        (
+            "feasible_visible_median",
+            "  of those, median visible (goal ≥ 0.98)",
+        ),
+        ("infeasible_visible_median", "other cases, median visible"),
+        (
+            "waypoints_below_floor_with_alternative_share",
+            "waypoints < 0.5 with a ≥ 0.5 place in reach (goal 0)",
+        ),
+        (
+            "cost_within_5pct_of_reference_share",
+            "cost within 5 % of the reference (goal ≥ 0.9)",
+        ),
+        (
+            "seed_spread_le_1_10_share",
+            "8-seed cost spread p90/p10 ≤ 1.10, share",
+        ),
+        ("seed_spread_median", "8-seed cost spread p90/p10, median"),
+        ("plan_ms_p50", "plan time p50, ms"),
+    ] {
+        println!("{label:<58} {}", f(&a[k]));
+    }
+    let mut worst: Vec<(&Value, &Value)> = report["scenes"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .flat_map(|s| {
+            s["cases"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(move |c| (&s["scene"], c))
+        })
+        .filter(|(_, c)| c["visible_fraction"].is_number())
+        .collect();
+    worst.sort_by(|a, b| {
+        a.1["visible_fraction"]
+            .as_f64()
+            .unwrap_or(0.0)
+            .total_cmp(&b.1["visible_fraction"].as_f64().unwrap_or(0.0))
+    });
+    println!("\nworst cases (visible fraction):");
+    for (s, c) in worst.iter().take(5) {
+        let wps: Vec<String> = c["waypoints"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|w| {
+                format!(
+                    "{} {:.2}{}",
+                    w["action"].as_str().unwrap_or("?"),
+                    w["compatibility"].as_f64().unwrap_or(0.0),
+                    if w["feasible_in_view"] == true {
+                        ""
+                    } else {
+                        " (none in view)"
+                    }
+                )
+            })
+            .collect();
+        println!(
+            "  {:<20} eye {:?}: {:.2} visible — {}",
+            s.as_str().unwrap_or("?"),
+            c["eye"]
+                .as_array()
+                .map(|e| e
+                    .iter()
+                    .map(|x| x.as_f64().unwrap_or(0.0).round())
+                    .collect::<Vec<_>>())
+                .unwrap_or_default(),
+            c["visible_fraction"].as_f64().unwrap_or(0.0),
+            wps.join(", ")
+        );
+    }
+}

@@ -1,0 +1,123 @@
+//! `dragonpath eval` checked from outside: its cases are deterministic for a seed, its users
+//! stand where it says people stand (re-checked here against the same scene, baked again), and
+//! its summary is what its cases add up to.
+
+use dragonpath::bake::procedural::{Preset, generate};
+use dragonpath::bake::{BakeParams, bake};
+use dragonpath::plan::pose::EYE_HEIGHT;
+use glam::Vec3;
+use serde_json::Value;
+use std::process::Command;
+
+fn eval(out: &std::path::Path) -> Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
+        .args([
+            "eval",
+            "--preset",
+            "small",
+            "--scene-seeds",
+            "1,2",
+            "--cases",
+            "5",
+            "--seed",
+            "3",
+            "--json",
+            "--out",
+        ])
+        .arg(out)
+        .output()
+        .expect("dragonpath runs");
+    assert!(
+        o.status.success(),
+        "eval failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+/// The report without its timings.
+fn untimed(mut v: Value) -> Value {
+    fn strip(v: &mut Value) {
+        match v {
+            Value::Object(m) => {
+                m.retain(|k, _| !k.contains("_ms"));
+                m.values_mut().for_each(strip);
+            }
+            Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut v);
+    v
+}
+
+fn vec3(v: &Value) -> Vec3 {
+    let a: Vec<f32> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect();
+    Vec3::new(a[0], a[1], a[2])
+}
+
+#[test]
+fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up() {
+    let dir = std::env::temp_dir().join(format!("dp-eval-test-{}", std::process::id()));
+    let a = eval(&dir);
+    let b = eval(&dir);
+    assert_eq!(untimed(a.clone()), untimed(b), "same seed, same cases");
+    let png = std::fs::read(dir.join("visible-histogram.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+
+    let mut visible = Vec::new();
+    let mut placed = 0;
+    for (k, s) in a["scenes"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(s["scene"], format!("small-{}", k + 1));
+        let scene = bake(
+            &generate(Preset::Small, k as u64 + 1),
+            &BakeParams::default(),
+            None,
+        )
+        .unwrap();
+        let o = scene.octree();
+        let cases = s["cases"].as_array().unwrap();
+        assert_eq!(cases.len(), 5, "{}", s["scene"]);
+        for c in cases {
+            let eye = vec3(&c["eye"]);
+            let fwd = vec3(&c["forward"]);
+            // Standing: the eye is EYE_HEIGHT above a surface, in free air.
+            let leaf = o.locate(eye).unwrap();
+            assert!(o.is_flyable(leaf), "eye {eye} not in open air");
+            let foot = eye - Vec3::Y * (EYE_HEIGHT + 0.05);
+            assert!(
+                scene.segment_occluded_exact(eye, foot),
+                "no ground under {eye}"
+            );
+            // Nothing within 4 m at eye height; the view ahead open for 30 m.
+            for i in 0..16 {
+                let t = i as f32 * std::f32::consts::TAU / 16.0;
+                let d = Vec3::new(t.cos(), 0.0, t.sin()) * 3.9;
+                assert!(
+                    !scene.segment_occluded_exact(eye, eye + d),
+                    "wall near {eye}"
+                );
+            }
+            assert!((fwd.y).abs() < 1e-3, "the user looks level");
+            assert!(!scene.segment_occluded_exact(eye, eye + fwd * 29.9));
+            let story = c["story"].as_array().unwrap();
+            assert!((2..=4).contains(&story.len()));
+            assert_eq!(c["waypoints"].as_array().unwrap().len(), story.len());
+            visible.push(c["visible_fraction"].as_f64().unwrap());
+            placed += 1;
+        }
+    }
+    let summary = &a["summary"];
+    assert_eq!(summary["cases"].as_u64().unwrap() as usize, placed);
+    visible.sort_by(f64::total_cmp);
+    let median = visible[visible.len().div_ceil(2) - 1];
+    assert_eq!(summary["visible_median"].as_f64().unwrap(), median);
+    let share = visible.iter().filter(|&&v| v >= 0.9).count() as f64 / visible.len() as f64;
+    assert_eq!(summary["visible_ge_0_9_share"].as_f64().unwrap(), share);
+    let _ = std::fs::remove_dir_all(&dir);
+}
