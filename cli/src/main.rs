@@ -249,7 +249,11 @@ pub const ABLATIONS: [Ablation; 5] = [
     Ablation {
         name: "compatibility",
         title: "without compatibility",
-        apply: |p| p.lambda_l = 0.0,
+        // Neither the weight nor the floor: compatibility plays no part.
+        apply: |p| {
+            p.lambda_l = 0.0;
+            p.min_compatibility = 0.0;
+        },
     },
 ];
 

@@ -323,7 +323,9 @@ pub(crate) fn plan_status(e: &PlanError) -> DpStatus {
         | PlanError::Invalid(_)
         | PlanError::UnknownAction { .. }
         | PlanError::BadPosition { .. } => DpStatus::ErrInvalidArgument,
-        PlanError::NoCandidates { .. } => DpStatus::ErrNoCandidates,
+        PlanError::NoCandidates { .. } | PlanError::NoCompatiblePlace { .. } => {
+            DpStatus::ErrNoCandidates
+        }
         PlanError::Unreachable { .. } => DpStatus::ErrUnreachable,
         PlanError::Cancelled => DpStatus::ErrCancelled,
     }

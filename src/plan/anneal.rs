@@ -25,15 +25,19 @@ pub struct Candidates<'p> {
     grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
     eye: Vec3,
     d_max: f32,
+    /// Only leaves whose compatibility for this action is at least this floor.
+    floor: Option<(usize, f32)>,
 }
 
 impl<'p> Candidates<'p> {
-    /// Candidates from a per-scene list and its grid, limited to `D_max` of the first viewer.
+    /// Candidates from a per-scene list and its grid, limited to `D_max` of the first viewer
+    /// and, with `floor = Some((action, z))`, to leaves at least `z` compatible with `action`.
     pub fn new(
         field: &CostField,
         list: &[LeafId],
         centers: &[Vec3],
         grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
+        floor: Option<(usize, f32)>,
     ) -> Self {
         let eye = field.viewers.first().map_or(Vec3::ZERO, |v| v.eye);
         let d_max = field.params.d_max;
@@ -41,7 +45,9 @@ impl<'p> Candidates<'p> {
         let mut all = Vec::new();
         let mut in_view = Vec::new();
         for (&c, &p) in list.iter().zip(centers) {
-            if p.distance_squared(eye) > d_max * d_max {
+            if p.distance_squared(eye) > d_max * d_max
+                || floor.is_some_and(|(a, z)| field.scene.compatibility(c, a) < z)
+            {
                 continue;
             }
             all.push(c);
@@ -55,7 +61,13 @@ impl<'p> Candidates<'p> {
             grid,
             eye,
             d_max,
+            floor,
         }
+    }
+    /// May `leaf` stand in for one of these candidates (a warm start, a swap)?
+    fn admits(&self, scene: &crate::scene::Scene, leaf: LeafId) -> bool {
+        self.floor
+            .is_none_or(|(a, z)| scene.compatibility(leaf, a) >= z)
     }
     /// A random candidate within about `r` metres (x/z) of `p`, if one is found.
     fn near(&self, field: &CostField, rng: &mut ChaCha8Rng, p: Vec3, r: f32) -> Option<LeafId> {
@@ -66,7 +78,8 @@ impl<'p> Candidates<'p> {
             let q = Vec3::new(p.x + a.cos() * d, p.y, p.z + a.sin() * d);
             if let Some(b) = self.grid.get(&bucket(q)) {
                 let c = b[rng.random_range(0..b.len())];
-                if o.leaf_center(c).distance(self.eye) <= self.d_max {
+                if o.leaf_center(c).distance(self.eye) <= self.d_max && self.admits(field.scene, c)
+                {
                     return Some(c);
                 }
             }
@@ -278,7 +291,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             if let Some(f) = self.slots[k].fixed {
                 options.push(f);
             } else {
-                if let Some(Some(w)) = warm.get(k) {
+                if let Some(Some(w)) = warm.get(k)
+                    && self.cands[self.slots[k].candidates].admits(self.field.scene, *w)
+                {
                     options.push(*w);
                 }
                 let ci = self.slots[k].candidates;
@@ -417,7 +432,12 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             } else {
                 let a = free[self.rng.random_range(0..free.len())];
                 let b = free[self.rng.random_range(0..free.len())];
-                if a == b || cur[a] == cur[b] {
+                let scene = self.field.scene;
+                if a == b
+                    || cur[a] == cur[b]
+                    || !self.cands[self.slots[a].candidates].admits(scene, cur[b])
+                    || !self.cands[self.slots[b].candidates].admits(scene, cur[a])
+                {
                     continue;
                 }
                 next.swap(a, b);

@@ -23,8 +23,8 @@ mod setup;
 pub mod visibility;
 
 pub use metrics::{CostBreakdown, CurveMetrics, curve_metrics};
-pub use output::{Plan, PlannedWaypoint, Timings};
-pub use params::{Mode, ParamError, PlanParams, ViewerCombine};
+pub use output::{DroppedStep, Plan, PlannedWaypoint, Timings};
+pub use params::{BelowFloor, Mode, ParamError, PlanParams, ViewerCombine};
 pub use pose::UserPose;
 pub use prepared::Prepared;
 pub use replan::{PreviousPlan, replan_request};
@@ -65,7 +65,16 @@ pub fn plan_with(
     let steps = setup::resolve_story(scene, req)?;
     let start = setup::creature_start(scene, req.creature)?;
     let mut field = CostField::new(scene, prepared, &req.params, &req.viewers);
-    let (slots, candidates) = setup::candidate_slots(&field, prepared, req, &steps)?;
+    let best = setup::best_within_reach(&field, prepared, req, &steps);
+    if let Some(reduced) = floor_policy(req, &best)? {
+        // Plan the story without the dropped steps, then say which were dropped.
+        let (kept, dropped) = reduced;
+        let mut plan = plan_with(scene, prepared, &kept, cancel)?;
+        plan.dropped = dropped;
+        return Ok(plan);
+    }
+    let (slots, candidates, below_floor) =
+        setup::candidate_slots(&field, prepared, req, &steps, &best)?;
     let warm = setup::warm_leaves(scene, req);
     let t_setup = t_start.elapsed();
 
@@ -83,7 +92,10 @@ pub fn plan_with(
     let (curve, keys) = curve::build_curve(scene, &line.points, &line.path, &line.must, heading);
     let t_curve = t_start.elapsed();
 
-    let waypoints = place_waypoints(&mut field, &steps, &outcome, &line.waypoint_params(&keys));
+    let mut waypoints = place_waypoints(&mut field, &steps, &outcome, &line.waypoint_params(&keys));
+    for (w, b) in waypoints.iter_mut().zip(below_floor) {
+        w.below_floor = b;
+    }
     let costs = metrics::breakdown(
         &mut field,
         &outcome,
@@ -97,6 +109,7 @@ pub fn plan_with(
     Ok(Plan {
         story: req.story.clone(),
         waypoints,
+        dropped: Vec::new(),
         curve,
         path: line.path,
         costs,
@@ -113,6 +126,61 @@ pub fn plan_with(
         pruned: outcome.pruned,
         expansions,
     })
+}
+
+/// What the floor policy asks for steps whose floor no candidate reaches: an error
+/// ([`BelowFloor::Fail`]), the request without them and the list of them ([`BelowFloor::Drop`]),
+/// or nothing to change (`None`: best available, flagged on the waypoints).
+#[allow(clippy::type_complexity)]
+fn floor_policy(
+    req: &PlanRequest,
+    best: &[Option<f32>],
+) -> Result<Option<(PlanRequest, Vec<DroppedStep>)>, PlanError> {
+    let missed: Vec<(usize, f32, f32)> = best
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| {
+            let z = setup::floor_of(req, i);
+            b.filter(|&b| b < z).map(|b| (i, z, b))
+        })
+        .collect();
+    let Some(&(step, floor, b)) = missed.first() else {
+        return Ok(None);
+    };
+    let fail = || PlanError::NoCompatiblePlace {
+        step,
+        action: req.story[step].action.clone(),
+        floor,
+        best: b,
+        d_max: req.params.d_max,
+    };
+    match req.params.below_floor {
+        BelowFloor::BestAvailable => Ok(None),
+        BelowFloor::Fail => Err(fail()),
+        BelowFloor::Drop if missed.len() == req.story.len() => Err(fail()),
+        BelowFloor::Drop => {
+            let mut kept = req.clone();
+            let gone = |i: &usize| missed.iter().any(|m| m.0 == *i);
+            kept.story = (0..req.story.len())
+                .filter(|i| !gone(i))
+                .map(|i| req.story[i].clone())
+                .collect();
+            kept.warm_start = (0..req.story.len())
+                .filter(|i| !gone(i))
+                .map(|i| req.warm_start.get(i).copied().flatten())
+                .collect();
+            let dropped = missed
+                .iter()
+                .map(|&(step, floor, best)| DroppedStep {
+                    step,
+                    action: req.story[step].action.clone(),
+                    floor,
+                    best,
+                })
+                .collect();
+            Ok(Some((kept, dropped)))
+        }
+    }
 }
 
 /// Anneals the waypoints (with their A* segments); returns the outcome and the A* expansions.
@@ -161,6 +229,7 @@ fn place_waypoints(
             visibility: 1.0 - field.vis.cost(scene, leaf),
             fixed: step.fixed.is_some(),
             curve_t: t,
+            below_floor: false,
         })
         .collect()
 }

@@ -26,6 +26,24 @@ pub struct PlannedWaypoint {
     pub fixed: bool,
     /// Global curve parameter at this waypoint.
     pub curve_t: f32,
+    /// No candidate within `D_max` reached the step's compatibility floor, so the action is at
+    /// the best place found instead ([`BelowFloor::BestAvailable`](super::BelowFloor)).
+    pub below_floor: bool,
+}
+
+/// A story step left out because no place reached its compatibility floor
+/// ([`BelowFloor::Drop`](super::BelowFloor)).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct DroppedStep {
+    /// Index in the request's story.
+    pub step: usize,
+    /// Action name.
+    pub action: String,
+    /// The floor it missed.
+    pub floor: f32,
+    /// The best compatibility within `D_max`.
+    pub best: f32,
 }
 
 /// Where the time went, milliseconds.
@@ -47,10 +65,12 @@ pub struct Timings {
 /// A plan: where each action happens and the curve through them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
-    /// The story it plans.
+    /// The story it plans: the request's, less any [`dropped`](Plan::dropped) steps.
     pub story: Vec<StoryStep>,
-    /// One per story step.
+    /// One per step of `story`.
     pub waypoints: Vec<PlannedWaypoint>,
+    /// Steps of the request left out ([`BelowFloor::Drop`](super::BelowFloor)), in order.
+    pub dropped: Vec<DroppedStep>,
     /// The flight path.
     pub curve: Bezier,
     /// Leaves of the path in order (the A* result).

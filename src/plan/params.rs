@@ -22,6 +22,20 @@ pub enum ViewerCombine {
     Mean,
 }
 
+/// What the planner does with a story action that has no place within `D_max` at least
+/// [`PlanParams::min_compatibility`] suitable for it. Never silent: the plan says which.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub enum BelowFloor {
+    /// Place it at the most suitable place the search finds, flagged
+    /// ([`PlannedWaypoint::below_floor`](super::PlannedWaypoint::below_floor)).
+    BestAvailable,
+    /// Leave the action out of the plan, listed in [`Plan::dropped`](super::Plan::dropped).
+    Drop,
+    /// Refuse the request ([`PlanError::NoCompatiblePlace`](super::PlanError::NoCompatiblePlace)).
+    Fail,
+}
+
 /// Planner weights and settings. Defaults are the paper's; equation numbers refer to it.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
@@ -87,6 +101,13 @@ pub struct PlanParams {
     pub deadline_ms: Option<f32>,
     /// Depth-map width in pixels used for visibility (height follows the aspect). Default 320.
     pub depth_map_width: u32,
+    /// Beyond the paper: the least compatibility Z_a in [0, 1] a free waypoint may have. While
+    /// some candidate within `D_max` reaches it, no waypoint is placed below it; a story step
+    /// may override it ([`StoryStep::min_compatibility`](super::StoryStep::min_compatibility)).
+    /// 0 turns the floor off (the paper: compatibility is only a weight). Default 0.5.
+    pub min_compatibility: f32,
+    /// What happens to an action with no candidate at the floor. Default best available.
+    pub below_floor: BelowFloor,
 }
 
 impl Default for PlanParams {
@@ -119,6 +140,8 @@ impl Default for PlanParams {
             viewers: ViewerCombine::Best,
             deadline_ms: None,
             depth_map_width: 320,
+            min_compatibility: 0.5,
+            below_floor: BelowFloor::BestAvailable,
         }
     }
 }
@@ -166,6 +189,13 @@ impl PlanParams {
                 "lambda_g",
                 self.lambda_g,
                 "must be > 0 (the search needs the cost so far)",
+            );
+        }
+        if !(0.0..=1.0).contains(&self.min_compatibility) {
+            return err(
+                "min_compatibility",
+                self.min_compatibility,
+                "must be in [0, 1]",
             );
         }
         if !(self.d_max.is_finite() && self.d_max > 0.0) {

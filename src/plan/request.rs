@@ -29,6 +29,9 @@ pub struct StoryStep {
     pub fixed: Option<Vec3>,
     /// Where the annealer may put it.
     pub placement: Placement,
+    /// This step's compatibility floor in [0, 1], instead of
+    /// [`PlanParams::min_compatibility`](super::PlanParams::min_compatibility).
+    pub min_compatibility: Option<f32>,
 }
 
 impl StoryStep {
@@ -38,6 +41,7 @@ impl StoryStep {
             action: action.to_string(),
             fixed: None,
             placement: Placement::Surface,
+            min_compatibility: None,
         }
     }
     /// A fixed action at `p`.
@@ -46,6 +50,7 @@ impl StoryStep {
             action: action.to_string(),
             fixed: Some(p),
             placement: Placement::Surface,
+            min_compatibility: None,
         }
     }
 }
@@ -126,6 +131,23 @@ pub enum PlanError {
         step: usize,
         /// Action name.
         action: String,
+        /// The distance limit used.
+        d_max: f32,
+    },
+    /// No candidate within `D_max` reaches the step's compatibility floor and the parameters
+    /// say to fail ([`BelowFloor::Fail`](super::params::BelowFloor::Fail)).
+    #[error(
+        "story step {step} ({action}): no place within {d_max} m has compatibility ≥ {floor} (the best is {best:.2})"
+    )]
+    NoCompatiblePlace {
+        /// Step index.
+        step: usize,
+        /// Action name.
+        action: String,
+        /// The floor asked for.
+        floor: f32,
+        /// The best compatibility within reach.
+        best: f32,
         /// The distance limit used.
         d_max: f32,
     },

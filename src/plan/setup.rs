@@ -100,38 +100,94 @@ pub(super) fn creature_start(
     Ok(Some((leaf, c.heading.normalize_or_zero())))
 }
 
-/// The annealer's slots and candidate sets: one set per placement kind, within `D_max` of the
-/// user. A free step with no candidate is refused.
+/// The annealer's slots, their candidate sets, and per slot whether its floor was out of reach.
+pub(super) type SlotSets<'p> = (Vec<Slot>, Vec<Candidates<'p>>, Vec<bool>);
+
+/// The compatibility floor of story step `i`: its own, else the parameters'.
+pub(super) fn floor_of(req: &PlanRequest, i: usize) -> f32 {
+    req.story[i]
+        .min_compatibility
+        .unwrap_or(req.params.min_compatibility)
+}
+
+/// The placement a step's candidates come from: a walking creature acts on surfaces.
+fn placement_of(req: &PlanRequest, i: usize) -> Placement {
+    if req.params.mode == Mode::Surface {
+        Placement::Surface
+    } else {
+        req.story[i].placement
+    }
+}
+
+/// Per free step, the best compatibility for its action among its placement's candidates
+/// within `D_max` of the first viewer (`None` for fixed steps and steps without a floor).
+pub(super) fn best_within_reach(
+    field: &CostField,
+    prepared: &Prepared,
+    req: &PlanRequest,
+    steps: &[ResolvedStep],
+) -> Vec<Option<f32>> {
+    let eye = req.viewers[0].eye;
+    let d2 = req.params.d_max * req.params.d_max;
+    steps
+        .iter()
+        .enumerate()
+        .map(|(i, step)| {
+            if step.fixed.is_some() || floor_of(req, i) <= 0.0 {
+                return None;
+            }
+            let (list, centers) = match placement_of(req, i) {
+                Placement::Surface => (&prepared.surface, &prepared.surface_centers),
+                Placement::Air => (&prepared.air, &prepared.air_centers),
+            };
+            Some(
+                list.iter()
+                    .zip(centers)
+                    .filter(|(_, c)| c.distance_squared(eye) <= d2)
+                    .map(|(&l, _)| field.scene.compatibility(l, step.action))
+                    .fold(0.0f32, f32::max),
+            )
+        })
+        .collect()
+}
+
+/// The annealer's slots and candidate sets: one set per placement kind and floor, within
+/// `D_max` of the user. A step whose floor some candidate reaches gets only candidates at the
+/// floor; one whose floor none reaches gets them all and is flagged (the second vector). A
+/// free step with no candidate is refused.
 pub(super) fn candidate_slots<'p>(
     field: &CostField,
     prepared: &'p Prepared,
     req: &PlanRequest,
     steps: &[ResolvedStep],
-) -> Result<(Vec<Slot>, Vec<Candidates<'p>>), PlanError> {
+    best: &[Option<f32>],
+) -> Result<SlotSets<'p>, PlanError> {
     let p = &req.params;
-    let mut kinds: Vec<Placement> = Vec::new();
+    type Kind = (Placement, Option<(usize, u32)>);
+    let mut kinds: Vec<Kind> = Vec::new();
     let mut slot_list = Vec::with_capacity(steps.len());
     let mut cand_sets = Vec::new();
+    let mut below_floor = Vec::with_capacity(steps.len());
     for (i, step) in steps.iter().enumerate() {
-        // A walking creature performs every action on a surface.
-        let placement = if p.mode == Mode::Surface {
-            Placement::Surface
-        } else {
-            req.story[i].placement
-        };
-        let idx = match kinds.iter().position(|k| *k == placement) {
+        let placement = placement_of(req, i);
+        let z = floor_of(req, i);
+        let reached = best[i].map(|b| b >= z);
+        let filter = (reached == Some(true)).then_some((step.action, z));
+        below_floor.push(reached == Some(false));
+        let kind = (placement, filter.map(|(a, z)| (a, z.to_bits())));
+        let idx = match kinds.iter().position(|k| *k == kind) {
             Some(k) => k,
             None => {
-                let (list, grid) = match placement {
-                    Placement::Surface => (&prepared.surface, &prepared.surface_grid),
-                    Placement::Air => (&prepared.air, &prepared.air_grid),
+                let (list, centers, grid) = match placement {
+                    Placement::Surface => (
+                        &prepared.surface,
+                        &prepared.surface_centers,
+                        &prepared.surface_grid,
+                    ),
+                    Placement::Air => (&prepared.air, &prepared.air_centers, &prepared.air_grid),
                 };
-                let centers = match placement {
-                    Placement::Surface => &prepared.surface_centers,
-                    Placement::Air => &prepared.air_centers,
-                };
-                cand_sets.push(Candidates::new(field, list, centers, grid));
-                kinds.push(placement);
+                cand_sets.push(Candidates::new(field, list, centers, grid, filter));
+                kinds.push(kind);
                 kinds.len() - 1
             }
         };
@@ -148,7 +204,7 @@ pub(super) fn candidate_slots<'p>(
             candidates: idx,
         });
     }
-    Ok((slot_list, cand_sets))
+    Ok((slot_list, cand_sets, below_floor))
 }
 
 /// The leaves of the request's warm-start positions, where they are flyable or landing leaves.

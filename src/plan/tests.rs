@@ -218,7 +218,11 @@ fn figure_8_traditional_astar_is_shortest_and_not_user_aware() {
 #[test]
 fn figure_8_without_compatibility_actions_land_at_incompatible_places() {
     let full = fly_to_sit(PlanParams::default());
-    let any = fly_to_sit(ablated(|p| p.lambda_l = 0.0));
+    // Neither the weight nor the floor (the floor alone would keep sit compatible).
+    let any = fly_to_sit(ablated(|p| {
+        p.lambda_l = 0.0;
+        p.min_compatibility = 0.0;
+    }));
     assert!(full.waypoints[0].compatibility > 0.9);
     assert!(
         any.waypoints[0].compatibility < 0.5,
@@ -765,4 +769,119 @@ fn surface_leaves_thinner_than_the_clearance_are_still_landing_places() {
         p.waypoints
     );
     assert_curve_avoids_solid(&s, &p);
+}
+
+/// Standing users on several small campuses, random 3-action stories: every free waypoint is
+/// at least `min_compatibility` suitable whenever a candidate within D_max is (counted here from
+/// the prepared candidate lists, not from the planner), and `below_floor` flags exactly the
+/// others.
+#[test]
+fn no_waypoint_below_the_floor_while_a_place_at_it_is_in_reach() {
+    use rand::{RngExt, SeedableRng};
+    let (mut plans, mut waypoints, mut flagged) = (0, 0, 0);
+    for seed in 1..=4u64 {
+        let f = crate::testutil::small(seed);
+        let (scene, layout) = (&f.scene, &f.layout);
+        let prep = Prepared::new(scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let half = layout.size * 0.4;
+        let mut poses = Vec::new();
+        while poses.len() < 4 {
+            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
+            if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
+                poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
+            }
+        }
+        for pose in poses {
+            let mut actions = scene.actions().to_vec();
+            for i in (1..actions.len()).rev() {
+                actions.swap(i, rng.random_range(0..=i));
+            }
+            let mut req = PlanRequest::new(
+                pose,
+                actions[..3].iter().map(|a| StoryStep::new(a)).collect(),
+            );
+            req.params.seed = seed;
+            let p = plan_with(scene, &prep, &req, None).unwrap();
+            plans += 1;
+            for w in &p.waypoints {
+                let best = prep
+                    .surface
+                    .iter()
+                    .zip(&prep.surface_centers)
+                    .filter(|(_, c)| c.distance(pose.eye) <= req.params.d_max)
+                    .map(|(&l, _)| scene.compatibility(l, w.action_index))
+                    .fold(0.0f32, f32::max);
+                waypoints += 1;
+                if best >= 0.5 {
+                    assert!(
+                        w.compatibility >= 0.5,
+                        "{} at {} with {best} in reach",
+                        w.action,
+                        w.compatibility
+                    );
+                    assert!(!w.below_floor);
+                } else {
+                    assert!(w.below_floor, "{} not flagged", w.action);
+                    flagged += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(plans, 16);
+    assert!(waypoints == 48 && flagged < waypoints);
+}
+
+/// An action whose best place within reach misses its floor fails, is dropped, or is placed
+/// and flagged, as the parameters say; never silently.
+#[test]
+fn an_unreachable_floor_fails_drops_or_flags_as_asked() {
+    let f = crate::testutil::small(2);
+    let scene = &f.scene;
+    let prep = Prepared::new(scene);
+    let eye = f.layout.eye_at(
+        f.layout.lake_center.x + 30.0,
+        f.layout.lake_center.y,
+        EYE_HEIGHT,
+    );
+    let pose = UserPose::looking(eye, 90.0, 0.0);
+    let sit = scene.action_index("sit").unwrap();
+    let best = prep
+        .surface
+        .iter()
+        .zip(&prep.surface_centers)
+        .filter(|(_, c)| c.distance(eye) <= PlanParams::default().d_max)
+        .map(|(&l, _)| scene.compatibility(l, sit))
+        .fold(0.0f32, f32::max);
+    assert!(best < 1.0, "the test needs a floor above the best sit");
+    let mut sit_step = StoryStep::new("sit");
+    sit_step.min_compatibility = Some((best + 0.01).min(1.0));
+    let story = vec![StoryStep::new("swim"), sit_step, StoryStep::new("sleep")];
+    let with = |policy| {
+        let mut r = PlanRequest::new(pose, story.clone());
+        r.params.below_floor = policy;
+        plan_with(scene, &prep, &r, None)
+    };
+    match with(BelowFloor::Fail) {
+        Err(PlanError::NoCompatiblePlace {
+            step: 1, action, ..
+        }) => assert_eq!(action, "sit"),
+        other => panic!("expected NoCompatiblePlace, got {other:?}"),
+    }
+    let dropped = with(BelowFloor::Drop).unwrap();
+    assert_eq!(dropped.dropped.len(), 1);
+    assert_eq!(
+        (dropped.dropped[0].step, dropped.dropped[0].action.as_str()),
+        (1, "sit")
+    );
+    let kept: Vec<&str> = dropped
+        .waypoints
+        .iter()
+        .map(|w| w.action.as_str())
+        .collect();
+    assert_eq!(kept, ["swim", "sleep"]);
+    let placed = with(BelowFloor::BestAvailable).unwrap();
+    assert!(placed.dropped.is_empty());
+    let flags: Vec<bool> = placed.waypoints.iter().map(|w| w.below_floor).collect();
+    assert_eq!(flags, [false, true, false]);
 }
