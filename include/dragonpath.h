@@ -30,12 +30,24 @@
 /**
  * Version of the C ABI: bumped whenever a signature or struct layout changes.
  */
-#define DP_ABI_VERSION 1
+#define DP_ABI_VERSION 2
+
+/**
+ * Waypoint flag: no place within D_max reached the compatibility floor, so the action is at
+ * the best place found (`DP_BELOW_FLOOR_BEST_AVAILABLE`).
+ */
+#define DP_WAYPOINT_BELOW_FLOOR 1
 
 /**
  * Result flag: the deadline cut annealing short (best plan so far).
  */
 #define DP_RESULT_DEADLINE_HIT 1
+
+/**
+ * Result flag: some story steps were left out (`DP_BELOW_FLOOR_DROP`); see
+ * `dp_result_dropped_steps`.
+ */
+#define DP_RESULT_STEPS_DROPPED 2
 
 /**
  * `DpLeafInfo::flags` bit: the leaf is a finest cell that intersects scene geometry.
@@ -144,6 +156,36 @@ enum DpStatus
 typedef enum DpStatus DpStatus;
 #else
 typedef uint32_t DpStatus;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
+ * What the planner does with an action that has no place within D_max reaching the
+ * compatibility floor (`DpPlannerParams::below_floor`, `uint32_t`).
+ */
+enum DpBelowFloor
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * Place it at the best place found; its waypoint carries `DP_WAYPOINT_BELOW_FLOOR`.
+   */
+  DP_BELOW_FLOOR_BEST_AVAILABLE = 0,
+  /**
+   * Leave it out; `dp_result_dropped_steps` lists it, `DP_RESULT_STEPS_DROPPED` is set.
+   */
+  DP_BELOW_FLOOR_DROP = 1,
+  /**
+   * Fail the plan with `DP_STATUS_ERR_NO_CANDIDATES` naming the action.
+   */
+  DP_BELOW_FLOOR_FAIL = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum DpBelowFloor DpBelowFloor;
+#else
+typedef uint32_t DpBelowFloor;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -445,6 +487,15 @@ typedef struct DpPlannerParams {
    * Several viewers: 0 = best, 1 = mean.
    */
   uint32_t viewer_combine;
+  /**
+   * Least compatibility in [0, 1] of a free waypoint while some candidate within D_max
+   * reaches it; 0 = off (the paper). Default 0.5.
+   */
+  float min_compatibility;
+  /**
+   * A `DpBelowFloor` value: what happens when no candidate reaches the floor. Default 0.
+   */
+  uint32_t below_floor;
 } DpPlannerParams;
 
 /**
@@ -557,6 +608,10 @@ typedef struct DpWaypoint {
    * Visibility σ / V_max in [0, 1] from the user.
    */
   float visibility;
+  /**
+   * `DP_WAYPOINT_*` flags.
+   */
+  uint32_t flags;
 } DpWaypoint;
 
 /**
@@ -1077,6 +1132,21 @@ DpStatus dp_result_waypoints(const struct DpResult *result,
                              struct DpWaypoint *out,
                              size_t cap,
                              size_t *out_count);
+
+/**
+ * The story steps this plan left out because no place reached their compatibility floor
+ * (`DP_BELOW_FLOOR_DROP`), as indices into the story the request planned — the steps from
+ * `actions_done` on, so step k is story action `actions_done + k` — in increasing order.
+ * An engine that counts `actions_done` counts a dropped step as done once the creature has
+ * passed the steps before it. `out_steps` NULL asks for the count only.
+ *
+ * # Safety
+ * `result` is live; `out_steps` is NULL or holds `cap` values; `out_count` is valid.
+ */
+DpStatus dp_result_dropped_steps(const struct DpResult *result,
+                                 uint32_t *out_steps,
+                                 size_t cap,
+                                 size_t *out_count);
 
 /**
  * The cost breakdown.

@@ -100,6 +100,10 @@ public:
     std::vector<DpWaypoint> waypoints() const {
         return detail::fetch<DpWaypoint>([&](DpWaypoint* b, size_t c, size_t* n) { return dp_result_waypoints(h_.get(), b, c, n); });
     }
+    /** Story steps left out for want of a compatible place (DP_BELOW_FLOOR_DROP). */
+    std::vector<uint32_t> dropped_steps() const {
+        return detail::fetch<uint32_t>([&](uint32_t* b, size_t c, size_t* n) { return dp_result_dropped_steps(h_.get(), b, c, n); });
+    }
     DpCostBreakdown costs() const {
         DpCostBreakdown c{};
         check(dp_result_costs(h_.get(), &c));

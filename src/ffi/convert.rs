@@ -3,7 +3,7 @@
 
 use super::boundary::{Fallible, fail};
 use super::types::*;
-use crate::plan::{Mode, PlanParams, UserPose, ViewerCombine};
+use crate::plan::{BelowFloor, Mode, PlanParams, UserPose, ViewerCombine};
 use crate::runtime::JobState;
 use glam::{Quat, Vec3};
 
@@ -86,6 +86,12 @@ impl From<&PlanParams> for DpPlannerParams {
                 ViewerCombine::Best => 0,
                 ViewerCombine::Mean => 1,
             },
+            min_compatibility: p.min_compatibility,
+            below_floor: match p.below_floor {
+                BelowFloor::BestAvailable => DpBelowFloor::BestAvailable,
+                BelowFloor::Drop => DpBelowFloor::Drop,
+                BelowFloor::Fail => DpBelowFloor::Fail,
+            } as u32,
         }
     }
 }
@@ -115,6 +121,17 @@ impl TryFrom<&DpPlannerParams> for PlanParams {
                 ));
             }
         };
+        let below_floor = match p.below_floor {
+            0 => BelowFloor::BestAvailable,
+            1 => BelowFloor::Drop,
+            2 => BelowFloor::Fail,
+            v => {
+                return Err(fail(
+                    DpStatus::ErrInvalidArgument,
+                    format!("params.below_floor {v} is not a DpBelowFloor (0..=2)"),
+                ));
+            }
+        };
         let out = PlanParams {
             lambda_way: p.lambda_way,
             lambda_path: p.lambda_path,
@@ -135,6 +152,8 @@ impl TryFrom<&DpPlannerParams> for PlanParams {
             neck_weight: p.neck_weight,
             neck_free_deg: p.neck_free_deg,
             viewers,
+            min_compatibility: p.min_compatibility,
+            below_floor,
             ..PlanParams::default()
         };
         out.validate()
@@ -192,6 +211,11 @@ impl From<&crate::plan::PlannedWaypoint> for DpWaypoint {
             curve_t: w.curve_t,
             compatibility: w.compatibility,
             visibility: w.visibility,
+            flags: if w.below_floor {
+                DP_WAYPOINT_BELOW_FLOOR
+            } else {
+                0
+            },
         }
     }
 }
@@ -225,6 +249,10 @@ impl From<&crate::plan::Plan> for DpPlanMetrics {
                 DP_RESULT_DEADLINE_HIT
             } else {
                 0
+            } | if p.dropped.is_empty() {
+                0
+            } else {
+                DP_RESULT_STEPS_DROPPED
             },
         }
     }

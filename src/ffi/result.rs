@@ -77,6 +77,29 @@ pub unsafe extern "C" fn dp_result_waypoints(
     })
 }
 
+/// The story steps this plan left out because no place reached their compatibility floor
+/// (`DP_BELOW_FLOOR_DROP`), as indices into the story the request planned — the steps from
+/// `actions_done` on, so step k is story action `actions_done + k` — in increasing order.
+/// An engine that counts `actions_done` counts a dropped step as done once the creature has
+/// passed the steps before it. `out_steps` NULL asks for the count only.
+///
+/// # Safety
+/// `result` is live; `out_steps` is NULL or holds `cap` values; `out_count` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_result_dropped_steps(
+    result: *const DpResult,
+    out_steps: *mut u32,
+    cap: usize,
+    out_count: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let r = arg!(result, "result");
+        let s: Vec<u32> = r.plan.dropped.iter().map(|d| d.step as u32).collect();
+        // SAFETY: forwarded contract.
+        unsafe { write_items(&s, out_steps, cap, out_count) }
+    })
+}
+
 /// The cost breakdown.
 ///
 /// # Safety

@@ -70,6 +70,19 @@ pub enum DpMode {
     Traditional = 2,
 }
 
+/// What the planner does with an action that has no place within D_max reaching the
+/// compatibility floor (`DpPlannerParams::below_floor`, `uint32_t`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DpBelowFloor {
+    /// Place it at the best place found; its waypoint carries `DP_WAYPOINT_BELOW_FLOOR`.
+    BestAvailable = 0,
+    /// Leave it out; `dp_result_dropped_steps` lists it, `DP_RESULT_STEPS_DROPPED` is set.
+    Drop = 1,
+    /// Fail the plan with `DP_STATUS_ERR_NO_CANDIDATES` naming the action.
+    Fail = 2,
+}
+
 /// A point or direction, metres, scene frame (right-handed, +Y up).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -229,6 +242,11 @@ pub struct DpPlannerParams {
     pub neck_free_deg: f32,
     /// Several viewers: 0 = best, 1 = mean.
     pub viewer_combine: u32,
+    /// Least compatibility in [0, 1] of a free waypoint while some candidate within D_max
+    /// reaches it; 0 = off (the paper). Default 0.5.
+    pub min_compatibility: f32,
+    /// A `DpBelowFloor` value: what happens when no candidate reaches the floor. Default 0.
+    pub below_floor: u32,
 }
 
 /// One replan request: the user now and, if flying, the creature now.
@@ -265,7 +283,13 @@ pub struct DpWaypoint {
     pub compatibility: f32,
     /// Visibility σ / V_max in [0, 1] from the user.
     pub visibility: f32,
+    /// `DP_WAYPOINT_*` flags.
+    pub flags: u32,
 }
+
+/// Waypoint flag: no place within D_max reached the compatibility floor, so the action is at
+/// the best place found (`DP_BELOW_FLOOR_BEST_AVAILABLE`).
+pub const DP_WAYPOINT_BELOW_FLOOR: u32 = 1;
 
 /// The total cost and its terms (paper eq. 4–10), each weighted by its λ.
 #[repr(C)]
@@ -289,6 +313,9 @@ pub struct DpCostBreakdown {
 
 /// Result flag: the deadline cut annealing short (best plan so far).
 pub const DP_RESULT_DEADLINE_HIT: u32 = 1;
+/// Result flag: some story steps were left out (`DP_BELOW_FLOOR_DROP`); see
+/// `dp_result_dropped_steps`.
+pub const DP_RESULT_STEPS_DROPPED: u32 = 2;
 
 /// Curve metrics and planning statistics.
 #[repr(C)]

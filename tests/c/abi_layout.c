@@ -13,9 +13,9 @@ int main(void) {
     S(DpSceneInfo); F(DpSceneInfo, min_voxel_m); F(DpSceneInfo, bounds_min); F(DpSceneInfo, bytes_in_memory);
     S(DpBakeParams); F(DpBakeParams, ceiling_m);
     S(DpBakeMesh); F(DpBakeMesh, positions); F(DpBakeMesh, indices); F(DpBakeMesh, triangle_labels); F(DpBakeMesh, label_names); F(DpBakeMesh, label_count);
-    S(DpPlannerParams); F(DpPlannerParams, mode); F(DpPlannerParams, seed); F(DpPlannerParams, deadline_ms); F(DpPlannerParams, viewer_combine);
+    S(DpPlannerParams); F(DpPlannerParams, mode); F(DpPlannerParams, seed); F(DpPlannerParams, deadline_ms); F(DpPlannerParams, viewer_combine); F(DpPlannerParams, min_compatibility); F(DpPlannerParams, below_floor);
     S(DpReplanRequest); F(DpReplanRequest, pose); F(DpReplanRequest, has_creature); F(DpReplanRequest, creature_position); F(DpReplanRequest, creature_heading); F(DpReplanRequest, actions_done);
-    S(DpWaypoint); F(DpWaypoint, action); F(DpWaypoint, fixed); F(DpWaypoint, curve_t); F(DpWaypoint, visibility);
+    S(DpWaypoint); F(DpWaypoint, action); F(DpWaypoint, fixed); F(DpWaypoint, curve_t); F(DpWaypoint, visibility); F(DpWaypoint, flags);
     S(DpCostBreakdown); F(DpCostBreakdown, total);
     S(DpPlanMetrics); F(DpPlanMetrics, plan_ms); F(DpPlanMetrics, iterations); F(DpPlanMetrics, flags);
     S(DpLeafInfo); F(DpLeafInfo, size_m); F(DpLeafInfo, visibility);

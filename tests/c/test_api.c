@@ -344,6 +344,80 @@ static void test_plan_and_read_every_result(void **state) {
     free(cp);
 }
 
+/* An action with no place at the compatibility floor (sleep: no trees, lawn 0.3 < 0.5) is
+ * placed and flagged, dropped and listed, or fails naming it, as the parameters ask. */
+static DpResult *plan_with_floor_policy(uint32_t policy, DpStatus *take) {
+    DpPlannerParams p;
+    assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
+    assert_true(p.min_compatibility == 0.5f && p.below_floor == DP_BELOW_FLOOR_BEST_AVAILABLE);
+    p.seed = 3;
+    p.below_floor = policy;
+    DpPlanner *pl = NULL;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_OK);
+    uint32_t story[2] = {action("swim"), action("sleep")};
+    assert_int_equal(dp_planner_set_story(pl, story, 2, NULL, NULL), DP_STATUS_OK);
+    DpReplanRequest r = dp_test_request();
+    uint64_t t = 0;
+    uint32_t st = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, t, 60000, &st), DP_STATUS_OK);
+    DpResult *res = NULL;
+    *take = dp_planner_take_result(pl, t, &res);
+    dp_planner_free(pl);
+    return res;
+}
+
+static void test_compatibility_floor_policies(void **state) {
+    (void)state;
+    DpStatus take;
+    DpWaypoint wp[2];
+    size_t got = 0;
+    DpPlanMetrics m;
+
+    DpResult *best = plan_with_floor_policy(DP_BELOW_FLOOR_BEST_AVAILABLE, &take);
+    assert_int_equal(take, DP_STATUS_OK);
+    assert_int_equal(dp_result_waypoints(best, wp, 2, &got), DP_STATUS_OK);
+    assert_int_equal(got, 2);
+    assert_int_equal(wp[0].flags & DP_WAYPOINT_BELOW_FLOOR, 0);
+    assert_true(wp[0].compatibility >= 0.5f);
+    assert_int_equal(wp[1].flags & DP_WAYPOINT_BELOW_FLOOR, DP_WAYPOINT_BELOW_FLOOR);
+    assert_true(wp[1].compatibility < 0.5f);
+    uint32_t steps[4] = {99, 99, 99, 99};
+    assert_int_equal(dp_result_dropped_steps(best, steps, 4, &got), DP_STATUS_OK);
+    assert_int_equal(got, 0);
+    dp_result_free(best);
+
+    DpResult *drop = plan_with_floor_policy(DP_BELOW_FLOOR_DROP, &take);
+    assert_int_equal(take, DP_STATUS_OK);
+    assert_int_equal(dp_result_waypoints(drop, wp, 2, &got), DP_STATUS_OK);
+    assert_int_equal(got, 1);
+    assert_int_equal(wp[0].action, action("swim"));
+    assert_int_equal(dp_result_metrics(drop, &m), DP_STATUS_OK);
+    assert_int_equal(m.flags & DP_RESULT_STEPS_DROPPED, DP_RESULT_STEPS_DROPPED);
+    assert_int_equal(dp_result_dropped_steps(drop, steps, 4, &got), DP_STATUS_OK);
+    assert_int_equal(got, 1);
+    assert_int_equal(steps[0], 1);
+    dp_result_free(drop);
+
+    DpResult *none = plan_with_floor_policy(DP_BELOW_FLOOR_FAIL, &take);
+    assert_int_equal(take, DP_STATUS_ERR_NO_CANDIDATES);
+    assert_null(none);
+    char msg[256];
+    size_t len = 0;
+    assert_int_equal(dp_last_error_message(msg, sizeof msg, &len), DP_STATUS_OK);
+    assert_non_null(strstr(msg, "sleep"));
+
+    DpPlannerParams p;
+    DpPlanner *pl = NULL;
+    assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
+    p.below_floor = 3;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
+    p.below_floor = DP_BELOW_FLOOR_DROP;
+    p.min_compatibility = 1.5f;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_null(pl);
+}
+
 static void test_planner_argument_errors(void **state) {
     (void)state;
     DpPlannerParams p;
@@ -588,6 +662,7 @@ int main(void) {
         cmocka_unit_test(test_bake_errors),
         cmocka_unit_test(test_save_load_and_corrupt_bytes),
         cmocka_unit_test(test_plan_and_read_every_result),
+        cmocka_unit_test(test_compatibility_floor_policies),
         cmocka_unit_test(test_planner_argument_errors),
         cmocka_unit_test(test_supersede_cancel_and_free_while_running),
         cmocka_unit_test(test_log_callback),

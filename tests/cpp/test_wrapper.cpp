@@ -79,6 +79,7 @@ int main() {
     dragonpath::Result res = planner.take_result(t);
     std::vector<DpWaypoint> wps = res.waypoints();
     expect(wps.size() == 2 && wps[1].action == swim && wps[1].compatibility > 0.9f, "swims in the pond");
+    expect(res.dropped_steps().empty() && (wps[0].flags & DP_WAYPOINT_BELOW_FLOOR) == 0, "nothing below the floor");
     std::vector<DpVec3> cps = res.control_points();
     expect(!cps.empty() && cps.size() % 4 == 0, "control points");
     auto [p0, d0] = res.evaluate(0.0f);

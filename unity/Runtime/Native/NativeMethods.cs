@@ -72,6 +72,8 @@ namespace DragonPath.Native
         public ulong seed;
         public float deadline_ms, comfort_near_m, comfort_far_m, neck_weight, neck_free_deg;
         public uint viewer_combine;
+        public float min_compatibility;
+        public uint below_floor;
     }
 
     [StructLayout(LayoutKind.Sequential)]
@@ -90,6 +92,7 @@ namespace DragonPath.Native
         public DpVec3 position;
         public uint action, fixed_;
         public float curve_t, compatibility, visibility;
+        public uint flags;
     }
 
     [StructLayout(LayoutKind.Sequential)]
@@ -119,7 +122,7 @@ namespace DragonPath.Native
     {
         public const string Lib = "dragonpath";
         /// <summary>The ABI these bindings were written against (DP_ABI_VERSION).</summary>
-        public const uint AbiVersion = 1;
+        public const uint AbiVersion = 2;
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern uint dp_abi_version();
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_version_string();
@@ -151,6 +154,7 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_result_free(IntPtr result);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_control_points(ResultHandle result, [Out] DpVec3[] points, UIntPtr cap, out UIntPtr count);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_waypoints(ResultHandle result, [Out] DpWaypoint[] waypoints, UIntPtr cap, out UIntPtr count);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_dropped_steps(ResultHandle result, [Out] uint[] steps, UIntPtr cap, out UIntPtr count);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_costs(ResultHandle result, out DpCostBreakdown costs);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_metrics(ResultHandle result, out DpPlanMetrics metrics);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_evaluate(ResultHandle result, float t, out DpVec3 position, out DpVec3 tangent);
