@@ -39,6 +39,12 @@
 #define DP_WAYPOINT_BELOW_FLOOR 1
 
 /**
+ * Waypoint flag: the user does not see the place from the request's pose (visibility 0):
+ * `look_yaw_deg` / `look_pitch_deg` say where to look.
+ */
+#define DP_WAYPOINT_OUT_OF_VIEW 2
+
+/**
  * Result flag: the deadline cut annealing short (best plan so far).
  */
 #define DP_RESULT_DEADLINE_HIT 1
@@ -612,6 +618,16 @@ typedef struct DpWaypoint {
    * `DP_WAYPOINT_*` flags.
    */
   uint32_t flags;
+  /**
+   * Where the user must look to see it, from their eye: yaw about +Y in degrees (0 looks
+   * along −Z, 90 along −X; right-handed scene frame) — cue the user with it when
+   * `DP_WAYPOINT_OUT_OF_VIEW` is set.
+   */
+  float look_yaw_deg;
+  /**
+   * Pitch above the horizon of the same direction, degrees.
+   */
+  float look_pitch_deg;
 } DpWaypoint;
 
 /**

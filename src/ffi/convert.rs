@@ -215,7 +215,13 @@ impl From<&crate::plan::PlannedWaypoint> for DpWaypoint {
                 DP_WAYPOINT_BELOW_FLOOR
             } else {
                 0
+            } | if w.visibility > 0.0 {
+                0
+            } else {
+                DP_WAYPOINT_OUT_OF_VIEW
             },
+            look_yaw_deg: w.look_yaw_deg,
+            look_pitch_deg: w.look_pitch_deg,
         }
     }
 }

@@ -285,11 +285,20 @@ pub struct DpWaypoint {
     pub visibility: f32,
     /// `DP_WAYPOINT_*` flags.
     pub flags: u32,
+    /// Where the user must look to see it, from their eye: yaw about +Y in degrees (0 looks
+    /// along −Z, 90 along −X; right-handed scene frame) — cue the user with it when
+    /// `DP_WAYPOINT_OUT_OF_VIEW` is set.
+    pub look_yaw_deg: f32,
+    /// Pitch above the horizon of the same direction, degrees.
+    pub look_pitch_deg: f32,
 }
 
 /// Waypoint flag: no place within D_max reached the compatibility floor, so the action is at
 /// the best place found (`DP_BELOW_FLOOR_BEST_AVAILABLE`).
 pub const DP_WAYPOINT_BELOW_FLOOR: u32 = 1;
+/// Waypoint flag: the user does not see the place from the request's pose (visibility 0):
+/// `look_yaw_deg` / `look_pitch_deg` say where to look.
+pub const DP_WAYPOINT_OUT_OF_VIEW: u32 = 2;
 
 /// The total cost and its terms (paper eq. 4–10), each weighted by its λ.
 #[repr(C)]

@@ -23,7 +23,7 @@ mod setup;
 pub mod visibility;
 
 pub use metrics::{CostBreakdown, CurveMetrics, curve_metrics};
-pub use output::{DroppedStep, Plan, PlannedWaypoint, Timings};
+pub use output::{DroppedStep, Plan, PlannedWaypoint, Timings, look_toward};
 pub use params::{BelowFloor, Mode, ParamError, PlanParams, ViewerCombine};
 pub use pose::UserPose;
 pub use prepared::Prepared;
@@ -220,16 +220,21 @@ fn place_waypoints(
         .iter()
         .zip(steps)
         .zip(curve_t)
-        .map(|((&leaf, step), &t)| PlannedWaypoint {
-            action: scene.actions()[step.action].clone(),
-            action_index: step.action,
-            leaf,
-            position: o.leaf_center(leaf),
-            compatibility: scene.compatibility(leaf, step.action),
-            visibility: 1.0 - field.vis.cost(scene, leaf),
-            fixed: step.fixed.is_some(),
-            curve_t: t,
-            below_floor: false,
+        .map(|((&leaf, step), &t)| {
+            let look = output::look_toward(field.viewers[0].eye, o.leaf_center(leaf));
+            PlannedWaypoint {
+                action: scene.actions()[step.action].clone(),
+                action_index: step.action,
+                leaf,
+                position: o.leaf_center(leaf),
+                compatibility: scene.compatibility(leaf, step.action),
+                visibility: 1.0 - field.vis.cost(scene, leaf),
+                fixed: step.fixed.is_some(),
+                curve_t: t,
+                below_floor: false,
+                look_yaw_deg: look.0,
+                look_pitch_deg: look.1,
+            }
         })
         .collect()
 }

@@ -29,6 +29,24 @@ pub struct PlannedWaypoint {
     /// No candidate within `D_max` reached the step's compatibility floor, so the action is at
     /// the best place found instead ([`BelowFloor::BestAvailable`](super::BelowFloor)).
     pub below_floor: bool,
+    /// Where the first viewer must look to see the waypoint: yaw about +Y in degrees (0 looks
+    /// along −Z, 90 along −X, as [`UserPose::looking`](super::UserPose::looking)) and pitch
+    /// above the horizon in degrees, from the eye to the waypoint, scene frame. An app cues
+    /// the user with it when [`visibility`](Self::visibility) is 0.
+    pub look_yaw_deg: f32,
+    /// See [`look_yaw_deg`](Self::look_yaw_deg).
+    pub look_pitch_deg: f32,
+}
+
+/// Yaw and pitch, degrees, that turn a [`UserPose::looking`](super::UserPose::looking) view
+/// from `eye` toward `target` (yaw 0 looks along −Z, 90 along −X; pitch up).
+pub fn look_toward(eye: Vec3, target: Vec3) -> (f32, f32) {
+    let d = target - eye;
+    let flat = (d.x * d.x + d.z * d.z).sqrt();
+    (
+        (-d.x).atan2(-d.z).to_degrees(),
+        d.y.atan2(flat).to_degrees(),
+    )
 }
 
 /// A story step left out because no place reached its compatibility floor

@@ -885,3 +885,32 @@ fn an_unreachable_floor_fails_drops_or_flags_as_asked() {
     let flags: Vec<bool> = placed.waypoints.iter().map(|w| w.below_floor).collect();
     assert_eq!(flags, [false, true, false]);
 }
+
+/// Every waypoint's look direction turns a view from the user's eye onto it: the forward
+/// vector of `UserPose::looking(eye, yaw, pitch)` points at the waypoint (checked by the
+/// angle between them), for in-view and out-of-view waypoints alike.
+#[test]
+fn each_waypoints_look_direction_points_the_view_at_it() {
+    let f = crate::testutil::small(3);
+    let prep = Prepared::new(&f.scene);
+    let c = f.layout.lake_center;
+    let (mut seen, mut unseen) = (0, 0);
+    for (k, yaw) in [0.0f32, 90.0, 180.0, 270.0].into_iter().enumerate() {
+        let eye = f.layout.eye_at(c.x + 30.0 + k as f32, c.y, EYE_HEIGHT);
+        let pose = UserPose::looking(eye, yaw, 0.0);
+        let req = PlanRequest::new(pose, ["swim", "sit", "sleep"].map(StoryStep::new).to_vec());
+        let p = plan_with(&f.scene, &prep, &req, None).unwrap();
+        for w in &p.waypoints {
+            let fwd = UserPose::looking(eye, w.look_yaw_deg, w.look_pitch_deg).forward();
+            let to = (w.position - eye).normalize();
+            let angle = fwd.dot(to).clamp(-1.0, 1.0).acos().to_degrees();
+            assert!(angle < 0.1, "{} off by {angle}°", w.action);
+            if w.visibility > 0.0 {
+                seen += 1
+            } else {
+                unseen += 1
+            }
+        }
+    }
+    assert_eq!(seen + unseen, 12);
+}

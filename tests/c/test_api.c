@@ -295,6 +295,14 @@ static void test_plan_and_read_every_result(void **state) {
     assert_int_equal(wp[0].action, action("sit"));
     assert_int_equal(wp[1].action, action("swim"));
     assert_true(wp[1].compatibility > 0.9f); /* swims in the pond */
+    for (int k = 0; k < 2; k++) {
+        /* The look direction points from the eye at the waypoint; the flag follows visibility. */
+        float dx = wp[k].position.x - r.pose.eye.x, dy = wp[k].position.y - r.pose.eye.y;
+        float dz = wp[k].position.z - r.pose.eye.z;
+        float yaw = atan2f(-dx, -dz) * 57.29578f, pitch = atan2f(dy, sqrtf(dx * dx + dz * dz)) * 57.29578f;
+        assert_true(fabsf(yaw - wp[k].look_yaw_deg) < 0.01f && fabsf(pitch - wp[k].look_pitch_deg) < 0.01f);
+        assert_int_equal((wp[k].flags & DP_WAYPOINT_OUT_OF_VIEW) != 0, wp[k].visibility == 0.0f);
+    }
     DpCostBreakdown c;
     assert_int_equal(dp_result_costs(res, &c), DP_STATUS_OK);
     assert_true(c.total > 0.0f && c.total >= c.compatibility);

@@ -93,6 +93,8 @@ namespace DragonPath.Native
         public uint action, fixed_;
         public float curve_t, compatibility, visibility;
         public uint flags;
+        // Right-handed scene frame; in Unity, look at Frame.FromNative(position) instead.
+        public float look_yaw_deg, look_pitch_deg;
     }
 
     [StructLayout(LayoutKind.Sequential)]
