@@ -8,6 +8,9 @@
 
 use super::Res;
 use super::bench::percentile;
+use dragonpath::bake::import;
+use dragonpath::bake::procedural::{self, Preset};
+use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::pose::EYE_HEIGHT;
 use dragonpath::plan::{Plan, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with};
 use dragonpath::scene::Scene;
@@ -16,6 +19,7 @@ use image::{Rgb, RgbImage};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
+use std::io::IsTerminal;
 use std::path::Path;
 
 /// Labels people stand on.
@@ -506,4 +510,88 @@ pub fn print(report: &Value) {
             wps.join(", ")
         );
     }
+}
+
+/// The `eval` command: bakes or loads each scene, evaluates it, writes `eval.json` and the
+/// histogram into `out`, and prints the table (or the JSON).
+pub fn run(
+    presets: &[Preset],
+    scene_seeds: &[u64],
+    osm: Vec<std::path::PathBuf>,
+    files: Vec<std::path::PathBuf>,
+    opts: &EvalOptions,
+    out: &Path,
+    json: bool,
+) -> Res<()> {
+    type MakeScene = Box<dyn Fn() -> Res<Scene>>;
+    let mut sources: Vec<(String, MakeScene)> = Vec::new();
+    for &p in presets {
+        for &ss in scene_seeds {
+            sources.push((
+                format!("{p:?}-{ss}").to_lowercase(),
+                Box::new(move || {
+                    Ok(bake(
+                        &procedural::generate(p, ss),
+                        &BakeParams::default(),
+                        None,
+                    )?)
+                }),
+            ));
+        }
+    }
+    for o in osm {
+        let name = o
+            .file_name()
+            .map_or("osm".into(), |n| n.to_string_lossy().into_owned());
+        sources.push((
+            name,
+            Box::new(move || {
+                let (soup, _) = import::osm::import_osm(&o)?;
+                Ok(bake(&soup, &BakeParams::default(), None)?)
+            }),
+        ));
+    }
+    for f in files {
+        let name = f.display().to_string();
+        sources.push((name, Box::new(move || Ok(Scene::load(&f)?))));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    let mut scenes = Vec::new();
+    for (name, make) in sources {
+        if !json {
+            eprintln!("eval: {name}: baking or loading");
+        }
+        let s = make()?;
+        let quiet = json || !std::io::stderr().is_terminal();
+        let report = |n: usize| {
+            if !quiet {
+                eprint!("\reval: {name}: {n}/{} cases", opts.cases);
+            }
+        };
+        scenes.push(eval_scene(&name, &s, opts, &report));
+        if !quiet {
+            eprintln!();
+        }
+    }
+    let report = serde_json::json!({
+        "seed": opts.seed,
+        "cases_per_scene": opts.cases,
+        "reference": opts.reference,
+        "summary": summarize(&scenes),
+        "scenes": scenes,
+    });
+    let path = out.join("eval.json");
+    std::fs::write(&path, serde_json::to_vec_pretty(&report).expect("json"))
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    histogram(
+        &report["scenes"].as_array().cloned().unwrap_or_default(),
+        &out.join("visible-histogram.png"),
+    )?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).expect("json"));
+    } else {
+        print(&report);
+        println!("\neval.json and visible-histogram.png in {}", out.display());
+    }
+    Ok(())
 }

@@ -458,78 +458,7 @@ fn run(cli: Cli) -> Res<()> {
                 seed,
                 reference: !no_reference,
             };
-            type MakeScene = Box<dyn Fn() -> Res<Scene>>;
-            let mut sources: Vec<(String, MakeScene)> = Vec::new();
-            for p in preset {
-                for &ss in &scene_seeds {
-                    sources.push((
-                        format!("{p:?}-{ss}").to_lowercase(),
-                        Box::new(move || {
-                            Ok(bake(
-                                &procedural::generate(p, ss),
-                                &BakeParams::default(),
-                                None,
-                            )?)
-                        }),
-                    ));
-                }
-            }
-            for o in osm {
-                let name = o
-                    .file_name()
-                    .map_or("osm".into(), |n| n.to_string_lossy().into_owned());
-                sources.push((
-                    name,
-                    Box::new(move || {
-                        let (soup, _) = import::osm::import_osm(&o)?;
-                        Ok(bake(&soup, &BakeParams::default(), None)?)
-                    }),
-                ));
-            }
-            for f in scene {
-                let name = f.display().to_string();
-                sources.push((name, Box::new(move || Ok(Scene::load(&f)?))));
-            }
-            std::fs::create_dir_all(&out)
-                .map_err(|e| format!("creating {}: {e}", out.display()))?;
-            let mut scenes = Vec::new();
-            for (name, make) in sources {
-                if !json {
-                    eprintln!("eval: {name}: baking or loading");
-                }
-                let s = make()?;
-                let quiet = json || !std::io::stderr().is_terminal();
-                let report = |n: usize| {
-                    if !quiet {
-                        eprint!("\reval: {name}: {n}/{cases} cases");
-                    }
-                };
-                scenes.push(eval::eval_scene(&name, &s, &opts, &report));
-                if !quiet {
-                    eprintln!();
-                }
-            }
-            let report = serde_json::json!({
-                "seed": seed,
-                "cases_per_scene": cases,
-                "reference": !no_reference,
-                "summary": eval::summarize(&scenes),
-                "scenes": scenes,
-            });
-            let path = out.join("eval.json");
-            std::fs::write(&path, serde_json::to_vec_pretty(&report).expect("json"))
-                .map_err(|e| format!("writing {}: {e}", path.display()))?;
-            eval::histogram(
-                &report["scenes"].as_array().cloned().unwrap_or_default(),
-                &out.join("visible-histogram.png"),
-            )?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&report).expect("json"));
-            } else {
-                eval::print(&report);
-                println!("\neval.json and visible-histogram.png in {}", out.display());
-            }
-            Ok(())
+            eval::run(&preset, &scene_seeds, osm, scene, &opts, &out, json)
         }
         Cmd::Demo { out, seed, json } => {
             let summary = demo::run(&out, seed, json)?;
