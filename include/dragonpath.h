@@ -175,7 +175,8 @@ enum DpBelowFloor
 #endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
  {
   /**
-   * Place it at the best place found; its waypoint carries `DP_WAYPOINT_BELOW_FLOOR`.
+   * Plan it without the floor (compatibility only as a weight); its waypoint carries
+   * `DP_WAYPOINT_BELOW_FLOOR`.
    */
   DP_BELOW_FLOOR_BEST_AVAILABLE = 0,
   /**
@@ -410,7 +411,8 @@ typedef struct DpLocationSample {
 } DpLocationSample;
 
 /**
- * Planner parameters (paper defaults from `dp_planner_params_default`).
+ * Planner parameters (`dp_planner_params_default` gives the paper's, and the compatibility
+ * floor 0.5, which is beyond the paper).
  */
 typedef struct DpPlannerParams {
   /**
@@ -628,6 +630,12 @@ typedef struct DpWaypoint {
    * Pitch above the horizon of the same direction, degrees.
    */
   float look_pitch_deg;
+  /**
+   * Index of its step in the story this plan covers (`story[actions_done..]`): waypoint k
+   * is step k unless steps were dropped (`DP_RESULT_STEPS_DROPPED`). Reaching it means
+   * `actions_done + step + 1` actions are done.
+   */
+  uint32_t step;
 } DpWaypoint;
 
 /**

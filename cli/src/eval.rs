@@ -165,10 +165,25 @@ fn plan_case(
     pose: UserPose,
     story: &[String],
     params: PlanParams,
-) -> Option<Plan> {
+) -> Result<Plan, String> {
     let mut req = PlanRequest::new(pose, story.iter().map(|a| StoryStep::new(a)).collect());
     req.params = params;
-    plan_with(scene, prep, &req, None).ok()
+    plan_with(scene, prep, &req, None).map_err(|e| e.to_string())
+}
+
+/// The `q` quantile by linear interpolation between order statistics (8 seeds have no
+/// nearest-rank p90 other than their maximum).
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => f64::NAN,
+        n => {
+            let x = q * (n - 1) as f64;
+            let (i, f) = (x.floor() as usize, x.fract());
+            s[i] + (s[(i + 1).min(n - 1)] - s[i]) * f
+        }
+    }
 }
 
 /// One case: a pose, a story, the plan and what is measured on it.
@@ -185,8 +200,11 @@ fn case(
         ..Default::default()
     };
     let d_max = params.d_max;
-    let Some(plan) = plan_case(scene, prep, pose, story, params.clone()) else {
-        return json!({ "story": story, "eye": pose.eye.to_array(), "failed": true });
+    let plan = match plan_case(scene, prep, pose, story, params.clone()) {
+        Ok(p) => p,
+        Err(e) => {
+            return json!({ "story": story, "eye": pose.eye.to_array(), "failed": true, "error": e });
+        }
     };
     let mut below_with_alternative = 0usize;
     let waypoints: Vec<Value> = plan
@@ -233,28 +251,35 @@ fn case(
             window: params.window * REFERENCE_ITERATIONS,
             ..params.clone()
         };
-        let reference = (0..REFERENCE_CHAINS)
+        let chains: Vec<f32> = (0..REFERENCE_CHAINS)
             .filter_map(|k| {
                 let p = PlanParams {
                     seed: seed.wrapping_mul(1000).wrapping_add(101 + k),
                     ..long.clone()
                 };
-                plan_case(scene, prep, pose, story, p).map(|p| p.costs.total)
+                plan_case(scene, prep, pose, story, p)
+                    .ok()
+                    .map(|p| p.costs.total)
             })
-            .fold(plan.costs.total, f32::min);
+            .collect();
+        // The default plan counts as one more chain: the reference is never worse than it.
+        let reference = chains.iter().copied().fold(plan.costs.total, f32::min);
         let spread: Vec<f64> = (0..SPREAD_SEEDS)
             .filter_map(|k| {
                 let p = PlanParams {
                     seed: seed.wrapping_mul(1000).wrapping_add(1 + k),
                     ..params.clone()
                 };
-                plan_case(scene, prep, pose, story, p).map(|p| f64::from(p.costs.total))
+                plan_case(scene, prep, pose, story, p)
+                    .ok()
+                    .map(|p| f64::from(p.costs.total))
             })
             .collect();
         j["reference_cost"] = json!(reference);
+        j["reference_chains_planned"] = json!(chains.len());
         j["cost_over_reference"] = json!(plan.costs.total / reference.max(1e-6));
         j["seed_spread_p90_over_p10"] =
-            json!(percentile(&spread, 0.9) / percentile(&spread, 0.1).max(1e-9));
+            json!(quantile(&spread, 0.9) / quantile(&spread, 0.1).max(1e-9));
     }
     j
 }

@@ -21,6 +21,7 @@ fn eval(out: &std::path::Path) -> Value {
             "5",
             "--seed",
             "3",
+            "--no-reference",
             "--json",
             "--out",
         ])
@@ -89,10 +90,16 @@ fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up(
             // Standing: the eye is EYE_HEIGHT above a surface, in free air.
             let leaf = o.locate(eye).unwrap();
             assert!(o.is_flyable(leaf), "eye {eye} not in open air");
+            // The ground is EYE_HEIGHT below the eye: hit within +5 cm, nothing above −5 cm.
             let foot = eye - Vec3::Y * (EYE_HEIGHT + 0.05);
             assert!(
                 scene.segment_occluded_exact(eye, foot),
                 "no ground under {eye}"
+            );
+            let shin = eye - Vec3::Y * (EYE_HEIGHT - 0.05);
+            assert!(
+                !scene.segment_occluded_exact(eye, shin),
+                "{eye} is below ground level"
             );
             // Nothing within 4 m at eye height; the view ahead open for 30 m.
             for i in 0..16 {
@@ -113,6 +120,11 @@ fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up(
         }
     }
     let summary = &a["summary"];
+    // The planner's compatibility floor: no waypoint below 0.5 while a place at 0.5 is in reach.
+    assert_eq!(
+        summary["waypoints_below_floor_with_alternative_share"].as_f64(),
+        Some(0.0)
+    );
     assert_eq!(summary["cases"].as_u64().unwrap() as usize, placed);
     visible.sort_by(f64::total_cmp);
     let median = visible[visible.len().div_ceil(2) - 1];

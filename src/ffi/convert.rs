@@ -222,6 +222,7 @@ impl From<&crate::plan::PlannedWaypoint> for DpWaypoint {
             },
             look_yaw_deg: w.look_yaw_deg,
             look_pitch_deg: w.look_pitch_deg,
+            step: w.step as u32,
         }
     }
 }

@@ -75,7 +75,8 @@ pub enum DpMode {
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DpBelowFloor {
-    /// Place it at the best place found; its waypoint carries `DP_WAYPOINT_BELOW_FLOOR`.
+    /// Plan it without the floor (compatibility only as a weight); its waypoint carries
+    /// `DP_WAYPOINT_BELOW_FLOOR`.
     BestAvailable = 0,
     /// Leave it out; `dp_result_dropped_steps` lists it, `DP_RESULT_STEPS_DROPPED` is set.
     Drop = 1,
@@ -198,7 +199,8 @@ pub struct DpBakeMesh {
     pub label_count: u32,
 }
 
-/// Planner parameters (paper defaults from `dp_planner_params_default`).
+/// Planner parameters (`dp_planner_params_default` gives the paper's, and the compatibility
+/// floor 0.5, which is beyond the paper).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DpPlannerParams {
@@ -291,6 +293,10 @@ pub struct DpWaypoint {
     pub look_yaw_deg: f32,
     /// Pitch above the horizon of the same direction, degrees.
     pub look_pitch_deg: f32,
+    /// Index of its step in the story this plan covers (`story[actions_done..]`): waypoint k
+    /// is step k unless steps were dropped (`DP_RESULT_STEPS_DROPPED`). Reaching it means
+    /// `actions_done + step + 1` actions are done.
+    pub step: u32,
 }
 
 /// Waypoint flag: no place within D_max reached the compatibility floor, so the action is at

@@ -64,15 +64,22 @@ pub fn plan_with(
     setup::validate(req)?;
     let steps = setup::resolve_story(scene, req)?;
     let start = setup::creature_start(scene, req.creature)?;
-    let mut field = CostField::new(scene, prepared, &req.params, &req.viewers);
-    let best = setup::best_within_reach(&field, prepared, req, &steps);
-    if let Some(reduced) = floor_policy(req, &best)? {
-        // Plan the story without the dropped steps, then say which were dropped.
-        let (kept, dropped) = reduced;
+    // Before the cost field (its depth maps are the expensive part of setup).
+    let best = setup::best_within_reach(scene, prepared, req, &steps);
+    if let Some((kept, dropped)) = floor_policy(req, &best)? {
+        // Plan the story without the dropped steps, then say which were dropped; waypoint
+        // steps are renumbered into the request's story.
+        let index: Vec<usize> = (0..req.story.len())
+            .filter(|i| !dropped.iter().any(|d| d.step == *i))
+            .collect();
         let mut plan = plan_with(scene, prepared, &kept, cancel)?;
+        for w in &mut plan.waypoints {
+            w.step = index[w.step];
+        }
         plan.dropped = dropped;
         return Ok(plan);
     }
+    let mut field = CostField::new(scene, prepared, &req.params, &req.viewers);
     let (slots, candidates, below_floor) =
         setup::candidate_slots(&field, prepared, req, &steps, &best)?;
     let warm = setup::warm_leaves(scene, req);
@@ -82,9 +89,29 @@ pub fn plan_with(
         .params
         .deadline_ms
         .map(|d| t_start + Duration::from_secs_f32(d / 1e3));
-    let (outcome, expansions) = anneal_steps(
+    let filtered: Vec<bool> = (0..steps.len())
+        .map(|i| best[i].is_some_and(|b| b >= setup::floor_of(req, i)))
+        .collect();
+    let (outcome, expansions) = match anneal_steps(
         &mut field, req, start, slots, candidates, &warm, cancel, deadline,
-    )?;
+    ) {
+        // Places at the floor exist but the path reaches none of them: the floor is out of
+        // reach after all, so the policy decides (best available: plan without it, flagged).
+        Err(PlanError::Unreachable { step, .. })
+            if filtered[step] && req.params.below_floor == BelowFloor::BestAvailable =>
+        {
+            let mut r = req.clone();
+            r.story[step].min_compatibility = Some(0.0);
+            let mut plan = plan_with(scene, prepared, &r, cancel)?;
+            plan.story = req.story.clone();
+            let z = setup::floor_of(req, step);
+            for w in plan.waypoints.iter_mut().filter(|w| w.step == step) {
+                w.below_floor = w.compatibility < z;
+            }
+            return Ok(plan);
+        }
+        other => other?,
+    };
     let t_anneal = t_start.elapsed();
 
     let line = Polyline::new(scene.octree(), req.creature, start.map(|s| s.0), &outcome);
@@ -220,9 +247,11 @@ fn place_waypoints(
         .iter()
         .zip(steps)
         .zip(curve_t)
-        .map(|((&leaf, step), &t)| {
+        .enumerate()
+        .map(|(i, ((&leaf, step), &t))| {
             let look = output::look_toward(field.viewers[0].eye, o.leaf_center(leaf));
             PlannedWaypoint {
+                step: i,
                 action: scene.actions()[step.action].clone(),
                 action_index: step.action,
                 leaf,

@@ -10,6 +10,9 @@ use glam::Vec3;
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PlannedWaypoint {
+    /// Index of its step in the request's story (after a [`Plan::dropped`] step, waypoint `k`
+    /// is no longer step `k`).
+    pub step: usize,
     /// Action name.
     pub action: String,
     /// Action index in the scene.
@@ -26,15 +29,17 @@ pub struct PlannedWaypoint {
     pub fixed: bool,
     /// Global curve parameter at this waypoint.
     pub curve_t: f32,
-    /// No candidate within `D_max` reached the step's compatibility floor, so the action is at
-    /// the best place found instead ([`BelowFloor::BestAvailable`](super::BelowFloor)).
+    /// No candidate the path could reach within `D_max` met the step's compatibility floor, so
+    /// the step was planned without it — compatibility only as a weight
+    /// ([`BelowFloor::BestAvailable`](super::BelowFloor)).
     pub below_floor: bool,
-    /// Where the first viewer must look to see the waypoint: yaw about +Y in degrees (0 looks
-    /// along −Z, 90 along −X, as [`UserPose::looking`](super::UserPose::looking)) and pitch
-    /// above the horizon in degrees, from the eye to the waypoint, scene frame. An app cues
-    /// the user with it when [`visibility`](Self::visibility) is 0.
+    /// Where the first viewer must look to see the waypoint: yaw about +Y in degrees, in
+    /// (−180, 180] (0 looks along −Z, 90 along −X, as
+    /// [`UserPose::looking`](super::UserPose::looking)), from the first viewer's eye to the
+    /// waypoint, scene frame. An app cues the user with it when
+    /// [`visibility`](Self::visibility) is 0 (no viewer sees the place).
     pub look_yaw_deg: f32,
-    /// See [`look_yaw_deg`](Self::look_yaw_deg).
+    /// Pitch above the horizon of the same direction, degrees, in [−90, 90].
     pub look_pitch_deg: f32,
 }
 

@@ -27,8 +27,8 @@ pub enum ViewerCombine {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum BelowFloor {
-    /// Place it at the most suitable place the search finds, flagged
-    /// ([`PlannedWaypoint::below_floor`](super::PlannedWaypoint::below_floor)).
+    /// Plan the step without its floor (compatibility only as a weight, as in the paper) and
+    /// flag its waypoint ([`PlannedWaypoint::below_floor`](super::PlannedWaypoint::below_floor)).
     BestAvailable,
     /// Leave the action out of the plan, listed in [`Plan::dropped`](super::Plan::dropped).
     Drop,
@@ -36,7 +36,8 @@ pub enum BelowFloor {
     Fail,
 }
 
-/// Planner weights and settings. Defaults are the paper's; equation numbers refer to it.
+/// Planner weights and settings. Defaults are the paper's (equation numbers refer to it), except
+/// those marked "beyond the paper".
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PlanParams {
@@ -106,7 +107,8 @@ pub struct PlanParams {
     /// may override it ([`StoryStep::min_compatibility`](super::StoryStep::min_compatibility)).
     /// 0 turns the floor off (the paper: compatibility is only a weight). Default 0.5.
     pub min_compatibility: f32,
-    /// What happens to an action with no candidate at the floor. Default best available.
+    /// Beyond the paper: what happens to an action with no candidate at the floor. Default
+    /// best available.
     pub below_floor: BelowFloor,
 }
 

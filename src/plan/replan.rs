@@ -41,11 +41,17 @@ impl PlanRequest {
                 story.len()
             )));
         }
+        // A previous waypoint belongs to story step `first_step + w.step` (steps it dropped
+        // have none), and warm-starts it only if that step is unchanged.
         let warm_start = (done..story.len())
             .map(|abs| {
                 let prev = previous?;
-                let k = abs.checked_sub(prev.first_step)?;
-                let w = prev.plan.waypoints.get(k)?;
+                let (k, w) = prev
+                    .plan
+                    .waypoints
+                    .iter()
+                    .enumerate()
+                    .find(|(_, w)| prev.first_step + w.step == abs)?;
                 (prev.plan.story.get(k) == Some(&story[abs])).then_some(w.position)
             })
             .collect();

@@ -37,6 +37,16 @@ pub(super) fn validate(req: &PlanRequest) -> Result<(), PlanError> {
             req.story.len()
         )));
     }
+    for (i, s) in req.story.iter().enumerate() {
+        if let Some(z) = s.min_compatibility
+            && !(0.0..=1.0).contains(&z)
+        {
+            return Err(PlanError::Invalid(format!(
+                "story step {i} ({}): min_compatibility {z} is not in [0, 1]",
+                s.action
+            )));
+        }
+    }
     Ok(())
 }
 
@@ -120,9 +130,10 @@ fn placement_of(req: &PlanRequest, i: usize) -> Placement {
 }
 
 /// Per free step, the best compatibility for its action among its placement's candidates
-/// within `D_max` of the first viewer (`None` for fixed steps and steps without a floor).
+/// within `D_max` of the first viewer (`None` for fixed steps, steps without a floor, and
+/// steps with no candidate at all, which `candidate_slots` refuses).
 pub(super) fn best_within_reach(
-    field: &CostField,
+    scene: &Scene,
     prepared: &Prepared,
     req: &PlanRequest,
     steps: &[ResolvedStep],
@@ -140,13 +151,11 @@ pub(super) fn best_within_reach(
                 Placement::Surface => (&prepared.surface, &prepared.surface_centers),
                 Placement::Air => (&prepared.air, &prepared.air_centers),
             };
-            Some(
-                list.iter()
-                    .zip(centers)
-                    .filter(|(_, c)| c.distance_squared(eye) <= d2)
-                    .map(|(&l, _)| field.scene.compatibility(l, step.action))
-                    .fold(0.0f32, f32::max),
-            )
+            list.iter()
+                .zip(centers)
+                .filter(|(_, c)| c.distance_squared(eye) <= d2)
+                .map(|(&l, _)| scene.compatibility(l, step.action))
+                .reduce(f32::max)
         })
         .collect()
 }

@@ -771,7 +771,7 @@ fn surface_leaves_thinner_than_the_clearance_are_still_landing_places() {
     assert_curve_avoids_solid(&s, &p);
 }
 
-/// Standing users on several small campuses, random 3-action stories: every free waypoint is
+/// Standing users on four small procedural campuses, random 3-action stories: every free waypoint is
 /// at least `min_compatibility` suitable whenever a candidate within D_max is (counted here from
 /// the prepared candidate lists, not from the planner), and `below_floor` flags exactly the
 /// others.
@@ -880,6 +880,30 @@ fn an_unreachable_floor_fails_drops_or_flags_as_asked() {
         .map(|w| w.action.as_str())
         .collect();
     assert_eq!(kept, ["swim", "sleep"]);
+    // Waypoints name their own story step; a replan of the whole story warm-starts each
+    // step from its own waypoint and the dropped one from nothing.
+    let steps: Vec<usize> = dropped.waypoints.iter().map(|w| w.step).collect();
+    assert_eq!(steps, [0, 2]);
+    let again = PlanRequest::replan(
+        Some(PreviousPlan {
+            plan: &dropped,
+            first_step: 0,
+        }),
+        &story,
+        0,
+        None,
+        vec![pose],
+        PlanParams::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        again.warm_start,
+        [
+            Some(dropped.waypoints[0].position),
+            None,
+            Some(dropped.waypoints[1].position)
+        ]
+    );
     let placed = with(BelowFloor::BestAvailable).unwrap();
     assert!(placed.dropped.is_empty());
     let flags: Vec<bool> = placed.waypoints.iter().map(|w| w.below_floor).collect();
@@ -913,4 +937,8 @@ fn each_waypoints_look_direction_points_the_view_at_it() {
         }
     }
     assert_eq!(seen + unseen, 12);
+    assert!(
+        seen > 0 && unseen > 0,
+        "{seen} seen, {unseen} unseen: both kinds checked"
+    );
 }

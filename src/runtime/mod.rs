@@ -87,7 +87,7 @@ pub struct ReplanInput {
     pub viewers: Vec<UserPose>,
     /// The creature's state; `None` plans from the first waypoint.
     pub creature: Option<Creature>,
-    /// Actions of the story already performed (they are dropped).
+    /// Actions of the story already performed: the plan covers `story[actions_done..]`.
     pub actions_done: usize,
 }
 

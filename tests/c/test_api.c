@@ -407,6 +407,7 @@ static void test_compatibility_floor_policies(void **state) {
     assert_int_equal(steps[0], 1);
     dp_result_free(drop);
 
+    assert_int_equal(wp[0].step, 0); /* swim is still step 0; sleep (1) has no waypoint */
     DpResult *none = plan_with_floor_policy(DP_BELOW_FLOOR_FAIL, &take);
     assert_int_equal(take, DP_STATUS_ERR_NO_CANDIDATES);
     assert_null(none);

@@ -169,7 +169,8 @@ namespace DragonPath
 
         void OnReached(int i)
         {
-            ActionsDone = _base + i + 1;
+            // The waypoint's own story step: steps the plan dropped before it count as done.
+            ActionsDone = _base + (int)_plan.Waypoints[i].step + 1;
             var a = _plan.Waypoints[i].action;
             var name = a < actionNames.Length ? actionNames[a] : a.ToString();
             onAction.Invoke(name);

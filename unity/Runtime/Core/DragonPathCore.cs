@@ -131,6 +131,9 @@ namespace DragonPath
         /// <summary>Waypoints in story order (positions in the DragonPath frame: convert with
         /// <see cref="Frame.FromNative(DpVec3)"/>) and their arc lengths along the curve.</summary>
         public DpWaypoint[] Waypoints { get; private set; }
+        /// <summary>Story steps left out for want of a compatible place (below_floor = drop),
+        /// as indices into the story this plan covers; usually empty.</summary>
+        public uint[] DroppedSteps { get; private set; }
         public float[] WaypointLengths { get; private set; }
 
         internal PlanResult(ResultHandle h)
@@ -143,6 +146,11 @@ namespace DragonPath
             NativeMethods.dp_result_waypoints(h, null, UIntPtr.Zero, out n);
             Waypoints = new DpWaypoint[(int)n];
             Dp.Check(NativeMethods.dp_result_waypoints(h, Waypoints, n, out n));
+            NativeMethods.dp_result_dropped_steps(h, null, UIntPtr.Zero, out n);
+            DroppedSteps = new uint[(int)n];
+            // An empty array may marshal as NULL (a size probe): ask only when there is data.
+            if (n != UIntPtr.Zero)
+                Dp.Check(NativeMethods.dp_result_dropped_steps(h, DroppedSteps, n, out n));
             WaypointLengths = new float[Waypoints.Length];
             for (int i = 0; i < Waypoints.Length; i++)
                 Dp.Check(NativeMethods.dp_result_length_at(h, Waypoints[i].curve_t, out WaypointLengths[i]));

@@ -95,6 +95,7 @@ namespace DragonPath.Native
         public uint flags;
         // Right-handed scene frame; in Unity, look at Frame.FromNative(position) instead.
         public float look_yaw_deg, look_pitch_deg;
+        public uint step;
     }
 
     [StructLayout(LayoutKind.Sequential)]
