@@ -251,29 +251,26 @@ fn case(
             window: params.window * REFERENCE_ITERATIONS,
             ..params.clone()
         };
-        let chains: Vec<f32> = (0..REFERENCE_CHAINS)
-            .filter_map(|k| {
-                let p = PlanParams {
-                    seed: seed.wrapping_mul(1000).wrapping_add(101 + k),
-                    ..long.clone()
-                };
-                plan_case(scene, prep, pose, story, p)
-                    .ok()
-                    .map(|p| p.costs.total)
-            })
-            .collect();
+        // Costs of the plans that succeed under `n` annealer seeds from `first` on.
+        let costs = |base: &PlanParams, first: u64, n: u64| -> Vec<f32> {
+            (first..first + n)
+                .filter_map(|k| {
+                    let p = PlanParams {
+                        seed: seed.wrapping_mul(1000).wrapping_add(k),
+                        ..base.clone()
+                    };
+                    plan_case(scene, prep, pose, story, p)
+                        .ok()
+                        .map(|p| p.costs.total)
+                })
+                .collect()
+        };
+        let chains = costs(&long, 101, REFERENCE_CHAINS);
         // The default plan counts as one more chain: the reference is never worse than it.
         let reference = chains.iter().copied().fold(plan.costs.total, f32::min);
-        let spread: Vec<f64> = (0..SPREAD_SEEDS)
-            .filter_map(|k| {
-                let p = PlanParams {
-                    seed: seed.wrapping_mul(1000).wrapping_add(1 + k),
-                    ..params.clone()
-                };
-                plan_case(scene, prep, pose, story, p)
-                    .ok()
-                    .map(|p| f64::from(p.costs.total))
-            })
+        let spread: Vec<f64> = costs(&params, 1, SPREAD_SEEDS)
+            .into_iter()
+            .map(f64::from)
             .collect();
         j["reference_cost"] = json!(reference);
         j["reference_chains_planned"] = json!(chains.len());

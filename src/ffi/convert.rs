@@ -96,42 +96,42 @@ impl From<&PlanParams> for DpPlannerParams {
     }
 }
 
+/// The `values[v]` a C enum argument `v` names, or `ErrInvalidArgument` saying it is not `what`.
+fn enum_arg<T: Copy>(v: u32, name: &str, what: &str, values: &[T]) -> Fallible<T> {
+    values.get(v as usize).copied().ok_or_else(|| {
+        fail(
+            DpStatus::ErrInvalidArgument,
+            format!("{name} {v} is not {what}"),
+        )
+    })
+}
+
 /// Validated parameters from the C struct (its `struct_size` is checked by the caller).
 impl TryFrom<&DpPlannerParams> for PlanParams {
     type Error = DpStatus;
     fn try_from(p: &DpPlannerParams) -> Fallible<PlanParams> {
-        let mode = match p.mode {
-            0 => Mode::Flying,
-            1 => Mode::Surface,
-            2 => Mode::Traditional,
-            m => {
-                return Err(fail(
-                    DpStatus::ErrInvalidArgument,
-                    format!("params.mode {m} is not a DpMode (0..=2)"),
-                ));
-            }
-        };
-        let viewers = match p.viewer_combine {
-            0 => ViewerCombine::Best,
-            1 => ViewerCombine::Mean,
-            v => {
-                return Err(fail(
-                    DpStatus::ErrInvalidArgument,
-                    format!("params.viewer_combine {v} is not 0 or 1"),
-                ));
-            }
-        };
-        let below_floor = match p.below_floor {
-            0 => BelowFloor::BestAvailable,
-            1 => BelowFloor::Drop,
-            2 => BelowFloor::Fail,
-            v => {
-                return Err(fail(
-                    DpStatus::ErrInvalidArgument,
-                    format!("params.below_floor {v} is not a DpBelowFloor (0..=2)"),
-                ));
-            }
-        };
+        let mode = enum_arg(
+            p.mode,
+            "params.mode",
+            "a DpMode (0..=2)",
+            &[Mode::Flying, Mode::Surface, Mode::Traditional],
+        )?;
+        let viewers = enum_arg(
+            p.viewer_combine,
+            "params.viewer_combine",
+            "0 or 1",
+            &[ViewerCombine::Best, ViewerCombine::Mean],
+        )?;
+        let below_floor = enum_arg(
+            p.below_floor,
+            "params.below_floor",
+            "a DpBelowFloor (0..=2)",
+            &[
+                BelowFloor::BestAvailable,
+                BelowFloor::Drop,
+                BelowFloor::Fail,
+            ],
+        )?;
         let out = PlanParams {
             lambda_way: p.lambda_way,
             lambda_path: p.lambda_path,

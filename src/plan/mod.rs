@@ -66,12 +66,14 @@ pub fn plan_with(
     let start = setup::creature_start(scene, req.creature)?;
     // Before the cost field (its depth maps are the expensive part of setup).
     let best = setup::best_within_reach(scene, prepared, req, &steps);
-    if let Some((kept, dropped)) = floor_policy(req, &best)? {
+    if let Some(Reduced {
+        request: kept,
+        dropped,
+        index,
+    }) = floor_policy(req, &best)?
+    {
         // Plan the story without the dropped steps, then say which were dropped; waypoint
         // steps are renumbered into the request's story.
-        let index: Vec<usize> = (0..req.story.len())
-            .filter(|i| !dropped.iter().any(|d| d.step == *i))
-            .collect();
         let mut plan = plan_with(scene, prepared, &kept, cancel)?;
         for w in &mut plan.waypoints {
             w.step = index[w.step];
@@ -89,16 +91,14 @@ pub fn plan_with(
         .params
         .deadline_ms
         .map(|d| t_start + Duration::from_secs_f32(d / 1e3));
-    let filtered: Vec<bool> = (0..steps.len())
-        .map(|i| best[i].is_some_and(|b| b >= setup::floor_of(req, i)))
-        .collect();
     let (outcome, expansions) = match anneal_steps(
         &mut field, req, start, slots, candidates, &warm, cancel, deadline,
     ) {
         // Places at the floor exist but the path reaches none of them: the floor is out of
         // reach after all, so the policy decides (best available: plan without it, flagged).
         Err(PlanError::Unreachable { step, .. })
-            if filtered[step] && req.params.below_floor == BelowFloor::BestAvailable =>
+            if setup::floor_reached(req, &best, step) == Some(true)
+                && req.params.below_floor == BelowFloor::BestAvailable =>
         {
             let mut r = req.clone();
             r.story[step].min_compatibility = Some(0.0);
@@ -155,14 +155,20 @@ pub fn plan_with(
     })
 }
 
+/// A request with its dropped steps taken out.
+struct Reduced {
+    /// The request without them.
+    request: PlanRequest,
+    /// What was dropped.
+    dropped: Vec<DroppedStep>,
+    /// For each step of `request`, its index in the original story.
+    index: Vec<usize>,
+}
+
 /// What the floor policy asks for steps whose floor no candidate reaches: an error
-/// ([`BelowFloor::Fail`]), the request without them and the list of them ([`BelowFloor::Drop`]),
-/// or nothing to change (`None`: best available, flagged on the waypoints).
-#[allow(clippy::type_complexity)]
-fn floor_policy(
-    req: &PlanRequest,
-    best: &[Option<f32>],
-) -> Result<Option<(PlanRequest, Vec<DroppedStep>)>, PlanError> {
+/// ([`BelowFloor::Fail`]), the request without them ([`BelowFloor::Drop`]), or nothing to
+/// change (`None`: best available, flagged on the waypoints).
+fn floor_policy(req: &PlanRequest, best: &[Option<f32>]) -> Result<Option<Reduced>, PlanError> {
     let missed: Vec<(usize, f32, f32)> = best
         .iter()
         .enumerate()
@@ -186,15 +192,14 @@ fn floor_policy(
         BelowFloor::Fail => Err(fail()),
         BelowFloor::Drop if missed.len() == req.story.len() => Err(fail()),
         BelowFloor::Drop => {
-            let mut kept = req.clone();
-            let gone = |i: &usize| missed.iter().any(|m| m.0 == *i);
-            kept.story = (0..req.story.len())
-                .filter(|i| !gone(i))
-                .map(|i| req.story[i].clone())
+            let index: Vec<usize> = (0..req.story.len())
+                .filter(|i| !missed.iter().any(|m| m.0 == *i))
                 .collect();
-            kept.warm_start = (0..req.story.len())
-                .filter(|i| !gone(i))
-                .map(|i| req.warm_start.get(i).copied().flatten())
+            let mut kept = req.clone();
+            kept.story = index.iter().map(|&i| req.story[i].clone()).collect();
+            kept.warm_start = index
+                .iter()
+                .map(|&i| req.warm_start.get(i).copied().flatten())
                 .collect();
             let dropped = missed
                 .iter()
@@ -205,7 +210,11 @@ fn floor_policy(
                     best,
                 })
                 .collect();
-            Ok(Some((kept, dropped)))
+            Ok(Some(Reduced {
+                request: kept,
+                dropped,
+                index,
+            }))
         }
     }
 }

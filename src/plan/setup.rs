@@ -129,6 +129,30 @@ fn placement_of(req: &PlanRequest, i: usize) -> Placement {
     }
 }
 
+/// A placement's candidate leaves, their centres and their spatial grid.
+type PlaceLists<'p> = (
+    &'p [LeafId],
+    &'p [Vec3],
+    &'p std::collections::HashMap<(i32, i32), Vec<LeafId>>,
+);
+
+fn place_lists(prepared: &Prepared, placement: Placement) -> PlaceLists<'_> {
+    match placement {
+        Placement::Surface => (
+            &prepared.surface,
+            &prepared.surface_centers,
+            &prepared.surface_grid,
+        ),
+        Placement::Air => (&prepared.air, &prepared.air_centers, &prepared.air_grid),
+    }
+}
+
+/// Whether step `i`'s floor is reached by some candidate (`None`: no floor applies), from
+/// [`best_within_reach`].
+pub(super) fn floor_reached(req: &PlanRequest, best: &[Option<f32>], i: usize) -> Option<bool> {
+    best[i].map(|b| b >= floor_of(req, i))
+}
+
 /// Per free step, the best compatibility for its action among its placement's candidates
 /// within `D_max` of the first viewer (`None` for fixed steps, steps without a floor, and
 /// steps with no candidate at all, which `candidate_slots` refuses).
@@ -147,10 +171,7 @@ pub(super) fn best_within_reach(
             if step.fixed.is_some() || floor_of(req, i) <= 0.0 {
                 return None;
             }
-            let (list, centers) = match placement_of(req, i) {
-                Placement::Surface => (&prepared.surface, &prepared.surface_centers),
-                Placement::Air => (&prepared.air, &prepared.air_centers),
-            };
+            let (list, centers, _) = place_lists(prepared, placement_of(req, i));
             list.iter()
                 .zip(centers)
                 .filter(|(_, c)| c.distance_squared(eye) <= d2)
@@ -179,22 +200,14 @@ pub(super) fn candidate_slots<'p>(
     let mut below_floor = Vec::with_capacity(steps.len());
     for (i, step) in steps.iter().enumerate() {
         let placement = placement_of(req, i);
-        let z = floor_of(req, i);
-        let reached = best[i].map(|b| b >= z);
-        let filter = (reached == Some(true)).then_some((step.action, z));
+        let reached = floor_reached(req, best, i);
+        let filter = (reached == Some(true)).then_some((step.action, floor_of(req, i)));
         below_floor.push(reached == Some(false));
         let kind = (placement, filter.map(|(a, z)| (a, z.to_bits())));
         let idx = match kinds.iter().position(|k| *k == kind) {
             Some(k) => k,
             None => {
-                let (list, centers, grid) = match placement {
-                    Placement::Surface => (
-                        &prepared.surface,
-                        &prepared.surface_centers,
-                        &prepared.surface_grid,
-                    ),
-                    Placement::Air => (&prepared.air, &prepared.air_centers, &prepared.air_grid),
-                };
+                let (list, centers, grid) = place_lists(prepared, placement);
                 cand_sets.push(Candidates::new(field, list, centers, grid, filter));
                 kinds.push(kind);
                 kinds.len() - 1
