@@ -117,6 +117,7 @@ fn loading_a_scene_while_a_planner_plans_on_the_previous_one_is_safe() {
                 viewers: vec![pose],
                 creature: None,
                 actions_done: 0,
+                handover: None,
             },
             story.clone(),
             Arc::new(PlanParams::default()),

@@ -35,7 +35,7 @@ pub use scene::*;
 pub use types::*;
 
 /// Version of the C ABI: bumped whenever a signature or struct layout changes.
-pub const DP_ABI_VERSION: u32 = 2;
+pub const DP_ABI_VERSION: u32 = 3;
 
 #[cfg(test)]
 mod tests;

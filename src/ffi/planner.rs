@@ -9,7 +9,9 @@ use super::result::DpResult;
 use super::scene::DpScene;
 use super::types::*;
 use crate::plan::{Creature, PlanParams, StoryStep, UserPose};
-use crate::runtime::{JobError, JobState, ReplanInput, ReplanService, SharedScene, TicketError};
+use crate::runtime::{
+    Handover, JobError, JobState, ReplanInput, ReplanService, SharedScene, TicketError,
+};
 use glam::Vec3;
 use parking_lot::Mutex;
 use std::sync::Arc;
@@ -188,12 +190,19 @@ pub unsafe extern "C" fn dp_planner_set_story(
 ///   `creature_heading`; a position outside the scene or inside geometry fails the job the
 ///   same way. With `has_creature = 0` there is no start: the curve starts at the first
 ///   remaining waypoint.
+/// * With `has_creature = 1` and `creature_curve` set (latency-aware handover), the creature is
+///   at `creature_curve_length_m` on that result's curve, flying at `creature_speed_mps`: the
+///   plan starts where it will be `handover_lead_ms` (0: automatic) after this call, and the
+///   result's curve begins with the flown curve from the creature to there. Resume the
+///   creature at `dp_result_length_nearest` of where it is when the result is taken.
 ///
 /// Returns `DP_STATUS_ERR_INVALID_ARGUMENT` at once for a bad pose, `has_creature` not 0 or 1,
-/// a non-finite creature position or heading, or no story set yet.
+/// a non-finite creature position or heading, a `creature_curve` without `has_creature`, a
+/// non-finite arc length, a negative or non-finite speed or lead, or no story set yet.
 ///
 /// # Safety
-/// `planner` is live; `request` and `out_ticket` are valid.
+/// `planner` is live; `request` and `out_ticket` are valid; `request->creature_curve` is NULL
+/// or a live result.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_planner_request_replan(
     planner: *mut DpPlanner,
@@ -231,6 +240,48 @@ pub unsafe extern "C" fn dp_planner_request_replan(
                 ));
             }
         };
+        // SAFETY: NULL or a live result per the contract; only read during this call.
+        let flying = unsafe { r.creature_curve.as_ref() };
+        let handover = match (flying, r.has_creature) {
+            (None, _) => None,
+            (Some(_), 0) => {
+                return Err(fail(
+                    DpStatus::ErrInvalidArgument,
+                    "creature_curve is set but has_creature is 0",
+                ));
+            }
+            (Some(f), _) => {
+                let (s, v, lead) = (
+                    r.creature_curve_length_m,
+                    r.creature_speed_mps,
+                    r.handover_lead_ms,
+                );
+                if !s.is_finite() {
+                    return Err(fail(
+                        DpStatus::ErrInvalidArgument,
+                        "creature_curve_length_m is not finite",
+                    ));
+                }
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(fail(
+                        DpStatus::ErrInvalidArgument,
+                        format!("creature_speed_mps is {v}: a finite speed ≥ 0 is needed"),
+                    ));
+                }
+                if !(lead.is_finite() && lead >= 0.0) {
+                    return Err(fail(
+                        DpStatus::ErrInvalidArgument,
+                        format!("handover_lead_ms is {lead}: a finite lead ≥ 0 is needed"),
+                    ));
+                }
+                Some(Handover {
+                    flying: f.plan.clone(),
+                    at_length: s,
+                    speed: v,
+                    lead_ms: (lead > 0.0).then_some(lead),
+                })
+            }
+        };
         let story = p.story.lock().clone();
         if story.is_empty() {
             return Err(fail(
@@ -242,6 +293,7 @@ pub unsafe extern "C" fn dp_planner_request_replan(
             viewers: vec![pose],
             creature,
             actions_done: r.actions_done as usize,
+            handover,
         };
         let t = p.service.request(input, story, p.params.clone());
         // SAFETY: checked non-NULL.

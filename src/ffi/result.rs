@@ -231,3 +231,38 @@ pub unsafe extern "C" fn dp_result_length(
         Ok(())
     })
 }
+
+/// The point of the curve nearest to `point` (metres, scene frame): its arc length from the
+/// start in `*out_length_m` (so `dp_result_evaluate_at_length` returns that point) and, if
+/// `out_distance_m` is non-NULL, its distance to `point` in metres. Of equally near points the
+/// first wins. The handover call: after taking a replan's result, resume the creature at the
+/// arc length nearest to where it is (docs in `DpReplanRequest`). Outputs are written only
+/// on success; a non-finite `point` is `DP_STATUS_ERR_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `result` is live; `out_length_m` valid; `out_distance_m` NULL or valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_result_length_nearest(
+    result: *const DpResult,
+    point: DpVec3,
+    out_length_m: *mut f32,
+    out_distance_m: *mut f32,
+) -> DpStatus {
+    boundary(|| {
+        let r = arg!(result, "result");
+        out!(out_length_m, "out_length_m");
+        let p = glam::Vec3::from(point);
+        if !p.is_finite() {
+            return Err(fail(DpStatus::ErrInvalidArgument, "point is not finite"));
+        }
+        let (s, d) = r.plan.curve.nearest_length(p);
+        // SAFETY: checked non-NULL / NULL-tested.
+        unsafe {
+            *out_length_m = s;
+            if !out_distance_m.is_null() {
+                *out_distance_m = d;
+            }
+        }
+        Ok(())
+    })
+}

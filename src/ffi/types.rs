@@ -1,5 +1,6 @@
 //! `#[repr(C)]` types of the C ABI. Fixed-width fields only; no `bool`, no glam types.
 
+use super::result::DpResult;
 use std::ffi::{c_char, c_void};
 
 /// Status of every fallible call. `DP_STATUS_OK` is 0; everything else is an error whose text
@@ -252,21 +253,63 @@ pub struct DpPlannerParams {
 }
 
 /// One replan request: the user now and, if flying, the creature now.
+///
+/// Latency-aware handover: with `has_creature = 1` and `creature_curve` set to the result the
+/// creature is flying, the new curve does not start where the creature was at the request but
+/// where it will be `handover_lead_ms` later at `creature_speed_mps`: the result's curve is the
+/// flown curve from `creature_curve_length_m` up to that point, then the new plan, leaving it
+/// with the same position and tangent direction. Take the result, then resume the creature at
+/// `dp_result_length_nearest` of its current position: within the lead there is no jump.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DpReplanRequest {
     /// `sizeof(DpReplanRequest)`.
     pub struct_size: u32,
     /// The user's head pose.
     pub pose: DpPose,
-    /// 1 if `creature_position` / `creature_heading` are set, else 0.
+    /// 1 if `creature_position` / `creature_heading` (or `creature_curve`) are set, else 0.
     pub has_creature: u32,
-    /// Creature position, metres.
+    /// Creature position, metres, scene frame. Not used with `creature_curve`.
     pub creature_position: DpVec3,
-    /// Creature direction of flight (any length, zero for none).
+    /// Creature direction of flight (any length, zero for none). Not used with
+    /// `creature_curve`.
     pub creature_heading: DpVec3,
     /// Story actions already performed; they are dropped from the plan.
     pub actions_done: u32,
+    /// The result whose curve the creature is flying, or NULL (no handover: the new curve
+    /// starts at `creature_position`). Read during the call only: the request keeps its own
+    /// reference, so the result may be freed right after. Must be NULL when `has_creature`
+    /// is 0.
+    pub creature_curve: *const DpResult,
+    /// With `creature_curve`: where the creature is on it, arc length from its start in
+    /// metres (clamped to the curve; `dp_result_evaluate_at_length` gives its position).
+    pub creature_curve_length_m: f32,
+    /// With `creature_curve`: the creature's speed along it, metres per second (≥ 0;
+    /// 0 = hovering: the result starts where it is).
+    pub creature_speed_mps: f32,
+    /// With `creature_curve`: how long after the request the result joins the flown curve,
+    /// milliseconds (≥ 0). 0 = automatic: 1.25 × the slowest of this planner's last 8
+    /// request-to-result times + 34 ms, within [50, 2000]; 300 before any result. Take the
+    /// result within the lead: later, the creature has flown past the join.
+    pub handover_lead_ms: f32,
+}
+
+impl Default for DpReplanRequest {
+    /// All zero, `creature_curve` NULL (set `struct_size` and `pose`).
+    fn default() -> Self {
+        DpReplanRequest {
+            struct_size: 0,
+            pose: DpPose::default(),
+            has_creature: 0,
+            creature_position: DpVec3::default(),
+            creature_heading: DpVec3::default(),
+            actions_done: 0,
+            creature_curve: std::ptr::null(),
+            creature_curve_length_m: 0.0,
+            creature_speed_mps: 0.0,
+            handover_lead_ms: 0.0,
+        }
+    }
 }
 
 /// A placed story action.

@@ -23,6 +23,18 @@ pub fn derivative(p: &[Vec3; 4], t: f32) -> Vec3 {
     a * (u * u) + b * (2.0 * u * t) + c * (t * t)
 }
 
+/// Splits one cubic piece at `u ∈ [0, 1]` (De Casteljau): the pieces over `[0, u]` and
+/// `[u, 1]`, which together trace exactly the same points.
+pub fn split(p: &[Vec3; 4], u: f32) -> ([Vec3; 4], [Vec3; 4]) {
+    let a = p[0].lerp(p[1], u);
+    let b = p[1].lerp(p[2], u);
+    let c = p[2].lerp(p[3], u);
+    let d = a.lerp(b, u);
+    let e = b.lerp(c, u);
+    let f = d.lerp(e, u);
+    ([p[0], a, d, f], [f, e, c, p[3]])
+}
+
 /// Arc-length samples per piece in the table.
 const TABLE_STEPS: usize = 32;
 
@@ -107,6 +119,76 @@ impl Bezier {
     /// Point at arc length `s` metres.
     pub fn point_at_length(&self, s: f32) -> Vec3 {
         self.eval(self.t_at_length(s))
+    }
+    /// The part of the curve between global parameters `t0` and `t1` (clamped to the curve;
+    /// empty unless `t1 > t0`), as cubic pieces cut exactly from this curve's (De Casteljau
+    /// subdivision), one per piece of this curve it touches.
+    pub fn section(&self, t0: f32, t1: f32) -> Vec<[Vec3; 4]> {
+        let n = self.pieces.len() as f32;
+        let (t0, t1) = (t0.clamp(0.0, n), t1.clamp(0.0, n));
+        let mut out = Vec::new();
+        if t1 - t0 <= 1e-6 {
+            return out;
+        }
+        let first = (t0.floor() as usize).min(self.pieces.len() - 1);
+        for (i, piece) in self.pieces.iter().enumerate().skip(first) {
+            let (a, b) = ((t0 - i as f32).max(0.0), (t1 - i as f32).min(1.0));
+            if b - a <= 1e-6 {
+                if b <= 0.0 {
+                    break;
+                }
+                continue;
+            }
+            // [0, b] first, then [a, b] as the part of it after a / b.
+            let (left, _) = split(piece, b);
+            let (_, mid) = split(&left, a / b);
+            out.push(mid);
+        }
+        out
+    }
+    /// The point of the curve nearest to `point`: its arc length from the start (metres, the
+    /// table's, so [`point_at_length`](Self::point_at_length) returns that point) and its
+    /// distance to `point` (metres). Of several equally near points the first wins. Scans the
+    /// table's samples (1/32 of a piece), then refines between the two samples around the best
+    /// by golden-section search.
+    pub fn nearest_length(&self, point: Vec3) -> (f32, f32) {
+        let samples = self.pieces.len() * TABLE_STEPS;
+        if samples == 0 {
+            return (0.0, self.eval(0.0).distance(point));
+        }
+        let step = 1.0 / TABLE_STEPS as f32;
+        let d2 = |t: f32| self.eval(t).distance_squared(point);
+        let (mut best_t, mut best) = (0.0f32, f32::INFINITY);
+        for k in 0..=samples {
+            let t = k as f32 * step;
+            let d = d2(t);
+            if d < best {
+                (best_t, best) = (t, d);
+            }
+        }
+        let top = self.pieces.len() as f32;
+        let (mut lo, mut hi) = ((best_t - step).max(0.0), (best_t + step).min(top));
+        const G: f32 = 0.618_034;
+        let (mut x1, mut x2) = (hi - G * (hi - lo), lo + G * (hi - lo));
+        let (mut f1, mut f2) = (d2(x1), d2(x2));
+        for _ in 0..40 {
+            if f1 <= f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - G * (hi - lo);
+                f1 = d2(x1);
+            } else {
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + G * (hi - lo);
+                f2 = d2(x2);
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        if d2(t) < best {
+            (best_t, best) = (t, d2(t));
+        }
+        (self.length_at(best_t), best.sqrt())
     }
     /// Arc length at global parameter `t`.
     pub fn length_at(&self, t: f32) -> f32 {

@@ -5,13 +5,15 @@
 //! places, warm-start leaves), [`anneal`] (waypoints and A* segments), `curve` (the Bézier
 //! through the path) and [`metrics`] (cost breakdown and curve properties). [`request`] holds
 //! what a plan is asked for, [`output`] what it gives, [`replan`] the request for a replan
-//! (the one construction the replan service and the tools share).
+//! (the one construction the replan service and the tools share), [`handover`] the join of a
+//! replan onto the curve the creature is flying.
 
 pub mod anneal;
 pub mod astar;
 pub mod bezier;
 pub mod cost;
 mod curve;
+pub mod handover;
 pub mod metrics;
 pub mod output;
 pub mod params;

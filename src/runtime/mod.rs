@@ -1,6 +1,7 @@
 //! The replan service (docs/ARCHITECTURE.md §3): one worker thread per planner, a latest-request-wins
 //! mailbox, non-blocking polls. Nothing here knows about C.
 
+use crate::plan::handover::{self, Join};
 use crate::plan::{
     Creature, Plan, PlanError, PlanParams, PlanRequest, Prepared, PreviousPlan, StoryStep,
     UserPose, plan_with,
@@ -85,10 +86,52 @@ impl std::fmt::Display for JobError {
 pub struct ReplanInput {
     /// Viewers (the first is the user).
     pub viewers: Vec<UserPose>,
-    /// The creature's state; `None` plans from the first waypoint.
+    /// The creature's state; `None` plans from the first waypoint. Not used with a
+    /// [`handover`](Self::handover).
     pub creature: Option<Creature>,
     /// Actions of the story already performed: the plan covers `story[actions_done..]`.
     pub actions_done: usize,
+    /// The curve the creature is flying and its speed on it: the result then joins that curve
+    /// where the creature will be a lead time after the request ([`Handover`]).
+    pub handover: Option<Handover>,
+}
+
+/// How the creature flies on while its replan is planned (latency-aware handover,
+/// [`crate::plan::handover`]). The job plans from the point `speed × lead` metres further
+/// along `flying`'s curve, and its result's curve is `flying`'s from `at_length` to that point,
+/// then the new plan (same position and tangent direction at the join). An engine taking the
+/// result within the lead resumes on its first part, at
+/// [`Bezier::nearest_length`](crate::plan::bezier::Bezier::nearest_length) of the creature.
+#[derive(Clone, Debug)]
+pub struct Handover {
+    /// The plan whose curve the creature is flying (a finished result).
+    pub flying: Arc<Plan>,
+    /// Where the creature is on that curve at the request: arc length from its start, metres
+    /// (clamped to the curve).
+    pub at_length: f32,
+    /// Its speed along the curve, metres per second (0 = hovering: no lead).
+    pub speed: f32,
+    /// How long after the request the result joins, milliseconds (≥ 0); `None` for this
+    /// planner's [`ReplanService::auto_lead_ms`].
+    pub lead_ms: Option<f32>,
+}
+
+/// The lead before any result has been measured, milliseconds (a little above a typical
+/// replan's latency on a HoloLens-class device).
+pub const DEFAULT_LEAD_MS: f32 = 300.0;
+/// Finished requests whose latency the automatic lead looks at.
+const LATENCY_WINDOW: usize = 8;
+
+/// The automatic lead from the latencies (request to finished result, milliseconds) of recent
+/// requests: 1.25 × the slowest plus 34 ms (two 60 Hz frames until the engine polls), within
+/// [50, 2000] ms; [`DEFAULT_LEAD_MS`] while there are none.
+pub fn auto_lead_ms(recent: &[f32]) -> f32 {
+    let slowest = recent.iter().copied().fold(f32::NAN, f32::max);
+    if slowest.is_nan() {
+        DEFAULT_LEAD_MS
+    } else {
+        (1.25 * slowest + 34.0).clamp(50.0, 2000.0)
+    }
 }
 
 /// Finished outcomes kept for polling, newest last.
@@ -97,6 +140,10 @@ const KEEP_RESULTS: usize = 16;
 struct Job {
     ticket: Ticket,
     input: ReplanInput,
+    /// The handover's lead, milliseconds (resolved when the request was made).
+    lead_ms: f32,
+    /// When the request was made.
+    requested: Instant,
     story: Arc<Vec<StoryStep>>,
     params: Arc<PlanParams>,
     cancel: Arc<AtomicBool>,
@@ -109,6 +156,8 @@ struct Inner {
     finished: VecDeque<(Ticket, JobState)>,
     /// The last plan and the story index its first waypoint had, for warm starts.
     previous: Option<(Arc<Plan>, usize)>,
+    /// Request-to-result times of the last finished plans, milliseconds, newest last.
+    latencies: VecDeque<f32>,
     shutdown: bool,
 }
 
@@ -149,6 +198,7 @@ impl ReplanService {
                 running: None,
                 finished: VecDeque::new(),
                 previous: None,
+                latencies: VecDeque::new(),
                 shutdown: false,
             }),
             work: Condvar::new(),
@@ -183,9 +233,16 @@ impl ReplanService {
         if let Some((_, flag)) = &g.running {
             flag.store(true, Ordering::Relaxed);
         }
+        let lead_ms = input
+            .handover
+            .as_ref()
+            .and_then(|h| h.lead_ms)
+            .unwrap_or_else(|| auto_lead_ms(g.latencies.make_contiguous()));
         g.pending = Some(Job {
             ticket,
             input,
+            lead_ms,
+            requested: Instant::now(),
             story,
             params,
             cancel: Arc::new(AtomicBool::new(false)),
@@ -215,6 +272,12 @@ impl ReplanService {
             .find(|(t, _)| *t == ticket)
             .map(|(_, s)| s.clone())
             .ok_or(TicketError::Expired)
+    }
+
+    /// The lead a request without its own gets now ([`auto_lead_ms`] of the latest
+    /// latencies), milliseconds.
+    pub fn auto_lead_ms(&self) -> f32 {
+        auto_lead_ms(self.shared.inner.lock().latencies.make_contiguous())
     }
 
     /// The state of a request; never blocks on planning (only on a short internal lock).
@@ -288,9 +351,28 @@ pub(crate) fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
+/// Where the job's result joins the curve the creature flies ([`Handover`]), if it has one.
+fn job_join(job: &Job) -> Result<Option<Join>, PlanError> {
+    let Some(h) = &job.input.handover else {
+        return Ok(None);
+    };
+    let (s, v, lead) = (h.at_length, h.speed, job.lead_ms);
+    if !(s.is_finite() && v.is_finite() && v >= 0.0 && lead.is_finite() && lead >= 0.0) {
+        return Err(PlanError::Invalid(format!(
+            "handover: arc length {s} m, speed {v} m/s and lead {lead} ms must be finite, speed and lead ≥ 0"
+        )));
+    }
+    Ok(Some(handover::join(&h.flying.curve, s, v * lead / 1e3)))
+}
+
 /// The request of one job: the story from `actions_done` on, warm-started from the previous
-/// plan's places for the same story steps ([`PlanRequest::replan`]).
+/// plan's places for the same story steps ([`PlanRequest::replan`]); with a handover, from the
+/// join point ([`job_join`]).
 fn job_request(job: &Job, previous: Option<&(Arc<Plan>, usize)>) -> Result<PlanRequest, PlanError> {
+    let creature = match job_join(job)? {
+        Some(j) => Some(j.creature),
+        None => job.input.creature,
+    };
     PlanRequest::replan(
         previous.map(|(plan, first_step)| PreviousPlan {
             plan,
@@ -298,13 +380,14 @@ fn job_request(job: &Job, previous: Option<&(Arc<Plan>, usize)>) -> Result<PlanR
         }),
         &job.story,
         job.input.actions_done,
-        job.input.creature,
+        creature,
         job.input.viewers.clone(),
         (*job.params).clone(),
     )
 }
 
-/// Plans one job ([`job_request`]).
+/// Plans one job ([`job_request`]); with a handover, its curve starts with the flown curve up
+/// to the join ([`handover::splice`]).
 fn run_job(
     scene: &SharedScene,
     job: &Job,
@@ -315,7 +398,17 @@ fn run_job(
         panic!("forced test panic");
     }
     let req = job_request(job, previous)?;
-    plan_with(&scene.scene, scene.prepared(), &req, Some(&job.cancel))
+    let mut plan = plan_with(&scene.scene, scene.prepared(), &req, Some(&job.cancel))?;
+    if let (Some(h), Some(j)) = (&job.input.handover, job_join(job)?) {
+        handover::splice(
+            &mut plan,
+            &h.flying.curve,
+            &j,
+            &scene.scene,
+            &req.viewers[0],
+        );
+    }
+    Ok(plan)
 }
 
 fn worker(shared: Arc<Shared>, scene: Arc<SharedScene>, observer: Option<Observer>) {
@@ -348,6 +441,11 @@ fn worker(shared: Arc<Shared>, scene: Arc<SharedScene>, observer: Option<Observe
             g.running = None;
             if let JobState::Done(p) = &state {
                 g.previous = Some((p.clone(), job.input.actions_done));
+                g.latencies
+                    .push_back(job.requested.elapsed().as_secs_f32() * 1e3);
+                while g.latencies.len() > LATENCY_WINDOW {
+                    g.latencies.pop_front();
+                }
             }
             push_finished(&mut g, job.ticket, state.clone());
         }
@@ -379,6 +477,7 @@ mod tests {
             viewers: vec![pose],
             creature: None,
             actions_done: 0,
+            handover: None,
         }
     }
 
@@ -482,7 +581,10 @@ mod tests {
                 viewers: vec![moved],
                 creature: Some(creature),
                 actions_done: done,
+                handover: None,
             },
+            lead_ms: DEFAULT_LEAD_MS,
+            requested: Instant::now(),
             story: Arc::new(story.clone()),
             params: Arc::new(params.clone()),
             cancel: Arc::new(AtomicBool::new(false)),
@@ -545,6 +647,7 @@ mod tests {
                 viewers: vec![moved],
                 creature: Some(creature),
                 actions_done: 1,
+                handover: None,
             },
             Arc::new(story),
             Arc::new(PlanParams::default()),
