@@ -353,4 +353,53 @@ mod tests {
         simplify(&pts, 0, pts.len() - 1, 0.1, &mut keep);
         assert_eq!(keep, vec![0, 9, 18]);
     }
+
+    #[test]
+    fn a_section_traces_the_same_points_and_nearest_finds_them_back() {
+        let c = fit_through(
+            &[
+                Vec3::ZERO,
+                Vec3::new(10.0, 5.0, 0.0),
+                Vec3::new(20.0, 0.0, 3.0),
+                Vec3::new(25.0, 4.0, -6.0),
+            ],
+            Vec3::Z,
+            &[1.0, 0.5, 1.0, 1.0],
+        );
+        for (t0, t1) in [
+            (0.3f32, 2.6f32),
+            (1.0, 2.0),
+            (0.0, 3.0),
+            (2.2, 2.9),
+            (0.5, 0.5),
+        ] {
+            let s = Bezier::new(c.section(t0, t1));
+            if t1 <= t0 {
+                assert!(c.section(t0, t1).is_empty());
+                continue;
+            }
+            assert_eq!(s.piece_count(), (t1.ceil() - t0.floor()) as usize);
+            assert!(s.eval(0.0).distance(c.eval(t0)) < 1e-4);
+            assert!(s.eval(s.piece_count() as f32).distance(c.eval(t1)) < 1e-4);
+            for k in 0..=50 {
+                let p = s.eval(k as f32 / 50.0 * s.piece_count() as f32);
+                let (at, d) = c.nearest_length(p);
+                assert!(d < 1e-3, "{t0}..{t1} sample {k}: {d}");
+                assert!(c.point_at_length(at).distance(p) < 1e-3);
+            }
+            let expect = c.length_at(t1) - c.length_at(t0);
+            assert!((s.length() - expect).abs() < 1e-2 * expect.max(1.0));
+        }
+        // Off the curve: the distance is to the nearest point, not more.
+        let p = c.eval(1.4) + Vec3::Y * 0.5;
+        let (_, d) = c.nearest_length(p);
+        assert!(d <= 0.5 + 1e-4 && d > 0.3, "{d}");
+        // Of two equally near points (a straight line's ends seen from its middle), the first.
+        let line = Bezier::new(vec![[Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::X * 3.0]]);
+        let (at, d) = line.nearest_length(Vec3::new(1.5, 0.0, 0.0));
+        assert!((at - 1.5).abs() < 1e-3 && d < 1e-3);
+        let (at, _) = Bezier::new(vec![[Vec3::ZERO, Vec3::Y, Vec3::Y, Vec3::ZERO]])
+            .nearest_length(Vec3::new(0.0, -1.0, 0.0));
+        assert!(at < 1e-3, "{at}");
+    }
 }

@@ -389,7 +389,8 @@ fn job_request(job: &Job, previous: Option<&(Arc<Plan>, usize)>) -> Result<PlanR
 /// Plans one job ([`job_request`]); with a handover, its curve starts with the flown curve up
 /// to the join ([`handover::splice`]).
 fn run_job(
-    scene: &SharedScene,
+    scene: &Scene,
+    prepared: &Prepared,
     job: &Job,
     previous: Option<&(Arc<Plan>, usize)>,
 ) -> Result<Plan, PlanError> {
@@ -398,15 +399,9 @@ fn run_job(
         panic!("forced test panic");
     }
     let req = job_request(job, previous)?;
-    let mut plan = plan_with(&scene.scene, scene.prepared(), &req, Some(&job.cancel))?;
+    let mut plan = plan_with(scene, prepared, &req, Some(&job.cancel))?;
     if let (Some(h), Some(j)) = (&job.input.handover, job_join(job)?) {
-        handover::splice(
-            &mut plan,
-            &h.flying.curve,
-            &j,
-            &scene.scene,
-            &req.viewers[0],
-        );
+        handover::splice(&mut plan, &h.flying.curve, &j, scene, &req.viewers[0]);
     }
     Ok(plan)
 }
@@ -428,7 +423,7 @@ fn worker(shared: Arc<Shared>, scene: Arc<SharedScene>, observer: Option<Observe
         };
         // No lock is held while planning.
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            run_job(&scene, &job, previous.as_ref())
+            run_job(&scene.scene, scene.prepared(), &job, previous.as_ref())
         }));
         let state = match outcome {
             Ok(Ok(p)) => JobState::Done(Arc::new(p)),
@@ -657,5 +652,375 @@ mod tests {
         };
         assert_eq!(next.waypoints.len(), 2);
         assert!(next.curve.eval(0.0).distance(at) < 1e-4);
+    }
+
+    /// An evaluation of a composite cubic Bézier written apart from `plan::bezier` (Bernstein
+    /// form in f64, its own arc length from 512 chords per piece), to measure handovers with.
+    struct Independent {
+        pieces: Vec<[glam::DVec3; 4]>,
+        /// (global parameter, arc length) samples.
+        table: Vec<(f64, f64)>,
+    }
+
+    impl Independent {
+        fn new(c: &crate::plan::bezier::Bezier) -> Independent {
+            let pieces: Vec<[glam::DVec3; 4]> =
+                c.pieces().iter().map(|p| p.map(|v| v.as_dvec3())).collect();
+            let mut me = Independent {
+                pieces,
+                table: vec![(0.0, 0.0)],
+            };
+            const M: usize = 512;
+            let mut s = 0.0;
+            for i in 0..me.pieces.len() {
+                let mut prev = me.point(i as f64);
+                for k in 1..=M {
+                    let t = i as f64 + k as f64 / M as f64;
+                    let q = me.point(t);
+                    s += prev.distance(q);
+                    me.table.push((t, s));
+                    prev = q;
+                }
+            }
+            me
+        }
+        fn piece(&self, t: f64) -> (&[glam::DVec3; 4], f64) {
+            let i = (t.floor().max(0.0) as usize).min(self.pieces.len() - 1);
+            (&self.pieces[i], (t - i as f64).clamp(0.0, 1.0))
+        }
+        fn point(&self, t: f64) -> glam::DVec3 {
+            let (p, u) = self.piece(t);
+            let v = 1.0 - u;
+            p[0] * (v * v * v)
+                + p[1] * (3.0 * v * v * u)
+                + p[2] * (3.0 * v * u * u)
+                + p[3] * (u * u * u)
+        }
+        /// The unit direction of flight: the derivative, or the chord ahead where it vanishes.
+        fn direction(&self, t: f64) -> glam::DVec3 {
+            let (p, u) = self.piece(t);
+            let v = 1.0 - u;
+            let d = (p[1] - p[0]) * (3.0 * v * v)
+                + (p[2] - p[1]) * (6.0 * v * u)
+                + (p[3] - p[2]) * (3.0 * u * u);
+            if d.length() > 1e-9 {
+                return d.normalize();
+            }
+            let h = 1e-4;
+            let (a, b) = if t + h <= self.pieces.len() as f64 {
+                (t, t + h)
+            } else {
+                (t - h, t)
+            };
+            (self.point(b) - self.point(a)).normalize()
+        }
+        fn t_at(&self, s: f64) -> f64 {
+            let s = s.clamp(0.0, self.table.last().unwrap().1);
+            let k = self
+                .table
+                .partition_point(|x| x.1 < s)
+                .clamp(1, self.table.len() - 1);
+            let ((t0, s0), (t1, s1)) = (self.table[k - 1], self.table[k]);
+            if s1 > s0 {
+                t0 + (t1 - t0) * (s - s0) / (s1 - s0)
+            } else {
+                t0
+            }
+        }
+        fn length(&self) -> f64 {
+            self.table.last().unwrap().1
+        }
+    }
+
+    fn angle_deg(a: glam::DVec3, b: glam::DVec3) -> f64 {
+        a.normalize()
+            .dot(b.normalize())
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    }
+
+    fn quantiles(v: &mut [f64]) -> String {
+        v.sort_by(|a, b| a.total_cmp(b));
+        let q = |f: f64| v[((v.len() - 1) as f64 * f).round() as usize];
+        format!(
+            "p50 {:.4} p90 {:.4} p99 {:.4} max {:.4}",
+            q(0.5),
+            q(0.9),
+            q(0.99),
+            q(1.0)
+        )
+    }
+
+    /// Issue 14, item 6: a creature flying the previous curve at 3 m/s, a result taken 250 ms
+    /// after the request (the time is simulated), over 54 situations (3 scenes × 6 user poses
+    /// × 3 places on the curve). With the handover, where the engine resumes on the new curve
+    /// (the arc length nearest the creature) is within 0.05 m and 2° of where the creature is
+    /// on the old one; without it (the old behaviour: the new curve starts where the creature
+    /// was at the request) the jump is speed × latency. Jumps are measured with an evaluation
+    /// of the curves apart from the code under test; the join itself must be G1 (≤ 2°).
+    #[test]
+    fn handover_at_250_ms_latency_has_no_visible_jump() {
+        use crate::plan::pose::EYE_HEIGHT;
+        use rand::{RngExt, SeedableRng};
+        const SPEED: f32 = 3.0;
+        const LATENCY_S: f32 = 0.25;
+        let (mut pos, mut ang, mut kink) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut old_pos, mut old_ang, mut late_pos, mut late_ang) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut situations, mut passed, mut failed_plans) = (0usize, 0usize, 0usize);
+        let story = ["sit", "swim", "sleep", "drink"]
+            .map(StoryStep::new)
+            .to_vec();
+        for seed in [2u64, 3, 5] {
+            let f = crate::testutil::small(seed);
+            let (scene, layout) = (&f.scene, &f.layout);
+            let prep = Prepared::new(scene);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let half = layout.size * 0.35;
+            let mut poses = Vec::new();
+            while poses.len() < 6 {
+                let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
+                if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
+                    poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
+                }
+            }
+            for (k, pose) in poses.into_iter().enumerate() {
+                let params = PlanParams {
+                    seed: seed * 100 + k as u64,
+                    ..Default::default()
+                };
+                let mut first = PlanRequest::new(pose, story.clone());
+                first.params = params.clone();
+                let Ok(first) = plan_with(scene, &prep, &first, None) else {
+                    failed_plans += 1;
+                    continue;
+                };
+                let first = Arc::new(first);
+                let old = Independent::new(&first.curve);
+                let moved = UserPose {
+                    eye: pose.eye + Vec3::X,
+                    ..pose
+                };
+                for frac in [0.2f32, 0.45, 0.7] {
+                    let s0 = frac * first.curve.length();
+                    let done = first
+                        .waypoints
+                        .iter()
+                        .filter(|w| first.curve.length_at(w.curve_t) <= s0)
+                        .count();
+                    if done >= story.len() {
+                        continue;
+                    }
+                    let job = |handover: Option<Handover>, creature: Option<Creature>| Job {
+                        ticket: 1,
+                        input: ReplanInput {
+                            viewers: vec![moved],
+                            creature,
+                            actions_done: done,
+                            handover,
+                        },
+                        lead_ms: DEFAULT_LEAD_MS,
+                        requested: Instant::now(),
+                        story: Arc::new(story.clone()),
+                        params: Arc::new(params.clone()),
+                        cancel: Arc::new(AtomicBool::new(false)),
+                    };
+                    let prev = Some((first.clone(), 0));
+                    let with = run_job(
+                        scene,
+                        &prep,
+                        &job(
+                            Some(Handover {
+                                flying: first.clone(),
+                                at_length: s0,
+                                speed: SPEED,
+                                lead_ms: None,
+                            }),
+                            None,
+                        ),
+                        prev.as_ref(),
+                    );
+                    let t0 = first.curve.t_at_length(s0);
+                    let at_request = Creature {
+                        position: first.curve.eval(t0),
+                        heading: first.curve.tangent(t0),
+                    };
+                    let without =
+                        run_job(scene, &prep, &job(None, Some(at_request)), prev.as_ref());
+                    let (Ok(with), Ok(without)) = (with, without) else {
+                        failed_plans += 1;
+                        continue;
+                    };
+                    situations += 1;
+                    // Where the creature is when the engine takes the result: the engine's
+                    // arc length on the old curve, evaluated independently.
+                    let at = |latency: f32| {
+                        let s = f64::from(s0 + SPEED * latency).min(old.length());
+                        let t = old.t_at(s);
+                        (old.point(t), old.direction(t))
+                    };
+                    let new = Independent::new(&with.curve);
+                    let resume = |p: glam::DVec3| {
+                        let (s, _) = with.curve.nearest_length(p.as_vec3());
+                        let t = new.t_at(f64::from(s));
+                        (new.point(t), new.direction(t))
+                    };
+                    let (p, d) = at(LATENCY_S);
+                    let (q, e) = resume(p);
+                    let (dp, da) = (p.distance(q), angle_deg(d, e));
+                    // The join: the last piece of the old curve's part and the new plan's first.
+                    let lead_in = first
+                        .curve
+                        .section(
+                            t0,
+                            handover::join(&first.curve, s0, SPEED * DEFAULT_LEAD_MS / 1e3).to_t,
+                        )
+                        .len();
+                    let dk = if lead_in > 0 && lead_in < with.curve.piece_count() {
+                        let j = lead_in as f64;
+                        angle_deg(new.direction(j - 1e-6), new.direction(j))
+                            .max(new.point(j - 1e-9).distance(new.point(j)) * 1e3)
+                    } else {
+                        0.0
+                    };
+                    if dp <= 0.05 && da <= 2.0 && dk <= 2.0 {
+                        passed += 1;
+                    }
+                    pos.push(dp);
+                    ang.push(da);
+                    kink.push(dk);
+                    // The same, measured with the library's own evaluation.
+                    let s_now = s0 + SPEED * LATENCY_S;
+                    let (sr, dist) = with
+                        .curve
+                        .nearest_length(first.curve.point_at_length(s_now));
+                    assert!(dist <= 0.05, "library's own distance {dist}");
+                    assert!(
+                        with.curve
+                            .point_at_length(sr)
+                            .distance(first.curve.point_at_length(s_now))
+                            <= 0.05
+                    );
+                    // Old behaviour: resume at the start of a curve planned from the request.
+                    let old_new = Independent::new(&without.curve);
+                    old_pos.push(p.distance(old_new.point(0.0)));
+                    old_ang.push(angle_deg(d, old_new.direction(0.0)));
+                    // Beyond the lead (400 ms > 300 ms): reported, not asserted.
+                    let (p, d) = at(0.4);
+                    let (q, e) = resume(p);
+                    late_pos.push(p.distance(q));
+                    late_ang.push(angle_deg(d, e));
+                }
+            }
+        }
+        let rate = passed as f64 / situations as f64;
+        let report = format!(
+            "{passed}/{situations} handovers pass ({:.1}%), {failed_plans} plans failed\n\
+             with the lead: position jump m {}\n                 tangent jump ° {}\n\
+             join kink ° (or mm of gap) {}\n\
+             old behaviour: position jump m {}\n               tangent jump ° {}\n\
+             taken at 400 ms (after the lead): position m {}\n                 tangent ° {}",
+            rate * 100.0,
+            quantiles(&mut pos),
+            quantiles(&mut ang),
+            quantiles(&mut kink),
+            quantiles(&mut old_pos),
+            quantiles(&mut old_ang),
+            quantiles(&mut late_pos),
+            quantiles(&mut late_ang),
+        );
+        eprintln!("{report}");
+        assert!(situations >= 50, "{report}");
+        assert!(rate >= 0.98, "pass rate below 98%: {report}");
+        // Without the lead the jump is speed × latency (0.75 m), clearly visible.
+        let visible = old_pos.iter().filter(|&&d| d > 0.5).count();
+        assert!(visible * 10 >= situations * 9, "old behaviour: {report}");
+    }
+
+    /// Through the worker: the automatic lead comes from the measured latency, the result
+    /// starts where the creature was and follows the flown curve for speed × lead metres.
+    #[test]
+    fn a_handover_through_the_service_follows_the_flown_curve_for_the_lead() {
+        let (scene, pose) = setup();
+        let svc = ReplanService::new(scene, None).unwrap();
+        assert_eq!(svc.auto_lead_ms(), DEFAULT_LEAD_MS);
+        let story = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
+        let t = svc.request(
+            input(pose),
+            Arc::new(story.clone()),
+            Arc::new(PlanParams::default()),
+        );
+        let JobState::Done(first) = svc.wait(t, Duration::from_secs(30)).unwrap() else {
+            panic!()
+        };
+        let lead = svc.auto_lead_ms();
+        assert!((50.0..=2000.0).contains(&lead), "{lead}");
+        assert!(
+            lead >= first.timings.total_ms * 1.25,
+            "{lead} vs {:?}",
+            first.timings
+        );
+        let s0 = 0.5 * first.curve.length();
+        let speed = 4.0;
+        let t = svc.request(
+            ReplanInput {
+                viewers: vec![pose],
+                creature: None,
+                actions_done: 1,
+                handover: Some(Handover {
+                    flying: first.clone(),
+                    at_length: s0,
+                    speed,
+                    lead_ms: None,
+                }),
+            },
+            Arc::new(story.clone()),
+            Arc::new(PlanParams::default()),
+        );
+        let JobState::Done(next) = svc.wait(t, Duration::from_secs(30)).unwrap() else {
+            panic!()
+        };
+        let travel = speed * lead / 1e3;
+        assert!(
+            next.curve
+                .eval(0.0)
+                .distance(first.curve.point_at_length(s0))
+                < 1e-3
+        );
+        for k in 0..=10 {
+            let s = travel * k as f32 / 10.0;
+            let p = first.curve.point_at_length(s0 + s);
+            let (at, d) = next.curve.nearest_length(p);
+            assert!(
+                d < 1e-3 && (at - s).abs() < 0.02,
+                "{k}: {at} vs {s}, {d} m off"
+            );
+        }
+        // The waypoints moved with the curve: each is where its parameter says.
+        for w in &next.waypoints {
+            assert!(next.curve.eval(w.curve_t).distance(w.position) < 0.05);
+        }
+        assert!((next.metrics.length - next.curve.length()).abs() < 1e-3);
+        // A bad handover fails the job, not the call.
+        let t = svc.request(
+            ReplanInput {
+                viewers: vec![pose],
+                creature: None,
+                actions_done: 1,
+                handover: Some(Handover {
+                    flying: first,
+                    at_length: f32::NAN,
+                    speed,
+                    lead_ms: None,
+                }),
+            },
+            Arc::new(story),
+            Arc::new(PlanParams::default()),
+        );
+        assert!(matches!(
+            svc.wait(t, Duration::from_secs(30)).unwrap(),
+            JobState::Failed(JobError::Plan(PlanError::Invalid(_)))
+        ));
     }
 }
