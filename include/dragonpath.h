@@ -30,7 +30,7 @@
 /**
  * Version of the C ABI: bumped whenever a signature or struct layout changes.
  */
-#define DP_ABI_VERSION 2
+#define DP_ABI_VERSION 3
 
 /**
  * Waypoint flag: no place within D_max reached the compatibility floor, so the action is at
@@ -560,6 +560,13 @@ typedef struct DpPose {
 
 /**
  * One replan request: the user now and, if flying, the creature now.
+ *
+ * Latency-aware handover: with `has_creature = 1` and `creature_curve` set to the result the
+ * creature is flying, the new curve does not start where the creature was at the request but
+ * where it will be `handover_lead_ms` later at `creature_speed_mps`: the result's curve is the
+ * flown curve from `creature_curve_length_m` up to that point, then the new plan, leaving it
+ * with the same position and tangent direction. Take the result, then resume the creature at
+ * `dp_result_length_nearest` of its current position: within the lead there is no jump.
  */
 typedef struct DpReplanRequest {
   /**
@@ -571,21 +578,46 @@ typedef struct DpReplanRequest {
    */
   struct DpPose pose;
   /**
-   * 1 if `creature_position` / `creature_heading` are set, else 0.
+   * 1 if `creature_position` / `creature_heading` (or `creature_curve`) are set, else 0.
    */
   uint32_t has_creature;
   /**
-   * Creature position, metres.
+   * Creature position, metres, scene frame. Not used with `creature_curve`.
    */
   struct DpVec3 creature_position;
   /**
-   * Creature direction of flight (any length, zero for none).
+   * Creature direction of flight (any length, zero for none). Not used with
+   * `creature_curve`.
    */
   struct DpVec3 creature_heading;
   /**
    * Story actions already performed; they are dropped from the plan.
    */
   uint32_t actions_done;
+  /**
+   * The result whose curve the creature is flying, or NULL (no handover: the new curve
+   * starts at `creature_position`). Read during the call only: the request keeps its own
+   * reference, so the result may be freed right after. Must be NULL when `has_creature`
+   * is 0.
+   */
+  const struct DpResult *creature_curve;
+  /**
+   * With `creature_curve`: where the creature is on it, arc length from its start in
+   * metres (clamped to the curve; `dp_result_evaluate_at_length` gives its position).
+   */
+  float creature_curve_length_m;
+  /**
+   * With `creature_curve`: the creature's speed along it, metres per second (≥ 0;
+   * 0 = hovering: the result starts where it is).
+   */
+  float creature_speed_mps;
+  /**
+   * With `creature_curve`: how long after the request the result joins the flown curve,
+   * milliseconds (≥ 0). 0 = automatic: 1.25 × the slowest of this planner's last 8
+   * request-to-result times + 34 ms, within [50, 2000]; 300 before any result. Take the
+   * result within the lead: later, the creature has flown past the join.
+   */
+  float handover_lead_ms;
 } DpReplanRequest;
 
 /**
@@ -985,12 +1017,19 @@ DpStatus dp_planner_set_story(struct DpPlanner *planner,
  *   `creature_heading`; a position outside the scene or inside geometry fails the job the
  *   same way. With `has_creature = 0` there is no start: the curve starts at the first
  *   remaining waypoint.
+ * * With `has_creature = 1` and `creature_curve` set (latency-aware handover), the creature is
+ *   at `creature_curve_length_m` on that result's curve, flying at `creature_speed_mps`: the
+ *   plan starts where it will be `handover_lead_ms` (0: automatic) after this call, and the
+ *   result's curve begins with the flown curve from the creature to there. Resume the
+ *   creature at `dp_result_length_nearest` of where it is when the result is taken.
  *
  * Returns `DP_STATUS_ERR_INVALID_ARGUMENT` at once for a bad pose, `has_creature` not 0 or 1,
- * a non-finite creature position or heading, or no story set yet.
+ * a non-finite creature position or heading, a `creature_curve` without `has_creature`, a
+ * non-finite arc length, a negative or non-finite speed or lead, or no story set yet.
  *
  * # Safety
- * `planner` is live; `request` and `out_ticket` are valid.
+ * `planner` is live; `request` and `out_ticket` are valid; `request->creature_curve` is NULL
+ * or a live result.
  */
 DpStatus dp_planner_request_replan(struct DpPlanner *planner,
                                    const struct DpReplanRequest *request,
@@ -1228,6 +1267,22 @@ DpStatus dp_result_length_at(const struct DpResult *result, float t, float *out_
  * `result` is live; `out_length` valid.
  */
 DpStatus dp_result_length(const struct DpResult *result, float *out_length);
+
+/**
+ * The point of the curve nearest to `point` (metres, scene frame): its arc length from the
+ * start in `*out_length_m` (so `dp_result_evaluate_at_length` returns that point) and, if
+ * `out_distance_m` is non-NULL, its distance to `point` in metres. Of equally near points the
+ * first wins. The handover call: after taking a replan's result, resume the creature at the
+ * arc length nearest to where it is (docs in `DpReplanRequest`). Outputs are written only
+ * on success; a non-finite `point` is `DP_STATUS_ERR_INVALID_ARGUMENT`.
+ *
+ * # Safety
+ * `result` is live; `out_length_m` valid; `out_distance_m` NULL or valid.
+ */
+DpStatus dp_result_length_nearest(const struct DpResult *result,
+                                  struct DpVec3 point,
+                                  float *out_length_m,
+                                  float *out_distance_m);
 
 /**
  * Loads a `.dpscene` file. On success `*out_scene` owns a new scene (free it with

@@ -137,6 +137,15 @@ public:
         check(dp_result_evaluate_at_length(h_.get(), s, &p, &d));
         return {p, d};
     }
+    /// Arc length (metres) of the curve's point nearest to `point`: where to resume the
+    /// creature after a handover (dp_result_length_nearest).
+    float length_nearest(DpVec3 point) const {
+        float s = 0;
+        check(dp_result_length_nearest(h_.get(), point, &s, nullptr));
+        return s;
+    }
+    /// The C handle, e.g. for DpReplanRequest::creature_curve; owned by this object.
+    const DpResult* get() const noexcept { return h_.get(); }
 
 private:
     detail::Handle<DpResult, dp_result_free> h_;

@@ -93,6 +93,26 @@ int main() {
                res.length_at(wps.front().curve_t) <= res.length_at(wps.back().curve_t),
            "length_at along the waypoints");
 
+    // Latency-aware handover: the creature flies this result at 3 m/s; the next result
+    // starts where it was and follows this curve for the lead; resume at the nearest point.
+    float s0 = 0.5f * res.length();
+    DpReplanRequest h = r;
+    h.has_creature = 1;
+    h.actions_done = 1;
+    h.creature_curve = res.get();
+    h.creature_curve_length_m = s0;
+    h.creature_speed_mps = 3.0f;
+    h.handover_lead_ms = 300.0f;
+    uint64_t th = planner.request(h);
+    expect(planner.wait(th, 60000) == DP_JOB_STATE_DONE, "handover plan finishes");
+    dragonpath::Result next = planner.take_result(th);
+    DpVec3 now = res.evaluate_at_length(s0 + 3.0f * 0.25f).first;
+    float at = next.length_nearest(now);
+    DpVec3 there = next.evaluate_at_length(at).first;
+    float dx = there.x - now.x, dy = there.y - now.y, dz = there.z - now.z;
+    expect(std::sqrt(dx * dx + dy * dy + dz * dz) < 0.01f && std::fabs(at - 0.75f) < 0.02f,
+           "resumes where the creature is, 250 ms in");
+
     // Fixed waypoints: the sit action pinned at a chosen spot on the lawn.
     dragonpath::Planner fixed_planner(scene);
     DpVec3 spot{10, 1.5f, -10};
