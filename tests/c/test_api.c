@@ -492,6 +492,96 @@ static void test_planner_argument_errors(void **state) {
     dp_planner_free(NULL);
 }
 
+/* The handover: dp_result_length_nearest on a real curve (NULL arguments, non-finite points,
+ * outputs untouched on failure), and a replan that joins the flown curve. */
+static void test_handover_and_length_nearest(void **state) {
+    (void)state;
+    DpPlanner *pl = make_planner();
+    DpReplanRequest r = dp_test_request();
+    uint64_t t = 0;
+    uint32_t st = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, t, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    DpResult *res = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t, &res), DP_STATUS_OK);
+    float len = 0;
+    assert_int_equal(dp_result_length(res, &len), DP_STATUS_OK);
+
+    /* Points on the curve come back at their arc length, at distance ~0. */
+    for (int k = 0; k <= 20; k++) {
+        float s = len * (float)k / 20.0f, at = -1.0f, d = -1.0f;
+        DpVec3 p;
+        assert_int_equal(dp_result_evaluate_at_length(res, s, &p, NULL), DP_STATUS_OK);
+        assert_int_equal(dp_result_length_nearest(res, p, &at, &d), DP_STATUS_OK);
+        assert_true(d >= 0.0f && d < 1e-2f);
+        DpVec3 q;
+        assert_int_equal(dp_result_evaluate_at_length(res, at, &q, NULL), DP_STATUS_OK);
+        assert_true(fabsf(q.x - p.x) < 1e-2f && fabsf(q.y - p.y) < 1e-2f && fabsf(q.z - p.z) < 1e-2f);
+    }
+    /* A point 2 m above the curve's middle: at most 2 m away. */
+    DpVec3 mid;
+    assert_int_equal(dp_result_evaluate_at_length(res, 0.5f * len, &mid, NULL), DP_STATUS_OK);
+    mid.y += 2.0f;
+    float at = -1.0f, d = -1.0f;
+    assert_int_equal(dp_result_length_nearest(res, mid, &at, NULL), DP_STATUS_OK); /* distance optional */
+    assert_true(at >= 0.0f && at <= len);
+    assert_int_equal(dp_result_length_nearest(res, mid, &at, &d), DP_STATUS_OK);
+    assert_true(d > 0.0f && d <= 2.0f + 1e-3f);
+
+    /* Errors: NULL arguments and non-finite points; outputs untouched. */
+    float at0 = 42.0f, d0 = 43.0f;
+    assert_int_equal(dp_result_length_nearest(NULL, mid, &at0, &d0), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_result_length_nearest(res, mid, NULL, &d0), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpVec3 bad = mid;
+    bad.x = NAN;
+    assert_int_equal(dp_result_length_nearest(res, bad, &at0, &d0), DP_STATUS_ERR_INVALID_ARGUMENT);
+    bad = mid;
+    bad.z = -INFINITY;
+    assert_int_equal(dp_result_length_nearest(res, bad, &at0, &d0), DP_STATUS_ERR_INVALID_ARGUMENT);
+    char msg[128];
+    size_t mlen = 0;
+    assert_int_equal(dp_last_error_message(msg, sizeof msg, &mlen), DP_STATUS_OK);
+    assert_non_null(strstr(msg, "point"));
+    assert_true(at0 == 42.0f && d0 == 43.0f);
+
+    /* A handover request: checked at once. */
+    DpReplanRequest h = dp_test_request();
+    h.creature_curve = res;
+    h.creature_curve_length_m = 0.5f * len;
+    h.creature_speed_mps = 3.0f;
+    h.handover_lead_ms = 300.0f;
+    h.actions_done = 1;
+    uint64_t th = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &h, &th), DP_STATUS_ERR_INVALID_ARGUMENT); /* has_creature 0 */
+    h.has_creature = 1;
+    h.creature_speed_mps = -1.0f;
+    assert_int_equal(dp_planner_request_replan(pl, &h, &th), DP_STATUS_ERR_INVALID_ARGUMENT);
+    h.creature_speed_mps = 3.0f;
+    h.handover_lead_ms = NAN;
+    assert_int_equal(dp_planner_request_replan(pl, &h, &th), DP_STATUS_ERR_INVALID_ARGUMENT);
+    h.handover_lead_ms = 300.0f;
+    h.creature_curve_length_m = INFINITY;
+    assert_int_equal(dp_planner_request_replan(pl, &h, &th), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(th, 0);
+    h.creature_curve_length_m = 0.5f * len;
+    assert_int_equal(dp_planner_request_replan(pl, &h, &th), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, th, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    DpResult *next = NULL;
+    assert_int_equal(dp_planner_take_result(pl, th, &next), DP_STATUS_OK);
+    /* 250 ms later the creature is 0.75 m on; the new curve has it there, 0.75 m from its start. */
+    DpVec3 now, there;
+    assert_int_equal(dp_result_evaluate_at_length(res, 0.5f * len + 0.75f, &now, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_result_length_nearest(next, now, &at, &d), DP_STATUS_OK);
+    assert_true(d < 0.01f && fabsf(at - 0.75f) < 0.02f);
+    assert_int_equal(dp_result_evaluate_at_length(next, at, &there, NULL), DP_STATUS_OK);
+    assert_true(fabsf(there.x - now.x) < 0.01f && fabsf(there.y - now.y) < 0.01f && fabsf(there.z - now.z) < 0.01f);
+    dp_result_free(next);
+    dp_result_free(res);
+    dp_planner_free(pl);
+}
+
 static void test_supersede_cancel_and_free_while_running(void **state) {
     (void)state;
     DpPlanner *pl = make_planner();
@@ -673,6 +763,7 @@ int main(void) {
         cmocka_unit_test(test_plan_and_read_every_result),
         cmocka_unit_test(test_compatibility_floor_policies),
         cmocka_unit_test(test_planner_argument_errors),
+        cmocka_unit_test(test_handover_and_length_nearest),
         cmocka_unit_test(test_supersede_cancel_and_free_while_running),
         cmocka_unit_test(test_log_callback),
         cmocka_unit_test(test_predictor_on_engine_images),

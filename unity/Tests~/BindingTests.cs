@@ -126,6 +126,30 @@ static class BindingTests
                     var wpEnd = Frame.FromNative(plan.Waypoints[2].position);
                     Expect(Vector3.Distance(wpEnd, end) < 0.05f, "the curve ends at the last waypoint");
 
+                    // Latency-aware handover: fly this plan at 3 m/s, request from its middle, take the
+                    // result 250 ms later and resume where the creature is: no jump.
+                    float s0 = 0.5f * plan.Length;
+                    var th = planner.RequestHandover(UserPose(new Vector3(1, 2, 0), 0f), plan, s0, 3f, 1, 300f);
+                    Expect(planner.Wait(th, 60000) == DpJobState.Done, "handover plan done");
+                    using (var next = planner.TakeResult(th))
+                    {
+                        Vector3 now, nowDir, at, atDir;
+                        plan.EvaluateAtLength(s0 + 0.75f, out now, out nowDir);
+                        float off;
+                        float resume = next.NearestLength(now, out off);
+                        var g = new CurveFollower();
+                        g.SetPlan(next, resume);
+                        next.EvaluateAtLength(resume, out at, out atDir);
+                        Expect(off < 0.01f && Vector3.Distance(g.Position, now) < 0.01f && Math.Abs(resume - 0.75f) < 0.02f,
+                            "handover resumes where the creature is (" + off + " m off, at " + resume + " m)");
+                        Expect(Vector3.Angle(nowDir, atDir) < 2f, "and flies on the same way (" + Vector3.Angle(nowDir, atDir) + "°)");
+                        Expect(g.Reached == 0, "no waypoint of the new plan before the resume point");
+                        Throws<DragonPathException>(() => next.NearestLength(new Vector3(float.NaN, 0, 0), out off),
+                            e => e.Status == DpStatus.ErrInvalidArgument, "a NaN point is refused");
+                        Throws<DragonPathException>(() => planner.RequestHandover(UserPose(Vector3.zero, 0f), plan, s0, -1f, 1),
+                            e => e.Status == DpStatus.ErrInvalidArgument && e.Message.Contains("speed"), "a negative speed is refused");
+                    }
+
                     // Per-frame calls allocate nothing.
                     long before = GC.GetTotalMemory(true);
                     for (int i = 0; i < 20000; i++)

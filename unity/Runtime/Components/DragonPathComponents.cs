@@ -82,10 +82,15 @@ namespace DragonPath
         /// <summary>HoloLens 2 holographic frustum (vertical degrees, aspect).</summary>
         public float verticalFov = 29f, aspect = 1.52f;
 
+        /// <summary>Handover lead, milliseconds: how long after a request its result joins the curve
+        /// the creature flies. 0 = automatic (from the planner's measured latencies).</summary>
+        public float handoverLeadMs = 0f;
+
         Planner _planner;
         readonly ReplanTrigger _trigger = new ReplanTrigger();
         ulong _ticket;
         int _doneBefore;
+        bool _handover;
 
         void Start()
         {
@@ -106,18 +111,29 @@ namespace DragonPath
             if (_trigger.Check(t.position, t.forward))
             {
                 var pose = Dp.Pose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
-                bool flying = flight != null && flight.Follower.Distance > 0f;
+                bool flying = flight != null && flight.Plan != null && flight.Follower.Distance > 0f;
                 _doneBefore = flight != null ? flight.ActionsDone : 0;
                 if (_doneBefore >= story.Length) return;
-                _ticket = _planner.Request(pose, flying, flying ? flight.Follower.Position : Vector3.zero,
-                    flying ? flight.Follower.Forward : Vector3.zero, _doneBefore);
+                // Latency-aware handover: the result follows the flown curve from the creature for
+                // the lead, then the new plan; the swap below resumes at the creature's nearest point.
+                _handover = flying;
+                _ticket = flying
+                    ? _planner.RequestHandover(pose, flight.Plan, flight.Follower.Distance,
+                        flight.Follower.Finished ? 0f : flight.speed, _doneBefore, handoverLeadMs)
+                    : _planner.Request(pose, false, Vector3.zero, Vector3.zero, _doneBefore);
             }
             if (_ticket != 0)
             {
                 var state = _planner.Poll(_ticket);
                 if (state == DpJobState.Done)
                 {
-                    if (flight != null) flight.SetPlan(_planner.TakeResult(_ticket), _doneBefore);
+                    if (flight != null)
+                    {
+                        var result = _planner.TakeResult(_ticket);
+                        float resume = 0f, off;
+                        if (_handover && flight.Plan != null) resume = result.NearestLength(flight.Follower.Position, out off);
+                        flight.SetPlan(result, _doneBefore, resume);
+                    }
                     _ticket = 0;
                 }
                 else if (state == DpJobState.Failed)
@@ -152,19 +168,23 @@ namespace DragonPath
         int _base;
         Action<int> _reached;
 
+        /// <summary>The plan being flown (null before the first).</summary>
+        public PlanResult Plan { get { return _plan; } }
+
         void Awake()
         {
             Follower = new CurveFollower();
             _reached = OnReached; // cached: no per-frame delegate allocation
         }
 
-        /// <summary>Follows a new plan whose first waypoint is story action `storyOffset`.</summary>
-        public void SetPlan(PlanResult plan, int storyOffset)
+        /// <summary>Follows a new plan whose first waypoint is story action `storyOffset`, from arc
+        /// length `startDistance` metres (a handover: where the creature is on it).</summary>
+        public void SetPlan(PlanResult plan, int storyOffset, float startDistance = 0f)
         {
             if (_plan != null) _plan.Dispose();
             _plan = plan;
             _base = storyOffset;
-            Follower.SetPlan(plan);
+            Follower.SetPlan(plan, startDistance);
         }
 
         void OnReached(int i)

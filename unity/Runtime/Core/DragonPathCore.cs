@@ -156,6 +156,18 @@ namespace DragonPath
                 Dp.Check(NativeMethods.dp_result_length_at(h, Waypoints[i].curve_t, out WaypointLengths[i]));
         }
 
+        /// <summary>Arc length (metres) of the curve's point nearest to <paramref name="position"/>
+        /// (Unity frame); <paramref name="distance"/> is how far that point is, metres. After a
+        /// handover, resume the creature there.</summary>
+        public float NearestLength(Vector3 position, out float distance)
+        {
+            float s;
+            Dp.Check(NativeMethods.dp_result_length_nearest(_h, Frame.ToNative(position), out s, out distance));
+            return s;
+        }
+
+        internal ResultHandle Handle { get { return _h; } }
+
         /// <summary>Position and unit tangent (Unity frame) at arc length s metres.</summary>
         public void EvaluateAtLength(float s, out Vector3 position, out Vector3 tangent)
         {
@@ -211,6 +223,39 @@ namespace DragonPath
             return t;
         }
 
+        /// <summary>Queues a replan for a creature flying <paramref name="flying"/> at
+        /// <paramref name="speed"/> m/s, <paramref name="atLength"/> metres along it (latency-aware
+        /// handover): the result's curve follows <paramref name="flying"/> from there for
+        /// <paramref name="leadMs"/> of flight (0 = automatic, from measured latencies), then the new
+        /// plan. On taking it, resume at <see cref="PlanResult.NearestLength"/> of the creature.
+        /// No managed allocation.</summary>
+        public ulong RequestHandover(DpPose pose, PlanResult flying, float atLength, float speed, int actionsDone, float leadMs = 0f)
+        {
+            var h = flying.Handle;
+            bool added = false;
+            try
+            {
+                h.DangerousAddRef(ref added);
+                _request.pose = pose;
+                _request.has_creature = 1u;
+                _request.creature_position = default(DpVec3);
+                _request.creature_heading = default(DpVec3);
+                _request.actions_done = (uint)actionsDone;
+                _request.creature_curve = h.DangerousGetHandle();
+                _request.creature_curve_length_m = atLength;
+                _request.creature_speed_mps = speed;
+                _request.handover_lead_ms = leadMs;
+                ulong t;
+                Dp.Check(NativeMethods.dp_planner_request_replan(_h, ref _request, out t));
+                return t;
+            }
+            finally
+            {
+                _request.creature_curve = IntPtr.Zero;
+                if (added) h.DangerousRelease();
+            }
+        }
+
         /// <summary>Never blocks.</summary>
         public DpJobState Poll(ulong ticket)
         {
@@ -253,15 +298,21 @@ namespace DragonPath
         public bool Finished { get { return _plan == null || Distance >= _plan.Length; } }
 
         /// <summary>Follows a new plan from its start (a replan starts at the creature).</summary>
-        public void SetPlan(PlanResult plan)
+        public void SetPlan(PlanResult plan) { SetPlan(plan, 0f); }
+
+        /// <summary>Follows a new plan from arc length <paramref name="startDistance"/> metres (a
+        /// handover resumes at <see cref="PlanResult.NearestLength"/> of the creature); waypoints
+        /// before it are not reported.</summary>
+        public void SetPlan(PlanResult plan, float startDistance)
         {
             _plan = plan;
+            Distance = Math.Max(0f, Math.Min(plan.Length, startDistance));
             _next = 0;
-            Distance = 0;
+            while (_next < plan.WaypointLengths.Length && plan.WaypointLengths[_next] < Distance - 1e-3f) _next++;
             Vector3 p, d;
-            plan.EvaluateAtLength(0, out p, out d);
+            plan.EvaluateAtLength(Distance, out p, out d);
             Position = p;
-            Forward = d;
+            if (d.sqrMagnitude > 1e-12f || Distance == 0f) Forward = d;
         }
 
         /// <summary>Advances by speed × dt metres; calls onWaypoint(index) for each reached.</summary>

@@ -1,4 +1,4 @@
-// P/Invoke bindings mirroring include/dragonpath.h (ABI version 1). Blittable structs only:
+// P/Invoke bindings mirroring include/dragonpath.h (ABI version 3). Blittable structs only:
 // flags are uint, no bool, no managed references. Tests check sizes and offsets against the C
 // compiler's (unity/Tests/Mono).
 using System;
@@ -84,6 +84,10 @@ namespace DragonPath.Native
         public uint has_creature;
         public DpVec3 creature_position, creature_heading;
         public uint actions_done;
+        /// <summary>The DpResult* the creature flies (handover), or IntPtr.Zero; see Planner.RequestHandover.</summary>
+        public IntPtr creature_curve;
+        /// <summary>Arc length on creature_curve (metres), speed along it (m/s), lead (ms, 0 = automatic).</summary>
+        public float creature_curve_length_m, creature_speed_mps, handover_lead_ms;
     }
 
     [StructLayout(LayoutKind.Sequential)]
@@ -125,7 +129,7 @@ namespace DragonPath.Native
     {
         public const string Lib = "dragonpath";
         /// <summary>The ABI these bindings were written against (DP_ABI_VERSION).</summary>
-        public const uint AbiVersion = 2;
+        public const uint AbiVersion = 3;
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern uint dp_abi_version();
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_version_string();
@@ -164,6 +168,7 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_evaluate_at_length(ResultHandle result, float s, out DpVec3 position, out DpVec3 tangent);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length(ResultHandle result, out float length);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_at(ResultHandle result, float t, out float length);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_nearest(ResultHandle result, DpVec3 point, out float length, out float distance);
     }
 
     /// <summary>Owns a DpScene*; freed exactly once by the runtime.</summary>
