@@ -471,3 +471,65 @@ fn replan_with_every_action_done_is_accepted_then_fails_as_invalid() {
         dp_planner_free(p);
     }
 }
+
+/// `dp_result_length_nearest` on a straight 3 m curve: the arc length of a point beside it, the
+/// optional distance, and NULL / non-finite arguments refused with the outputs untouched.
+#[test]
+fn miri_length_nearest_checks_its_arguments() {
+    use crate::plan::bezier::Bezier;
+    use glam::Vec3;
+    let plan = crate::plan::Plan {
+        story: Vec::new(),
+        waypoints: Vec::new(),
+        dropped: Vec::new(),
+        curve: Bezier::new(vec![[Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::X * 3.0]]),
+        path: Vec::new(),
+        costs: Default::default(),
+        metrics: Default::default(),
+        timings: Default::default(),
+        deadline_hit: false,
+        iterations: 0,
+        pruned: 0,
+        expansions: 0,
+    };
+    let r = super::boundary::new_box(DpResult {
+        plan: std::sync::Arc::new(plan),
+    });
+    let beside = DpVec3 {
+        x: 1.25,
+        y: 0.5,
+        z: 0.0,
+    };
+    // SAFETY: a live result from this library; valid out-pointers; NULLs on purpose.
+    unsafe {
+        let (mut s, mut d) = (-1.0f32, -1.0f32);
+        assert_eq!(
+            dp_result_length_nearest(r, beside, &mut s, &mut d),
+            DpStatus::Ok
+        );
+        assert!((s - 1.25).abs() < 1e-3 && (d - 0.5).abs() < 1e-3, "{s} {d}");
+        assert_eq!(
+            dp_result_length_nearest(r, beside, &mut s, null_mut()),
+            DpStatus::Ok
+        );
+        let (mut s0, mut d0) = (7.0f32, 8.0f32);
+        assert_eq!(
+            dp_result_length_nearest(null(), beside, &mut s0, &mut d0),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(
+            dp_result_length_nearest(r, beside, null_mut(), &mut d0),
+            DpStatus::ErrNullArgument
+        );
+        let nan = DpVec3 {
+            x: f32::NAN,
+            ..beside
+        };
+        assert_eq!(
+            dp_result_length_nearest(r, nan, &mut s0, &mut d0),
+            DpStatus::ErrInvalidArgument
+        );
+        assert_eq!((s0, d0), (7.0, 8.0));
+        dp_result_free(r);
+    }
+}
