@@ -7,6 +7,7 @@ mod demo;
 mod eval;
 mod figures;
 mod predict;
+mod situations;
 
 use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
