@@ -2,17 +2,19 @@
 //! ablation, the user-study conditions, and the changing-viewpoint sequence, with figures.
 
 use super::figures::{self, View};
+use super::situations;
 use dragonpath::bake::procedural::{Layout, Preset, generate_with_layout};
 use dragonpath::bake::{BakeParams, bake, virtual_objects};
-use dragonpath::plan::pose::EYE_HEIGHT;
 use dragonpath::plan::{
     Creature, Mode, Plan, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
     replan_request,
 };
-use dragonpath::scene::Scene;
+use dragonpath::scene::{LeafId, Scene};
 use glam::{Mat4, Vec2, Vec3};
 use image::{Rgb, RgbImage};
 use indicatif::{ProgressBar, ProgressStyle};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use std::time::Instant;
 
@@ -27,27 +29,101 @@ fn load_or_bake(path: &Path, make: impl FnOnce() -> Res<Scene>) -> Res<Scene> {
     Ok(s)
 }
 
-/// A pose on open ground at (x, z) looking toward `at`.
-fn pose_at(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> Option<UserPose> {
-    let eye = layout.standing_eye(scene, x, z, EYE_HEIGHT)?;
-    let d = at - Vec2::new(x, z);
-    // Yaw 0 looks along −Z, 90 along −X.
-    let yaw = (-d.x).atan2(-d.y).to_degrees();
-    Some(UserPose::looking(eye, yaw, 3.0))
+/// Metres around a scenario's intended spot within which its user may stand, tried in turn.
+const NEAR: [f32; 3] = [20.0, 40.0, 80.0];
+/// Degrees either side of the intended direction the user may face.
+const FACING: f32 = 45.0;
+/// The demo user's head pitch, degrees (a little up, as people look at a flying creature).
+const PITCH: f32 = 3.0;
+/// Location 3's virtual pond: radius and distance of its centre ahead of the user, metres
+/// (inside the view the pose sampler checks is open, [`situations::OPEN_VIEW`]).
+const POND_RADIUS: f32 = 7.0;
+const POND_AHEAD: f32 = 20.0;
+
+/// Yaw from `from` toward `to` (0 looks along −Z, 90 along −X).
+fn yaw_toward(from: Vec2, to: Vec2) -> f32 {
+    let d = to - from;
+    (-d.x).atan2(-d.y).to_degrees()
 }
 
-/// Searches outward from (x, z) for an open spot.
-fn find_pose(scene: &Scene, layout: &Layout, x: f32, z: f32, at: Vec2) -> UserPose {
-    for r in 0..40 {
-        for k in 0..8 {
-            let a = k as f32 * std::f32::consts::FRAC_PI_4;
-            let (px, pz) = (x + a.cos() * r as f32 * 3.0, z + a.sin() * r as f32 * 3.0);
-            if let Some(p) = pose_at(scene, layout, px, pz, at) {
-                return p;
+/// A user standing near `at` (within [`NEAR`]), facing within [`FACING`] of `toward`, on walkable
+/// open ground with a view open for [`situations::OPEN_VIEW`] m (eval's sampler,
+/// [`situations::stand_among`]), and accepted by `accept`; deterministic for the rng.
+fn open_pose(
+    scene: &Scene,
+    prep: &Prepared,
+    at: Vec2,
+    toward: Vec2,
+    rng: &mut ChaCha8Rng,
+    accept: impl Fn(&UserPose) -> bool,
+) -> Res<UserPose> {
+    let yaw = yaw_toward(at, toward);
+    for r in NEAR {
+        let leaves: Vec<LeafId> = prep
+            .surface
+            .iter()
+            .zip(&prep.surface_centers)
+            .filter(|(_, c)| Vec2::new(c.x, c.z).distance(at) <= r)
+            .map(|(&l, _)| l)
+            .collect();
+        for _ in 0..16 {
+            let Some(p) = situations::stand_among(scene, &leaves, yaw - FACING..yaw + FACING, rng)
+            else {
+                break;
+            };
+            let f = p.forward();
+            let p = UserPose::looking(p.eye, (-f.x).atan2(-f.z).to_degrees(), PITCH);
+            if accept(&p) {
+                return Ok(p);
             }
         }
     }
-    UserPose::looking(layout.eye_at(x, z, EYE_HEIGHT), 0.0, 3.0)
+    Err(format!(
+        "no user pose with an open view within {} m of ({:.0}, {:.0})",
+        NEAR[NEAR.len() - 1],
+        at.x,
+        at.y
+    )
+    .into())
+}
+
+/// Where location 3's pond goes: [`POND_AHEAD`] metres ahead of the user, on the terrain.
+fn pond_center(layout: &Layout, user: &UserPose) -> Vec3 {
+    let f = user.forward();
+    let xz =
+        Vec2::new(user.eye.x, user.eye.z) + Vec2::new(f.x, f.z).normalize_or_zero() * POND_AHEAD;
+    Vec3::new(xz.x, layout.ground_height(xz.x, xz.y) + 0.3, xz.y)
+}
+
+/// Is there room for the pond ahead of `user`: bare, nearly level terrain (nothing above it —
+/// no building, tree, rock or water — at the centre and around the rim)?
+fn pond_fits(scene: &Scene, layout: &Layout, user: &UserPose) -> bool {
+    let c = pond_center(layout, user);
+    let mut heights = Vec::new();
+    let bare = std::iter::once(Vec2::ZERO)
+        .chain((0..8).map(|k| {
+            Vec2::from_angle(k as f32 * std::f32::consts::FRAC_PI_4) * (POND_RADIUS + 2.0)
+        }))
+        .all(|d| {
+            let (x, z) = (c.x + d.x, c.z + d.y);
+            let g = layout.ground_height(x, z);
+            heights.push(g);
+            let top = Vec3::new(x, g + 20.0, z);
+            scene
+                .ray_hit_exact(top, Vec3::NEG_Y, 40.0)
+                .is_some_and(|t| (top.y - t - g).abs() < 0.3)
+        });
+    let (lo, hi) = heights
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &h| {
+            (a.min(h), b.max(h))
+        });
+    bare && hi - lo < 1.5
+}
+
+/// The rng of location `k`'s pose for a demo seed.
+fn pose_rng(seed: u64, k: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ k)
 }
 
 /// The paper's figure 9 weights (λ_l 0.7, λ_vw 0.3), other defaults.
@@ -212,33 +288,49 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
     let campus = load_or_bake(&out.join(format!("campus-{seed}.dpscene")), || {
         Ok(bake(&soup, &BakeParams::default(), None)?)
     })?;
+    // The user's pose per location: the paper's intent (near the lake looking at it; farther
+    // off; far from it looking back into the campus, with a virtual pond ahead), the exact spot
+    // and facing drawn from the seed among poses with an open view.
+    let prep_c = Prepared::new(&campus);
+    campus.exact_mesh();
     let lake = layout.lake_center;
-    let l1 = find_pose(&campus, &layout, lake.x + 70.0, lake.y, lake);
-    let l2 = find_pose(
+    let l1 = open_pose(
         &campus,
-        &layout,
-        lake.x - 20.0,
-        lake.y - 80.0,
+        &prep_c,
+        lake + Vec2::new(70.0, 0.0),
+        lake,
+        &mut pose_rng(seed, 1),
+        |_| true,
+    )?;
+    let l2 = open_pose(
+        &campus,
+        &prep_c,
+        lake + Vec2::new(-20.0, -80.0),
         lake + Vec2::new(-10.0, 10.0),
-    );
-    // Location 3: far from the lake, looking back into the campus; a virtual pond ahead.
+        &mut pose_rng(seed, 2),
+        |_| true,
+    )?;
     let far = Vec2::new(-lake.x, -lake.y).normalize_or_zero() * layout.size * 0.3;
-    let l3 = find_pose(&campus, &layout, far.x, far.y, Vec2::ZERO);
-    let f3 = l3.forward();
-    let pond_xz = Vec2::new(l3.eye.x, l3.eye.z) + Vec2::new(f3.x, f3.z).normalize_or_zero() * 35.0;
-    let pond_c = Vec3::new(
-        pond_xz.x,
-        layout.ground_height(pond_xz.x, pond_xz.y) + 0.3,
-        pond_xz.y,
-    );
+    let l3 = open_pose(
+        &campus,
+        &prep_c,
+        far,
+        Vec2::ZERO,
+        &mut pose_rng(seed, 3),
+        |p| pond_fits(&campus, &layout, p),
+    )?;
+    let pond_c = pond_center(&layout, &l3);
     step("baking location 3 with a virtual pond");
     let with_pond = load_or_bake(&out.join(format!("campus-{seed}-pond.dpscene")), || {
         let mut s = soup.clone();
-        virtual_objects::add_virtual(&mut s, &virtual_objects::pond(pond_c, 7.0)?, Mat4::IDENTITY)?;
+        virtual_objects::add_virtual(
+            &mut s,
+            &virtual_objects::pond(pond_c, POND_RADIUS)?,
+            Mat4::IDENTITY,
+        )?;
         Ok(bake(&s, &BakeParams::default(), None)?)
     })?;
-    let (prep_c, prep_p) = (Prepared::new(&campus), Prepared::new(&with_pond));
-    campus.exact_mesh();
+    let prep_p = Prepared::new(&with_pond);
     with_pond.exact_mesh();
     let locations = [l1, l2, l3];
     let story_a = ["sleep", "sit", "swim"];
