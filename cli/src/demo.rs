@@ -140,8 +140,10 @@ fn story(actions: &[&str]) -> Vec<StoryStep> {
     actions.iter().map(|a| StoryStep::new(a)).collect()
 }
 
-/// Per action: the compatibility at the chosen place, the top-decile threshold among the
-/// candidates within D_max of the user, and the chosen place's percentile.
+/// Per action: the chosen place's strict percentile among the action's candidates (surface
+/// leaves within D_max of the user) — the share of them strictly less compatible than it, so
+/// ties never count for it — and the best strict percentile any candidate reaches (the share
+/// strictly below the most compatible; below 1 where many places tie at the top).
 fn rank(
     scene: &Scene,
     prep: &Prepared,
@@ -160,15 +162,12 @@ fn rank(
                 .map(|(&l, _)| scene.compatibility(l, w.action_index))
                 .collect();
             v.sort_by(f32::total_cmp);
-            let decile = v
-                .get(((v.len() as f32 * 0.9) as usize).min(v.len().saturating_sub(1)))
-                .copied()
-                .unwrap_or(0.0);
+            let n = v.len().max(1) as f32;
             let below = v.partition_point(|&x| x < w.compatibility);
+            let best = v.last().map_or(0, |&top| v.partition_point(|&x| x < top));
             serde_json::json!({
-                "top_decile_threshold": decile,
-                "in_top_decile": w.compatibility >= decile,
-                "percentile": below as f32 / v.len().max(1) as f32,
+                "percentile": below as f32 / n,
+                "best_percentile": best as f32 / n,
             })
         })
         .collect()
@@ -265,8 +264,202 @@ fn scenario_figure(
     Ok(())
 }
 
-/// Runs the demo; writes figures and `summary.json` into `out`; returns the summary.
-pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
+/// Random draws of the user-study baseline.
+const RANDOM_DRAWS: usize = 20;
+
+/// Surface places the user sees: within D_max, centre in the view frustum, an exact ray to
+/// just above it unoccluded (the places a fair baseline may choose from).
+fn places_in_view(scene: &Scene, prep: &Prepared, user: &UserPose, d_max: f32) -> Vec<LeafId> {
+    let f = user.frustum();
+    prep.surface
+        .iter()
+        .zip(&prep.surface_centers)
+        .filter(|&(_, &c)| {
+            c.distance(user.eye) <= d_max
+                && f.contains(c)
+                && !scene.segment_occluded_exact(user.eye, c + Vec3::Y * 0.25)
+        })
+        .map(|(&l, _)| l)
+        .collect()
+}
+
+fn mean_compatibility(p: &Plan) -> f32 {
+    p.waypoints.iter().map(|w| w.compatibility).sum::<f32>() / p.waypoints.len().max(1) as f32
+}
+
+/// Mean and sample standard deviation of every numeric field of `rows` (JSON objects).
+fn mean_sd(rows: &[serde_json::Value]) -> (serde_json::Value, serde_json::Value) {
+    let (mut mean, mut sd) = (serde_json::Map::new(), serde_json::Map::new());
+    let Some(first) = rows.first().and_then(|r| r.as_object()) else {
+        return (mean.into(), sd.into());
+    };
+    for k in first.keys() {
+        let v: Vec<f64> = rows.iter().filter_map(|r| r[k].as_f64()).collect();
+        if v.len() != rows.len() {
+            continue;
+        }
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        mean.insert(k.clone(), serde_json::json!(m));
+        sd.insert(k.clone(), serde_json::json!(var.sqrt()));
+    }
+    (mean.into(), sd.into())
+}
+
+/// The user-study conditions (paper §7) for one user and story. Both baselines choose among
+/// the places the user sees within D_max ([`places_in_view`]), so they are not handicapped by
+/// places behind the user: the random baseline is [`RANDOM_DRAWS`] draws (metrics as mean and
+/// `metrics_sd`), the designer takes per action the most compatible such place (nearest the
+/// user among equals); both fly traditional A*.
+fn user_study(
+    scene: &Scene,
+    prep: &Prepared,
+    user: &UserPose,
+    actions: &[&str],
+    seed: u64,
+) -> Res<Vec<serde_json::Value>> {
+    let params = fig9_params(seed);
+    let seen = places_in_view(scene, prep, user, params.d_max);
+    if seen.is_empty() {
+        return Err("the user-study baselines need a place in view".into());
+    }
+    let o = scene.octree();
+    let run = |st: Vec<StoryStep>, mode: Mode| {
+        let mut req = PlanRequest::new(*user, st);
+        req.params = fig9_params(seed);
+        req.params.mode = mode;
+        plan_with(scene, prep, &req, None)
+    };
+    let mut rng = pose_rng(seed, 100);
+    let mut draws = Vec::new();
+    let mut failed = 0usize;
+    while draws.len() < RANDOM_DRAWS && failed < RANDOM_DRAWS {
+        let st = actions
+            .iter()
+            .map(|a| StoryStep::fixed(a, o.leaf_center(seen[rng.random_range(0..seen.len())])))
+            .collect();
+        match run(st, Mode::Traditional) {
+            Ok(p) => {
+                let mut m = serde_json::to_value(&p.metrics)?;
+                m["mean_compatibility"] = serde_json::json!(mean_compatibility(&p));
+                draws.push(m);
+            }
+            Err(_) => failed += 1,
+        }
+    }
+    let (mean, sd) = mean_sd(&draws);
+    let mut random = serde_json::json!({
+        "name": "random waypoints in view + traditional A* (baseline)",
+        "draws": draws.len(),
+        "failed_draws": failed,
+        "metrics": mean,
+        "metrics_sd": sd,
+    });
+    random["mean_compatibility"] = random["metrics"]["mean_compatibility"].clone();
+    random["mean_compatibility_sd"] = random["metrics_sd"]["mean_compatibility"].clone();
+    let designer: Vec<StoryStep> = actions
+        .iter()
+        .map(|a| {
+            let ai = scene.action_index(a).expect("built-in action");
+            let best = seen
+                .iter()
+                .copied()
+                .max_by(|&x, &y| {
+                    let (cx, cy) = (scene.compatibility(x, ai), scene.compatibility(y, ai));
+                    cx.total_cmp(&cy).then(
+                        o.leaf_center(y)
+                            .distance(user.eye)
+                            .total_cmp(&o.leaf_center(x).distance(user.eye)),
+                    )
+                })
+                .expect("a place in view");
+            StoryStep::fixed(a, o.leaf_center(best))
+        })
+        .collect();
+    let mut out = vec![random];
+    for (name, st, mode) in [
+        (
+            "designer waypoints in view + traditional A*",
+            designer,
+            Mode::Traditional,
+        ),
+        (
+            "annealed waypoints + traditional A*",
+            story(actions),
+            Mode::Traditional,
+        ),
+        (
+            "annealed waypoints + modified A* (ours)",
+            story(actions),
+            Mode::Flying,
+        ),
+    ] {
+        let p = run(st, mode)?;
+        let mut j = scenario_json(name, scene, prep, user, &p, params.d_max);
+        j["mean_compatibility"] = serde_json::json!(mean_compatibility(&p));
+        out.push(j);
+    }
+    Ok(out)
+}
+
+/// Figure 8: one top-view panel per ablation variant.
+fn ablation_figure(out: &Path, campus: &Scene, user: &UserPose, plans: &[Plan]) -> Res<()> {
+    let user = *user;
+    // Exact-ray samples once per plan: they size the window and draw the panel.
+    let sampled: Vec<Vec<(Vec3, bool)>> = plans
+        .iter()
+        .map(|p| figures::curve_samples(campus, &user, p))
+        .collect();
+    let all: Vec<(Vec3, bool)> = sampled.concat();
+    let view = window(&user, &all, 180.0, 420);
+    let base = figures::top_view(campus, view);
+    let mut grid = RgbImage::from_pixel(420 * 3 + 20, 420 * 2 + 10, Rgb([255, 255, 255]));
+    for (k, (p, s)) in plans.iter().zip(&sampled).enumerate() {
+        let mut panel = base.clone();
+        figures::overlay(&mut panel, view, &user, s, p, [230, 20, 20]);
+        figures::paste(
+            &mut grid,
+            &panel,
+            (k as u32 % 3) * 430,
+            (k as u32 / 3) * 430,
+        );
+    }
+    save_png(&grid, &out.join("fig8-ablation.png"))?;
+    Ok(())
+}
+
+/// Figure 10: every replanned curve of the walking user, old to new from blue to red.
+fn viewpoint_figure(
+    out: &Path,
+    campus: &Scene,
+    user: &UserPose,
+    curves: &[(UserPose, Plan)],
+) -> Res<()> {
+    let user = *user;
+    let sampled: Vec<Vec<(Vec3, bool)>> = curves
+        .iter()
+        .map(|(u, p)| figures::curve_samples(campus, u, p))
+        .collect();
+    let all: Vec<(Vec3, bool)> = sampled.concat();
+    let view = window(&user, &all, 180.0, 800);
+    let mut fig10 = figures::top_view(campus, view);
+    for (k, ((u, p), s)) in curves.iter().zip(&sampled).enumerate() {
+        let f = k as f32 / (curves.len() - 1) as f32;
+        let c = [
+            (120.0 + 120.0 * f) as u8,
+            (20.0 + 60.0 * (1.0 - f)) as u8,
+            (200.0 * (1.0 - f)) as u8,
+        ];
+        figures::overlay(&mut fig10, view, u, s, p, c);
+    }
+    save_png(&fig10, &out.join("fig10-changing-viewpoint.png"))?;
+    Ok(())
+}
+
+/// Runs the demo; writes `summary.json` and, with `figures`, the figures into `out`; returns
+/// the summary.
+pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_json::Value> {
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let t0 = Instant::now();
     let bar = (!quiet).then(|| {
@@ -353,14 +546,16 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         let mut req = PlanRequest::new(user, story(st));
         req.params = fig9_params(seed);
         let plan = plan_with(scene, prep, &req, None)?;
-        scenario_figure(
-            out,
-            &format!("fig9-{name}"),
-            scene,
-            &user,
-            &plan,
-            &format!("{name}: {}", st.join(" - ")),
-        )?;
+        if with_figures {
+            scenario_figure(
+                out,
+                &format!("fig9-{name}"),
+                scene,
+                &user,
+                &plan,
+                &format!("{name}: {}", st.join(" - ")),
+            )?;
+        }
         sc_json.push(scenario_json(
             name,
             scene,
@@ -393,102 +588,13 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         ));
         plans.push(p);
     }
-    // Exact-ray samples once per plan: they size the window and draw the panel.
-    let sampled: Vec<Vec<(Vec3, bool)>> = plans
-        .iter()
-        .map(|p| figures::curve_samples(&campus, &user, p))
-        .collect();
-    let all: Vec<(Vec3, bool)> = sampled.concat();
-    let view = window(&user, &all, 180.0, 420);
-    let base = figures::top_view(&campus, view);
-    let mut grid = RgbImage::from_pixel(420 * 3 + 20, 420 * 2 + 10, Rgb([255, 255, 255]));
-    for (k, (p, s)) in plans.iter().zip(&sampled).enumerate() {
-        let mut panel = base.clone();
-        figures::overlay(&mut panel, view, &user, s, p, [230, 20, 20]);
-        figures::paste(
-            &mut grid,
-            &panel,
-            (k as u32 % 3) * 430,
-            (k as u32 / 3) * 430,
-        );
+    if with_figures {
+        ablation_figure(out, &campus, &user, &plans)?;
     }
-    save_png(&grid, &out.join("fig8-ablation.png"))?;
 
     // The user-study conditions (paper §7), at location 1, story A.
     step("user-study conditions");
-    let mut rng_state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
-    let mut rnd = |n: usize| {
-        rng_state ^= rng_state << 13;
-        rng_state ^= rng_state >> 7;
-        rng_state ^= rng_state << 17;
-        (rng_state % n as u64) as usize
-    };
-    let near: Vec<u32> = prep_c
-        .surface
-        .iter()
-        .zip(&prep_c.surface_centers)
-        .filter(|(_, c)| c.distance(user.eye) < 150.0)
-        .map(|(&l, _)| l)
-        .collect();
-    let o = campus.octree();
-    let random_story: Vec<StoryStep> = story_a
-        .iter()
-        .map(|a| StoryStep::fixed(a, o.leaf_center(near[rnd(near.len())])))
-        .collect();
-    // The designer: per action the most compatible place, nearest the user among equals.
-    let designer_story: Vec<StoryStep> = story_a
-        .iter()
-        .map(|a| {
-            let ai = campus.action_index(a).expect("built-in action");
-            let best = near
-                .iter()
-                .copied()
-                .max_by(|&x, &y| {
-                    let (cx, cy) = (campus.compatibility(x, ai), campus.compatibility(y, ai));
-                    cx.total_cmp(&cy).then(
-                        o.leaf_center(y)
-                            .distance(user.eye)
-                            .total_cmp(&o.leaf_center(x).distance(user.eye)),
-                    )
-                })
-                .expect("candidates near the user");
-            StoryStep::fixed(a, o.leaf_center(best))
-        })
-        .collect();
-    let conditions: [(&str, Vec<StoryStep>, Mode); 4] = [
-        (
-            "random waypoints + traditional A* (baseline)",
-            random_story,
-            Mode::Traditional,
-        ),
-        (
-            "designer waypoints + traditional A*",
-            designer_story,
-            Mode::Traditional,
-        ),
-        (
-            "annealed waypoints + traditional A*",
-            story(&story_a),
-            Mode::Traditional,
-        ),
-        (
-            "annealed waypoints + modified A* (ours)",
-            story(&story_a),
-            Mode::Flying,
-        ),
-    ];
-    let mut study = Vec::new();
-    for (name, st, mode) in conditions {
-        let mut req = PlanRequest::new(user, st);
-        req.params = fig9_params(seed);
-        req.params.mode = mode;
-        let p = plan_with(&campus, &prep_c, &req, None)?;
-        let mut j = scenario_json(name, &campus, &prep_c, &user, &p, req.params.d_max);
-        j["mean_compatibility"] = serde_json::json!(
-            p.waypoints.iter().map(|w| w.compatibility).sum::<f32>() / p.waypoints.len() as f32
-        );
-        study.push(j);
-    }
+    let study = user_study(&campus, &prep_c, &user, &story_a, seed)?;
 
     // Figure 10: the user walks 10 m sideways, replanning every metre.
     step("changing viewpoint");
@@ -528,23 +634,9 @@ pub fn run(out: &Path, seed: u64, quiet: bool) -> Res<serde_json::Value> {
         current = next;
         curves.push((pose, current.clone()));
     }
-    let sampled: Vec<Vec<(Vec3, bool)>> = curves
-        .iter()
-        .map(|(u, p)| figures::curve_samples(&campus, u, p))
-        .collect();
-    let all: Vec<(Vec3, bool)> = sampled.concat();
-    let view = window(&user, &all, 180.0, 800);
-    let mut fig10 = figures::top_view(&campus, view);
-    for (k, ((u, p), s)) in curves.iter().zip(&sampled).enumerate() {
-        let f = k as f32 / (curves.len() - 1) as f32;
-        let c = [
-            (120.0 + 120.0 * f) as u8,
-            (20.0 + 60.0 * (1.0 - f)) as u8,
-            (200.0 * (1.0 - f)) as u8,
-        ];
-        figures::overlay(&mut fig10, view, u, s, p, c);
+    if with_figures {
+        viewpoint_figure(out, &campus, &user, &curves)?;
     }
-    save_png(&fig10, &out.join("fig10-changing-viewpoint.png"))?;
 
     step("writing summary");
     let summary = serde_json::json!({
@@ -637,4 +729,262 @@ pub fn print(summary: &serde_json::Value, out: &Path) {
         out.display(),
         summary["total_s"].as_f64().unwrap_or(0.0)
     );
+}
+
+/// One checked property of the demo: its name in the per-seed table and how one seed's
+/// summary fares (passed, out of).
+struct Property {
+    name: &'static str,
+    check: fn(&serde_json::Value) -> (usize, usize),
+}
+
+fn metric(v: &serde_json::Value, k: &str) -> f64 {
+    v["metrics"][k].as_f64().unwrap_or(f64::NAN)
+}
+
+fn json_mean_compatibility(v: &serde_json::Value) -> f64 {
+    let w = v["waypoints"].as_array().map_or(&[][..], Vec::as_slice);
+    w.iter()
+        .filter_map(|x| x["compatibility"].as_f64())
+        .sum::<f64>()
+        / w.len().max(1) as f64
+}
+
+fn named<'a>(list: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    list.as_array()
+        .and_then(|a| a.iter().find(|v| v["name"] == name))
+        .unwrap_or(&serde_json::Value::Null)
+}
+
+/// A one-of-one property from a comparison.
+fn one(ok: bool) -> (usize, usize) {
+    (usize::from(ok), 1)
+}
+
+/// What `cli/tests/demo.rs` asserts pass rates of, in the order of the per-seed table.
+const PROPERTIES: [Property; 11] = [
+    Property {
+        name: "visible ≥ 0.9",
+        check: |s| {
+            let sc = s["scenarios"].as_array().map_or(&[][..], Vec::as_slice);
+            let ok = sc.iter().filter(|v| metric(v, "visible_fraction") >= 0.9);
+            (ok.count(), sc.len())
+        },
+    },
+    Property {
+        name: "percentile ≥ 0.9",
+        check: |s| {
+            let w: Vec<&serde_json::Value> = s["scenarios"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .flat_map(|v| v["waypoints"].as_array().into_iter().flatten())
+                .collect();
+            let ok = w.iter().filter(|x| x["percentile"].as_f64() >= Some(0.9));
+            (ok.count(), w.len())
+        },
+    },
+    Property {
+        name: "swims in the pond",
+        check: |s| {
+            let w = &s["scenarios"][2]["waypoints"];
+            let swim = w
+                .as_array()
+                .and_then(|a| a.iter().find(|x| x["action"] == "swim"));
+            one(swim.is_some_and(|x| x["compatibility"].as_f64() > Some(0.9)))
+        },
+    },
+    Property {
+        name: "no vis.: less visible",
+        check: |s| {
+            let (a, f) = (&s["ablation"], named(&s["ablation"], "all costs"));
+            let v = metric(named(a, "without visibility"), "visible_fraction");
+            one(v < metric(f, "visible_fraction") - 0.1)
+        },
+    },
+    Property {
+        name: "no dist.: farther",
+        check: |s| {
+            let (a, f) = (&s["ablation"], named(&s["ablation"], "all costs"));
+            let v = metric(named(a, "without distance"), "mean_distance");
+            one(v > metric(f, "mean_distance"))
+        },
+    },
+    Property {
+        name: "no smooth.: sharper",
+        check: |s| {
+            let (a, f) = (&s["ablation"], named(&s["ablation"], "all costs"));
+            let v = metric(named(a, "without smoothness"), "max_turn_deg");
+            one(v > metric(f, "max_turn_deg"))
+        },
+    },
+    Property {
+        name: "trad.: shorter",
+        check: |s| {
+            let (a, f) = (&s["ablation"], named(&s["ablation"], "all costs"));
+            one(metric(named(a, "traditional A*"), "length") < metric(f, "length"))
+        },
+    },
+    Property {
+        name: "trad.: farther or less visible",
+        check: |s| {
+            let (a, f) = (&s["ablation"], named(&s["ablation"], "all costs"));
+            let t = named(a, "traditional A*");
+            one(metric(t, "mean_distance") > metric(f, "mean_distance")
+                || metric(t, "visible_fraction") < metric(f, "visible_fraction"))
+        },
+    },
+    Property {
+        name: "no compat.: −0.2 compat.",
+        check: |s| {
+            let (a, f) = (&s["ablation"], named(&s["ablation"], "all costs"));
+            let v = json_mean_compatibility(named(a, "without compatibility"));
+            one(v < json_mean_compatibility(f) - 0.2)
+        },
+    },
+    Property {
+        name: "ours ≥ random (mean) visible",
+        check: |s| {
+            let st = &s["user_study_conditions"];
+            one(metric(&st[3], "visible_fraction") >= metric(&st[0], "visible_fraction"))
+        },
+    },
+    Property {
+        name: "ours ≥ designer visible",
+        check: |s| {
+            let st = &s["user_study_conditions"];
+            one(metric(&st[3], "visible_fraction") >= metric(&st[1], "visible_fraction"))
+        },
+    },
+];
+
+/// A list of demo seeds (`--seeds`).
+#[derive(Clone, Debug)]
+pub struct Seeds(pub Vec<u64>);
+
+/// Parses `A-B` or `A,B,C` (or a mix: `1-5,9`) into seeds.
+pub fn parse_seeds(s: &str) -> Result<Seeds, String> {
+    let mut out = Vec::new();
+    for part in s.split(',') {
+        let num = |x: &str| {
+            x.trim()
+                .parse::<u64>()
+                .map_err(|e| format!("{x:?} is not a seed: {e}"))
+        };
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (num(a)?, num(b)?);
+                if a > b {
+                    return Err(format!("empty seed range {part}"));
+                }
+                out.extend(a..=b);
+            }
+            None => out.push(num(part)?),
+        }
+    }
+    Ok(Seeds(out))
+}
+
+/// Runs the demo for every seed (each in `out/seed-N`) and returns the per-seed summaries, the
+/// per-seed property table and each property's pass rate over all seeds.
+pub fn run_seeds(out: &Path, seeds: &[u64], with_figures: bool) -> Res<serde_json::Value> {
+    let mut summaries = Vec::new();
+    let mut rows = Vec::new();
+    let mut totals = [(0usize, 0usize); PROPERTIES.len()];
+    for &seed in seeds {
+        let t = Instant::now();
+        let s = run(&out.join(format!("seed-{seed}")), seed, true, with_figures)?;
+        let cells: Vec<(usize, usize)> = PROPERTIES.iter().map(|p| (p.check)(&s)).collect();
+        for (t, c) in totals.iter_mut().zip(&cells) {
+            t.0 += c.0;
+            t.1 += c.1;
+        }
+        eprintln!("demo: seed {seed} in {:.1} s", t.elapsed().as_secs_f64());
+        rows.push(serde_json::json!({
+            "seed": seed,
+            "passed": cells.iter().map(|c| c.0).collect::<Vec<_>>(),
+            "of": cells.iter().map(|c| c.1).collect::<Vec<_>>(),
+        }));
+        summaries.push(s);
+    }
+    // The figure-8 means over the seeds (the paper's claims are about these).
+    let variants: Vec<String> = summaries
+        .first()
+        .and_then(|s| s["ablation"].as_array())
+        .into_iter()
+        .flatten()
+        .filter_map(|v| v["name"].as_str().map(String::from))
+        .collect();
+    let ablation_means: Vec<serde_json::Value> = variants
+        .iter()
+        .map(|n| {
+            let rows: Vec<serde_json::Value> = summaries
+                .iter()
+                .map(|s| {
+                    let v = named(&s["ablation"], n);
+                    let mut m = v["metrics"].clone();
+                    m["mean_compatibility"] = serde_json::json!(json_mean_compatibility(v));
+                    m
+                })
+                .collect();
+            let mut m = mean_sd(&rows).0;
+            m["name"] = serde_json::json!(n);
+            m
+        })
+        .collect();
+    Ok(serde_json::json!({
+        "seeds": seeds,
+        "properties": PROPERTIES.iter().map(|p| p.name).collect::<Vec<_>>(),
+        "table": rows,
+        "pass_rates": PROPERTIES
+            .iter()
+            .zip(&totals)
+            .map(|(p, t)| (p.name.to_string(), serde_json::json!(t.0 as f64 / t.1.max(1) as f64)))
+            .collect::<serde_json::Map<_, _>>(),
+        "ablation_means": ablation_means,
+        "summaries": summaries,
+    }))
+}
+
+/// Prints [`run_seeds`]' table as Markdown (the README's per-seed table).
+pub fn print_seeds(r: &serde_json::Value) {
+    let names: Vec<&str> = PROPERTIES.iter().map(|p| p.name).collect();
+    println!("| seed | {} |", names.join(" | "));
+    println!("|---:|{}", "---:|".repeat(names.len()));
+    for row in r["table"].as_array().into_iter().flatten() {
+        let cells: Vec<String> = (0..names.len())
+            .map(|k| {
+                let (p, n) = (row["passed"][k].as_u64(), row["of"][k].as_u64());
+                match (p, n) {
+                    (Some(p), Some(1)) => if p == 1 { "✓" } else { "✗" }.to_string(),
+                    (Some(p), Some(n)) => format!("{p}/{n}"),
+                    _ => "?".to_string(),
+                }
+            })
+            .collect();
+        println!("| {} | {} |", row["seed"], cells.join(" | "));
+    }
+    let rates: Vec<String> = names
+        .iter()
+        .map(|n| format!("{:.2}", r["pass_rates"][*n].as_f64().unwrap_or(f64::NAN)))
+        .collect();
+    println!("| pass rate | {} |", rates.join(" | "));
+    println!();
+    println!("Figure 8 means over the seeds:");
+    println!(
+        "  {:<24} {:>8} {:>8} {:>7} {:>8} {:>8}",
+        "", "visible", "length", "turn", "dist", "compat."
+    );
+    for m in r["ablation_means"].as_array().into_iter().flatten() {
+        let n = m["name"].as_str().unwrap_or("?");
+        let g = |k: &str| m[k].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "  {n:<24} {:>7.0}% {:>6.0} m {:>6.0}° {:>6.0} m {:>8.2}",
+            g("visible_fraction") * 100.0,
+            g("length"),
+            g("max_turn_deg"),
+            g("mean_distance"),
+            g("mean_compatibility")
+        );
+    }
 }

@@ -146,9 +146,16 @@ enum Cmd {
         /// Output folder.
         #[arg(long, default_value = "dragonpath-demo")]
         out: PathBuf,
-        /// Seed of the procedural campus.
+        /// Seed of the procedural campus, the user poses and the annealer.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Run every seed of a list (`1-20`, `1,4,9`) and print the per-seed table of the
+        /// checked properties and their pass rates (each seed's output in `OUT/seed-N`).
+        #[arg(long, value_parser = demo::parse_seeds, conflicts_with = "seed")]
+        seeds: Option<demo::Seeds>,
+        /// Skip the figures (the plans and summary.json are the same).
+        #[arg(long)]
+        no_figures: bool,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -461,8 +468,29 @@ fn run(cli: Cli) -> Res<()> {
             };
             eval::run(&preset, &scene_seeds, osm, scene, &opts, &out, json)
         }
-        Cmd::Demo { out, seed, json } => {
-            let summary = demo::run(&out, seed, json)?;
+        Cmd::Demo {
+            out,
+            seeds: Some(demo::Seeds(seeds)),
+            no_figures,
+            json,
+            ..
+        } => {
+            let r = demo::run_seeds(&out, &seeds, !no_figures)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+            } else {
+                demo::print_seeds(&r);
+            }
+            Ok(())
+        }
+        Cmd::Demo {
+            out,
+            seed,
+            no_figures,
+            json,
+            ..
+        } => {
+            let summary = demo::run(&out, seed, json, !no_figures)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary).expect("json"));
             } else {
