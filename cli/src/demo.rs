@@ -350,7 +350,7 @@ fn user_study(
     }
     let (mean, sd) = mean_sd(&draws);
     let mut random = serde_json::json!({
-        "name": "random waypoints in view + traditional A* (baseline)",
+        "name": "random in view + traditional A* (baseline)",
         "draws": draws.len(),
         "failed_draws": failed,
         "metrics": mean,
@@ -380,7 +380,7 @@ fn user_study(
     let mut out = vec![random];
     for (name, st, mode) in [
         (
-            "designer waypoints in view + traditional A*",
+            "designer in view + traditional A*",
             designer,
             Mode::Traditional,
         ),
@@ -709,11 +709,27 @@ pub fn print(summary: &serde_json::Value, out: &Path) {
         .for_each(row);
     println!("User-study conditions (paper section 7), story A at location 1:");
     head();
-    summary["user_study_conditions"]
+    for j in summary["user_study_conditions"]
         .as_array()
         .into_iter()
         .flatten()
-        .for_each(row);
+    {
+        row(j);
+        if let Some(sd) = j["metrics_sd"].as_object() {
+            let g = |k: &str| sd.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+            println!(
+                "  {:<46} ±{:>4.0} % ±{:>5.0} m ±{:>4.0}° ±{:>4.0} m  (sd over {} draws; mean compatibility {:.2} ± {:.2})",
+                "",
+                g("visible_fraction") * 100.0,
+                g("length"),
+                g("max_turn_deg"),
+                g("mean_distance"),
+                j["draws"],
+                j["mean_compatibility"].as_f64().unwrap_or(f64::NAN),
+                j["mean_compatibility_sd"].as_f64().unwrap_or(f64::NAN),
+            );
+        }
+    }
     let t: Vec<String> = summary["changing_viewpoint"]["replan_ms"]
         .as_array()
         .into_iter()
