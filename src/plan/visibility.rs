@@ -302,3 +302,96 @@ impl Visibility {
         self.maps.iter().any(|m| m.point_visible(p))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::pose::EYE_HEIGHT;
+    use crate::testutil::small;
+
+    /// What the planner uses — [`DepthMap::render_tiled`] at the planner's 320 px and
+    /// [`DepthMap::sigma`] — against [`sigma_exact`], leaf by leaf: every free leaf whose box
+    /// may be seen, on three small campuses from four standing poses each.
+    #[test]
+    fn planner_sigma_from_the_tiled_320_px_map_agrees_with_exact_rays_leaf_by_leaf() {
+        let mut leaves = 0usize;
+        let mut seen = 0usize;
+        let mut equal = 0usize;
+        let mut close = 0usize;
+        let mut abs_err = 0u64;
+        let mut worst = 0u32;
+        let mut centre_differs = 0usize;
+        let mut n_poses = 0usize;
+        for seed in [1u64, 4, 7, 9] {
+            let f = small(seed);
+            let (s, layout) = (&f.scene, &f.layout);
+            let prep = Prepared::new(s);
+            let o = s.octree();
+            let c = layout.lake_center;
+            let spots = [
+                (30.0f32, 0.0f32, 90.0f32),
+                (-25.0, 10.0, 270.0),
+                (0.0, 35.0, 0.0),
+                (10.0, -35.0, 160.0),
+                (45.0, 30.0, 40.0),
+                (-40.0, -30.0, 210.0),
+            ];
+            let poses: Vec<UserPose> = spots
+                .iter()
+                .filter_map(|&(dx, dz, yaw)| {
+                    let eye = layout.standing_eye(s, c.x + dx, c.y + dz, EYE_HEIGHT)?;
+                    Some(UserPose::looking(eye, yaw, 3.0))
+                })
+                .collect();
+            assert!(poses.len() >= 4, "seed {seed}: {} poses", poses.len());
+            n_poses += poses.len();
+            for pose in &poses {
+                let map = DepthMap::render_tiled(s, &prep, pose, 320);
+                let untiled = DepthMap::render(s, pose, 320);
+                // Skipping tiles outside the frustum drops nothing the view holds.
+                assert_eq!(map.inv_depth, untiled.inv_depth, "seed {seed}: {pose:?}");
+                let frustum = pose.frustum();
+                for l in 0..o.leaf_count() as LeafId {
+                    let (lo, hi) = o.leaf_bounds(l);
+                    if o.is_solid(l)
+                        || !map.box_may_be_seen(lo, hi)
+                        || lo.distance(pose.eye) > 250.0
+                    {
+                        continue;
+                    }
+                    let (fast, exact) = (map.sigma(s, l), sigma_exact(s, pose, l));
+                    leaves += 1;
+                    if fast.max(exact) == 0 {
+                        continue;
+                    }
+                    seen += 1;
+                    let d = fast.abs_diff(exact);
+                    equal += usize::from(d == 0);
+                    close += usize::from(d <= 2);
+                    abs_err += u64::from(d);
+                    let centre = (lo + hi) * 0.5;
+                    let exact_centre =
+                        frustum.contains(centre) && !s.segment_occluded_exact(pose.eye, centre);
+                    centre_differs += usize::from(map.point_visible(centre) != exact_centre);
+                    worst = worst.max(d);
+                }
+            }
+        }
+        let (eq, cl, mae) = (
+            equal as f64 / seen as f64,
+            close as f64 / seen as f64,
+            abs_err as f64 / seen as f64 / 16.0,
+        );
+        let centre = centre_differs as f64 / seen as f64;
+        println!(
+            "{n_poses} poses, {leaves} leaves, {seen} seen by either: equal {eq:.4}, within 2 {cl:.4}, centre differs {centre:.4}, mean |ΔC_v| {mae:.4}, worst {worst}"
+        );
+        // Measured when written: equal 0.941, within 2 0.992, centre differs 0.007, mean
+        // |ΔC_v| 0.0074 (the disagreements sit on silhouettes and grazing ground).
+        assert!(seen > 10_000, "{seen} leaves seen");
+        assert!(eq >= 0.92, "σ equal for {eq:.4} of the leaves");
+        assert!(cl >= 0.985, "σ within 2 for {cl:.4} of the leaves");
+        assert!(centre <= 0.015, "centre visibility differs for {centre:.4}");
+        assert!(mae <= 0.012, "mean |ΔC_v| {mae:.4}");
+    }
+}
