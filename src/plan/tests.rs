@@ -109,35 +109,66 @@ fn assert_curve_avoids_solid(scene: &Scene, p: &Plan) {
     }
 }
 
-fn ablated(f: impl FnOnce(&mut PlanParams)) -> PlanParams {
-    let mut p = PlanParams::default();
+/// Annealer seeds every figure-8 property is checked over.
+const FIGURE_8_SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
+
+fn ablated(seed: u64, f: impl FnOnce(&mut PlanParams)) -> PlanParams {
+    let mut p = PlanParams {
+        seed,
+        ..Default::default()
+    };
     f(&mut p);
     p
 }
 
+/// Runs `check` (the full plan, the ablated one) for every seed in [`FIGURE_8_SEEDS`] and
+/// asserts it held for at least `at_least` of them, naming the seeds where it did not.
+fn figure_8_over_seeds(
+    at_least: usize,
+    ablate: impl Fn(&mut PlanParams),
+    check: impl Fn(&Plan, &Plan) -> bool,
+) {
+    let failed: Vec<String> = FIGURE_8_SEEDS
+        .iter()
+        .filter_map(|&seed| {
+            let full = fly_to_sit(ablated(seed, |_| {}));
+            let other = fly_to_sit(ablated(seed, &ablate));
+            (!check(&full, &other))
+                .then(|| format!("seed {seed}: {:?} vs {:?}", other.metrics, full.metrics))
+        })
+        .collect();
+    println!(
+        "held for {} of {} seeds",
+        FIGURE_8_SEEDS.len() - failed.len(),
+        FIGURE_8_SEEDS.len()
+    );
+    assert!(
+        FIGURE_8_SEEDS.len() - failed.len() >= at_least,
+        "held for fewer than {at_least} of {} seeds: {failed:#?}",
+        FIGURE_8_SEEDS.len()
+    );
+}
+
 #[test]
 fn figure_8_all_costs_keep_the_path_in_view() {
-    let full = fly_to_sit(PlanParams::default());
-    assert!(
-        full.waypoints[0].position.distance(SIT) < 8.0,
-        "sat at {}",
-        full.waypoints[0].position
+    figure_8_over_seeds(
+        6,
+        |_| {},
+        |full, _| {
+            full.waypoints[0].position.distance(SIT) < 8.0 && full.metrics.visible_fraction >= 0.9
+        },
     );
-    assert!(full.metrics.visible_fraction >= 0.9, "{:?}", full.metrics);
 }
 
 #[test]
 fn figure_8_without_visibility_more_of_the_path_is_occluded() {
-    let full = fly_to_sit(PlanParams::default());
-    let blind = fly_to_sit(ablated(|p| {
-        p.lambda_vp = 0.0;
-        p.lambda_vw = 0.0;
-    }));
-    assert!(
-        blind.metrics.visible_fraction < full.metrics.visible_fraction - 0.1,
-        "{} vs {}",
-        blind.metrics.visible_fraction,
-        full.metrics.visible_fraction
+    figure_8_over_seeds(
+        6,
+        |p| {
+            p.lambda_vp = 0.0;
+            p.lambda_vw = 0.0;
+        },
+        |full, blind| blind.metrics.visible_fraction < full.metrics.visible_fraction - 0.1,
     );
 }
 
@@ -192,42 +223,35 @@ fn figure_8_without_distance_the_path_is_farther_from_the_user() {
 
 #[test]
 fn figure_8_without_smoothness_the_path_turns_more_sharply() {
-    let full = fly_to_sit(PlanParams::default());
-    let rough = fly_to_sit(ablated(|p| p.lambda_s = 0.0));
-    assert!(
-        rough.metrics.max_turn_deg > full.metrics.max_turn_deg,
-        "{:?} vs {:?}",
-        rough.metrics,
-        full.metrics
+    figure_8_over_seeds(
+        6,
+        |p| p.lambda_s = 0.0,
+        |full, rough| rough.metrics.max_turn_deg > full.metrics.max_turn_deg,
     );
 }
 
 #[test]
 fn figure_8_traditional_astar_is_shortest_and_not_user_aware() {
-    let full = fly_to_sit(PlanParams::default());
-    let plain = fly_to_sit(ablated(|p| p.mode = Mode::Traditional));
-    assert!(
-        plain.metrics.length < full.metrics.length,
-        "{} vs {}",
-        plain.metrics.length,
-        full.metrics.length
+    figure_8_over_seeds(
+        6,
+        |p| p.mode = Mode::Traditional,
+        |full, plain| {
+            plain.metrics.length < full.metrics.length
+                && plain.metrics.visible_fraction < full.metrics.visible_fraction - 0.1
+        },
     );
-    assert!(plain.metrics.visible_fraction < full.metrics.visible_fraction - 0.1);
 }
 
 #[test]
 fn figure_8_without_compatibility_actions_land_at_incompatible_places() {
-    let full = fly_to_sit(PlanParams::default());
     // Neither the weight nor the floor (the floor alone would keep sit compatible).
-    let any = fly_to_sit(ablated(|p| {
-        p.lambda_l = 0.0;
-        p.min_compatibility = 0.0;
-    }));
-    assert!(full.waypoints[0].compatibility > 0.9);
-    assert!(
-        any.waypoints[0].compatibility < 0.5,
-        "{:?}",
-        any.waypoints[0]
+    figure_8_over_seeds(
+        6,
+        |p| {
+            p.lambda_l = 0.0;
+            p.min_compatibility = 0.0;
+        },
+        |full, any| full.waypoints[0].compatibility > 0.9 && any.waypoints[0].compatibility < 0.5,
     );
 }
 
@@ -235,7 +259,7 @@ fn figure_8_without_compatibility_actions_land_at_incompatible_places() {
 fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
     let s = wall_scene();
     let o = s.octree();
-    let params = ablated(|p| p.mode = Mode::Traditional);
+    let params = ablated(PlanParams::default().seed, |p| p.mode = Mode::Traditional);
     let viewers = [user()];
     let prep = Prepared::new(s);
     let mut field = cost::CostField::new(s, &prep, &params, &viewers);
