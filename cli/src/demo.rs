@@ -1,5 +1,8 @@
 //! `dragonpath demo`: the paper's section 6.1 scenarios on the procedural campus, the figure 8
 //! ablation, the user-study conditions, and the changing-viewpoint sequence, with figures.
+//! Everything follows from the seed, the users' poses included (drawn near each location's
+//! intended spot by the open-view sampler of [`super::situations`]); `--seeds` runs a list of
+//! seeds and tabulates the properties `cli/tests/demo.rs` asserts pass rates of.
 
 use super::figures::{self, View};
 use super::situations;
