@@ -504,6 +504,25 @@ typedef struct DpPlannerParams {
    * A `DpBelowFloor` value: what happens when no candidate reaches the floor. Default 0.
    */
   uint32_t below_floor;
+  /**
+   * Annealing chains of a first plan (a replan runs two), 1..=16. Default 4.
+   */
+  uint32_t chains;
+  /**
+   * A replan keeps each previous waypoint unless moving it lowers the total cost by more
+   * than this share, in [0, 1]; 0 = off. Default 0.05.
+   */
+  float replan_hysteresis;
+  /**
+   * 1: a step with places at its floor that the user sees gets only those; 0: off (the
+   * paper). Default 1.
+   */
+  uint32_t keep_in_view;
+  /**
+   * Degrees by which the view cone is widened on every side when pricing visibility, for
+   * apps that cue the user to turn their head, in [0, 60]. Default 0 (the paper).
+   */
+  float view_margin_deg;
 } DpPlannerParams;
 
 /**

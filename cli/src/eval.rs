@@ -1,6 +1,6 @@
 //! `dragonpath eval`: the planner's story quality over many situations, as users of the plugin
 //! meet them — people standing where people stand, random stories, several scenes — rather than
-//! the demo's hand-picked poses. Deterministic for a seed (apart from the timings).
+//! the demo's three locations. Deterministic for a seed (apart from the timings).
 //!
 //! Every figure is computed here from the scene and the plan's curve, independently of what the
 //! planner says about itself, except `visible_fraction`, `cost` and `plan_ms`, which are the
@@ -12,7 +12,9 @@ use super::situations::stand;
 use dragonpath::bake::import;
 use dragonpath::bake::procedural::{self, Preset};
 use dragonpath::bake::{BakeParams, bake};
-use dragonpath::plan::{Plan, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with};
+use dragonpath::plan::{
+    Plan, PlanParams, PlanRequest, Prepared, PreviousPlan, StoryStep, UserPose, plan_with,
+};
 use dragonpath::scene::Scene;
 use glam::Vec3;
 use image::{Rgb, RgbImage};
@@ -31,6 +33,8 @@ const REFERENCE_CHAINS: u64 = 16;
 const REFERENCE_ITERATIONS: u32 = 4;
 /// Annealer seeds for the cost spread.
 const SPREAD_SEEDS: u64 = 8;
+/// Metres the user walks, one replan per metre, to measure how stable stories are.
+const WALK_M: f32 = 10.0;
 
 /// What to evaluate.
 pub struct EvalOptions {
@@ -126,6 +130,118 @@ fn quantile(v: &[f64], q: f64) -> f64 {
     }
 }
 
+/// Seen from `pose` by an exact ray (not the planner's depth maps).
+fn seen_exact(scene: &Scene, pose: &UserPose, q: Vec3) -> bool {
+    pose.frustum().contains(q) && !scene.segment_occluded_exact(pose.eye, q)
+}
+
+/// The visible fraction of the story's in-view part (the waypoints of actions `feasible` in
+/// view and the curve between two such consecutive waypoints, every 0.5 m), checked by exact
+/// rays; `None` without such waypoints. Also how many waypoints are out of view and how many
+/// of those carry a look direction that points at them (within 1°).
+fn in_view_part(
+    scene: &Scene,
+    pose: &UserPose,
+    plan: &Plan,
+    feasible: &[bool],
+) -> (Option<f64>, usize, usize) {
+    let c = &plan.curve;
+    let mut pts: Vec<Vec3> = Vec::new();
+    for (i, w) in plan.waypoints.iter().enumerate() {
+        if !feasible.get(w.step).copied().unwrap_or(false) {
+            continue;
+        }
+        pts.push(w.position);
+        if let Some(n) = plan.waypoints.get(i + 1)
+            && feasible.get(n.step).copied().unwrap_or(false)
+        {
+            let (a, b) = (c.length_at(w.curve_t), c.length_at(n.curve_t));
+            let k = ((b - a) / 0.5).ceil().max(1.0) as usize;
+            pts.extend((0..=k).map(|j| c.point_at_length(a + (b - a) * j as f32 / k as f32)));
+        }
+    }
+    let part = (!pts.is_empty()).then(|| {
+        pts.iter().filter(|&&q| seen_exact(scene, pose, q)).count() as f64 / pts.len() as f64
+    });
+    let (mut out, mut ok) = (0, 0);
+    for w in &plan.waypoints {
+        if seen_exact(scene, pose, w.position) {
+            continue;
+        }
+        out += 1;
+        let (y, p) = (w.look_yaw_deg.to_radians(), w.look_pitch_deg.to_radians());
+        let dir = Vec3::new(-y.sin() * p.cos(), p.sin(), -y.cos() * p.cos());
+        let to = (w.position - pose.eye).normalize_or_zero();
+        ok += usize::from(dir.dot(to) >= 1f32.to_radians().cos());
+    }
+    (part, ok, out)
+}
+
+/// Walks the user [`WALK_M`] metres along their view (over the ground, eye height kept) with
+/// a replan per metre warm-started from the plan before; the distances (metres) every
+/// waypoint moved between consecutive plans. The walk stops early at a wall or a drop.
+fn walk(
+    scene: &Scene,
+    prep: &Prepared,
+    pose: UserPose,
+    story: &[String],
+    params: &PlanParams,
+    first: &Plan,
+) -> Vec<f32> {
+    let steps: Vec<StoryStep> = story.iter().map(|a| StoryStep::new(a)).collect();
+    let fwd = (pose.forward() * Vec3::new(1.0, 0.0, 1.0)).normalize_or_zero();
+    let mut prev = first.clone();
+    let mut moved = Vec::new();
+    let mut eye = pose.eye;
+    for _ in 0..WALK_M as usize {
+        let ahead = eye + fwd;
+        let top = ahead + Vec3::Y * 2.0;
+        let Some(t) = scene.ray_hit_exact(top, Vec3::NEG_Y, 6.0) else {
+            break;
+        };
+        let next_eye = Vec3::new(
+            ahead.x,
+            top.y - t + pose.eye.y - ground_of(scene, pose.eye),
+            ahead.z,
+        );
+        if scene.segment_occluded_exact(eye, next_eye) {
+            break;
+        }
+        eye = next_eye;
+        let p = UserPose { eye, ..pose };
+        let Ok(req) = PlanRequest::replan(
+            Some(PreviousPlan {
+                plan: &prev,
+                first_step: 0,
+            }),
+            &steps,
+            0,
+            None,
+            vec![p],
+            params.clone(),
+        ) else {
+            break;
+        };
+        let Ok(next) = plan_with(scene, prep, &req, None) else {
+            break;
+        };
+        for (a, b) in prev.waypoints.iter().zip(&next.waypoints) {
+            if a.step == b.step {
+                moved.push(a.position.distance(b.position));
+            }
+        }
+        prev = next;
+    }
+    moved
+}
+
+/// Height of the ground under `eye` (within 6 m).
+fn ground_of(scene: &Scene, eye: Vec3) -> f32 {
+    scene
+        .ray_hit_exact(eye, Vec3::NEG_Y, 6.0)
+        .map_or(eye.y - dragonpath::plan::pose::EYE_HEIGHT, |t| eye.y - t)
+}
+
 /// One case: a pose, a story, the plan and what is measured on it.
 fn case(
     scene: &Scene,
@@ -168,6 +284,12 @@ fn case(
         })
         .collect();
     let all_feasible = waypoints.iter().all(|w| w["feasible_in_view"] == true);
+    let feasible: Vec<bool> = waypoints
+        .iter()
+        .map(|w| w["feasible_in_view"] == true)
+        .collect();
+    let (in_view_part, looks_ok, out_of_view) = in_view_part(scene, &pose, &plan, &feasible);
+    let walk = walk(scene, prep, pose, story, &params, &plan);
     let (mean_d, min_d) = distances(&plan, pose.eye);
     let mut j = json!({
         "story": story,
@@ -184,6 +306,10 @@ fn case(
         "cost": plan.costs.total,
         "plan_ms": plan.timings.total_ms,
         "iterations": plan.iterations,
+        "in_view_part_visible": in_view_part,
+        "out_of_view_waypoints": out_of_view,
+        "out_of_view_with_look_direction": looks_ok,
+        "walk_displacements_m": walk,
     });
     if opts.reference {
         let long = PlanParams {
@@ -315,6 +441,24 @@ pub fn summarize(scenes: &[Value]) -> Value {
         .filter_map(|c| c["seed_spread_p90_over_p10"].as_f64())
         .collect();
     let ms: Vec<f64> = cases.iter().filter_map(|c| c["plan_ms"].as_f64()).collect();
+    let in_view_parts: Vec<f64> = cases
+        .iter()
+        .filter(|c| c["feasible_in_view"] != true)
+        .filter_map(|c| c["in_view_part_visible"].as_f64())
+        .collect();
+    let out_of_view: u64 = cases
+        .iter()
+        .filter_map(|c| c["out_of_view_waypoints"].as_u64())
+        .sum();
+    let looks: u64 = cases
+        .iter()
+        .filter_map(|c| c["out_of_view_with_look_direction"].as_u64())
+        .sum();
+    let moved: Vec<f64> = cases
+        .iter()
+        .flat_map(|c| c["walk_displacements_m"].as_array().into_iter().flatten())
+        .filter_map(Value::as_f64)
+        .collect();
     json!({
         "cases": cases.len(),
         "failed_plans": failed,
@@ -324,6 +468,15 @@ pub fn summarize(scenes: &[Value]) -> Value {
         "feasible_visible_ge_0_9_share": share(&feasible, 0.9),
         "feasible_visible_median": median(&feasible),
         "infeasible_visible_median": median(&infeasible),
+        "infeasible_in_view_part_ge_0_9_share": (!in_view_parts.is_empty())
+            .then(|| share(&in_view_parts, 0.9)),
+        "infeasible_in_view_part_median": (!in_view_parts.is_empty())
+            .then(|| median(&in_view_parts)),
+        "out_of_view_waypoints": out_of_view,
+        "out_of_view_with_look_direction_share": (out_of_view > 0)
+            .then(|| looks as f64 / out_of_view as f64),
+        "walk_displacement_median_m": (!moved.is_empty()).then(|| median(&moved)),
+        "walk_displacement_p90_m": (!moved.is_empty()).then(|| quantile(&moved, 0.9)),
         "waypoints": waypoints,
         "waypoints_below_floor_with_alternative_share": below as f64 / waypoints.max(1) as f64,
         "cost_within_5pct_of_reference_share": (!ratios.is_empty())
@@ -403,6 +556,23 @@ pub fn print(report: &Value) {
             "  of those, median visible (goal ≥ 0.98)",
         ),
         ("infeasible_visible_median", "other cases, median visible"),
+        (
+            "infeasible_in_view_part_ge_0_9_share",
+            "  of those, in-view part visible ≥ 0.9, share",
+        ),
+        (
+            "infeasible_in_view_part_median",
+            "  of those, in-view part visible, median",
+        ),
+        (
+            "out_of_view_with_look_direction_share",
+            "out-of-view waypoints with their look direction (goal 1)",
+        ),
+        (
+            "walk_displacement_median_m",
+            "walking 10 m: waypoint moved per replan, median m (goal ≤ 2)",
+        ),
+        ("walk_displacement_p90_m", "  p90, m"),
         (
             "waypoints_below_floor_with_alternative_share",
             "waypoints < 0.5 with a ≥ 0.5 place in reach (goal 0)",

@@ -234,9 +234,11 @@ pub const ABLATIONS: [Ablation; 5] = [
     Ablation {
         name: "visibility",
         title: "without visibility",
+        // Neither the weights nor the keep-in-view constraint: visibility plays no part.
         apply: |p| {
             p.lambda_vw = 0.0;
             p.lambda_vp = 0.0;
+            p.keep_in_view = false;
         },
     },
     Ablation {

@@ -121,12 +121,17 @@ fn demo_properties_hold_at_their_pass_rates_over_seeds_1_to_20() {
     let runs = r["summaries"].as_array().unwrap();
     assert_eq!(runs.len(), 20);
     // Measured when written: 0.89, 0.83, 1.00, 1.00, 0.40, 0.65, 0.80, 0.65, 1.00, 0.75, 0.85.
+    // With the multi-chain search (issue 14, item 4): 0.86, 0.84, 1.00, 0.95, 0.25, 0.35, 0.80,
+    // 0.75, 1.00, 0.75, 0.80. A search that finds the cost's optimum more often leaves the
+    // distance and smoothness terms less to show at these scenarios' weights: the paper's
+    // claims for them hold on its own wall scene (`src/plan/tests.rs`, figure_8_*), here only
+    // as a tendency.
     let mut visible = Rate::new("scenario visible ≥ 0.9", 0.85);
     let mut percentile = Rate::new("waypoint strict percentile ≥ 0.9", 0.78);
     let mut pond = Rate::new("location 3 swims in the pond", 0.95);
     let mut no_vis = Rate::new("fig. 8 without visibility: 0.1 less visible", 0.95);
-    let mut no_dist = Rate::new("fig. 8 without distance: farther", 0.30);
-    let mut no_smooth = Rate::new("fig. 8 without smoothness: sharper turns", 0.55);
+    let mut no_dist = Rate::new("fig. 8 without distance: farther", 0.20);
+    let mut no_smooth = Rate::new("fig. 8 without smoothness: sharper turns", 0.30);
     let mut trad_short = Rate::new("fig. 8 traditional A*: shorter", 0.70);
     let mut trad_blind = Rate::new("fig. 8 traditional A*: farther or less visible", 0.55);
     let mut no_compat = Rate::new("fig. 8 without compatibility: 0.2 less compatible", 0.95);

@@ -92,6 +92,10 @@ impl From<&PlanParams> for DpPlannerParams {
                 BelowFloor::Drop => DpBelowFloor::Drop,
                 BelowFloor::Fail => DpBelowFloor::Fail,
             } as u32,
+            chains: p.chains,
+            replan_hysteresis: p.replan_hysteresis,
+            keep_in_view: u32::from(p.keep_in_view),
+            view_margin_deg: p.view_margin_deg,
         }
     }
 }
@@ -132,6 +136,12 @@ impl TryFrom<&DpPlannerParams> for PlanParams {
                 BelowFloor::Fail,
             ],
         )?;
+        let keep_in_view = enum_arg(
+            p.keep_in_view,
+            "params.keep_in_view",
+            "0 or 1",
+            &[false, true],
+        )?;
         let out = PlanParams {
             lambda_way: p.lambda_way,
             lambda_path: p.lambda_path,
@@ -154,6 +164,10 @@ impl TryFrom<&DpPlannerParams> for PlanParams {
             viewers,
             min_compatibility: p.min_compatibility,
             below_floor,
+            chains: p.chains,
+            replan_hysteresis: p.replan_hysteresis,
+            keep_in_view,
+            view_margin_deg: p.view_margin_deg,
             ..PlanParams::default()
         };
         out.validate()

@@ -250,6 +250,17 @@ pub struct DpPlannerParams {
     pub min_compatibility: f32,
     /// A `DpBelowFloor` value: what happens when no candidate reaches the floor. Default 0.
     pub below_floor: u32,
+    /// Annealing chains of a first plan (a replan runs two), 1..=16. Default 4.
+    pub chains: u32,
+    /// A replan keeps each previous waypoint unless moving it lowers the total cost by more
+    /// than this share, in [0, 1]; 0 = off. Default 0.05.
+    pub replan_hysteresis: f32,
+    /// 1: a step with places at its floor that the user sees gets only those; 0: off (the
+    /// paper). Default 1.
+    pub keep_in_view: u32,
+    /// Degrees by which the view cone is widened on every side when pricing visibility, for
+    /// apps that cue the user to turn their head, in [0, 60]. Default 0 (the paper).
+    pub view_margin_deg: f32,
 }
 
 /// One replan request: the user now and, if flying, the creature now.

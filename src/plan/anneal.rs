@@ -1,6 +1,18 @@
 //! Simulated annealing over waypoints (paper 5.3): Metropolis–Hastings acceptance on the
 //! Boltzmann objective `exp(C_total / τ)`, 90 % local moves within a range that shrinks with
 //! the temperature to 20 %, 10 % swaps, stop when the best cost changes by < 3 % per window.
+//!
+//! Beyond the paper, because one chain from one start ends in a different local optimum for
+//! every seed: the starts come from a beam search over the story order (per step a short,
+//! spatially spread list of its best places, ranked by waypoint cost plus a straight-line
+//! path estimate, then priced exactly with A*), [`PlanParams::chains`] chains run from the
+//! best distinct starts, and a share of the local moves jump to any candidate so a chain can
+//! leave a basin (a pond among lawns). A replan runs its warm chain and one fresh chain, then
+//! keeps each previous waypoint unless moving it lowers the cost by more than
+//! [`PlanParams::replan_hysteresis`].
+//!
+//! [`PlanParams::chains`]: super::PlanParams::chains
+//! [`PlanParams::replan_hysteresis`]: super::PlanParams::replan_hysteresis
 
 use super::astar::{MAX_EXPANSIONS, SearchSpace, Segment, search};
 use super::cost::CostField;
@@ -9,12 +21,28 @@ use crate::scene::LeafId;
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+/// Visibility (σ / V_max) from which a place counts as seen by the user.
+pub const SEEN: f32 = 0.5;
 /// Random candidates examined per waypoint when starting cold.
 const INIT_SAMPLES: usize = 48;
+/// Places per free step in the beam's shortlist.
+const SHORTLIST: usize = 10;
+/// Least distance between two places of a shortlist, metres: the beam needs alternatives, not
+/// ten leaves of one roof.
+const SHORTLIST_SPACING: f32 = 6.0;
+/// Partial assignments kept per step of the beam.
+const BEAM_WIDTH: usize = 24;
+/// Beam assignments priced exactly (A*) to choose the starts.
+const EXACT_STARTS: usize = 6;
+/// Share of local moves that jump to any candidate instead of a nearby one.
+const JUMP_SHARE: f32 = 0.1;
+/// Seed offset between chains.
+const CHAIN_SEED_STEP: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// Candidate leaves of one placement kind for one plan.
 pub struct Candidates<'p> {
@@ -22,28 +50,36 @@ pub struct Candidates<'p> {
     pub all: Vec<LeafId>,
     /// Those whose centre is in the first viewer's frustum.
     pub in_view: Vec<LeafId>,
-    grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
+    /// Candidates by x/z bucket: the scene's grid, or with a floor a grid of `all` alone.
+    grid: Cow<'p, HashMap<(i32, i32), Vec<LeafId>>>,
     eye: Vec3,
     d_max: f32,
     /// Only leaves whose compatibility for this action is at least this floor.
     floor: Option<(usize, f32)>,
+    /// Only leaves the user sees.
+    seen_only: bool,
 }
 
 impl<'p> Candidates<'p> {
     /// Candidates from a per-scene list and its grid, limited to `D_max` of the first viewer
     /// and, with `floor = Some((action, z))`, to leaves at least `z` compatible with `action`.
+    /// With `keep_in_view` and a floor, a step that has places at the floor the first viewer
+    /// sees ([`SEEN`]) gets only those: the story stays in view where it can.
     pub fn new(
-        field: &CostField,
+        field: &mut CostField,
         list: &[LeafId],
         centers: &[Vec3],
         grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
         floor: Option<(usize, f32)>,
+        keep_in_view: bool,
     ) -> Self {
         let eye = field.viewers.first().map_or(Vec3::ZERO, |v| v.eye);
         let d_max = field.params.d_max;
         let frustum = field.viewers.first().map(|v| v.frustum());
         let mut all = Vec::new();
+        let mut all_centers = Vec::new();
         let mut in_view = Vec::new();
+        let mut seen = Vec::new();
         for (&c, &p) in list.iter().zip(centers) {
             if p.distance_squared(eye) > d_max * d_max
                 || floor.is_some_and(|(a, z)| field.scene.compatibility(c, a) < z)
@@ -51,10 +87,33 @@ impl<'p> Candidates<'p> {
                 continue;
             }
             all.push(c);
+            if floor.is_some() {
+                all_centers.push(p);
+            }
             if frustum.is_some_and(|f| f.contains(p)) {
                 in_view.push(c);
+                if keep_in_view && floor.is_some() && 1.0 - field.vis.cost(field.scene, c) >= SEEN {
+                    seen.push((c, p));
+                }
             }
         }
+        let restrict = !seen.is_empty();
+        if restrict {
+            all = seen.iter().map(|s| s.0).collect();
+            all_centers = seen.iter().map(|s| s.1).collect();
+            in_view = all.clone();
+        }
+        // With a floor the candidates are few: a grid of their own, so a local move finds
+        // the rare places at the floor instead of drawing lawn after lawn.
+        let grid = if floor.is_some() {
+            let mut g: HashMap<(i32, i32), Vec<LeafId>> = HashMap::new();
+            for (&c, &p) in all.iter().zip(&all_centers) {
+                g.entry(bucket(p)).or_default().push(c);
+            }
+            Cow::Owned(g)
+        } else {
+            Cow::Borrowed(grid)
+        };
         Candidates {
             all,
             in_view,
@@ -62,29 +121,45 @@ impl<'p> Candidates<'p> {
             eye,
             d_max,
             floor,
+            seen_only: restrict,
         }
     }
-    /// May `leaf` stand in for one of these candidates (a warm start, a swap)?
-    fn admits(&self, scene: &crate::scene::Scene, leaf: LeafId) -> bool {
-        self.floor
-            .is_none_or(|(a, z)| scene.compatibility(leaf, a) >= z)
+    /// Whether the candidates are only places the user sees (see [`Candidates::new`]).
+    pub fn seen_only(&self) -> bool {
+        self.seen_only
+    }
+    /// May `leaf` stand in for one of these candidates (a warm start, a swap)? It must be
+    /// within `D_max`, at the floor, and seen if only seen places are candidates.
+    fn admits(&self, field: &mut CostField, leaf: LeafId) -> bool {
+        field.scene.octree().leaf_center(leaf).distance(self.eye) <= self.d_max
+            && self
+                .floor
+                .is_none_or(|(a, z)| field.scene.compatibility(leaf, a) >= z)
+            && (!self.seen_only || 1.0 - field.vis.cost(field.scene, leaf) >= SEEN)
     }
     /// A random candidate within about `r` metres (x/z) of `p`, if one is found.
-    fn near(&self, field: &CostField, rng: &mut ChaCha8Rng, p: Vec3, r: f32) -> Option<LeafId> {
-        let o = field.scene.octree();
+    fn near(&self, field: &mut CostField, rng: &mut ChaCha8Rng, p: Vec3, r: f32) -> Option<LeafId> {
         for _ in 0..12 {
             let a = rng.random_range(0.0..std::f32::consts::TAU);
             let d = r * rng.random_range(0.0f32..1.0).sqrt();
             let q = Vec3::new(p.x + a.cos() * d, p.y, p.z + a.sin() * d);
             if let Some(b) = self.grid.get(&bucket(q)) {
                 let c = b[rng.random_range(0..b.len())];
-                if o.leaf_center(c).distance(self.eye) <= self.d_max && self.admits(field.scene, c)
-                {
+                if self.admits(field, c) {
                     return Some(c);
                 }
             }
         }
         None
+    }
+    /// A random candidate anywhere: in view or not, half and half.
+    fn jump(&self, rng: &mut ChaCha8Rng) -> Option<LeafId> {
+        let list = if !self.in_view.is_empty() && rng.random_bool(0.5) {
+            &self.in_view
+        } else {
+            &self.all
+        };
+        (!list.is_empty()).then(|| list[rng.random_range(0..list.len())])
     }
 }
 
@@ -278,12 +353,114 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         p.lambda_way * way + p.lambda_path * path
     }
 
-    /// Cold start: per free slot, candidates ranked by their waypoint cost plus a straight-line
-    /// estimate of the path cost from the previous place, half of them drawn from the user's
-    /// view; the best one the path can reach is taken.
-    fn initial(&mut self, warm: &[Option<LeafId>]) -> Result<Vec<LeafId>, AnnealError> {
+    /// The path-cost estimate of going from `a` to `b` in a straight line: length in cells
+    /// times the mean of the endpoints' per-cell rates. Used to rank starts, never as a cost.
+    fn path_estimate(&mut self, a: LeafId, b: LeafId) -> f32 {
         let o = self.field.scene.octree();
-        let cell = o.min_voxel();
+        let len = o.leaf_center(a).distance(o.leaf_center(b)) / o.min_voxel();
+        len * 0.5 * (self.field.node_rate(a) + self.field.node_rate(b))
+    }
+
+    /// The places free slot `k` is started from: sampled candidates (random, in view, and the
+    /// most compatible in view and anywhere) ranked by waypoint cost, of which the best
+    /// [`SHORTLIST`] at least [`SHORTLIST_SPACING`] apart.
+    fn shortlist(&mut self, k: usize) -> Vec<LeafId> {
+        let ci = self.slots[k].candidates;
+        let action = self.slots[k].action;
+        let mut sample: Vec<LeafId> = Vec::with_capacity(INIT_SAMPLES * 5);
+        let n = self.cands[ci].all.len();
+        for _ in 0..INIT_SAMPLES {
+            sample.push(self.cands[ci].all[self.rng.random_range(0..n)]);
+        }
+        let seen_n = self.cands[ci].in_view.len();
+        if seen_n <= 2 * INIT_SAMPLES {
+            sample.extend_from_slice(&self.cands[ci].in_view);
+        } else {
+            for _ in 0..2 * INIT_SAMPLES {
+                sample.push(self.cands[ci].in_view[self.rng.random_range(0..seen_n)]);
+            }
+        }
+        // A pond among twenty thousand lawn leaves is rarely drawn at random.
+        for list in [&self.cands[ci].in_view, &self.cands[ci].all] {
+            sample.extend(most_compatible(
+                self.field.scene,
+                list,
+                action,
+                INIT_SAMPLES / 2,
+            ));
+        }
+        sample.sort_unstable();
+        sample.dedup();
+        let mut scored: Vec<(f32, LeafId)> = sample
+            .into_iter()
+            .map(|l| (self.field.waypoint_cost(l, action), l))
+            .collect();
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let o = self.field.scene.octree();
+        let mut out: Vec<LeafId> = Vec::with_capacity(SHORTLIST);
+        for (_, l) in scored {
+            let c = o.leaf_center(l);
+            if out
+                .iter()
+                .all(|&m| o.leaf_center(m).distance(c) >= SHORTLIST_SPACING)
+            {
+                out.push(l);
+                if out.len() == SHORTLIST {
+                    break;
+                }
+            }
+        }
+        out
+    }
+
+    /// Starting assignments, best first, at most `n`, all with finite cost: a beam over the
+    /// story order ranked by waypoint cost plus straight-line path estimates, then the best
+    /// [`EXACT_STARTS`] priced exactly (A*). Empty if none of them can be flown.
+    fn beam_starts(&mut self, n: usize) -> Vec<(f32, Vec<LeafId>)> {
+        let p = self.field.params.clone();
+        let mut beam: Vec<(f32, Vec<LeafId>)> = vec![(0.0, Vec::new())];
+        for k in 0..self.slots.len() {
+            let options = match self.slots[k].fixed {
+                Some(f) => vec![f],
+                None => self.shortlist(k),
+            };
+            let action = self.slots[k].action;
+            let way: Vec<f32> = options
+                .iter()
+                .map(|&o| self.field.waypoint_cost(o, action))
+                .collect();
+            let mut next: Vec<(f32, Vec<LeafId>)> = Vec::with_capacity(beam.len() * options.len());
+            for (c, prefix) in &beam {
+                let prev = prefix.last().copied().or(self.start.map(|s| s.0));
+                for (&o, &w) in options.iter().zip(&way) {
+                    let path = prev.map_or(0.0, |q| self.path_estimate(q, o));
+                    let mut leaves = prefix.clone();
+                    leaves.push(o);
+                    next.push((c + p.lambda_way * w + p.lambda_path * path, leaves));
+                }
+            }
+            next.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+            next.truncate(BEAM_WIDTH);
+            beam = next;
+        }
+        let mut exact: Vec<(f32, Vec<LeafId>)> = Vec::new();
+        for (_, leaves) in beam.into_iter().take(EXACT_STARTS.max(n)) {
+            let (w, path, _) = self.total(&leaves);
+            let c = self.objective(w, path);
+            if c.is_finite() {
+                exact.push((c, leaves));
+            }
+        }
+        exact.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+        exact.truncate(n);
+        exact
+    }
+
+    /// Greedy start (the fallback when no beam start can be flown, and the warm start): per
+    /// free slot the warm leaf if any, then candidates ranked by waypoint cost plus a
+    /// straight-line path estimate from the previous place; the first the path reaches is
+    /// taken.
+    fn initial(&mut self, warm: &[Option<LeafId>]) -> Result<Vec<LeafId>, AnnealError> {
         let p = self.field.params.clone();
         let mut leaves: Vec<LeafId> = Vec::with_capacity(self.slots.len());
         for k in 0..self.slots.len() {
@@ -292,7 +469,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 options.push(f);
             } else {
                 if let Some(Some(w)) = warm.get(k)
-                    && self.cands[self.slots[k].candidates].admits(self.field.scene, *w)
+                    && self.cands[self.slots[k].candidates].admits(self.field, *w)
                 {
                     options.push(*w);
                 }
@@ -302,31 +479,16 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 for _ in 0..INIT_SAMPLES {
                     sample.push(self.cands[ci].all[self.rng.random_range(0..n)]);
                 }
-                let seen = &self.cands[ci].in_view;
-                for _ in 0..INIT_SAMPLES.min(seen.len()) {
-                    sample.push(seen[self.rng.random_range(0..seen.len())]);
-                }
-                // The most compatible places too, in view and anywhere: a pond among twenty
-                // thousand lawn leaves is rarely drawn at random.
+                sample.extend(self.shortlist(k));
                 let action = self.slots[k].action;
-                for list in [&self.cands[ci].in_view, &self.cands[ci].all] {
-                    sample.extend(most_compatible(
-                        self.field.scene,
-                        list,
-                        action,
-                        INIT_SAMPLES / 2,
-                    ));
-                }
                 let prev = match (k, self.start) {
-                    (0, Some((s, _))) => Some(o.leaf_center(s)),
+                    (0, Some((s, _))) => Some(s),
                     (0, None) => None,
-                    _ => Some(o.leaf_center(leaves[k - 1])),
+                    _ => Some(leaves[k - 1]),
                 };
                 let mut scored: Vec<(f32, LeafId)> = Vec::with_capacity(sample.len());
                 for l in sample {
-                    let c = o.leaf_center(l);
-                    let rate = self.field.node_rate(l);
-                    let path = prev.map_or(0.0, |q| q.distance(c) / cell * rate);
+                    let path = prev.map_or(0.0, |q| self.path_estimate(q, l));
                     scored.push((
                         p.lambda_way * self.field.waypoint_cost(l, action) + p.lambda_path * path,
                         l,
@@ -358,56 +520,47 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         Ok(leaves)
     }
 
-    /// Runs the annealing. `warm` gives a previous leaf per slot (replan).
-    pub fn run(
+    /// The slot whose segment cannot be flown in `leaves` (for the error).
+    fn unreachable_slot(&mut self, leaves: &[LeafId]) -> usize {
+        let slot = (0..self.seg_count())
+            .find(|&i| !self.seg_cost(leaves, i).is_finite())
+            .unwrap_or(0);
+        let slot = if self.start.is_some() { slot } else { slot + 1 };
+        slot.min(self.slots.len() - 1)
+    }
+
+    /// One annealing chain from `start` (finite cost `cost`); `cool` starts it at the floor
+    /// of the temperature and move range (a warm replan resumes where annealing ended).
+    fn chain(
         &mut self,
-        warm: &[Option<LeafId>],
-        cancel: Option<&AtomicBool>,
-        deadline: Option<Instant>,
-    ) -> Result<Outcome, AnnealError> {
+        start: Vec<LeafId>,
+        cost: f32,
+        cool: bool,
+        stop: &Stop,
+        stats: &mut Stats,
+    ) -> Result<(Vec<LeafId>, f32), AnnealError> {
         let p = self.field.params.clone();
-        self.budget = MAX_EXPANSIONS;
-        let mut cur = self.initial(warm)?;
-        let (way, mut path, _) = self.total(&cur);
-        let mut cost = self.objective(way, path);
-        if !cost.is_finite() {
-            let slot = (0..self.seg_count())
-                .find(|&i| !self.seg_cost(&cur, i).is_finite())
-                .unwrap_or(0);
-            let slot = if self.start.is_some() { slot } else { slot + 1 };
-            return Err(AnnealError::Unreachable {
-                slot: slot.min(self.slots.len() - 1),
-            });
-        }
+        let mut cur = start;
+        let (_, mut path, _) = self.total(&cur);
+        let mut cost = cost;
         let (mut best, mut best_cost) = (cur.clone(), cost);
         let free: Vec<usize> = (0..self.slots.len())
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
         let t0 = (0.05 * cost).max(1e-3);
-        // A replan warm-started in every free slot resumes where annealing ended: cool, with
-        // the move range already at its floor.
-        let warm_all = !free.is_empty()
-            && free
-                .iter()
-                .all(|&k| warm.get(k).copied().flatten() == Some(cur[k]));
-        let mut tau = if warm_all {
+        let mut tau = if cool {
             t0 * p.min_move_range_fraction
         } else {
             t0
         };
         let mut window_best = best_cost;
-        let (mut iterations, mut pruned, mut deadline_hit) = (0u32, 0u32, false);
-        self.budget = if p.move_expansion_budget == 0 {
-            MAX_EXPANSIONS
-        } else {
-            p.move_expansion_budget
-        };
+        let mut iterations = 0u32;
         while !free.is_empty() && iterations < p.max_iterations {
-            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            if stop.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 return Err(AnnealError::Cancelled);
             }
-            if deadline.is_some_and(|d| Instant::now() >= d) {
-                deadline_hit = true;
+            if stop.deadline.is_some_and(|d| Instant::now() >= d) {
+                stats.deadline_hit = true;
                 break;
             }
             iterations += 1;
@@ -417,14 +570,16 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 free.len() < 2 || self.rng.random_range(0.0f32..1.0) < p.local_move_probability;
             if local {
                 let k = free[self.rng.random_range(0..free.len())];
-                let range = p.move_range * (tau / t0).clamp(p.min_move_range_fraction, 1.0);
-                let here = self.field.scene.octree().leaf_center(cur[k]);
-                let Some(c) = self.cands[self.slots[k].candidates].near(
-                    self.field,
-                    &mut self.rng,
-                    here,
-                    range,
-                ) else {
+                let ci = self.slots[k].candidates;
+                let moved = if self.rng.random_range(0.0f32..1.0) < JUMP_SHARE {
+                    self.cands[ci].jump(&mut self.rng)
+                } else {
+                    let range = p.move_range * (tau / t0).clamp(p.min_move_range_fraction, 1.0);
+                    let here = self.field.scene.octree().leaf_center(cur[k]);
+                    self.cands[ci].near(self.field, &mut self.rng, here, range)
+                };
+                let Some(c) = moved else {
+                    tau *= p.cooling;
                     continue;
                 };
                 next[k] = c;
@@ -432,12 +587,12 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             } else {
                 let a = free[self.rng.random_range(0..free.len())];
                 let b = free[self.rng.random_range(0..free.len())];
-                let scene = self.field.scene;
                 if a == b
                     || cur[a] == cur[b]
-                    || !self.cands[self.slots[a].candidates].admits(scene, cur[b])
-                    || !self.cands[self.slots[b].candidates].admits(scene, cur[a])
+                    || !self.cands[self.slots[a].candidates].admits(self.field, cur[b])
+                    || !self.cands[self.slots[b].candidates].admits(self.field, cur[a])
                 {
+                    tau *= p.cooling;
                     continue;
                 }
                 next.swap(a, b);
@@ -457,7 +612,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             // Path costs are ≥ 0: the new total is at least this.
             let bound = self.objective(way_next, path - old_segs);
             if bound - cost > threshold {
-                pruned += 1;
+                stats.pruned += 1;
             } else {
                 let new_segs: f32 = segs.iter().map(|&s| self.seg_cost(&next, s)).sum();
                 let path_next = path - old_segs + new_segs;
@@ -474,16 +629,127 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
             tau *= p.cooling;
             // A cold start gets two windows to get going before convergence is judged.
-            let first_check = if warm_all { p.window } else { 3 * p.window };
-            if iterations % p.window == 0 && iterations >= first_check {
+            let first_check = if cool { p.window } else { 3 * p.window };
+            if iterations.is_multiple_of(p.window) && iterations >= first_check {
                 if window_best - best_cost < p.convergence * window_best {
                     break;
                 }
                 window_best = best_cost;
-            } else if iterations % p.window == 0 {
+            } else if iterations.is_multiple_of(p.window) {
                 window_best = best_cost;
             }
         }
+        stats.iterations += iterations;
+        Ok((best, best_cost))
+    }
+
+    /// The exact total cost of `leaves` (infinite if a segment cannot be flown).
+    fn exact(&mut self, leaves: &[LeafId]) -> f32 {
+        let (w, path, _) = self.total(leaves);
+        self.objective(w, path)
+    }
+
+    /// Hysteresis of a replan: each free slot whose leaf moved from its warm leaf goes back
+    /// to it unless moving lowers the total by more than `margin` (a share of the total).
+    fn keep_warm(
+        &mut self,
+        mut leaves: Vec<LeafId>,
+        warm: &[Option<LeafId>],
+        margin: f32,
+    ) -> (Vec<LeafId>, f32) {
+        let mut cost = self.exact(&leaves);
+        for k in 0..self.slots.len() {
+            let Some(Some(w)) = warm.get(k) else { continue };
+            if self.slots[k].fixed.is_some()
+                || leaves[k] == *w
+                || !self.cands[self.slots[k].candidates].admits(self.field, *w)
+            {
+                continue;
+            }
+            let mut back = leaves.clone();
+            back[k] = *w;
+            let c = self.exact(&back);
+            if c.is_finite() && c <= cost * (1.0 + margin) {
+                leaves = back;
+                cost = c;
+            }
+        }
+        (leaves, cost)
+    }
+
+    /// Runs the annealing. `warm` gives a previous leaf per slot (replan).
+    pub fn run(
+        &mut self,
+        warm: &[Option<LeafId>],
+        cancel: Option<&AtomicBool>,
+        deadline: Option<Instant>,
+    ) -> Result<Outcome, AnnealError> {
+        let p = self.field.params.clone();
+        self.budget = MAX_EXPANSIONS;
+        let stop = Stop { cancel, deadline };
+        let mut stats = Stats::default();
+        let free: Vec<usize> = (0..self.slots.len())
+            .filter(|&k| self.slots[k].fixed.is_none())
+            .collect();
+        // Starts, best first: a replan's warm assignment and one fresh start; a cold plan's
+        // best distinct beam starts; the greedy start if none of them can be flown.
+        let greedy = if warm.iter().any(Option::is_some) {
+            self.initial(warm).ok()
+        } else {
+            None
+        };
+        let warm_all = greedy.as_ref().is_some_and(|g| {
+            !free.is_empty()
+                && free
+                    .iter()
+                    .all(|&k| warm.get(k).copied().flatten() == Some(g[k]))
+        });
+        let mut starts: Vec<(f32, Vec<LeafId>, bool)> = Vec::new();
+        if let Some(g) = &greedy {
+            let c = self.exact(g);
+            if c.is_finite() {
+                starts.push((c, g.clone(), warm_all));
+            }
+        }
+        let n_fresh = if warm_all { 1 } else { p.chains as usize };
+        for (c, l) in self.beam_starts(n_fresh) {
+            if !starts.iter().any(|s| s.1 == l) {
+                starts.push((c, l, false));
+            }
+        }
+        if starts.is_empty() {
+            let g = self.initial(warm)?;
+            let c = self.exact(&g);
+            if !c.is_finite() {
+                return Err(AnnealError::Unreachable {
+                    slot: self.unreachable_slot(&g),
+                });
+            }
+            starts.push((c, g, false));
+        }
+        self.budget = if p.move_expansion_budget == 0 {
+            MAX_EXPANSIONS
+        } else {
+            p.move_expansion_budget
+        };
+        let mut best: Option<(Vec<LeafId>, f32)> = None;
+        for (i, (c, leaves, cool)) in starts.into_iter().enumerate() {
+            if i > 0 && stats.deadline_hit {
+                break;
+            }
+            // Each chain its own stream, so adding chains does not change the first one.
+            self.rng = ChaCha8Rng::seed_from_u64(p.seed.wrapping_add(i as u64 * CHAIN_SEED_STEP));
+            let (l, c) = self.chain(leaves, c, cool, &stop, &mut stats)?;
+            if best.as_ref().is_none_or(|b| c < b.1) {
+                best = Some((l, c));
+            }
+        }
+        let (mut best, _) = best.expect("at least one start");
+        if warm_all && p.replan_hysteresis > 0.0 {
+            self.budget = MAX_EXPANSIONS;
+            best = self.keep_warm(best, warm, p.replan_hysteresis).0;
+        }
+        self.budget = MAX_EXPANSIONS;
         let (w, pc, _) = self.total(&best);
         let segments = (0..self.seg_count())
             .map(|i| {
@@ -520,9 +786,23 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             segments,
             way_cost: w,
             path_cost: pc,
-            iterations,
-            pruned,
-            deadline_hit,
+            iterations: stats.iterations,
+            pruned: stats.pruned,
+            deadline_hit: stats.deadline_hit,
         })
     }
+}
+
+/// When a chain must stop early.
+struct Stop<'c> {
+    cancel: Option<&'c AtomicBool>,
+    deadline: Option<Instant>,
+}
+
+/// Counters summed over chains.
+#[derive(Default)]
+struct Stats {
+    iterations: u32,
+    pruned: u32,
+    deadline_hit: bool,
 }

@@ -51,6 +51,13 @@ impl Polyline {
                     points.push(o.leaf_center(l));
                     path.push(l);
                 }
+                // A waypoint in the leaf the creature is in: the curve still goes to the
+                // waypoint's position (the leaf centre), not only to the creature.
+                let c = o.leaf_center(leaf);
+                if seg.leaves.len() == 1 && points.last().is_none_or(|p| p.distance(c) > 1e-3) {
+                    points.push(c);
+                    path.push(leaf);
+                }
             } else {
                 points.push(o.leaf_center(leaf));
                 path.push(leaf);

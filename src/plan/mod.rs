@@ -83,9 +83,15 @@ pub fn plan_with(
         plan.dropped = dropped;
         return Ok(plan);
     }
-    let mut field = CostField::new(scene, prepared, &req.params, &req.viewers);
+    // The cost field sees the widened view; the curve's metrics below the user's own.
+    let viewers: Vec<UserPose> = req
+        .viewers
+        .iter()
+        .map(|v| v.widened(req.params.view_margin_deg))
+        .collect();
+    let mut field = CostField::new(scene, prepared, &req.params, &viewers);
     let (slots, candidates, below_floor) =
-        setup::candidate_slots(&field, prepared, req, &steps, &best)?;
+        setup::candidate_slots(&mut field, prepared, req, &steps, &best)?;
     let warm = setup::warm_leaves(scene, req);
     let t_setup = t_start.elapsed();
 

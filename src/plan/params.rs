@@ -77,8 +77,25 @@ pub struct PlanParams {
     pub cooling: f32,
     /// Iterations per convergence window. Default 12.
     pub window: u32,
-    /// Hard cap on annealing iterations. Default 400.
+    /// Hard cap on annealing iterations of one chain. Default 400.
     pub max_iterations: u32,
+    /// Beyond the paper: independent annealing chains of a cold plan, each from one of the
+    /// best distinct starts of a beam search over the story order; the best result wins. A
+    /// replan runs two (its warm start and one fresh start). 1..=16. Default 4.
+    pub chains: u32,
+    /// Beyond the paper: a replan keeps each previous waypoint unless moving it lowers the
+    /// total cost by more than this share of it, so stories do not jump while nothing
+    /// relevant changed. 0 turns it off. Default 0.05.
+    pub replan_hysteresis: f32,
+    /// Beyond the paper: a story step with places at its compatibility floor that the user
+    /// sees gets only those (the story stays in view where it can; steps whose places are
+    /// all out of view still go out of view, with a look direction). Ignored by
+    /// [`Mode::Traditional`]. Default true.
+    pub keep_in_view: bool,
+    /// Beyond the paper: degrees by which the view cone is widened on every side when
+    /// pricing visibility, for apps that expect the user to turn their head. The curve's
+    /// metrics stay on the user's own view. In [0, 60]. Default 0 (the paper).
+    pub view_margin_deg: f32,
     /// Path-search budget of one annealing proposal, in leaf expansions: a proposal whose
     /// paths take more is rejected as hopeless (the first plan's searches are not limited).
     /// Bounds replan time; 0 means no limit. Default 40 000.
@@ -133,6 +150,10 @@ impl Default for PlanParams {
             cooling: 0.93,
             window: 12,
             max_iterations: 400,
+            chains: 4,
+            replan_hysteresis: 0.05,
+            keep_in_view: true,
+            view_margin_deg: 0.0,
             move_expansion_budget: 40_000,
             mode: Mode::Flying,
             seed: 1,
@@ -245,6 +266,23 @@ impl PlanParams {
                 "max_iterations",
                 self.max_iterations as f32,
                 "must be ≤ 100000",
+            );
+        }
+        if !(1..=16).contains(&self.chains) {
+            return err("chains", self.chains as f32, "must be in 1..=16");
+        }
+        if !(self.replan_hysteresis.is_finite() && (0.0..=1.0).contains(&self.replan_hysteresis)) {
+            return err(
+                "replan_hysteresis",
+                self.replan_hysteresis,
+                "must be a share in [0, 1]",
+            );
+        }
+        if !(self.view_margin_deg.is_finite() && (0.0..=60.0).contains(&self.view_margin_deg)) {
+            return err(
+                "view_margin_deg",
+                self.view_margin_deg,
+                "must be in [0, 60] degrees",
             );
         }
         if let Some((a, b)) = self.comfort_band

@@ -43,6 +43,23 @@ impl UserPose {
             far: 500.0,
         }
     }
+    /// The pose with its view cone widened by `margin_deg` on every side (for users expected
+    /// to turn their head); the vertical field of view stays below 179°.
+    pub fn widened(&self, margin_deg: f32) -> UserPose {
+        if margin_deg <= 0.0 {
+            return *self;
+        }
+        let half_v = (self.vfov_deg * 0.5).to_radians();
+        let half_h = (half_v.tan() * self.aspect).atan();
+        let m = margin_deg.to_radians();
+        let limit = 89.5f32.to_radians();
+        let (v, h) = ((half_v + m).min(limit), (half_h + m).min(limit));
+        UserPose {
+            vfov_deg: 2.0 * v.to_degrees(),
+            aspect: h.tan() / v.tan(),
+            ..*self
+        }
+    }
     /// Unit view direction.
     pub fn forward(&self) -> Vec3 {
         self.orientation * Vec3::NEG_Z

@@ -186,7 +186,7 @@ pub(super) fn best_within_reach(
 /// floor; one whose floor none reaches gets them all and is flagged (the second vector). A
 /// free step with no candidate is refused.
 pub(super) fn candidate_slots<'p>(
-    field: &CostField,
+    field: &mut CostField,
     prepared: &'p Prepared,
     req: &PlanRequest,
     steps: &[ResolvedStep],
@@ -208,7 +208,15 @@ pub(super) fn candidate_slots<'p>(
             Some(k) => k,
             None => {
                 let (list, centers, grid) = place_lists(prepared, placement);
-                cand_sets.push(Candidates::new(field, list, centers, grid, filter));
+                cand_sets.push(Candidates::new(
+                    field,
+                    list,
+                    centers,
+                    grid,
+                    filter,
+                    // The baseline ignores the user altogether.
+                    p.keep_in_view && p.mode != Mode::Traditional,
+                ));
                 kinds.push(kind);
                 kinds.len() - 1
             }

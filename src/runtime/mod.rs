@@ -999,7 +999,18 @@ mod tests {
         }
         // The waypoints moved with the curve: each is where its parameter says.
         for w in &next.waypoints {
-            assert!(next.curve.eval(w.curve_t).distance(w.position) < 0.05);
+            assert!(
+                next.curve.eval(w.curve_t).distance(w.position) < 0.05,
+                "{} at t {} off {} m; curve len {}; all {:?}",
+                w.action,
+                w.curve_t,
+                next.curve.eval(w.curve_t).distance(w.position),
+                next.curve.length(),
+                next.waypoints
+                    .iter()
+                    .map(|w| (w.curve_t, w.position))
+                    .collect::<Vec<_>>()
+            );
         }
         assert!((next.metrics.length - next.curve.length()).abs() < 1e-3);
         // A bad handover fails the job, not the call.

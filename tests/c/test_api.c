@@ -427,6 +427,46 @@ static void test_compatibility_floor_policies(void **state) {
     assert_null(pl);
 }
 
+/* The search and view options: defaults as documented, out-of-range values refused with the
+ * parameter's name in the message. */
+static void test_search_and_view_options(void **state) {
+    (void)state;
+    DpPlannerParams p;
+    DpPlanner *pl = NULL;
+    assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
+    assert_int_equal(p.chains, 4);
+    assert_true(p.replan_hysteresis == 0.05f && p.keep_in_view == 1 && p.view_margin_deg == 0.0f);
+    const struct {
+        uint32_t chains, keep;
+        float hysteresis, margin;
+        const char *name;
+    } bad[] = {
+        {0, 1, 0.05f, 0.0f, "chains"},
+        {17, 1, 0.05f, 0.0f, "chains"},
+        {4, 2, 0.05f, 0.0f, "keep_in_view"},
+        {4, 1, -0.1f, 0.0f, "replan_hysteresis"},
+        {4, 1, 0.05f, 61.0f, "view_margin_deg"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        DpPlannerParams q = p;
+        q.chains = bad[i].chains;
+        q.keep_in_view = bad[i].keep;
+        q.replan_hysteresis = bad[i].hysteresis;
+        q.view_margin_deg = bad[i].margin;
+        assert_int_equal(dp_planner_create(g_scene, &q, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
+        assert_null(pl);
+        char m[512];
+        size_t len = 0;
+        assert_int_equal(dp_last_error_message(m, sizeof m, &len), DP_STATUS_OK);
+        assert_non_null(strstr(m, bad[i].name));
+    }
+    p.chains = 1;
+    p.keep_in_view = 0;
+    p.view_margin_deg = 15.0f;
+    assert_int_equal(dp_planner_create(g_scene, &p, &pl), DP_STATUS_OK);
+    dp_planner_free(pl);
+}
+
 static void test_planner_argument_errors(void **state) {
     (void)state;
     DpPlannerParams p;
@@ -762,6 +802,7 @@ int main(void) {
         cmocka_unit_test(test_save_load_and_corrupt_bytes),
         cmocka_unit_test(test_plan_and_read_every_result),
         cmocka_unit_test(test_compatibility_floor_policies),
+        cmocka_unit_test(test_search_and_view_options),
         cmocka_unit_test(test_planner_argument_errors),
         cmocka_unit_test(test_handover_and_length_nearest),
         cmocka_unit_test(test_supersede_cancel_and_free_while_running),

@@ -74,6 +74,10 @@ namespace DragonPath.Native
         public uint viewer_combine;
         public float min_compatibility;
         public uint below_floor;
+        public uint chains;
+        public float replan_hysteresis;
+        public uint keep_in_view;
+        public float view_margin_deg;
     }
 
     [StructLayout(LayoutKind.Sequential)]
