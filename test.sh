@@ -86,8 +86,10 @@ cmake -S tests/cpp -B "$T/cpp" -DDragonPath_DIR="$PWD/cmake" -DDRAGONPATH_LIBRAR
 cmake --build "$T/cpp" >/dev/null
 (cd "$T/cpp" && ctest --output-on-failure)
 
-step "Unity package: .meta files complete and stable"
+step "Unity package: .meta files complete and stable; each MonoBehaviour/ScriptableObject in a file of its name"
 python3 tools/unity_meta.py --check
+python3 tools/unity_script_names.py --self-test
+python3 tools/unity_script_names.py
 
 step "C# bindings and components under Mono against the real library"
 mkdir -p "$T/mono"

@@ -143,6 +143,18 @@ def main():
             else:
                 os.makedirs(os.path.dirname(path), exist_ok=True)
                 open(path, "w").write(text)
+    # A .meta whose file or folder is gone (e.g. a script that was split or renamed) makes Unity
+    # warn and keeps a dead GUID around.
+    want = wanted()
+    for d, dirs, files in os.walk(ROOT):
+        dirs[:] = [x for x in dirs if not x.endswith("~")]
+        for name in files:
+            rel = os.path.relpath(os.path.join(d, name), ROOT)
+            if name.endswith(".meta") and rel not in want:
+                if check:
+                    bad.append(rel + " (orphan: nothing of that name)")
+                else:
+                    os.remove(os.path.join(ROOT, rel))
     if bad:
         print("missing or stale Unity .meta files (run tools/unity_meta.py):\n  " + "\n  ".join(bad))
         return 1
