@@ -86,6 +86,20 @@ cmake -S tests/cpp -B "$T/cpp" -DDragonPath_DIR="$PWD/cmake" -DDRAGONPATH_LIBRAR
 cmake --build "$T/cpp" >/dev/null
 (cd "$T/cpp" && ctest --output-on-failure)
 
+# ---- Windows (x86_64-pc-windows-gnu, run under Wine): its own block, tools/windows_tests.sh ----
+step "Windows: static-CRT DLL (import table), C API + stress tests built with MinGW, run under Wine"
+need=()
+for p in gcc-mingw-w64-x86-64 wine64 wine; do
+    dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
+done
+if [ ${#need[@]} -gt 0 ]; then
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
+fi
+rustup target add x86_64-pc-windows-gnu >/dev/null 2>&1 || true
+tools/windows_tests.sh "$T"
+# ---- end Windows ----
+
 step "Unity package: .meta files complete and stable; each MonoBehaviour/ScriptableObject in a file of its name"
 python3 tools/unity_meta.py --check
 python3 tools/unity_script_names.py --self-test

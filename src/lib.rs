@@ -37,6 +37,16 @@
 #![warn(missing_docs)]
 #![warn(clippy::all)]
 
+// A Windows MSVC build with a dynamic C runtime needs vcruntime140.dll, which a HoloLens 2 (UWP)
+// app does not have: the DLL then fails to load on the device. `.cargo/config.toml` sets
+// `+crt-static` for these targets; a build that bypasses it (RUSTFLAGS set, another workspace)
+// stops here instead of producing a DLL that loads only on a developer's desktop.
+#[cfg(all(windows, target_env = "msvc", not(target_feature = "crt-static")))]
+compile_error!(
+    "dragonpath on Windows MSVC must link the C runtime statically: build from this repository \
+     (its .cargo/config.toml sets -C target-feature=+crt-static) or add that flag to RUSTFLAGS"
+);
+
 #[cfg(feature = "bake")]
 pub mod bake;
 pub mod ffi;

@@ -6,6 +6,10 @@
 #include <math.h>
 #include <string.h>
 
+#include <stdio.h>
+#include <stdlib.h>
+
+#if defined(DRAGONPATH_BAKE)
 /* Lawn 128 m square at y = 0, a 16 m wide, 12 m tall wall 30 m ahead (-z), a pond ahead left. */
 static inline DpStatus dp_test_bake(DpScene **out) {
     static const float pos[] = {
@@ -33,6 +37,28 @@ static inline DpStatus dp_test_bake(DpScene **out) {
     p.max_leaf_m = 16.0f;
     p.clearance_m = 0.5f;
     return dp_scene_bake(&m, &p, NULL, NULL, out);
+}
+#else
+/* A run-only build (--no-default-features, as on the headset) cannot bake: load the same scene,
+ * baked by the host library (tests/c/windows/bake_fixture.c) into $DP_TEST_SCENE. */
+static inline DpStatus dp_test_bake(DpScene **out) {
+    const char *path = getenv("DP_TEST_SCENE");
+    if (path == NULL) {
+        fprintf(stderr, "DP_TEST_SCENE is not set: a run-only build loads its test scene from that file\n");
+        return DP_STATUS_ERR_IO;
+    }
+    return dp_scene_load_file(path, out);
+}
+#endif
+
+/* A scratch file path: $TEMP (Windows: a path with backslashes) or /tmp, plus name. */
+static inline void dp_test_temp_path(char *buf, size_t cap, const char *name) {
+#if defined(_WIN32)
+    const char *dir = getenv("TEMP");
+    snprintf(buf, cap, "%s\\%s", dir ? dir : ".", name);
+#else
+    snprintf(buf, cap, "/tmp/%s", name);
+#endif
 }
 
 /* The user at the origin, eye 1.7 m up, looking down -z, HoloLens 2 frustum. */

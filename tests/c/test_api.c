@@ -3,12 +3,17 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <setjmp.h>
+#if defined(DP_MINI_CMOCKA)
+#include "windows/mini_cmocka.h" /* the MinGW build (Debian has no MinGW cmocka) */
+#else
 #include <cmocka.h>
+#endif
 #include <stdio.h>
 #include <stdlib.h>
 #include <unistd.h>
 
 #include "common.h"
+#include "platform.h"
 
 static DpScene *g_scene;
 
@@ -148,6 +153,7 @@ static void test_size_probe_keeps_last_error(void **state) {
     assert_int_equal(dp_set_log_callback(NULL, NULL), DP_STATUS_OK);
 }
 
+#if defined(DRAGONPATH_BAKE)
 static uint32_t progress_stop(void *userdata, float f) {
     (void)f;
     int *calls = userdata;
@@ -197,6 +203,7 @@ static void test_bake_errors(void **state) {
     dp_scene_free(s);
     dp_scene_free(NULL);
 }
+#endif
 
 static unsigned char *read_all(const char *path, size_t *len) {
     FILE *f = fopen(path, "rb");
@@ -213,8 +220,9 @@ static unsigned char *read_all(const char *path, size_t *len) {
 
 static void test_save_load_and_corrupt_bytes(void **state) {
     (void)state;
-    char path[64];
-    snprintf(path, sizeof path, "/tmp/dp-c-test-%ld.dpscene", (long)getpid());
+    char path[512], name[64];
+    snprintf(name, sizeof name, "dp-c-test-%ld.dpscene", (long)getpid());
+    dp_test_temp_path(path, sizeof path, name);
     assert_int_equal(dp_scene_save(g_scene, path), DP_STATUS_OK);
     assert_int_equal(dp_scene_save(g_scene, "/nonexistent-dir/x.dpscene"), DP_STATUS_ERR_IO);
     assert_int_equal(dp_scene_save(NULL, path), DP_STATUS_ERR_NULL_ARGUMENT);
@@ -253,6 +261,69 @@ static void test_save_load_and_corrupt_bytes(void **state) {
     assert_ptr_equal(c, (DpScene *)0x1);
     free(bytes);
     remove(path);
+}
+
+static void expect_loads_like_g_scene(const char *path) {
+    DpScene *a = NULL;
+    assert_int_equal(dp_scene_load_file(path, &a), DP_STATUS_OK);
+    DpSceneInfo ia = {.struct_size = sizeof ia}, ig = {.struct_size = sizeof ig};
+    assert_int_equal(dp_scene_info(a, &ia), DP_STATUS_OK);
+    assert_int_equal(dp_scene_info(g_scene, &ig), DP_STATUS_OK);
+    assert_int_equal(ia.leaf_count, ig.leaf_count);
+    dp_scene_free(a);
+}
+
+/* Paths and atomic replace, where Windows differs: a UTF-8 path with non-ASCII characters in the
+ * folder and the file name (and backslashes on Windows; the file is checked through the wide API
+ * there), saving over an existing file (replaced, no temporary file left), and saving over a file
+ * another handle holds open (C's fopen shares no delete access on Windows, so the replace may be
+ * refused there: either way, the old or the new scene whole and no temporary file left). */
+static void test_save_unicode_path_and_replace(void **state) {
+    (void)state;
+    char dir[512], path[600], name[64];
+    snprintf(name, sizeof name, "dp-c-test-\xc3\xbc\xc3\x9f-%ld", (long)getpid()); /* "ü", "ß" */
+    dp_test_temp_path(dir, sizeof dir, name);
+    assert_int_equal(dp_test_mkdir(dir), 0);
+    snprintf(path, sizeof path, "%s" DP_SEP "sc\xc3\xa8ne \xe2\x9c\x93 \xe9\xbe\x99.dpscene", dir); /* "è", "✓", "龙" */
+
+    assert_int_equal(dp_scene_save(g_scene, path), DP_STATUS_OK);
+    FILE *f = dp_test_fopen(path, "rb");
+    assert_non_null(f); /* under exactly that Unicode name */
+    fclose(f);
+    expect_loads_like_g_scene(path);
+    assert_int_equal(dp_test_count_entries(dir), 1);
+
+    /* Over an existing file (not a scene): replaced by the whole new scene. */
+    f = dp_test_fopen(path, "wb");
+    assert_non_null(f);
+    fputs("not a scene", f);
+    fclose(f);
+    DpScene *junk = (DpScene *)0x1;
+    assert_int_equal(dp_scene_load_file(path, &junk), DP_STATUS_ERR_CORRUPT_DATA);
+    assert_int_equal(dp_scene_save(g_scene, path), DP_STATUS_OK);
+    expect_loads_like_g_scene(path);
+    assert_int_equal(dp_test_count_entries(dir), 1);
+
+    /* Over a file held open by a reader, which also does not stop loading it. */
+    f = dp_test_fopen(path, "rb");
+    assert_non_null(f);
+    expect_loads_like_g_scene(path);
+    DpStatus s = dp_scene_save(g_scene, path);
+    if (s != DP_STATUS_OK) {
+        char msg[512];
+        size_t n = 0;
+        assert_int_equal(s, DP_STATUS_ERR_IO);
+        assert_int_equal(dp_last_error_message(msg, sizeof msg, &n), DP_STATUS_OK);
+        printf("  saving over an open file: refused (%s)\n", msg);
+    } else {
+        printf("  saving over an open file: replaced\n");
+    }
+    fclose(f);
+    expect_loads_like_g_scene(path);
+    assert_int_equal(dp_test_count_entries(dir), 1);
+
+    assert_int_equal(dp_test_remove(path), 0);
+    assert_int_equal(dp_test_rmdir(dir), 0);
 }
 
 static DpPlanner *make_planner(void) {
@@ -653,6 +724,7 @@ static void test_log_callback(void **state) {
     assert_int_equal(g_log_calls, before);
 }
 
+#if defined(DRAGONPATH_ONNX)
 /* Location compatibility from engine-rendered images (issue 5): sample, render, predict with the
  * committed fixture model on the real ONNX Runtime ($ORT_DYLIB_PATH), average per leaf (eq. 3). */
 static void test_predictor_on_engine_images(void **state) {
@@ -750,6 +822,13 @@ static void test_predictor_on_engine_images(void **state) {
     free(rgb);
     free(smp);
 }
+#else
+/* A build without the predictor says so, and has none of its functions. */
+static void test_predictor_on_engine_images(void **state) {
+    (void)state;
+    assert_int_equal(dp_has_predictor(), 0);
+}
+#endif
 
 int main(void) {
     const struct CMUnitTest tests[] = {
@@ -758,8 +837,11 @@ int main(void) {
         cmocka_unit_test(test_scene_info_actions_and_compatibility),
         cmocka_unit_test(test_export_surface_leaves),
         cmocka_unit_test(test_size_probe_keeps_last_error),
+#if defined(DRAGONPATH_BAKE)
         cmocka_unit_test(test_bake_errors),
+#endif
         cmocka_unit_test(test_save_load_and_corrupt_bytes),
+        cmocka_unit_test(test_save_unicode_path_and_replace),
         cmocka_unit_test(test_plan_and_read_every_result),
         cmocka_unit_test(test_compatibility_floor_policies),
         cmocka_unit_test(test_planner_argument_errors),
