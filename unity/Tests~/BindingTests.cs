@@ -13,7 +13,7 @@ static class BindingTests
 {
     static int passed, failed;
 
-    static void Expect(bool ok, string what)
+    internal static void Expect(bool ok, string what)
     {
         if (ok) passed++;
         else { failed++; Console.Error.WriteLine("FAILED: " + what); }
@@ -45,7 +45,7 @@ static class BindingTests
         }
     }
 
-    static DpPose UserPose(Vector3 at, float yawDeg)
+    internal static DpPose UserPose(Vector3 at, float yawDeg)
     {
         return Dp.Pose(at, Quaternion.AngleAxisY(yawDeg), 29f, 1.52f, 0.1f, 500f);
     }
@@ -189,6 +189,8 @@ static class BindingTests
         Expect(!trig.Check(new Vector3(0.5f, 0, 0), Vector3.forward), "half a metre does not");
         Expect(trig.Check(new Vector3(1.1f, 0, 0), Vector3.forward), "a metre does");
         Expect(trig.Check(new Vector3(1.1f, 0, 0), new Vector3(0.5f, 0, 0.86f)), "a 30° turn does");
+
+        DirectorTests.Run(bytes, args[1]);
 
         Console.WriteLine(passed + " passed, " + failed + " failed");
         Environment.Exit(failed == 0 ? 0 : 1);

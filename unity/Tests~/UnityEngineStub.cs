@@ -57,7 +57,11 @@ namespace UnityEngine
     public class Transform { public Vector3 position; public Quaternion rotation = Quaternion.identity; public Vector3 forward = Vector3.forward; }
     public class Animator { public void SetTrigger(string name) { } }
     public class Camera : Behaviour { public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f; }
-    public static class Time { public static float deltaTime = 0.02f; }
+    public static class Time { public static float deltaTime = 0.02f; public static float realtimeSinceStartup; }
+    [AttributeUsage(AttributeTargets.Field)] public sealed class TooltipAttribute : Attribute { public TooltipAttribute(string tooltip) { } }
+    [AttributeUsage(AttributeTargets.Class)] public sealed class DisallowMultipleComponent : Attribute { }
+    [AttributeUsage(AttributeTargets.Class)] public sealed class AddComponentMenu : Attribute { public AddComponentMenu(string menuName) { } }
+    [AttributeUsage(AttributeTargets.Class)] public sealed class HelpURLAttribute : Attribute { public HelpURLAttribute(string url) { } }
     public static class Application { public static string streamingAssetsPath = "."; }
     public static class Debug
     {

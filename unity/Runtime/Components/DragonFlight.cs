@@ -4,78 +4,70 @@ using UnityEngine;
 namespace DragonPath
 {
     /// <summary>Moves the creature along the curve at constant speed, facing along the tangent,
-    /// and raises <see cref="onAction"/> (and an Animator trigger of the same name) at each waypoint.</summary>
+    /// and raises <see cref="onAction"/> (and an Animator trigger of the same name) once per story
+    /// action. Action names come from the scene (<see cref="SceneData.ActionNames"/>), set by the
+    /// director.</summary>
+    [DisallowMultipleComponent]
+    [AddComponentMenu("DragonPath/Dragon Flight")]
     public class DragonFlight : MonoBehaviour
     {
+        [Tooltip("Flight speed along the curve, metres per second.")]
         public float speed = 6f;
+        [Tooltip("Optional: receives a trigger named after each action as the creature reaches it.")]
         public Animator animator;
+        [Tooltip("Raised once per story action with the action's name (as the scene names it).")]
         public ActionEvent onAction = new ActionEvent();
-        public string[] actionNames = { "drink", "eat", "sit", "sleep", "swim" };
-        public CurveFollower Follower { get; private set; }
+
+        /// <summary>The engine-independent flight (plan, follower, actions done).</summary>
+        public StoryFlight Core { get; private set; }
+        public CurveFollower Follower { get { return Core.Follower; } }
         /// <summary>Story actions performed so far (across replans).</summary>
-        public int ActionsDone { get; private set; }
-
-        PlanResult _plan;
-        int _base;
-        Action<int> _reached;
-
+        public int ActionsDone { get { return Core.ActionsDone; } }
         /// <summary>The plan being flown (null before the first).</summary>
-        public PlanResult Plan { get { return _plan; } }
+        public PlanResult Plan { get { return Core.Plan; } }
 
         void Awake()
         {
-            Follower = new CurveFollower();
-            _reached = OnReached; // cached: no per-frame delegate allocation
+            Core = new StoryFlight();
+            Core.ActionReached += OnReached;
         }
 
-        /// <summary>Follows a new plan whose first waypoint is story action `storyOffset`, from arc
-        /// length `startDistance` metres (a handover: where the creature is on it).</summary>
-        public void SetPlan(PlanResult plan, int storyOffset, float startDistance = 0f)
+        void OnReached(int storyIndex, string name)
         {
-            if (_plan != null) _plan.Dispose();
-            _plan = plan;
-            _base = storyOffset;
-            Follower.SetPlan(plan, startDistance);
-        }
-
-        void OnReached(int i)
-        {
-            // The waypoint's own story step: steps the plan dropped before it count as done.
-            ActionsDone = _base + (int)_plan.Waypoints[i].step + 1;
-            var a = _plan.Waypoints[i].action;
-            var name = a < actionNames.Length ? actionNames[a] : a.ToString();
             onAction.Invoke(name);
             if (animator != null) animator.SetTrigger(name);
         }
 
         void Update()
         {
-            if (_plan == null) return;
-            Follower.Step(Time.deltaTime, speed, _reached);
-            transform.position = Follower.Position;
-            if (Follower.Forward.sqrMagnitude > 0f) transform.rotation = Quaternion.LookRotation(Follower.Forward, Vector3.up);
+            if (Core.Plan == null) return;
+            Core.Speed = speed;
+            Core.Step(Time.deltaTime);
+            transform.position = Core.Follower.Position;
+            if (Core.Follower.Forward.sqrMagnitude > 0f) transform.rotation = Quaternion.LookRotation(Core.Follower.Forward, Vector3.up);
         }
 
         void OnDrawGizmos()
         {
-            if (_plan == null) return;
+            var plan = Core != null ? Core.Plan : null;
+            if (plan == null) return;
             Gizmos.color = Color.red;
             Vector3 prev, d;
-            _plan.EvaluateAtLength(0, out prev, out d);
-            for (float s = 1f; s <= _plan.Length; s += 1f)
+            plan.EvaluateAtLength(0, out prev, out d);
+            for (float s = 1f; s <= plan.Length; s += 1f)
             {
                 Vector3 p;
-                _plan.EvaluateAtLength(s, out p, out d);
+                plan.EvaluateAtLength(s, out p, out d);
                 Gizmos.DrawLine(prev, p);
                 prev = p;
             }
             Gizmos.color = Color.blue;
-            foreach (var w in _plan.Waypoints) Gizmos.DrawSphere(Frame.FromNative(w.position), 0.5f);
+            foreach (var w in plan.Waypoints) Gizmos.DrawSphere(Frame.FromNative(w.position), 0.5f);
         }
 
         void OnDestroy()
         {
-            if (_plan != null) _plan.Dispose();
+            if (Core != null) Core.Dispose();
         }
     }
 }

@@ -3,84 +3,83 @@ using UnityEngine;
 
 namespace DragonPath
 {
-    /// <summary>Holds the story, watches the main camera, requests a replan when the user moved
-    /// ≥ 1 m or turned beyond the threshold (paper 6.2), and polls each frame without blocking.</summary>
+    /// <summary>Holds the story, watches the main camera and replans as the user moves (see
+    /// <see cref="StoryDirector"/>: handovers without jumps, done actions kept, a request deadline,
+    /// no starving supersedes). Thresholds are read every frame; disabling cancels the running
+    /// request, enabling replans at once.</summary>
+    [DisallowMultipleComponent]
+    [AddComponentMenu("DragonPath/Dragon Path Director")]
     public class DragonPathDirector : MonoBehaviour
     {
+        [Tooltip("The scene component whose baked .dpscene is planned on.")]
         public DragonPathScene scene;
+        [Tooltip("The creature's flight component.")]
         public DragonFlight flight;
+        [Tooltip("Story actions in order, by the names the scene's actions have.")]
         public string[] story = { "sleep", "sit", "swim" };
+        [Tooltip("Replan when the user walked this far, metres (paper 6.2: 1 m).")]
         public float replanMetres = 1f;
+        [Tooltip("Replan when the user turned this much, degrees (paper 6.2: 20°).")]
         public float replanDegrees = 20f;
-        /// <summary>HoloLens 2 holographic frustum (vertical degrees, aspect).</summary>
-        public float verticalFov = 29f, aspect = 1.52f;
-
-        /// <summary>Handover lead, milliseconds: how long after a request its result joins the curve
-        /// the creature flies. 0 = automatic (from the planner's measured latencies).</summary>
+        [Tooltip("HoloLens 2 holographic frustum: vertical field of view, degrees.")]
+        public float verticalFov = 29f;
+        [Tooltip("HoloLens 2 holographic frustum: aspect ratio.")]
+        public float aspect = 1.52f;
+        [Tooltip("Handover lead, ms: how long after a request its result joins the flown curve. 0 = automatic (from measured latencies).")]
         public float handoverLeadMs = 0f;
+        [Tooltip("Planning deadline per request, ms (annealing stops with the best plan so far). 0 = none.")]
+        public float deadlineMs = 500f;
+        [Tooltip("A new trigger supersedes the running request only while it is younger than this fraction of the expected latency.")]
+        public float keepRunningAfter = 0.5f;
 
+        /// <summary>The engine-independent director (null until the scene is loaded).</summary>
+        public StoryDirector Core { get; private set; }
         Planner _planner;
-        readonly ReplanTrigger _trigger = new ReplanTrigger();
-        ulong _ticket;
-        int _doneBefore;
-        bool _handover;
 
-        void Start()
+        bool EnsureStarted()
         {
-            if (scene == null || scene.Data == null) { enabled = false; return; }
-            _planner = new Planner(scene.Data);
+            if (Core != null) return true;
+            if (scene == null || scene.Data == null || flight == null || flight.Core == null) return false;
+            var data = scene.Data;
+            DpPlannerParams p;
+            Dp.Check(NativeMethods.dp_planner_params_default(out p));
+            p.deadline_ms = deadlineMs;
+            _planner = new Planner(data, p);
             var ids = new uint[story.Length];
-            for (int i = 0; i < story.Length; i++) ids[i] = scene.Data.FindAction(story[i]);
+            for (int i = 0; i < story.Length; i++) ids[i] = data.FindAction(story[i]);
             _planner.SetStory(ids);
-            _trigger.MoveMetres = replanMetres;
-            _trigger.TurnDegrees = replanDegrees;
+            flight.Core.ActionNames = data.ActionNames;
+            Core = new StoryDirector(_planner, flight.Core, story.Length);
+            Core.PlanFailed += m => Debug.LogError("DragonPath replan failed: " + m);
+            return true;
+        }
+
+        void OnEnable()
+        {
+            if (Core != null) Core.Restart();
+        }
+
+        void OnDisable()
+        {
+            if (Core != null) Core.Stop();
         }
 
         void Update()
         {
             var cam = Camera.main;
-            if (_planner == null || cam == null) return;
+            if (cam == null || !EnsureStarted()) return;
+            Core.ReplanMetres = replanMetres;
+            Core.ReplanDegrees = replanDegrees;
+            Core.HandoverLeadMs = handoverLeadMs;
+            Core.KeepRunningAfter = keepRunningAfter;
             var t = cam.transform;
-            if (_trigger.Check(t.position, t.forward))
-            {
-                var pose = Dp.Pose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
-                bool flying = flight != null && flight.Plan != null && flight.Follower.Distance > 0f;
-                _doneBefore = flight != null ? flight.ActionsDone : 0;
-                if (_doneBefore >= story.Length) return;
-                // Latency-aware handover: the result follows the flown curve from the creature for
-                // the lead, then the new plan; the swap below resumes at the creature's nearest point.
-                _handover = flying;
-                _ticket = flying
-                    ? _planner.RequestHandover(pose, flight.Plan, flight.Follower.Distance,
-                        flight.Follower.Finished ? 0f : flight.speed, _doneBefore, handoverLeadMs)
-                    : _planner.Request(pose, false, Vector3.zero, Vector3.zero, _doneBefore);
-            }
-            if (_ticket != 0)
-            {
-                var state = _planner.Poll(_ticket);
-                if (state == DpJobState.Done)
-                {
-                    if (flight != null)
-                    {
-                        var result = _planner.TakeResult(_ticket);
-                        float resume = 0f, off;
-                        if (_handover && flight.Plan != null) resume = result.NearestLength(flight.Follower.Position, out off);
-                        flight.SetPlan(result, _doneBefore, resume);
-                    }
-                    _ticket = 0;
-                }
-                else if (state == DpJobState.Failed)
-                {
-                    try { _planner.TakeResult(_ticket); }
-                    catch (DragonPathException e) { Debug.LogError("DragonPath replan failed: " + e.Message); }
-                    _ticket = 0;
-                }
-                else if (state == DpJobState.Cancelled) _ticket = 0;
-            }
+            var pose = Dp.Pose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
+            Core.Update(Time.realtimeSinceStartup, pose, t.position, t.forward);
         }
 
         void OnDestroy()
         {
+            if (Core != null) Core.Stop();
             if (_planner != null) _planner.Dispose();
         }
     }

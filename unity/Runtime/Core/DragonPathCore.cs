@@ -113,6 +113,30 @@ namespace DragonPath
             }
         }
 
+        /// <summary>The scene's action names, indexed by action id (read from the scene once:
+        /// a scene baked or predicted with its own actions names them, not a fixed list).</summary>
+        public string[] ActionNames
+        {
+            get
+            {
+                if (_actionNames == null)
+                {
+                    var n = (int)Info.action_count;
+                    var names = new string[n];
+                    var buf = new byte[256];
+                    for (int i = 0; i < n; i++)
+                    {
+                        UIntPtr len;
+                        Dp.Check(NativeMethods.dp_scene_action_name(Handle, (uint)i, buf, (UIntPtr)buf.Length, out len));
+                        names[i] = Encoding.UTF8.GetString(buf, 0, (int)len);
+                    }
+                    _actionNames = names;
+                }
+                return (string[])_actionNames.Clone();
+            }
+        }
+        string[] _actionNames;
+
         public uint FindAction(string name)
         {
             uint a;
@@ -186,7 +210,7 @@ namespace DragonPath
     }
 
     /// <summary>A planner with its own native worker thread. Calls return at once.</summary>
-    public sealed class Planner : IDisposable
+    public sealed class Planner : IDisposable, IPlanner
     {
         readonly PlannerHandle _h;
         DpReplanRequest _request;
@@ -339,6 +363,9 @@ namespace DragonPath
         public float TurnDegrees = 20f;
         Vector3 _pos, _fwd;
         bool _armed;
+
+        /// <summary>The next <see cref="Check"/> replans, wherever the user is.</summary>
+        public void Reset() { _armed = false; }
 
         public bool Check(Vector3 position, Vector3 forward)
         {

@@ -1,0 +1,183 @@
+// When to replan and how a result joins the flight, engine-independent (DragonPathDirector drives
+// it from Update with the main camera; the Mono tests drive it with a simulated clock).
+using System;
+using DragonPath.Native;
+using UnityEngine;
+
+namespace DragonPath
+{
+    /// <summary>What <see cref="StoryDirector"/> needs of a planner (<see cref="Planner"/>; tests
+    /// wrap it to simulate latency).</summary>
+    public interface IPlanner
+    {
+        ulong Request(DpPose pose, bool hasCreature, Vector3 creaturePosition, Vector3 creatureHeading, int actionsDone);
+        ulong RequestHandover(DpPose pose, PlanResult flying, float atLength, float speed, int actionsDone, float leadMs);
+        DpJobState Poll(ulong ticket);
+        PlanResult TakeResult(ulong ticket);
+        void Cancel(ulong ticket);
+    }
+
+    /// <summary>Replans when the user walked ≥ <see cref="ReplanMetres"/> or turned ≥
+    /// <see cref="ReplanDegrees"/> (paper 6.2), polls without blocking, and joins each result to
+    /// the flight:
+    /// <list type="bullet">
+    /// <item>while the creature flies, a request is a handover and the result is taken at the
+    /// creature's nearest point on it (no jump);</item>
+    /// <item>a result planned before the creature performed another action is discarded and
+    /// requested again (it would repeat that action); actions done stay done;</item>
+    /// <item>a new trigger supersedes the running request only within
+    /// <see cref="KeepRunningAfter"/> × the expected latency of the first request since the last
+    /// result; later ones let the running request finish and the newest pose is requested right
+    /// after, so a user who keeps walking still gets a plan at least every
+    /// (1 + KeepRunningAfter) latencies.</item>
+    /// </list></summary>
+    public sealed class StoryDirector
+    {
+        public float ReplanMetres = 1f;
+        public float ReplanDegrees = 20f;
+        /// <summary>Handover lead, ms (0 = automatic, from the planner's measured latencies).</summary>
+        public float HandoverLeadMs = 0f;
+        /// <summary>Fraction of the expected latency after which a running request is not
+        /// superseded by a new trigger (0 = never supersede, large = always).</summary>
+        public float KeepRunningAfter = 0.5f;
+
+        /// <summary>A plan was taken and is now flown.</summary>
+        public event Action<PlanResult> PlanReady;
+        /// <summary>A request failed (the native message).</summary>
+        public event Action<string> PlanFailed;
+
+        /// <summary>Requests issued, superseded while running, and results discarded because an
+        /// action was done meanwhile (for diagnostics and tests).</summary>
+        public int Requests { get; private set; }
+        public int Superseded { get; private set; }
+        public int Discarded { get; private set; }
+        /// <summary>Whether a request is in flight.</summary>
+        public bool Busy { get { return _ticket != 0; } }
+        /// <summary>Expected request-to-result time, seconds: the slowest of the last 8 (0.3 s
+        /// before the first).</summary>
+        public double ExpectedLatency
+        {
+            get
+            {
+                double m = 0;
+                for (int i = 0; i < _latencyCount; i++) m = Math.Max(m, _latencies[i]);
+                return _latencyCount == 0 ? 0.3 : m;
+            }
+        }
+
+        readonly IPlanner _planner;
+        readonly StoryFlight _flight;
+        readonly int _storyLength;
+        readonly ReplanTrigger _trigger = new ReplanTrigger();
+        readonly double[] _latencies = new double[8];
+        int _latencyCount, _latencyNext;
+        ulong _ticket;
+        double _requestedAt, _chainStart;
+        int _doneAtRequest;
+        bool _handover, _pending, _stopped;
+
+        public StoryDirector(IPlanner planner, StoryFlight flight, int storyLength)
+        {
+            if (planner == null) throw new ArgumentNullException("planner");
+            if (flight == null) throw new ArgumentNullException("flight");
+            _planner = planner;
+            _flight = flight;
+            _storyLength = storyLength;
+            flight.StoryLength = storyLength;
+        }
+
+        /// <summary>Cancels the running request and stops requesting (OnDisable).</summary>
+        public void Stop()
+        {
+            if (_ticket != 0) _planner.Cancel(_ticket);
+            _ticket = 0;
+            _pending = false;
+            _stopped = true;
+        }
+
+        /// <summary>Resumes after <see cref="Stop"/>: the next update requests a plan for the
+        /// user's pose then, moved or not (OnEnable).</summary>
+        public void Restart()
+        {
+            _stopped = false;
+            _trigger.Reset();
+        }
+
+        /// <summary>One frame: <paramref name="now"/> in seconds (any monotonic clock), the user's
+        /// pose and camera position and forward (Unity frame).</summary>
+        public void Update(double now, DpPose pose, Vector3 position, Vector3 forward)
+        {
+            if (_stopped) return;
+            _trigger.MoveMetres = ReplanMetres; // live: changed thresholds apply at once
+            _trigger.TurnDegrees = ReplanDegrees;
+            if (_trigger.Check(position, forward)) _pending = true;
+            PollRunning(now);
+            if (!_pending || _flight.ActionsDone >= _storyLength) return;
+            if (_ticket == 0) Issue(now, pose);
+            else if (now - _chainStart < KeepRunningAfter * ExpectedLatency)
+            {
+                Superseded++;
+                Issue(now, pose); // the planner cancels the younger one's predecessor
+            }
+            // else: the running request is about to finish; the pending pose goes right after it.
+        }
+
+        void Issue(double now, DpPose pose)
+        {
+            // Superseding restarts the planning; the window counts from the first request since the
+            // last result, so a trigger every frame cannot supersede forever.
+            if (_ticket == 0) _chainStart = now;
+            _pending = false;
+            _doneAtRequest = _flight.ActionsDone;
+            _handover = _flight.Plan != null;
+            _ticket = _handover
+                ? _planner.RequestHandover(pose, _flight.Plan, _flight.Follower.Distance,
+                    _flight.Follower.Finished ? 0f : _flight.Speed, _doneAtRequest, HandoverLeadMs)
+                : _planner.Request(pose, false, Vector3.zero, Vector3.zero, _doneAtRequest);
+            _requestedAt = now;
+            Requests++;
+        }
+
+        void PollRunning(double now)
+        {
+            if (_ticket == 0) return;
+            var state = _planner.Poll(_ticket);
+            if (state == DpJobState.Done)
+            {
+                var result = _planner.TakeResult(_ticket);
+                _ticket = 0;
+                _latencies[_latencyNext] = now - _requestedAt;
+                _latencyNext = (_latencyNext + 1) % _latencies.Length;
+                _latencyCount = Math.Min(_latencyCount + 1, _latencies.Length);
+                if (_flight.ActionsDone != _doneAtRequest)
+                {
+                    // Planned from an earlier action: flying it would repeat what was just done.
+                    result.Dispose();
+                    Discarded++;
+                    _pending = true;
+                    return;
+                }
+                float resume = 0f, off;
+                if (_handover && _flight.Plan != null) resume = result.NearestLength(_flight.Follower.Position, out off);
+                _flight.SetPlan(result, _doneAtRequest, resume);
+                var h = PlanReady;
+                if (h != null) h(result);
+            }
+            else if (state == DpJobState.Failed)
+            {
+                var ticket = _ticket;
+                _ticket = 0;
+                string message = "replan failed";
+                try { _planner.TakeResult(ticket).Dispose(); }
+                catch (DragonPathException e) { message = e.Message; }
+                var h = PlanFailed;
+                if (h != null) h(message);
+            }
+            else if (state == DpJobState.Cancelled)
+            {
+                _ticket = 0;
+                _pending = true;
+            }
+        }
+    }
+}

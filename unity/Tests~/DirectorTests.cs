@@ -1,0 +1,321 @@
+// The director and the flight under Mono against the real library, on a simulated clock: no jump
+// at handover with 250 ms latency, done actions kept and each action's event once, no starvation
+// by supersedes, the request deadline, action names from the scene, live thresholds, and the
+// components' OnEnable/OnDisable wiring.
+using System;
+using System.Collections.Generic;
+using System.IO;
+using System.Reflection;
+using DragonPath;
+using DragonPath.Native;
+using UnityEngine;
+
+/// <summary>A real planner whose results become visible only `latency` seconds of simulated time
+/// after their request (then it waits for the real result, so the latency is exactly that).</summary>
+sealed class DelayedPlanner : IPlanner
+{
+    readonly Planner _p;
+    readonly double _latency;
+    readonly Dictionary<ulong, double> _at = new Dictionary<ulong, double>();
+    public double Now;
+
+    public DelayedPlanner(Planner p, double latency) { _p = p; _latency = latency; }
+
+    public ulong Request(DpPose pose, bool hasCreature, Vector3 pos, Vector3 heading, int done)
+    {
+        var t = _p.Request(pose, hasCreature, pos, heading, done);
+        _at[t] = Now;
+        return t;
+    }
+
+    public ulong RequestHandover(DpPose pose, PlanResult flying, float atLength, float speed, int done, float leadMs)
+    {
+        var t = _p.RequestHandover(pose, flying, atLength, speed, done, leadMs);
+        _at[t] = Now;
+        return t;
+    }
+
+    public DpJobState Poll(ulong t)
+    {
+        var s = _p.Poll(t);
+        if (s == DpJobState.Cancelled || s == DpJobState.Failed) return s;
+        if (Now - _at[t] < _latency - 1e-9) return DpJobState.Running;
+        return _p.Wait(t, 60000);
+    }
+
+    public PlanResult TakeResult(ulong t) { return _p.TakeResult(t); }
+    public void Cancel(ulong t) { _p.Cancel(t); }
+}
+
+static class DirectorTests
+{
+    static void Expect(bool ok, string what) { BindingTests.Expect(ok, what); }
+
+    static Planner MakePlanner(SceneData scene, float deadlineMs)
+    {
+        DpPlannerParams p;
+        Dp.Check(NativeMethods.dp_planner_params_default(out p));
+        p.deadline_ms = deadlineMs;
+        var planner = new Planner(scene, p);
+        planner.SetStory(new[] { scene.FindAction("sleep"), scene.FindAction("sit"), scene.FindAction("swim") });
+        return planner;
+    }
+
+    /// <summary>The user walks back and forth along x (and turns at the ends) at `walk` m/s.</summary>
+    static Vector3 UserAt(double t, float walk, float span)
+    {
+        double period = 2 * span / walk, u = (t % period) / period;
+        float x = (float)(u < 0.5 ? -span / 2 + 2 * u * span : span / 2 - (2 * u - 1) * span);
+        return new Vector3(x, 2f, 0f);
+    }
+
+    static void HandoverFlight(SceneData scene)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.25);
+            flight.Speed = 3f;
+            flight.ActionNames = scene.ActionNames;
+            var director = new StoryDirector(delayed, flight, 3);
+            director.HandoverLeadMs = 300f;
+            var names = new List<string>();
+            var indices = new List<int>();
+            int storyDone = 0, swaps = 0;
+            flight.ActionReached += (i, n) => { indices.Add(i); names.Add(n); };
+            flight.StoryDone += () => storyDone++;
+            director.PlanReady += r => { if (r != null) swaps++; };
+            const float dt = 0.02f;
+            float maxJump = 0f, maxTurn = 0f, maxStep = 0f;
+            int doneBefore = 0;
+            bool monotonic = true;
+            double t = 0;
+            for (int frame = 0; frame < 60 * 50 && storyDone == 0; frame++, t += dt)
+            {
+                delayed.Now = t;
+                var user = UserAt(t, 1.2f, 6f);
+                bool had = flight.Plan != null;
+                var before = flight.Follower.Position;
+                var fwdBefore = flight.Follower.Forward;
+                var plan = flight.Plan;
+                director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward);
+                if (had && !ReferenceEquals(plan, flight.Plan))
+                {
+                    maxJump = Math.Max(maxJump, Vector3.Distance(before, flight.Follower.Position));
+                    if (!flight.Follower.Finished) maxTurn = Math.Max(maxTurn, Vector3.Angle(fwdBefore, flight.Follower.Forward));
+                }
+                var p0 = flight.Follower.Position;
+                flight.Step(dt);
+                maxStep = Math.Max(maxStep, Vector3.Distance(p0, flight.Follower.Position));
+                if (flight.ActionsDone < doneBefore) monotonic = false;
+                doneBefore = flight.ActionsDone;
+            }
+            Console.WriteLine("director: " + director.Requests + " requests, " + swaps + " plans taken, " + director.Superseded +
+                " superseded, " + director.Discarded + " discarded (an action done meanwhile); jump at swaps " + maxJump +
+                " m, turn " + maxTurn + "°, " + t.ToString("F1") + " s");
+            Expect(storyDone == 1, "the story is done once (" + storyDone + ")");
+            Expect(string.Join(",", indices) == "0,1,2", "each story action reached once, in order: " + string.Join(",", indices));
+            Expect(string.Join(",", names) == "sleep,sit,swim", "events named from the scene: " + string.Join(",", names));
+            Expect(monotonic && flight.ActionsDone == 3, "actions done never decrease (" + flight.ActionsDone + ")");
+            Expect(swaps >= 3, "several plans taken while flying (" + swaps + ")");
+            Expect(maxJump < 0.02f, "no jump where a replan lands with 250 ms latency (" + maxJump + " m)");
+            Expect(maxTurn < 3f, "nor a turn (" + maxTurn + "°)");
+            Expect(maxStep <= 3f * dt + 0.01f, "constant speed between swaps (" + maxStep + " m per frame)");
+        }
+    }
+
+    /// <summary>A replan requested just before the creature reaches its next action lands after
+    /// it: that plan starts with the action just done, so it is dropped and requested again.</summary>
+    static void DoneActionsKept(SceneData scene)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.25);
+            flight.Speed = 3f;
+            flight.ActionNames = scene.ActionNames;
+            var director = new StoryDirector(delayed, flight, 3);
+            director.HandoverLeadMs = 300f;
+            var reached = new List<int>();
+            flight.ActionReached += (i, n) => reached.Add(i);
+            const float dt = 0.02f;
+            double t = 0;
+            var user = new Vector3(0, 2, 0);
+            Action frame = () =>
+            {
+                delayed.Now = t;
+                director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward);
+                flight.Step(dt);
+                t += dt;
+            };
+            while (flight.Plan == null && t < 5) frame();
+            Expect(flight.Plan != null, "the first plan lands");
+            // Fly to 0.1 s before the second action (a first plan starts at the first one), then
+            // the user moves: a replan is requested.
+            float wp = flight.Plan.WaypointLengths[1];
+            while (flight.Follower.Distance < wp - 0.3f && t < 60) frame();
+            Expect(reached.Count == 1 && !director.Busy, "just before the second action (reached " + reached.Count + ", busy " + director.Busy + ", at " + flight.Follower.Distance + " of " + wp + " m, t " + t + ")");
+            int requests = director.Requests;
+            user = new Vector3(2, 2, 0);
+            frame();
+            Expect(director.Requests == requests + 1 && director.Busy, "the user moved: a replan is running");
+            for (int i = 0; i < 14; i++) frame(); // 280 ms: the action is reached, then the result lands
+            Expect(reached.Count == 2 && reached[1] == 1, "the second action was performed during the replan");
+            Expect(director.Discarded == 1, "the plan that would repeat it is dropped (" + director.Discarded + " dropped)");
+            Expect(director.Busy && director.Requests == requests + 2, "and requested again from the action done");
+            for (int i = 0; i < 3000 && flight.ActionsDone < 3; i++) frame();
+            Expect(string.Join(",", reached) == "0,1,2", "every action exactly once: " + string.Join(",", reached));
+        }
+    }
+
+    /// <summary>A user who triggers a replan every frame: results must still land.</summary>
+    static int PlansLanding(SceneData scene, float keepRunningAfter, out int superseded)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.25);
+            var director = new StoryDirector(delayed, flight, 3);
+            director.KeepRunningAfter = keepRunningAfter;
+            director.HandoverLeadMs = 300f;
+            int landed = 0;
+            director.PlanReady += r => landed++;
+            for (int frame = 0; frame < 150; frame++) // 3 s
+            {
+                double t = frame * 0.02;
+                delayed.Now = t;
+                var user = new Vector3(frame % 2 == 0 ? 0f : 1.1f, 2f, 0f);
+                director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward);
+            }
+            superseded = director.Superseded;
+            return landed;
+        }
+    }
+
+    static void Starvation(SceneData scene)
+    {
+        int sup;
+        int always = PlansLanding(scene, 1e9f, out sup);
+        Expect(always == 0 && sup > 100, "control: superseding on every trigger starves (" + always + " plans in 3 s, " + sup + " superseded)");
+        int kept = PlansLanding(scene, 0.5f, out sup);
+        Expect(kept >= 5, "a request about to finish is not superseded: " + kept + " plans in 3 s with a trigger every frame (" + sup + " superseded)");
+    }
+
+    static void Deadline(SceneData scene)
+    {
+        foreach (var deadline in new[] { 0.01f, 0f })
+            using (var planner = MakePlanner(scene, deadline))
+            {
+                var t = planner.Request(BindingTests.UserPose(new Vector3(0, 2, 0), 0f), false, Vector3.zero, Vector3.zero, 0);
+                Expect(planner.Wait(t, 60000) == DpJobState.Done, "plan with deadline " + deadline + " done");
+                using (var r = planner.TakeResult(t))
+                {
+                    bool hit = (r.Metrics.flags & 1u) != 0;
+                    Expect(hit == (deadline > 0f) && r.Waypoints.Length == 3,
+                        "deadline " + deadline + " ms: cut short " + hit + ", still a whole plan (" + r.Waypoints.Length + " waypoints)");
+                }
+            }
+    }
+
+    static void StopRestartAndLiveThresholds(SceneData scene)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.25);
+            var director = new StoryDirector(delayed, flight, 3);
+            var at = new Vector3(0, 2, 0);
+            director.Update(0, BindingTests.UserPose(at, 0f), at, Vector3.forward);
+            Expect(director.Requests == 1 && director.Busy, "the first update requests");
+            director.Stop();
+            Expect(!director.Busy, "stop cancels the running request");
+            for (int i = 1; i < 20; i++)
+            {
+                var p = new Vector3(i * 2f, 2, 0);
+                delayed.Now = i * 0.1;
+                director.Update(i * 0.1, BindingTests.UserPose(p, 0f), p, Vector3.forward);
+            }
+            Expect(director.Requests == 1, "no requests while stopped (" + director.Requests + ")");
+            director.Restart();
+            delayed.Now = 2.0;
+            director.Update(2.0, BindingTests.UserPose(at, 0f), at, Vector3.forward);
+            Expect(director.Requests == 2, "restart requests at once, moved or not (" + director.Requests + ")");
+            delayed.Now = 3.0;
+            director.Update(3.0, BindingTests.UserPose(at, 0f), at, Vector3.forward); // lands
+            director.ReplanMetres = 100f;
+            var moved = new Vector3(5, 2, 0);
+            delayed.Now = 3.1;
+            director.Update(3.1, BindingTests.UserPose(moved, 0f), moved, Vector3.forward);
+            Expect(director.Requests == 2, "a raised threshold applies at once (" + director.Requests + ")");
+            director.ReplanMetres = 1f;
+            delayed.Now = 3.2;
+            director.Update(3.2, BindingTests.UserPose(moved, 0f), moved, Vector3.forward);
+            Expect(director.Requests == 3, "and a lowered one (" + director.Requests + ")");
+        }
+    }
+
+    static void Call(object o, string method)
+    {
+        var m = o.GetType().GetMethod(method, BindingFlags.Instance | BindingFlags.NonPublic | BindingFlags.Public);
+        m.Invoke(o, null);
+    }
+
+    /// <summary>The MonoBehaviours as Unity would drive them (messages called by name).</summary>
+    static void Components(string scenePath)
+    {
+        Application.streamingAssetsPath = Path.GetDirectoryName(Path.GetFullPath(scenePath));
+        var sc = new DragonPathScene();
+        sc.fileName = Path.GetFileName(scenePath);
+        Call(sc, "Awake");
+        Expect(sc.Data != null, "DragonPathScene loads from StreamingAssets");
+        var fl = new DragonFlight();
+        Call(fl, "Awake");
+        var actions = new List<string>();
+        fl.onAction.AddListener(actions.Add);
+        var dir = new DragonPathDirector();
+        dir.scene = sc;
+        dir.flight = fl;
+        Camera.main = new Camera();
+        Camera.main.transform.position = new Vector3(0, 2, 0);
+        Call(dir, "OnEnable");
+        Call(dir, "Update");
+        Expect(dir.Core != null && dir.Core.Requests == 1, "the director starts once the scene is loaded and requests");
+        Call(dir, "OnDisable");
+        Camera.main.transform.position = new Vector3(5, 2, 0);
+        Call(dir, "Update");
+        Expect(dir.Core.Requests == 1 && !dir.Core.Busy, "a disabled director cancelled its request and requests nothing");
+        Call(dir, "OnEnable");
+        Call(dir, "Update");
+        Expect(dir.Core.Requests == 2, "enabled again, it replans at once");
+        fl.speed = 40f;
+        for (int frame = 0; frame < 3000 && actions.Count < 3; frame++)
+        {
+            Time.realtimeSinceStartup += 0.02f;
+            System.Threading.Thread.Sleep(2);
+            Call(dir, "Update");
+            Call(fl, "Update");
+        }
+        Expect(string.Join(",", actions) == "sleep,sit,swim", "onAction per story action, named from the scene: " + string.Join(",", actions));
+        Expect(Vector3.Distance(fl.transform.position, fl.Follower.Position) < 1e-6f, "the transform follows the flight");
+        Call(dir, "OnDestroy");
+        Call(fl, "OnDestroy");
+        Call(sc, "OnDestroy");
+    }
+
+    public static void Run(byte[] bytes, string scenePath)
+    {
+        using (var scene = SceneData.FromBytes(bytes))
+        {
+            var names = scene.ActionNames;
+            Expect(string.Join(",", names) == "drink,eat,sit,sleep,swim", "action names read from the scene: " + string.Join(",", names));
+            names[0] = "changed";
+            Expect(scene.ActionNames[0] == "drink", "ActionNames is a copy");
+            HandoverFlight(scene);
+            DoneActionsKept(scene);
+            Starvation(scene);
+            Deadline(scene);
+            StopRestartAndLiveThresholds(scene);
+        }
+        Components(scenePath);
+    }
+}
