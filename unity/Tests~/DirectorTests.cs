@@ -298,6 +298,14 @@ static class DirectorTests
         Expect(string.Join(",", actions) == "sleep,sit,swim", "onAction per story action, named from the scene: " + string.Join(",", actions));
         Expect(Vector3.Distance(fl.transform.position, fl.Follower.Position) < 1e-6f, "the transform follows the flight");
         Call(dir, "OnDestroy");
+
+        var bad = new DragonPathDirector();
+        bad.scene = sc;
+        bad.flight = fl;
+        bad.story = new[] { "sleep", "dance" };
+        Call(bad, "Update");
+        Expect(bad.Core == null && !bad.enabled, "a story action the scene lacks disables the director (logged once)");
+        Call(bad, "OnDestroy");
         Call(fl, "OnDestroy");
         Call(sc, "OnDestroy");
     }

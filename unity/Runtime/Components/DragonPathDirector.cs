@@ -41,13 +41,25 @@ namespace DragonPath
             if (Core != null) return true;
             if (scene == null || scene.Data == null || flight == null || flight.Core == null) return false;
             var data = scene.Data;
-            DpPlannerParams p;
-            Dp.Check(NativeMethods.dp_planner_params_default(out p));
-            p.deadline_ms = deadlineMs;
-            _planner = new Planner(data, p);
-            var ids = new uint[story.Length];
-            for (int i = 0; i < story.Length; i++) ids[i] = data.FindAction(story[i]);
-            _planner.SetStory(ids);
+            try
+            {
+                DpPlannerParams p;
+                Dp.Check(NativeMethods.dp_planner_params_default(out p));
+                p.deadline_ms = deadlineMs;
+                _planner = new Planner(data, p);
+                var ids = new uint[story.Length];
+                for (int i = 0; i < story.Length; i++) ids[i] = data.FindAction(story[i]);
+                _planner.SetStory(ids);
+            }
+            catch (DragonPathException e)
+            {
+                // e.g. a story action the scene does not have: say so once, not every frame.
+                Debug.LogError("DragonPath: cannot start the director: " + e.Message);
+                if (_planner != null) _planner.Dispose();
+                _planner = null;
+                enabled = false;
+                return false;
+            }
             flight.Core.ActionNames = data.ActionNames;
             Core = new StoryDirector(_planner, flight.Core, story.Length);
             Core.PlanFailed += m => Debug.LogError("DragonPath replan failed: " + m);
