@@ -1,0 +1,98 @@
+using DragonPath.Native;
+using UnityEngine;
+
+namespace DragonPath
+{
+    /// <summary>Holds the story, watches the main camera and replans as the user moves (see
+    /// <see cref="StoryDirector"/>: handovers without jumps, done actions kept, a request deadline,
+    /// no starving supersedes). Thresholds are read every frame; disabling cancels the running
+    /// request, enabling replans at once.</summary>
+    [DisallowMultipleComponent]
+    [AddComponentMenu("DragonPath/Dragon Path Director")]
+    public class DragonPathDirector : MonoBehaviour
+    {
+        [Tooltip("The scene component whose baked .dpscene is planned on.")]
+        public DragonPathScene scene;
+        [Tooltip("The creature's flight component.")]
+        public DragonFlight flight;
+        [Tooltip("Story actions in order, by the names the scene's actions have.")]
+        public string[] story = { "sleep", "sit", "swim" };
+        [Tooltip("Replan when the user walked this far, metres (paper 6.2: 1 m).")]
+        public float replanMetres = 1f;
+        [Tooltip("Replan when the user turned this much, degrees (paper 6.2: 20°).")]
+        public float replanDegrees = 20f;
+        [Tooltip("HoloLens 2 holographic frustum: vertical field of view, degrees.")]
+        public float verticalFov = 29f;
+        [Tooltip("HoloLens 2 holographic frustum: aspect ratio.")]
+        public float aspect = 1.52f;
+        [Tooltip("Handover lead, ms: how long after a request its result joins the flown curve. 0 = automatic (from measured latencies).")]
+        public float handoverLeadMs = 0f;
+        [Tooltip("Planning deadline per request, ms (annealing stops with the best plan so far). 0 = none.")]
+        public float deadlineMs = 500f;
+        [Tooltip("A new trigger supersedes the running request only while it is younger than this fraction of the expected latency.")]
+        public float keepRunningAfter = 0.5f;
+
+        /// <summary>The engine-independent director (null until the scene is loaded).</summary>
+        public StoryDirector Core { get; private set; }
+        Planner _planner;
+
+        bool EnsureStarted()
+        {
+            if (Core != null) return true;
+            if (scene == null || scene.Data == null || flight == null || flight.Core == null) return false;
+            var data = scene.Data;
+            try
+            {
+                DpPlannerParams p;
+                Dp.Check(NativeMethods.dp_planner_params_default(out p));
+                p.deadline_ms = deadlineMs;
+                _planner = new Planner(data, p);
+                var ids = new uint[story.Length];
+                for (int i = 0; i < story.Length; i++) ids[i] = data.FindAction(story[i]);
+                _planner.SetStory(ids);
+            }
+            catch (DragonPathException e)
+            {
+                // e.g. a story action the scene does not have: say so once, not every frame.
+                Debug.LogError("DragonPath: cannot start the director: " + e.Message);
+                if (_planner != null) _planner.Dispose();
+                _planner = null;
+                enabled = false;
+                return false;
+            }
+            flight.Core.ActionNames = data.ActionNames;
+            Core = new StoryDirector(_planner, flight.Core, story.Length);
+            Core.PlanFailed += m => Debug.LogError("DragonPath replan failed: " + m);
+            return true;
+        }
+
+        void OnEnable()
+        {
+            if (Core != null) Core.Restart();
+        }
+
+        void OnDisable()
+        {
+            if (Core != null) Core.Stop();
+        }
+
+        void Update()
+        {
+            var cam = Camera.main;
+            if (cam == null || !EnsureStarted()) return;
+            Core.ReplanMetres = replanMetres;
+            Core.ReplanDegrees = replanDegrees;
+            Core.HandoverLeadMs = handoverLeadMs;
+            Core.KeepRunningAfter = keepRunningAfter;
+            var t = cam.transform;
+            var pose = Dp.Pose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
+            Core.Update(Time.realtimeSinceStartup, pose, t.position, t.forward);
+        }
+
+        void OnDestroy()
+        {
+            if (Core != null) Core.Stop();
+            if (_planner != null) _planner.Dispose();
+        }
+    }
+}
