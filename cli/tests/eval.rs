@@ -133,3 +133,57 @@ fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up(
     assert_eq!(summary["visible_ge_0_9_share"].as_f64().unwrap(), share);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 14's goals on a small eval (its own seed, not the one the search was tuned on); the
+/// measured values are printed. Thresholds are the issue's.
+#[test]
+fn the_planner_meets_the_story_goals_on_a_small_eval() {
+    let dir = std::env::temp_dir().join(format!("dp-eval-goals-{}", std::process::id()));
+    let o = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
+        .args([
+            "eval",
+            "--preset",
+            "small",
+            "--scene-seeds",
+            "1,2,3",
+            "--cases",
+            "8",
+            "--seed",
+            "7",
+            "--json",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("dragonpath runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let s = &r["summary"];
+    println!("{}", serde_json::to_string_pretty(s).unwrap());
+    let g = |k: &str| {
+        s[k].as_f64()
+            .unwrap_or_else(|| panic!("{k} missing in {s}"))
+    };
+    assert_eq!(g("failed_plans"), 0.0);
+    assert_eq!(g("waypoints_below_floor_with_alternative_share"), 0.0);
+    assert!(
+        g("feasible_in_view_cases") >= 6.0,
+        "too few feasible cases to judge"
+    );
+    assert!(g("feasible_visible_ge_0_9_share") >= 0.95);
+    assert!(g("feasible_visible_median") >= 0.98);
+    assert!(g("infeasible_in_view_part_median") >= 0.9);
+    assert_eq!(g("out_of_view_with_look_direction_share"), 1.0);
+    assert!(g("cost_within_5pct_of_reference_share") >= 0.9);
+    assert!(g("seed_spread_median") <= 1.10);
+    assert!(g("walk_displacement_median_m") <= 2.0);
+    // Checked from the cases, not the summary: no out-of-view waypoint lacks its direction.
+    for sc in r["scenes"].as_array().unwrap() {
+        for c in sc["cases"].as_array().unwrap() {
+            assert_eq!(
+                c["out_of_view_waypoints"], c["out_of_view_with_look_direction"],
+                "{c}"
+            );
+        }
+    }
+}
