@@ -250,7 +250,7 @@ pub struct DpPlannerParams {
     pub min_compatibility: f32,
     /// A `DpBelowFloor` value: what happens when no candidate reaches the floor. Default 0.
     pub below_floor: u32,
-    /// Annealing chains of a first plan (a replan runs two), 1..=16. Default 4.
+    /// Annealing chains of a first plan (a replan runs its warm chain only), 1..=16. Default 4.
     pub chains: u32,
     /// A replan keeps each previous waypoint unless moving it lowers the total cost by more
     /// than this share, in [0, 1]; 0 = off. Default 0.05.

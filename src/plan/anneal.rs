@@ -7,7 +7,7 @@
 //! spatially spread list of its best places, ranked by waypoint cost plus a straight-line
 //! path estimate, then priced exactly with A*), [`PlanParams::chains`] chains run from the
 //! best distinct starts, and a share of the local moves jump to any candidate so a chain can
-//! leave a basin (a pond among lawns). A replan runs its warm chain and one fresh chain, then
+//! leave a basin (a pond among lawns). A replan runs its warm chain, then
 //! keeps each previous waypoint unless moving it lowers the cost by more than
 //! [`PlanParams::replan_hysteresis`].
 //!
@@ -691,7 +691,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         let free: Vec<usize> = (0..self.slots.len())
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
-        // Starts, best first: a replan's warm assignment and one fresh start; a cold plan's
+        // Starts, best first: a replan's warm assignment alone; a cold plan's
         // best distinct beam starts; the greedy start if none of them can be flown.
         let greedy = if warm.iter().any(Option::is_some) {
             self.initial(warm).ok()
@@ -711,8 +711,15 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 starts.push((c, g.clone(), warm_all));
             }
         }
-        let n_fresh = if warm_all { 1 } else { p.chains as usize };
-        for (c, l) in self.beam_starts(n_fresh) {
+        // A replan resumes its warm chain alone: a fresh chain would triple its time (measured
+        // with `dragonpath bench`), and the hysteresis keeps the warm places anyway.
+        let n_fresh = if warm_all { 0 } else { p.chains as usize };
+        let fresh = if n_fresh > 0 {
+            self.beam_starts(n_fresh)
+        } else {
+            Vec::new()
+        };
+        for (c, l) in fresh {
             if !starts.iter().any(|s| s.1 == l) {
                 starts.push((c, l, false));
             }

@@ -81,7 +81,7 @@ pub struct PlanParams {
     pub max_iterations: u32,
     /// Beyond the paper: independent annealing chains of a cold plan, each from one of the
     /// best distinct starts of a beam search over the story order; the best result wins. A
-    /// replan runs two (its warm start and one fresh start). 1..=16. Default 4.
+    /// replan runs its warm chain only. 1..=16. Default 4.
     pub chains: u32,
     /// Beyond the paper: a replan keeps each previous waypoint unless moving it lowers the
     /// total cost by more than this share of it, so stories do not jump while nothing
