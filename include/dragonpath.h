@@ -505,7 +505,7 @@ typedef struct DpPlannerParams {
    */
   uint32_t below_floor;
   /**
-   * Annealing chains of a first plan (a replan runs two), 1..=16. Default 4.
+   * Annealing chains of a first plan (a replan runs its warm chain only), 1..=16. Default 4.
    */
   uint32_t chains;
   /**
