@@ -303,7 +303,8 @@ impl Visibility {
     }
 }
 
-#[cfg(test)]
+// The fixtures are baked: without the bake half (the Miri layer) there is nothing to test here.
+#[cfg(all(test, feature = "bake"))]
 mod tests {
     use super::*;
     use crate::plan::pose::EYE_HEIGHT;
