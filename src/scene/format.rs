@@ -15,7 +15,9 @@
 //! ```
 //!
 //! Loading checks, in order: length ≥ header, magic, version, header size, file size, section
-//! table bounds, checksum, then each section's size against the counts in `META`, then the
+//! table bounds, checksum, the layout (every reserved and padding byte zero, the sections in
+//! the writer's order at the writer's offsets: a file loads only if a writer could have written
+//! it), then each section's size against the counts in `META`, then the
 //! octree's invariants (exact tiling in Morton order, index bounds). Nothing is allocated from a
 //! size in the file before that size has been checked against the bytes actually present.
 
@@ -53,6 +55,73 @@ const ADJN: Tag = *b"ADJN";
 const VERT: Tag = *b"VERT";
 const TRIS: Tag = *b"TRIS";
 const TLAB: Tag = *b"TLAB";
+/// The sections in the one order the writer writes them.
+const SECTION_ORDER: [Tag; 13] = [
+    META, LABL, ACTN, PROV, KEYS, FLAG, LBID, COMP, AOFF, ADJN, VERT, TRIS, TLAB,
+];
+
+/// Rejects any byte of the container a writer would not write: non-zero reserved header and
+/// table bytes, sections missing, unknown or out of order, offsets other than the writer's
+/// (each section at the next 8-byte boundary), and non-zero padding. A checksummed format in
+/// which some bytes mean nothing would let corruption there pass unseen. `entries` are each
+/// table entry's (tag, offset, length), already checked to lie inside the file.
+fn check_canonical(b: &[u8], entries: &[(Tag, u64, u64)]) -> Result<(), SceneError> {
+    let name = |t: &Tag| String::from_utf8_lossy(t).into_owned();
+    if let Some(i) = (28..HEADER_SIZE).find(|&i| b[i] != 0) {
+        return Err(malformed(format!(
+            "header byte {i} is {:#04x}; bytes 28..64 are reserved and must be zero",
+            b[i]
+        )));
+    }
+    for (k, (tag, _, _)) in entries.iter().enumerate() {
+        let e = HEADER_SIZE + k * SECTION_ENTRY;
+        if u32_at(b, e + 4) != 0 {
+            return Err(malformed(format!(
+                "section table entry {k} ({}): its reserved field must be zero",
+                name(tag)
+            )));
+        }
+    }
+    let tags: Vec<Tag> = entries.iter().map(|e| e.0).collect();
+    if tags != SECTION_ORDER {
+        let list = |v: &[Tag]| v.iter().map(name).collect::<Vec<_>>().join(" ");
+        return Err(malformed(format!(
+            "sections {} are not the format's {}",
+            list(&tags),
+            list(&SECTION_ORDER)
+        )));
+    }
+    let mut at = (HEADER_SIZE + entries.len() * SECTION_ENTRY).next_multiple_of(8) as u64;
+    let mut padding = Vec::new();
+    let table_end = (HEADER_SIZE + entries.len() * SECTION_ENTRY) as u64;
+    padding.push(table_end..at);
+    for (tag, off, len) in entries {
+        if *off != at {
+            return Err(malformed(format!(
+                "section {} at offset {off}; the writer puts it at {at}",
+                name(tag)
+            )));
+        }
+        let end = off + len;
+        at = end.next_multiple_of(8);
+        padding.push(end..at);
+    }
+    if at != b.len() as u64 {
+        return Err(malformed(format!(
+            "the file ends at {}, the last section's padding at {at}",
+            b.len()
+        )));
+    }
+    for r in padding {
+        if let Some(i) = (r.start..r.end.min(b.len() as u64)).find(|&i| b[i as usize] != 0) {
+            return Err(malformed(format!(
+                "padding byte {i} is {:#04x}; padding must be zero",
+                b[i as usize]
+            )));
+        }
+    }
+    Ok(())
+}
 
 fn malformed(s: impl Into<String>) -> SceneError {
     SceneError::Malformed(s.into())
@@ -295,6 +364,7 @@ impl Scene {
             return Err(SceneError::Checksum { stored, computed });
         }
         let mut table: Vec<(Tag, &[u8])> = Vec::with_capacity(count);
+        let mut entries: Vec<(Tag, u64, u64)> = Vec::with_capacity(count);
         for i in 0..count {
             let e = HEADER_SIZE + i * SECTION_ENTRY;
             let tag: Tag = b[e..e + 4].try_into().expect("4");
@@ -316,7 +386,9 @@ impl Scene {
                 )));
             }
             table.push((tag, &b[off as usize..end as usize]));
+            entries.push((tag, off, len));
         }
+        check_canonical(b, &entries)?;
         let section = |tag: Tag| -> Result<&[u8], SceneError> {
             table
                 .iter()
@@ -632,11 +704,72 @@ mod tests {
             ))
             .contains("META implies")
         );
-        // A missing section.
+        // A missing (renamed) section.
         let t = entry(b, b"ADJN");
-        assert!(
-            err(lie(&|x| x[t..t + 4].copy_from_slice(b"XXXX"))).contains("missing section ADJN")
-        );
+        assert!(err(lie(&|x| x[t..t + 4].copy_from_slice(b"XXXX"))).contains("XXXX"));
+    }
+
+    /// Issue 20: the fuzzer found a file with a valid checksum whose header bytes 33–38 held
+    /// values no writer writes; it loaded, and re-saving it did not give back its bytes.
+    #[test]
+    fn bytes_a_writer_leaves_zero_are_rejected_even_with_a_valid_checksum() {
+        let (_, b) = bytes();
+        let edited = |edit: &dyn Fn(&mut Vec<u8>)| {
+            let mut x = b.clone();
+            edit(&mut x);
+            resign(&mut x);
+            Scene::from_bytes(&x).unwrap_err().to_string()
+        };
+        for i in 28..HEADER_SIZE {
+            let m = edited(&|x| x[i] = 0x5A);
+            assert!(
+                m.contains(&format!("header byte {i}")) && m.contains("reserved"),
+                "{m}"
+            );
+        }
+        let n = u32_at(b, 12) as usize;
+        for k in 0..n {
+            let e = HEADER_SIZE + k * SECTION_ENTRY;
+            let m = edited(&|x| x[e + 5] = 1);
+            assert!(m.contains(&format!("entry {k}")), "{m}");
+        }
+        // Every padding byte: after the table and after each section whose length is not a
+        // multiple of 8.
+        let mut pads = Vec::new();
+        let mut end = HEADER_SIZE + n * SECTION_ENTRY;
+        for k in 0..n {
+            let e = HEADER_SIZE + k * SECTION_ENTRY;
+            let off = u64_at(b, e + 8) as usize;
+            pads.extend(end..off);
+            end = off + u64_at(b, e + 16) as usize;
+        }
+        pads.extend(end..b.len());
+        assert!(!pads.is_empty(), "the test scene has padding");
+        for &i in &pads {
+            let m = edited(&|x| x[i] = 1);
+            assert!(m.contains(&format!("padding byte {i}")), "{m}");
+        }
+        // Two sections swapped in the table (each still pointing at its own bytes).
+        let (a, c) = (entry(b, b"KEYS"), entry(b, b"FLAG"));
+        let m = edited(&|x| {
+            let (ea, ec) = (x[a..a + 24].to_vec(), x[c..c + 24].to_vec());
+            x[a..a + 24].copy_from_slice(&ec);
+            x[c..c + 24].copy_from_slice(&ea);
+        });
+        assert!(m.contains("not the format's"), "{m}");
+        // A section moved off the writer's offset (into the padding before it is not possible
+        // without overlap, so the last one, with the file grown to keep it inside).
+        let t = entry(b, b"TLAB");
+        let m = edited(&|x| {
+            let off = u64_at(x, t + 8);
+            x[t + 8..t + 16].copy_from_slice(&(off + 8).to_le_bytes());
+            x.extend_from_slice(&[0; 8]);
+            let len = x.len() as u64;
+            x[16..24].copy_from_slice(&len.to_le_bytes());
+        });
+        assert!(m.contains("the writer puts it at"), "{m}");
+        // And the writer's own bytes still load.
+        assert!(Scene::from_bytes(b).is_ok());
     }
 
     #[test]
