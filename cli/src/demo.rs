@@ -5,6 +5,7 @@
 //! seeds and tabulates the properties `cli/tests/demo.rs` asserts pass rates of.
 
 use super::figures::{self, View};
+use super::report;
 use super::situations;
 use dragonpath::bake::procedural::{Layout, Preset, generate_with_layout};
 use dragonpath::bake::{BakeParams, bake, virtual_objects};
@@ -227,10 +228,12 @@ fn scenario_figure(
     user: &UserPose,
     plan: &Plan,
     title: &str,
-) -> Res<()> {
+) -> Res<String> {
     let samples = figures::curve_samples(scene, user, plan);
     let view = window(user, &samples, 180.0, 800);
-    let mut top = figures::top_view(scene, view);
+    let base = figures::top_view(scene, view);
+    let mut top = base.clone();
+    let mut insets = Vec::new();
     figures::overlay(&mut top, view, user, &samples, plan, [230, 20, 20]);
     let inset = 240;
     let side_h = 160;
@@ -244,6 +247,11 @@ fn scenario_figure(
         };
         let map = figures::compat_map(scene, small, w.action_index, Some(w.position));
         figures::paste(&mut fig, &map, 800, (k as u32) * (inset + 20));
+        insets.push(report::Inset {
+            action: w.action.clone(),
+            compatibility: w.compatibility,
+            map,
+        });
         let c = figures::action_colour(&w.action);
         for x in 800..800 + inset {
             for y in 0..6 {
@@ -264,7 +272,17 @@ fn scenario_figure(
         plan,
         title,
     )?;
-    Ok(())
+    let track = report::Track {
+        user,
+        samples: &samples,
+        plan,
+        colour: [230, 20, 20],
+        labels: true,
+        sector: true,
+    };
+    Ok(report::scenario_figure(
+        title, &base, view, &track, &insets, &side,
+    ))
 }
 
 /// Random draws of the user-study baseline.
@@ -407,7 +425,13 @@ fn user_study(
 }
 
 /// Figure 8: one top-view panel per ablation variant.
-fn ablation_figure(out: &Path, campus: &Scene, user: &UserPose, plans: &[Plan]) -> Res<()> {
+fn ablation_figure(
+    out: &Path,
+    campus: &Scene,
+    user: &UserPose,
+    plans: &[Plan],
+    titles: &[&str],
+) -> Res<String> {
     let user = *user;
     // Exact-ray samples once per plan: they size the window and draw the panel.
     let sampled: Vec<Vec<(Vec3, bool)>> = plans
@@ -429,7 +453,23 @@ fn ablation_figure(out: &Path, campus: &Scene, user: &UserPose, plans: &[Plan]) 
         );
     }
     save_png(&grid, &out.join("fig8-ablation.png"))?;
-    Ok(())
+    let panels: Vec<(String, report::Track)> = plans
+        .iter()
+        .zip(&sampled)
+        .zip(titles)
+        .map(|((p, s), t)| {
+            let track = report::Track {
+                user: &user,
+                samples: s,
+                plan: p,
+                colour: [230, 20, 20],
+                labels: true,
+                sector: true,
+            };
+            (t.to_string(), track)
+        })
+        .collect();
+    Ok(report::ablation_figure(&base, view, &panels))
 }
 
 /// Figure 10: every replanned curve of the walking user, old to new from blue to red.
@@ -438,7 +478,7 @@ fn viewpoint_figure(
     campus: &Scene,
     user: &UserPose,
     curves: &[(UserPose, Plan)],
-) -> Res<()> {
+) -> Res<String> {
     let user = *user;
     let sampled: Vec<Vec<(Vec3, bool)>> = curves
         .iter()
@@ -446,18 +486,35 @@ fn viewpoint_figure(
         .collect();
     let all: Vec<(Vec3, bool)> = sampled.concat();
     let view = window(&user, &all, 180.0, 800);
-    let mut fig10 = figures::top_view(campus, view);
-    for (k, ((u, p), s)) in curves.iter().zip(&sampled).enumerate() {
-        let f = k as f32 / (curves.len() - 1) as f32;
-        let c = [
+    let base = figures::top_view(campus, view);
+    let mut fig10 = base.clone();
+    let colour = |k: usize| {
+        let f = k as f32 / (curves.len() - 1).max(1) as f32;
+        [
             (120.0 + 120.0 * f) as u8,
             (20.0 + 60.0 * (1.0 - f)) as u8,
             (200.0 * (1.0 - f)) as u8,
-        ];
-        figures::overlay(&mut fig10, view, u, s, p, c);
+        ]
+    };
+    for (k, ((u, p), s)) in curves.iter().zip(&sampled).enumerate() {
+        figures::overlay(&mut fig10, view, u, s, p, colour(k));
     }
     save_png(&fig10, &out.join("fig10-changing-viewpoint.png"))?;
-    Ok(())
+    let last = curves.len() - 1;
+    let tracks: Vec<report::Track> = curves
+        .iter()
+        .zip(&sampled)
+        .enumerate()
+        .map(|(k, ((u, p), s))| report::Track {
+            user: u,
+            samples: s,
+            plan: p,
+            colour: colour(k),
+            labels: k == last,
+            sector: k == 0 || k == last,
+        })
+        .collect();
+    Ok(report::viewpoint_figure(&base, view, &tracks))
 }
 
 /// Runs the demo; writes `summary.json` and, with `figures`, the figures into `out`; returns
@@ -538,6 +595,7 @@ pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_
         ("storyB-location3", &story_b, 2),
     ];
     let mut sc_json = Vec::new();
+    let mut figs = report::DemoFigures::default();
     for (name, st, li) in scenarios {
         step(&format!("planning {name}"));
         let (scene, prep) = if li == 2 {
@@ -550,14 +608,15 @@ pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_
         req.params = fig9_params(seed);
         let plan = plan_with(scene, prep, &req, None)?;
         if with_figures {
-            scenario_figure(
+            let svg = scenario_figure(
                 out,
                 &format!("fig9-{name}"),
                 scene,
                 &user,
                 &plan,
-                &format!("{name}: {}", st.join(" - ")),
+                &format!("{name}: {}", st.join(" → ")),
             )?;
+            figs.scenarios.push((name.to_string(), svg));
         }
         sc_json.push(scenario_json(
             name,
@@ -575,8 +634,10 @@ pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_
     let variants = std::iter::once(("all costs", (|_| {}) as fn(&mut PlanParams)))
         .chain(super::ABLATIONS.iter().map(|a| (a.title, a.apply)));
     let mut plans = Vec::new();
+    let mut titles = Vec::new();
     let mut ab_json = Vec::new();
     for (name, f) in variants {
+        titles.push(name);
         let mut req = PlanRequest::new(user, story(&story_a));
         req.params = fig9_params(seed);
         f(&mut req.params);
@@ -592,7 +653,7 @@ pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_
         plans.push(p);
     }
     if with_figures {
-        ablation_figure(out, &campus, &user, &plans)?;
+        figs.ablation = Some(ablation_figure(out, &campus, &user, &plans, &titles)?);
     }
 
     // The user-study conditions (paper §7), at location 1, story A.
@@ -638,7 +699,7 @@ pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_
         curves.push((pose, current.clone()));
     }
     if with_figures {
-        viewpoint_figure(out, &campus, &user, &curves)?;
+        figs.viewpoint = Some(viewpoint_figure(out, &campus, &user, &curves)?);
     }
 
     step("writing summary");
@@ -655,6 +716,9 @@ pub fn run(out: &Path, seed: u64, quiet: bool, with_figures: bool) -> Res<serde_
         out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?,
     )?;
+    let page = report::demo_page(&summary, &figs, &serde_json::to_value(fig9_params(seed))?);
+    let index = out.join("index.html");
+    std::fs::write(&index, page).map_err(|e| format!("writing {}: {e}", index.display()))?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -747,6 +811,11 @@ pub fn print(summary: &serde_json::Value, out: &Path) {
         "Figures and summary.json in {} ({:.1} s)",
         out.display(),
         summary["total_s"].as_f64().unwrap_or(0.0)
+    );
+    let index = out.join("index.html");
+    println!(
+        "Open the report: {}",
+        std::fs::canonicalize(&index).unwrap_or(index).display()
     );
 }
 

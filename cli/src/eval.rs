@@ -491,16 +491,7 @@ pub fn summarize(scenes: &[Value]) -> Value {
 /// A PNG histogram of the visible fraction, ten bins, feasible-in-view cases stacked in blue
 /// under the others in orange.
 pub fn histogram(scenes: &[Value], path: &Path) -> Res<()> {
-    let mut bins = [[0u32; 2]; 10];
-    for c in scenes
-        .iter()
-        .flat_map(|s| s["cases"].as_array().into_iter().flatten())
-    {
-        if let Some(v) = c["visible_fraction"].as_f64() {
-            let b = ((v * 10.0) as usize).min(9);
-            bins[b][usize::from(c["feasible_in_view"] != true)] += 1;
-        }
-    }
+    let bins = visible_bins(scenes);
     let max = bins.iter().map(|b| b[0] + b[1]).max().unwrap_or(1).max(1);
     let (w, h, bar) = (440u32, 240u32, 40u32);
     let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
@@ -525,71 +516,75 @@ pub fn histogram(scenes: &[Value], path: &Path) -> Res<()> {
     Ok(())
 }
 
-/// Prints the aggregate table and the worst cases.
-pub fn print(report: &Value) {
-    let f = |v: &Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2}"));
-    println!("{:<44} {:>8}", "scene", "cases");
-    for s in report["scenes"].as_array().into_iter().flatten() {
-        println!(
-            "{:<44} {:>8}",
-            s["scene"].as_str().unwrap_or("?"),
-            s["cases"].as_array().map_or(0, Vec::len)
-        );
+/// The visible fraction in ten bins, per bin (every action feasible in view, others).
+pub fn visible_bins(scenes: &[Value]) -> [[u32; 2]; 10] {
+    let mut bins = [[0u32; 2]; 10];
+    for c in scenes
+        .iter()
+        .flat_map(|s| s["cases"].as_array().into_iter().flatten())
+    {
+        if let Some(v) = c["visible_fraction"].as_f64() {
+            let b = ((v * 10.0) as usize).min(9);
+            bins[b][usize::from(c["feasible_in_view"] != true)] += 1;
+        }
     }
-    let a = &report["summary"];
-    println!();
-    for (k, label) in [
-        ("cases", "cases planned"),
-        ("failed_plans", "plans that failed"),
-        ("visible_median", "visible fraction, median"),
-        ("visible_ge_0_9_share", "share of cases visible ≥ 0.9"),
-        (
-            "feasible_in_view_cases",
-            "cases with every action feasible in view",
-        ),
-        (
-            "feasible_visible_ge_0_9_share",
-            "  of those, share visible ≥ 0.9 (goal ≥ 0.95)",
-        ),
-        (
-            "feasible_visible_median",
-            "  of those, median visible (goal ≥ 0.98)",
-        ),
-        ("infeasible_visible_median", "other cases, median visible"),
-        (
-            "infeasible_in_view_part_ge_0_9_share",
-            "  of those, in-view part visible ≥ 0.9, share",
-        ),
-        (
-            "infeasible_in_view_part_median",
-            "  of those, in-view part visible, median",
-        ),
-        (
-            "out_of_view_with_look_direction_share",
-            "out-of-view waypoints with their look direction (goal 1)",
-        ),
-        (
-            "walk_displacement_median_m",
-            "walking 10 m: waypoint moved per replan, median m (goal ≤ 2)",
-        ),
-        ("walk_displacement_p90_m", "  p90, m"),
-        (
-            "waypoints_below_floor_with_alternative_share",
-            "waypoints < 0.5 with a ≥ 0.5 place in reach (goal 0)",
-        ),
-        (
-            "cost_within_5pct_of_reference_share",
-            "cost within 5 % of the reference (goal ≥ 0.9)",
-        ),
-        (
-            "seed_spread_le_1_10_share",
-            "8-seed cost spread p90/p10 ≤ 1.10, share",
-        ),
-        ("seed_spread_median", "8-seed cost spread p90/p10, median"),
-        ("plan_ms_p50", "plan time p50, ms"),
-    ] {
-        println!("{label:<58} {}", f(&a[k]));
-    }
+    bins
+}
+
+/// The summary's rows as `dragonpath eval` prints them (and the report shows them): (key, label).
+pub const SUMMARY_ROWS: [(&str, &str); 18] = [
+    ("cases", "cases planned"),
+    ("failed_plans", "plans that failed"),
+    ("visible_median", "visible fraction, median"),
+    ("visible_ge_0_9_share", "share of cases visible ≥ 0.9"),
+    (
+        "feasible_in_view_cases",
+        "cases with every action feasible in view",
+    ),
+    (
+        "feasible_visible_ge_0_9_share",
+        "  of those, share visible ≥ 0.9 (goal ≥ 0.95)",
+    ),
+    (
+        "feasible_visible_median",
+        "  of those, median visible (goal ≥ 0.98)",
+    ),
+    ("infeasible_visible_median", "other cases, median visible"),
+    (
+        "infeasible_in_view_part_ge_0_9_share",
+        "  of those, in-view part visible ≥ 0.9, share",
+    ),
+    (
+        "infeasible_in_view_part_median",
+        "  of those, in-view part visible, median",
+    ),
+    (
+        "out_of_view_with_look_direction_share",
+        "out-of-view waypoints with their look direction (goal 1)",
+    ),
+    (
+        "walk_displacement_median_m",
+        "walking 10 m: waypoint moved per replan, median m (goal ≤ 2)",
+    ),
+    ("walk_displacement_p90_m", "  p90, m"),
+    (
+        "waypoints_below_floor_with_alternative_share",
+        "waypoints < 0.5 with a ≥ 0.5 place in reach (goal 0)",
+    ),
+    (
+        "cost_within_5pct_of_reference_share",
+        "cost within 5 % of the reference (goal ≥ 0.9)",
+    ),
+    (
+        "seed_spread_le_1_10_share",
+        "8-seed cost spread p90/p10 ≤ 1.10, share",
+    ),
+    ("seed_spread_median", "8-seed cost spread p90/p10, median"),
+    ("plan_ms_p50", "plan time p50, ms"),
+];
+
+/// The `n` cases of lowest visible fraction, with their scene's name: (scene, case).
+pub fn worst_cases(report: &Value, n: usize) -> Vec<(&Value, &Value)> {
     let mut worst: Vec<(&Value, &Value)> = report["scenes"]
         .as_array()
         .into_iter()
@@ -609,8 +604,29 @@ pub fn print(report: &Value) {
             .unwrap_or(0.0)
             .total_cmp(&b.1["visible_fraction"].as_f64().unwrap_or(0.0))
     });
+    worst.truncate(n);
+    worst
+}
+
+/// Prints the aggregate table and the worst cases.
+pub fn print(report: &Value) {
+    let f = |v: &Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2}"));
+    println!("{:<44} {:>8}", "scene", "cases");
+    for s in report["scenes"].as_array().into_iter().flatten() {
+        println!(
+            "{:<44} {:>8}",
+            s["scene"].as_str().unwrap_or("?"),
+            s["cases"].as_array().map_or(0, Vec::len)
+        );
+    }
+    let a = &report["summary"];
+    println!();
+    for (k, label) in SUMMARY_ROWS {
+        println!("{label:<58} {}", f(&a[k]));
+    }
+    let worst = worst_cases(report, 5);
     println!("\nworst cases (visible fraction):");
-    for (s, c) in worst.iter().take(5) {
+    for (s, c) in &worst {
         let wps: Vec<String> = c["waypoints"]
             .as_array()
             .into_iter()
@@ -656,6 +672,7 @@ pub fn run(
     json: bool,
 ) -> Res<()> {
     type MakeScene = Box<dyn Fn() -> Res<Scene>>;
+    let with_osm = !osm.is_empty();
     let mut sources: Vec<(String, MakeScene)> = Vec::new();
     for &p in presets {
         for &ss in scene_seeds {
@@ -719,11 +736,25 @@ pub fn run(
         &report["scenes"].as_array().cloned().unwrap_or_default(),
         &out.join("visible-histogram.png"),
     )?;
+    let page = super::report::eval_page(
+        &report,
+        &SUMMARY_ROWS,
+        &visible_bins(report["scenes"].as_array().map_or(&[][..], Vec::as_slice)),
+        &worst_cases(&report, 10),
+        &serde_json::to_value(PlanParams::default()).expect("json"),
+        with_osm,
+    );
+    let index = out.join("index.html");
+    std::fs::write(&index, page).map_err(|e| format!("writing {}: {e}", index.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report).expect("json"));
     } else {
         print(&report);
         println!("\neval.json and visible-histogram.png in {}", out.display());
+        println!(
+            "Open the report: {}",
+            std::fs::canonicalize(&index).unwrap_or(index).display()
+        );
     }
     Ok(())
 }

@@ -7,6 +7,7 @@ mod demo;
 mod eval;
 mod figures;
 mod predict;
+mod report;
 mod situations;
 
 use clap::{Args, Parser, Subcommand};
