@@ -71,6 +71,11 @@ fn num(v: &Value, scale: f64, d: usize) -> String {
         .map_or("–".to_string(), |x| format!("{:.*}", d, x * scale))
 }
 
+/// A count as an integer, other numbers as [`num`].
+fn count_or_num(v: &Value, d: usize) -> String {
+    v.as_u64().map_or_else(|| num(v, 1.0, d), |n| n.to_string())
+}
+
 /// The colour of the curve where the user cannot see it (as in the PNGs).
 const OCCLUDED: [u8; 3] = [220, 0, 220];
 /// The user's marker.
@@ -143,6 +148,9 @@ fn marks(view: View, tracks: &[Track]) -> String {
             );
         }
     }
+    // Markers first, then their labels, each placed where it overlaps no marker or label.
+    let mut labels: Vec<(f32, f32, String, [u8; 3])> = Vec::new();
+    let mut taken: Vec<[f32; 4]> = Vec::new();
     for t in tracks {
         for (i, w) in t.plan.waypoints.iter().enumerate() {
             let (x, y) = view.px_of(w.position);
@@ -151,17 +159,10 @@ fn marks(view: View, tracks: &[Track]) -> String {
                 r#"<circle cx="{x:.1}" cy="{y:.1}" r="6" fill="{}" stroke="white" stroke-width="2"/>"#,
                 rgb(action_colour(&w.action))
             );
+            taken.push([x - 6.0, y - 6.0, x + 6.0, y + 6.0]);
             if t.labels {
-                let _ = write!(
-                    s,
-                    r#"<text class="lbl" x="{:.1}" y="{:.1}" fill="{}">{}. {} {:.2}</text>"#,
-                    x + 9.0,
-                    y - 7.0,
-                    rgb(action_colour(&w.action)),
-                    i + 1,
-                    escape(&w.action),
-                    w.compatibility
-                );
+                let text = format!("{}. {} {:.2}", i + 1, w.action, w.compatibility);
+                labels.push((x, y, text, action_colour(&w.action)));
             }
         }
         let (ux, uy) = view.px_of(t.user.eye);
@@ -171,14 +172,40 @@ fn marks(view: View, tracks: &[Track]) -> String {
             if t.labels { 6 } else { 4 },
             rgb(USER)
         );
+        taken.push([ux - 6.0, uy - 6.0, ux + 6.0, uy + 6.0]);
         if t.labels {
-            let _ = write!(
-                s,
-                r#"<text class="lbl" x="{:.1}" y="{:.1}">user</text>"#,
-                ux + 9.0,
-                uy + 15.0
-            );
+            labels.push((ux, uy, "user".to_string(), [34, 34, 34]));
         }
+    }
+    for (x, y, text, c) in labels {
+        let (w, h) = (text.chars().count() as f32 * 8.2, 15.0);
+        // (box left, box top, text x, anchor): right, left, above, below, right-down, left-down.
+        let options = [
+            (x + 9.0, y - h * 0.5, x + 9.0, "start"),
+            (x - 9.0 - w, y - h * 0.5, x - 9.0, "end"),
+            (x - w * 0.5, y - 9.0 - h, x, "middle"),
+            (x - w * 0.5, y + 9.0, x, "middle"),
+            (x + 7.0, y + 5.0, x + 7.0, "start"),
+            (x - 7.0 - w, y + 5.0, x - 7.0, "end"),
+        ];
+        let free = |b: [f32; 4]| {
+            !taken
+                .iter()
+                .any(|o| b[0] < o[2] && o[0] < b[2] && b[1] < o[3] && o[1] < b[3])
+        };
+        let (bx, by, tx, anchor) = options
+            .iter()
+            .copied()
+            .find(|&(bx, by, ..)| free([bx, by, bx + w, by + h]))
+            .unwrap_or(options[0]);
+        taken.push([bx, by, bx + w, by + h]);
+        let _ = write!(
+            s,
+            r#"<text class="lbl" x="{tx:.1}" y="{:.1}" text-anchor="{anchor}" fill="{}">{}</text>"#,
+            by + h - 3.0,
+            rgb(c),
+            escape(&text)
+        );
     }
     s
 }
@@ -360,7 +387,8 @@ pub fn scenario_figure(
 ) -> String {
     let px = view.px as f32;
     let (iw, ih) = (insets.first().map_or(240, |i| i.map.width()) as f32, 270.0);
-    let width = px + 20.0 + iw;
+    // Room to the right of the insets for their titles.
+    let width = px + 20.0 + iw + 40.0;
     let side_y = 28.0 + px + 30.0;
     let height = side_y + side.height() as f32 + 26.0;
     let mut s = format!(
@@ -383,7 +411,7 @@ pub fn scenario_figure(
         let y = 28.0 + k as f32 * ih;
         let _ = write!(
             s,
-            r#"<text class="sub" x="{}" y="{}">{}. {}: compatibility (chosen {:.2})</text><image x="{}" y="{}" width="{iw}" height="{iw}" href="{}"/><rect x="{}" y="{}" width="{iw}" height="{iw}" fill="none" stroke="rgb(153,153,153)"/>"#,
+            r#"<text class="sub" x="{}" y="{}">{}. {} compatibility, chosen {:.2}</text><image x="{}" y="{}" width="{iw}" height="{iw}" href="{}"/><rect x="{}" y="{}" width="{iw}" height="{iw}" fill="none" stroke="rgb(153,153,153)"/>"#,
             px + 20.0,
             y + 12.0,
             k + 1,
@@ -422,11 +450,12 @@ pub fn scenario_figure(
 /// Figure 8: the ablation panels over one shared top view, each titled.
 pub fn ablation_figure(base: &RgbImage, view: View, panels: &[(String, Track)]) -> String {
     let px = view.px as f32;
-    let (cols, gap, head) = (3usize, 12.0f32, 24.0f32);
+    let (cols, gap, head) = (3usize, 12.0f32, 40.0f32);
     let rows = panels.len().div_ceil(cols);
     let width = cols as f32 * (px + gap) - gap;
     let grid_h = rows as f32 * (px + head + gap);
-    let height = grid_h + 5.0 * 19.0 + 10.0;
+    let entries = panels.first().map_or(0, |(_, t)| t.plan.waypoints.len()) + 5;
+    let height = grid_h + entries as f32 * 19.0 + 10.0;
     let mut s = format!(
         r#"<svg class="fig" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width} {height}" width="{width}" role="img" aria-label="figure 8 ablation"><defs><image id="ablation-base" href="{}" width="{px}" height="{px}"/></defs>"#,
         png_uri(base)
@@ -439,10 +468,11 @@ pub fn ablation_figure(base: &RgbImage, view: View, panels: &[(String, Track)]) 
         let m = &t.plan.metrics;
         let _ = write!(
             s,
-            r#"<text class="sub" x="{x}" y="{}"><tspan font-weight="bold">{}. {}</tspan> — {:.0} % seen, {:.0} m, turn {:.0}°, {:.0} m away</text>"#,
-            y + 16.0,
+            r#"<text class="sub" x="{x}" y="{}" font-weight="bold">{}. {}</text><text class="axis" x="{x}" y="{}">{:.0} % seen, {:.0} m long, max turn {:.0}°, mean distance {:.0} m</text>"#,
+            y + 15.0,
             k + 1,
             escape(title),
+            y + 32.0,
             m.visible_fraction * 100.0,
             m.length,
             m.max_turn_deg,
@@ -649,6 +679,8 @@ fn params_table(p: &Value) -> String {
     for (k, v) in p.as_object().into_iter().flatten() {
         let v = match v {
             Value::String(x) => x.clone(),
+            // The parameters are f32: their shortest f32 form, not the f64 widening's digits.
+            Value::Number(n) if n.is_f64() => format!("{}", n.as_f64().unwrap_or(0.0) as f32),
             other => other.to_string(),
         };
         let _ = write!(
@@ -780,10 +812,10 @@ pub fn demo_page(summary: &Value, figs: &DemoFigures, params: &Value) -> String 
 /// The eval's histogram of the visible fraction: `bins[k]` = (feasible in view, others) with a
 /// visible fraction in [k/10, (k+1)/10) (the last bin closed).
 pub fn histogram_figure(bins: &[[u32; 2]; 10]) -> String {
-    let (w, h, left, bottom, top) = (660.0f32, 330.0f32, 50.0f32, 46.0f32, 34.0f32);
+    let (w, h, left, bottom, top) = (720.0f32, 330.0f32, 50.0f32, 46.0f32, 34.0f32);
     let max = bins.iter().map(|b| b[0] + b[1]).max().unwrap_or(0).max(1);
     let plot_h = h - bottom - top;
-    let bw = (w - left - 190.0) / 10.0;
+    let bw = (w - left - 240.0) / 10.0;
     let mut s = format!(
         r#"<svg class="fig" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {w} {h}" width="{w}" role="img" aria-label="histogram of the visible fraction"><text class="title" x="0" y="19">Visible fraction of the flight, cases per bin</text>"#
     );
@@ -889,7 +921,7 @@ pub fn eval_page(
             b,
             r#"<tr><td class="l">{}</td><td>{}</td></tr>"#,
             escape(label),
-            num(&report["summary"][*k], 1.0, 2)
+            count_or_num(&report["summary"][*k], 2)
         );
     }
     b.push_str("</table>\n");

@@ -7,6 +7,8 @@
 //! `dragonpath demo --seeds 1-20 --no-figures`), a little below it; raise them as the search
 //! improves.
 
+mod common;
+
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -81,6 +83,24 @@ fn demo_writes_every_figure_and_the_summary_it_prints() {
             .len(),
         10
     );
+    // The report page beside the figures, opened in headless Chromium: every image decoded,
+    // every figure drawn, no errors; and the check fails on a broken copy.
+    let page = dir.join("index.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    for sc in scenarios {
+        assert!(html.contains(sc["name"].as_str().unwrap()));
+    }
+    assert!(
+        !html.contains("src=\"http") && !html.contains("href=\"http"),
+        "no network"
+    );
+    let shot = common::target_dir().join("report.png");
+    if let Some(c) = common::assert_page_loads(&page, Some(&shot)) {
+        // 4 scenarios (top view, 3 insets, side view), figure 8 (one shared view), figure 10.
+        assert_eq!(c.images[1], 4 * 5 + 1 + 1, "{c:?}");
+        assert_eq!(c.figures[1], 4 + 2, "{c:?}");
+        common::assert_check_catches_broken_pages(&page);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

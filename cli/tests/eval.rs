@@ -2,6 +2,8 @@
 //! stand where it says people stand (re-checked here against the same scene, baked again), and
 //! its summary is what its cases add up to.
 
+mod common;
+
 use dragonpath::bake::procedural::{Preset, generate};
 use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::pose::EYE_HEIGHT;
@@ -70,6 +72,11 @@ fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up(
     assert_eq!(untimed(a.clone()), untimed(b), "same seed, same cases");
     let png = std::fs::read(dir.join("visible-histogram.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG"));
+    // The report page, in headless Chromium: the histogram drawn, no errors.
+    let shot = common::target_dir().join("report-eval.png");
+    if let Some(c) = common::assert_page_loads(&dir.join("index.html"), Some(&shot)) {
+        assert_eq!(c.figures[1], 1, "the histogram: {c:?}");
+    }
 
     let mut visible = Vec::new();
     let mut placed = 0;
