@@ -38,6 +38,19 @@ ORT_DYLIB_PATH="$(ls "$(pkg_dir onnxruntime)"/capi/libonnxruntime.so.* | head -n
 test -f "$DRAGONPATH_OSM_DIR/test.osm.pbf" && test -f "$ORT_DYLIB_PATH"
 export DRAGONPATH_OSM_DIR ORT_DYLIB_PATH
 
+step "install: Chromium from Debian (the report pages are checked in a real browser, headless)"
+need=()
+for p in chromium fonts-dejavu-core; do
+    dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
+done
+if [ ${#need[@]} -gt 0 ]; then
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+# cli/tests/demo.rs and eval.rs open the demo's and the eval's index.html in it; without a
+# browser they would skip that check, here its absence fails them.
+export DRAGONPATH_REQUIRE_CHROMIUM=1
+
 step "format and lints (the workspace: the plugin and cli/)"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --release -- -D warnings
@@ -56,7 +69,7 @@ step "HoloLens 2 (Windows ARM64) type-check"
 rustup target add aarch64-pc-windows-msvc >/dev/null 2>&1 || true
 cargo check -p dragonpath --lib --target aarch64-pc-windows-msvc
 
-step "Rust tests of the workspace (unit, integration, doc; header staleness; the CLI; the predictor on real ONNX Runtime)"
+step "Rust tests of the workspace (unit, integration, doc; header staleness; the CLI; the predictor on real ONNX Runtime; the report pages in headless Chromium, screenshots in $T/report.png and $T/report-eval.png)"
 cargo test --workspace --release
 
 step "C tests (cmocka), -Wall -Wextra -Wpedantic -Werror"

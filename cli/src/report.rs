@@ -801,9 +801,9 @@ pub fn demo_page(summary: &Value, figs: &DemoFigures, params: &Value) -> String 
         num(&summary["total_s"], 1.0, 1)
     );
     b.push_str(&params_table(params));
-    let _ = write!(
+    let _ = writeln!(
         b,
-        "<p>Data: {}.</p>\n",
+        "<p>Data: {}.</p>",
         escape(summary["credits"].as_str().unwrap_or(""))
     );
     page(&format!("DragonPath demo, seed {seed}"), &b)
@@ -979,10 +979,9 @@ pub fn eval_page(
         );
     }
     b.push_str("</table>\n");
-    let _ = write!(
+    let _ = writeln!(
         b,
-        r#"<h2>Parameters</h2><p>Seed {} (poses, stories and each case's annealer seed), {} cases per scene, reference optimum and seed spread {}. Plan parameters: the defaults, with each case's own annealer seed:</p>
-"#,
+        r#"<h2>Parameters</h2><p>Seed {} (poses, stories and each case's annealer seed), {} cases per scene, reference optimum and seed spread {}. Plan parameters: the defaults, with each case's own annealer seed:</p>"#,
         report["seed"],
         report["cases_per_scene"],
         if report["reference"] == true {

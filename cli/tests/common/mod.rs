@@ -187,9 +187,9 @@ pub fn assert_check_catches_broken_pages(page: &Path) {
     assert!(c.errors.contains("no_such_function"), "{c:?}");
 }
 
-/// Where screenshots go: `$CARGO_TARGET_DIR` or the workspace's `target/`.
+/// Where screenshots go: `$CARGO_TARGET_DIR` (relative to the workspace, as `./test.sh` reads
+/// it) or the workspace's `target/`.
 pub fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"))
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    workspace.join(std::env::var_os("CARGO_TARGET_DIR").unwrap_or_else(|| "target".into()))
 }
