@@ -27,6 +27,10 @@ echo "fresh-check: clone of $(git rev-parse --short HEAD) in $clone"
 t0=$(date +%s)
 "${env_fresh[@]}" cargo run --release -- demo >"$work/demo.log" 2>&1 \
     || { tail -30 "$work/demo.log"; echo "fresh-check: the README's first command failed" >&2; exit 1; }
+# It ends with the path of its report page, which exists.
+page="$(tail -n1 "$work/demo.log" | sed -n 's/^Open the report: //p')"
+test -n "$page" && test -f "$page" \
+    || { tail -5 "$work/demo.log"; echo "fresh-check: the demo did not end with its report page's path" >&2; exit 1; }
 t1=$(date +%s)
 echo "fresh-check: README command 1 (cargo run --release -- demo) passed in $((t1 - t0)) s"
 "${env_fresh[@]}" ./test.sh >"$work/test.log" 2>&1 \
