@@ -240,13 +240,15 @@ pub fn side_view(scene: &Scene, samples: &[(Vec3, bool)], w: u32, h: u32) -> Rgb
     let hi = ys.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)) + 5.0;
     let py = |y: f32| (h as f32 - 1.0) * (1.0 - (y - lo) / (hi - lo).max(1.0));
     let n = samples.len() as f32 - 1.0;
+    // Wide enough that the ground's columns meet however few samples a short flight has.
+    let column = (w as f32 / n).max(1.0) + 1.0;
     for (k, g) in gs.iter().enumerate() {
         let x = k as f32 / n * (w as f32 - 1.0);
         line(
             &mut img,
             (x, py(*g)),
             (x, h as f32),
-            2.0,
+            column,
             [170, 140, 100],
             0.0,
         );

@@ -545,6 +545,7 @@ p.lead { color: #444; max-width: 900px; }
 table { border-collapse: collapse; margin: 8px 0 16px; font-size: 14px; background: white; }
 th, td { border: 1px solid #ddd; padding: 4px 8px; text-align: right; vertical-align: top; }
 th { background: #f0f0f0; } td.l, th.l { text-align: left; }
+td.l:first-child { white-space: nowrap; }
 figure { margin: 16px 0 28px; background: white; padding: 10px; border: 1px solid #ddd; }
 figure svg { max-width: 100%; height: auto; display: block; }
 figcaption { font-size: 14px; color: #333; max-width: 1000px; margin-top: 6px; }
