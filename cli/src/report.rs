@@ -1033,6 +1033,20 @@ mod tests {
     }
 
     #[test]
+    fn the_eval_page_credits_openstreetmap_only_where_its_data_appears() {
+        let r = serde_json::json!({
+            "seed": 1, "cases_per_scene": 1, "reference": false,
+            "summary": { "cases": 1 },
+            "scenes": [{ "scene": "test.osm.pbf <&>", "cases": [] }],
+        });
+        let page = |osm| eval_page(&r, &[("cases", "cases")], &[[0; 2]; 10], &[], &r, osm);
+        let credit = "© OpenStreetMap contributors, ODbL";
+        assert!(page(true).contains(credit));
+        assert!(!page(false).contains(credit));
+        assert!(page(false).contains("test.osm.pbf &lt;&amp;&gt;"));
+    }
+
+    #[test]
     fn the_page_expects_what_it_holds() {
         let img = RgbImage::from_pixel(2, 2, image::Rgb([1, 2, 3]));
         let body = format!(
