@@ -520,7 +520,8 @@ typedef struct DpPlannerParams {
   uint32_t keep_in_view;
   /**
    * Degrees by which the view cone is widened on every side when pricing visibility, for
-   * apps that cue the user to turn their head, in [0, 60]. Default 0 (the paper).
+   * apps that cue the user to turn their head, in [0, 60]; waypoint visibility and
+   * `DP_WAYPOINT_OUT_OF_VIEW` then refer to the widened view. Default 0 (the paper).
    */
   float view_margin_deg;
 } DpPlannerParams;

@@ -259,7 +259,8 @@ pub struct DpPlannerParams {
     /// paper). Default 1.
     pub keep_in_view: u32,
     /// Degrees by which the view cone is widened on every side when pricing visibility, for
-    /// apps that cue the user to turn their head, in [0, 60]. Default 0 (the paper).
+    /// apps that cue the user to turn their head, in [0, 60]; waypoint visibility and
+    /// `DP_WAYPOINT_OUT_OF_VIEW` then refer to the widened view. Default 0 (the paper).
     pub view_margin_deg: f32,
 }
 

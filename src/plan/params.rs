@@ -93,7 +93,8 @@ pub struct PlanParams {
     /// [`Mode::Traditional`]. Default true.
     pub keep_in_view: bool,
     /// Beyond the paper: degrees by which the view cone is widened on every side when
-    /// pricing visibility, for apps that expect the user to turn their head. The curve's
+    /// pricing visibility, for apps that expect the user to turn their head. Waypoint
+    /// visibility (and so the out-of-view flag) is then that of the widened view; the curve's
     /// metrics stay on the user's own view. In [0, 60]. Default 0 (the paper).
     pub view_margin_deg: f32,
     /// Path-search budget of one annealing proposal, in leaf expansions: a proposal whose
