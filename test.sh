@@ -72,6 +72,9 @@ cargo check -p dragonpath --lib --target aarch64-pc-windows-msvc
 step "Rust tests of the workspace (unit, integration, doc; header staleness; the CLI; the predictor on real ONNX Runtime; the report pages in headless Chromium, screenshots in $T/report.png and $T/report-eval.png)"
 cargo test --workspace --release
 
+step "planner and replan service in a debug build (overflow checks on, as in an engine's debug build)"
+cargo test -p dragonpath --lib --no-default-features --features bake -- runtime:: plan::tests::more_chains plan::tests::steps_that_can_be_seen
+
 step "C tests (cmocka), -Wall -Wextra -Wpedantic -Werror"
 cargo build -p dragonpath --release --lib
 mkdir -p "$T/c"

@@ -745,7 +745,10 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 break;
             }
             // Each chain its own stream, so adding chains does not change the first one.
-            self.rng = ChaCha8Rng::seed_from_u64(p.seed.wrapping_add(i as u64 * CHAIN_SEED_STEP));
+            self.rng = ChaCha8Rng::seed_from_u64(
+                p.seed
+                    .wrapping_add((i as u64).wrapping_mul(CHAIN_SEED_STEP)),
+            );
             let (l, c) = self.chain(leaves, c, cool, &stop, &mut stats)?;
             if best.as_ref().is_none_or(|b| c < b.1) {
                 best = Some((l, c));

@@ -957,7 +957,8 @@ mod tests {
         let lead = svc.auto_lead_ms();
         assert!((50.0..=2000.0).contains(&lead), "{lead}");
         assert!(
-            lead >= first.timings.total_ms * 1.25,
+            // The lead is clamped to 2 s (a debug or sanitizer build can plan slower).
+            lead >= (first.timings.total_ms * 1.25).min(2000.0),
             "{lead} vs {:?}",
             first.timings
         );
