@@ -110,7 +110,8 @@ for p in gcc-mingw-w64-x86-64 wine64 wine; do
 done
 if [ ${#need[@]} -gt 0 ]; then
     apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
+    # With its recommended packages: the configuration the Wine layer was proven on.
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
 fi
 rustup target add x86_64-pc-windows-gnu >/dev/null 2>&1 || true
 tools/windows_tests.sh "$T"
