@@ -193,17 +193,14 @@ fn walk(
     let mut prev = first.clone();
     let mut moved = Vec::new();
     let mut eye = pose.eye;
+    let eye_height = pose.eye.y - ground_of(scene, pose.eye);
     for _ in 0..WALK_M as usize {
         let ahead = eye + fwd;
         let top = ahead + Vec3::Y * 2.0;
         let Some(t) = scene.ray_hit_exact(top, Vec3::NEG_Y, 6.0) else {
             break;
         };
-        let next_eye = Vec3::new(
-            ahead.x,
-            top.y - t + pose.eye.y - ground_of(scene, pose.eye),
-            ahead.z,
-        );
+        let next_eye = Vec3::new(ahead.x, top.y - t + eye_height, ahead.z);
         if scene.segment_occluded_exact(eye, next_eye) {
             break;
         }

@@ -11,22 +11,12 @@ use glam::Vec3;
 use serde_json::Value;
 use std::process::Command;
 
-fn eval(out: &std::path::Path) -> Value {
+/// `dragonpath eval` on small campuses with `args`, its JSON report written to `out`.
+fn eval_with(out: &std::path::Path, args: &[&str]) -> Value {
     let o = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
-        .args([
-            "eval",
-            "--preset",
-            "small",
-            "--scene-seeds",
-            "1,2",
-            "--cases",
-            "5",
-            "--seed",
-            "3",
-            "--no-reference",
-            "--json",
-            "--out",
-        ])
+        .args(["eval", "--preset", "small"])
+        .args(args)
+        .args(["--json", "--out"])
         .arg(out)
         .output()
         .expect("dragonpath runs");
@@ -36,6 +26,21 @@ fn eval(out: &std::path::Path) -> Value {
         String::from_utf8_lossy(&o.stderr)
     );
     serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+fn eval(out: &std::path::Path) -> Value {
+    eval_with(
+        out,
+        &[
+            "--scene-seeds",
+            "1,2",
+            "--cases",
+            "5",
+            "--seed",
+            "3",
+            "--no-reference",
+        ],
+    )
 }
 
 /// The report without its timings.
@@ -149,25 +154,10 @@ fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up(
 #[test]
 fn the_planner_meets_the_story_goals_on_a_small_eval() {
     let dir = std::env::temp_dir().join(format!("dp-eval-goals-{}", std::process::id()));
-    let o = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
-        .args([
-            "eval",
-            "--preset",
-            "small",
-            "--scene-seeds",
-            "1,2,3",
-            "--cases",
-            "8",
-            "--seed",
-            "7",
-            "--json",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .expect("dragonpath runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = eval_with(
+        &dir,
+        &["--scene-seeds", "1,2,3", "--cases", "8", "--seed", "7"],
+    );
     let s = &r["summary"];
     println!("{}", serde_json::to_string_pretty(s).unwrap());
     let g = |k: &str| {
