@@ -55,6 +55,7 @@ step "format and lints (the workspace: the plugin and cli/)"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 cargo clippy -p dragonpath --lib --release --no-default-features --features bake -- -D warnings
+cargo clippy -p dragonpath --lib --release --no-default-features --features live -- -D warnings
 
 step "the run-time half builds without the bake half, and links none of the CLI's or bake's crates"
 cargo check -p dragonpath --lib --no-default-features
@@ -65,9 +66,18 @@ for c in clap indicatif image rayon serde serde_json tobj gltf osmpbf earcutr or
     fi
 done
 
-step "HoloLens 2 (Windows ARM64) type-check"
+step "the headset's live half (feature live: voxelizer, octree building, prior) links none of the importers, the predictor or the CLI"
+live_deps="$(cargo tree -p dragonpath -e normal --no-default-features --features live --prefix none --format '{p}' | awk '{print $1}' | sort -u)"
+for c in clap indicatif image serde serde_json tobj gltf osmpbf earcutr ort; do
+    if grep -qx "$c" <<<"$live_deps"; then
+        echo "the live half depends on $c:"; cargo tree -p dragonpath -e normal --no-default-features --features live -i "$c"; exit 1
+    fi
+done
+
+step "HoloLens 2 (Windows ARM64) type-check: the default build and the headset's run + live build"
 rustup target add aarch64-pc-windows-msvc >/dev/null 2>&1 || true
 cargo check -p dragonpath --lib --target aarch64-pc-windows-msvc
+cargo check -p dragonpath --lib --target aarch64-pc-windows-msvc --no-default-features --features live
 
 step "Rust tests of the workspace (unit, integration, doc; header staleness; the CLI; the predictor on real ONNX Runtime; the report pages in headless Chromium, screenshots in $T/report.png and $T/report-eval.png)"
 cargo test --workspace --release
@@ -78,24 +88,31 @@ cargo test -p dragonpath --lib --no-default-features --features bake -- runtime:
 step "C tests (cmocka), -Wall -Wextra -Wpedantic -Werror"
 cargo build -p dragonpath --release --lib
 mkdir -p "$T/c"
-CFLAGS=(-std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Werror -g -DDRAGONPATH_BAKE -DDRAGONPATH_ONNX -Iinclude -Itests/c)
+CFLAGS=(-std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Werror -g -DDRAGONPATH_BAKE -DDRAGONPATH_ONNX -DDRAGONPATH_LIVE -Iinclude -Itests/c)
 gcc "${CFLAGS[@]}" tests/c/test_api.c -L"$T/release" -ldragonpath -lcmocka -lm -o "$T/c/test_api"
 gcc "${CFLAGS[@]}" tests/c/test_stress.c -L"$T/release" -ldragonpath -lpthread -lm -o "$T/c/test_stress"
+gcc "${CFLAGS[@]}" tests/c/test_live_stress.c -L"$T/release" -ldragonpath -lpthread -lm -o "$T/c/test_live_stress"
 export LD_LIBRARY_PATH="$T/release${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 "$T/c/test_api"
 DP_STRESS_SECONDS=3 "$T/c/test_stress"
+# A live world: 10,000 chunk updates while obstacles move and two live planners plan.
+DP_LIVE_STRESS_UPDATES=10000 "$T/c/test_live_stress"
 
 step "C tests under valgrind (errors and definite/indirect leaks fail)"
 VG=(valgrind -q --suppressions=tests/c/valgrind.supp --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=definite,indirect --show-leak-kinds=definite,indirect)
 "${VG[@]}" "$T/c/test_api"
 DP_STRESS_SECONDS=3 "${VG[@]}" "$T/c/test_stress"
+# Valgrind runs about 30× slower: 300 updates keep the same interleavings in a minute.
+DP_LIVE_STRESS_UPDATES=300 "${VG[@]}" "$T/c/test_live_stress"
 
 step "C tests under AddressSanitizer + UndefinedBehaviorSanitizer (clang)"
 SAN=(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_api.c -L"$T/release" -ldragonpath -lcmocka -lm -o "$T/c/test_api_asan"
 clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_stress.c -L"$T/release" -ldragonpath -lpthread -lm -o "$T/c/test_stress_asan"
+clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_live_stress.c -L"$T/release" -ldragonpath -lpthread -lm -o "$T/c/test_live_stress_asan"
 ASAN_OPTIONS=detect_leaks=1 "$T/c/test_api_asan"
 DP_STRESS_SECONDS=3 ASAN_OPTIONS=detect_leaks=1 "$T/c/test_stress_asan"
+DP_LIVE_STRESS_UPDATES=2000 ASAN_OPTIONS=detect_leaks=1 "$T/c/test_live_stress_asan"
 
 step "C++ wrapper through the CMake package"
 cmake -S tests/cpp -B "$T/cpp" -DDragonPath_DIR="$PWD/cmake" -DDRAGONPATH_LIBRARY_DIR="$T/release" -DCMAKE_BUILD_TYPE=Release >/dev/null

@@ -263,6 +263,35 @@ typedef uint32_t DpMode;
 #endif // __cplusplus
 
 /**
+ * Kind of a `DpObstacle` (`uint32_t`).
+ */
+enum DpObstacleKind
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * A ball: centre `a`, `radius_m`.
+   */
+  DP_OBSTACLE_KIND_SPHERE = 0,
+  /**
+   * A capsule: axis `a`–`b`, `radius_m` (a standing person: feet to head).
+   */
+  DP_OBSTACLE_KIND_CAPSULE = 1,
+  /**
+   * A box: centre `a`, half extents `b`, `rotation`.
+   */
+  DP_OBSTACLE_KIND_BOX = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum DpObstacleKind DpObstacleKind;
+#else
+typedef uint32_t DpObstacleKind;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * A planner: story, parameters and a background worker thread. All functions on it are
  * thread-safe.
  */
@@ -286,6 +315,13 @@ typedef struct DpResult DpResult;
  * freed before them.
  */
 typedef struct DpScene DpScene;
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * A live world. Thread-safe; planners keep it alive.
+ */
+typedef struct DpWorld DpWorld;
+#endif
 
 /**
  * Log sink: level 0 error, 1 warning, 2 info; `message` is valid during the call only.
@@ -527,6 +563,21 @@ typedef struct DpPlannerParams {
 } DpPlannerParams;
 
 /**
+ * Whether a result's curve is still flyable (`dp_planner_check_result`).
+ */
+typedef struct DpBlockCheck {
+  /**
+   * 1 if the curve, from the arc length asked for on, enters solid geometry known now or
+   * comes closer than the clearance to an obstacle.
+   */
+  uint32_t blocked;
+  /**
+   * Arc length of the first such point, metres (0 when not blocked).
+   */
+  float at_length_m;
+} DpBlockCheck;
+
+/**
  * A unit quaternion (x, y, z, w), scene frame.
  */
 typedef struct DpQuat {
@@ -763,6 +814,64 @@ typedef struct DpPlanMetrics {
 } DpPlanMetrics;
 
 /**
+ * What a point of a scene is (`dp_scene_query_point`, `dp_world_query_point`).
+ */
+typedef struct DpPointInfo {
+  /**
+   * Index of the leaf holding the point.
+   */
+  uint32_t leaf;
+  /**
+   * The leaf's flag bits, `DP_LEAF_*` (solid, surface, open to the sky, clear).
+   */
+  uint32_t flags;
+  /**
+   * 1 if the creature may be here: free, open to the sky, clear of geometry (and, for a
+   * world, farther than the clearance from every obstacle).
+   */
+  uint32_t flyable;
+  /**
+   * Label index (geometry's if solid, what it rests on if a surface), or 255 for none.
+   */
+  uint32_t label;
+  /**
+   * Distance to the nearest solid leaf, metres, capped at the cap asked for (0 in solid).
+   */
+  float clearance_m;
+  /**
+   * Distance to the nearest obstacle, metres (0 inside one; +infinity without obstacles
+   * or for a plain scene).
+   */
+  float obstacle_distance_m;
+} DpPointInfo;
+
+/**
+ * The first solid leaf along a segment (`dp_scene_first_hit`).
+ */
+typedef struct DpSegmentHit {
+  /**
+   * 1 if the segment enters a solid leaf; the other fields are then set, else zero.
+   */
+  uint32_t hit;
+  /**
+   * Where it enters, metres.
+   */
+  struct DpVec3 point;
+  /**
+   * Distance from the segment's start, metres.
+   */
+  float distance_m;
+  /**
+   * Index of the solid leaf.
+   */
+  uint32_t leaf;
+  /**
+   * Its label index, or 255 for none.
+   */
+  uint32_t label;
+} DpSegmentHit;
+
+/**
  * Counts describing a scene. Set `struct_size` to `sizeof(DpSceneInfo)` before the call.
  */
 typedef struct DpSceneInfo {
@@ -849,6 +958,101 @@ typedef struct DpLeafInfo {
    */
   float visibility;
 } DpLeafInfo;
+
+/**
+ * Parameters of a live world (`dp_world_params_default`).
+ */
+typedef struct DpWorldParams {
+  /**
+   * `sizeof(DpWorldParams)`.
+   */
+  uint32_t struct_size;
+  /**
+   * Min corner of the region the world covers, metres.
+   */
+  struct DpVec3 bounds_min;
+  /**
+   * Max corner, metres.
+   */
+  struct DpVec3 bounds_max;
+  /**
+   * Finest voxel edge, metres (> 0).
+   */
+  float min_voxel_m;
+  /**
+   * Largest free leaf edge below the ceiling, metres (≥ min_voxel_m).
+   */
+  float max_leaf_m;
+  /**
+   * Creature clearance radius, metres (≥ 0).
+   */
+  float clearance_m;
+  /**
+   * Height (y, metres) above which sky leaves grow unlimited.
+   */
+  float ceiling_y_m;
+  /**
+   * Label index for triangles given without one (built-in labels: 0 ground, 1 grass,
+   * 2 water, 3 tree, 4 building, 5 road, 6 rock).
+   */
+  uint32_t default_label;
+} DpWorldParams;
+
+/**
+ * What one chunk update did.
+ */
+typedef struct DpUpdateInfo {
+  /**
+   * The world's scene version after the update.
+   */
+  uint64_t scene_version;
+  /**
+   * Aligned octree nodes rebuilt.
+   */
+  uint32_t nodes_rebuilt;
+  /**
+   * Leaves removed.
+   */
+  uint32_t leaves_removed;
+  /**
+   * Leaves inserted.
+   */
+  uint32_t leaves_inserted;
+  /**
+   * Wall time of the update on the calling thread, milliseconds.
+   */
+  float update_ms;
+} DpUpdateInfo;
+
+/**
+ * A moving obstacle, scene frame, metres.
+ */
+typedef struct DpObstacle {
+  /**
+   * `sizeof(DpObstacle)`.
+   */
+  uint32_t struct_size;
+  /**
+   * `DpObstacleKind`.
+   */
+  uint32_t kind;
+  /**
+   * Sphere or box centre; capsule end.
+   */
+  struct DpVec3 a;
+  /**
+   * Capsule end; box half extents (≥ 0).
+   */
+  struct DpVec3 b;
+  /**
+   * Sphere or capsule radius, metres (≥ 0).
+   */
+  float radius_m;
+  /**
+   * Box rotation (unit quaternion; ignored for spheres and capsules).
+   */
+  struct DpQuat rotation;
+} DpObstacle;
 
 #ifdef __cplusplus
 extern "C" {
@@ -996,6 +1200,36 @@ DpStatus dp_planner_params_default(struct DpPlannerParams *out_params);
 DpStatus dp_planner_create(const struct DpScene *scene,
                            const struct DpPlannerParams *params,
                            struct DpPlanner **out_planner);
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Creates a planner on a live world: each request plans on the world (scene and obstacles)
+ * as it is when the worker starts it. `params` may be NULL for the defaults. The planner
+ * keeps the world alive. Free with `dp_planner_free`.
+ *
+ * # Safety
+ * `world` is live; `params` NULL or valid; `out_planner` valid.
+ */
+DpStatus dp_planner_create_live(const struct DpWorld *world,
+                                const struct DpPlannerParams *params,
+                                struct DpPlanner **out_planner);
+#endif
+
+/**
+ * Checks a result's curve against the planner's scene now (for a live planner, the world's
+ * current geometry and obstacles): from arc length `from_length_m` on (clamped to the
+ * curve), every 0.25 m, is a point inside solid geometry or closer than the clearance to an
+ * obstacle? An obstacle already that close at `from_length_m` (a pedestrian passing the
+ * creature) blocks only where the curve comes nearer to it or comes back. Call it when
+ * `dp_world_versions` changes; replan when `blocked`.
+ *
+ * # Safety
+ * `planner` and `result` are live; `out_check` valid.
+ */
+DpStatus dp_planner_check_result(const struct DpPlanner *planner,
+                                 const struct DpResult *result,
+                                 float from_length_m,
+                                 struct DpBlockCheck *out_check);
 
 /**
  * Cancels work in flight, joins the worker and frees the planner (NULL is ignored).
@@ -1305,6 +1539,31 @@ DpStatus dp_result_length_nearest(const struct DpResult *result,
                                   float *out_distance_m);
 
 /**
+ * What point `p` of the scene is (see `DpPointInfo`): its leaf, flags, label and the distance
+ * to solid geometry, searched at most `clearance_cap_m` metres away (≤ 0 or NaN: none, the
+ * cheapest query). `DP_STATUS_ERR_INVALID_ARGUMENT` outside the root or for a non-finite point.
+ *
+ * # Safety
+ * `scene` is live; `out_info` valid.
+ */
+DpStatus dp_scene_query_point(const struct DpScene *scene,
+                              struct DpVec3 p,
+                              float clearance_cap_m,
+                              struct DpPointInfo *out_info);
+
+/**
+ * The first solid leaf the segment `from`–`to` enters (`out_hit->hit` = 0 if none; parts
+ * outside the root count as free). Walks leaf by leaf: cost grows with the leaves crossed.
+ *
+ * # Safety
+ * `scene` is live; `out_hit` valid.
+ */
+DpStatus dp_scene_first_hit(const struct DpScene *scene,
+                            struct DpVec3 from,
+                            struct DpVec3 to,
+                            struct DpSegmentHit *out_hit);
+
+/**
  * Loads a `.dpscene` file. On success `*out_scene` owns a new scene (free it with
  * `dp_scene_free`). Blocking I/O: call it off the render thread for big files.
  *
@@ -1361,6 +1620,20 @@ DpStatus dp_scene_action_name(const struct DpScene *scene,
                               size_t *out_len);
 
 /**
+ * Copies the name of label `index` (a `DpPointInfo::label`, `DpSegmentHit::label` or
+ * `DpLeafInfo::label`) like `dp_last_error_message` does; `DP_STATUS_ERR_INVALID_ARGUMENT`
+ * for an index the scene has no label for (255 is "no label").
+ *
+ * # Safety
+ * `scene` is a live scene; `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
+ */
+DpStatus dp_scene_label_name(const struct DpScene *scene,
+                             uint32_t index,
+                             char *buf,
+                             size_t cap,
+                             size_t *out_len);
+
+/**
  * Finds an action by name (UTF-8, case-insensitive).
  *
  * # Safety
@@ -1394,6 +1667,140 @@ DpStatus dp_scene_export_surface_leaves(const struct DpScene *scene,
                                         struct DpLeafInfo *out,
                                         size_t cap,
                                         size_t *out_count);
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * World defaults: a 64 × 32 × 64 m region around the origin (−32..32, −4..28, −32..32), 0.25 m
+ * voxels, leaves up to 4 m, 0.5 m clearance, ceiling at 48 m, unlabelled geometry is ground.
+ *
+ * # Safety
+ * `out_params` is valid.
+ */
+DpStatus dp_world_params_default(struct DpWorldParams *out_params);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Creates an empty world (all sky until chunks arrive). `params` may be NULL for the
+ * defaults. Free with `dp_world_free`.
+ *
+ * # Safety
+ * `params` NULL or valid; `out_world` valid.
+ */
+DpStatus dp_world_create(const struct DpWorldParams *params, struct DpWorld **out_world);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Frees a world (NULL is ignored). Planners and scene snapshots taken from it stay valid.
+ *
+ * # Safety
+ * `world` is NULL or a live world, not used by other threads during or after the call.
+ */
+void dp_world_free(struct DpWorld *world);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Adds or replaces mesh chunk `chunk_id` (the engine's id, e.g. a spatial surface's):
+ * `vertex_count` positions (3 floats each, metres, scene frame), `triangle_count` triangles
+ * (3 indices each), `labels` one label index per triangle or NULL for the default (255 also
+ * means the default). Only the octree nodes holding a voxel the update changed are rebuilt,
+ * but part of the cost follows the whole scene (`dragonpath bench --live`: 6–30 ms p50 for 8 m
+ * chunks on 240,000–300,000 leaves); it runs on the calling thread, so call it from a worker
+ * thread, not the render thread. Planners keep planning on the scene they started
+ * with. `out_info` may be NULL.
+ *
+ * # Safety
+ * The arrays are valid for their counts; `out_info` NULL or valid.
+ */
+DpStatus dp_world_update_chunk(struct DpWorld *world,
+                               uint64_t chunk_id,
+                               const float *positions,
+                               uint32_t vertex_count,
+                               const uint32_t *indices,
+                               uint32_t triangle_count,
+                               const uint8_t *labels,
+                               struct DpUpdateInfo *out_info);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Removes mesh chunk `chunk_id`; `DP_STATUS_ERR_INVALID_ARGUMENT` if the world has none.
+ * `out_info` may be NULL.
+ *
+ * # Safety
+ * `world` is live; `out_info` NULL or valid.
+ */
+DpStatus dp_world_remove_chunk(struct DpWorld *world,
+                               uint64_t chunk_id,
+                               struct DpUpdateInfo *out_info);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Adds obstacle `obstacle_id` or moves it to `obstacle` (microseconds: call it every frame
+ * for each pedestrian). Planners see obstacles at their next request; the leaves an obstacle
+ * comes within the clearance of are neither flown through nor chosen as places.
+ *
+ * # Safety
+ * `world` is live; `obstacle` valid.
+ */
+DpStatus dp_world_set_obstacle(struct DpWorld *world,
+                               uint64_t obstacle_id,
+                               const struct DpObstacle *obstacle);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * Removes obstacle `obstacle_id`; `DP_STATUS_ERR_INVALID_ARGUMENT` if there is none.
+ *
+ * # Safety
+ * `world` is live.
+ */
+DpStatus dp_world_remove_obstacle(struct DpWorld *world, uint64_t obstacle_id);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * The world's scene now, as a scene handle (an immutable snapshot: later updates do not
+ * change it). Free it with `dp_scene_free`; save it with `dp_scene_save`.
+ *
+ * # Safety
+ * `world` is live; `out_scene` valid.
+ */
+DpStatus dp_world_scene(const struct DpWorld *world, struct DpScene **out_scene);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * The scene version (1 for a new world, +1 per chunk update or removal) and the obstacle
+ * version (1 for a new world, +1 per obstacle change): two counters, cheap to poll every
+ * frame. Either out-parameter may be NULL.
+ *
+ * # Safety
+ * `world` is live; the out-parameters NULL or valid.
+ */
+DpStatus dp_world_versions(const struct DpWorld *world,
+                           uint64_t *out_scene_version,
+                           uint64_t *out_obstacle_version);
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+/**
+ * What point `p` of the world is now, obstacles included (see `DpPointInfo`); the clearance
+ * search looks at most `clearance_cap_m` metres away (≤ 0 or NaN: no search, clearance 0,
+ * the cheapest query; as `dp_scene_query_point`). Scene and obstacles are read together.
+ * `DP_STATUS_ERR_INVALID_ARGUMENT` for a point outside the world's root or not finite.
+ *
+ * # Safety
+ * `world` is live; `out_info` valid.
+ */
+DpStatus dp_world_query_point(const struct DpWorld *world,
+                              struct DpVec3 p,
+                              float clearance_cap_m,
+                              struct DpPointInfo *out_info);
+#endif
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -5,10 +5,10 @@
 // Thread-safety is the C API's: Scene and Result are immutable; Planner calls are thread-safe.
 // Units metres, frame right-handed +Y up (see dragonpath.h).
 //
-// Bake and predictor calls are declared by dragonpath.h only under DRAGONPATH_BAKE and
-// DRAGONPATH_ONNX, which the build defines when the library has them (the CMake package
-// reads that from the library); this header never defines them, so it cannot promise calls
-// the linked library lacks.
+// Bake, predictor and live-world calls are declared by dragonpath.h only under
+// DRAGONPATH_BAKE, DRAGONPATH_ONNX and DRAGONPATH_LIVE, which the build defines when the
+// library has them (the CMake package reads that from the library); this header never
+// defines them, so it cannot promise calls the linked library lacks.
 #pragma once
 
 #include "dragonpath.h"
@@ -225,12 +225,144 @@ public:
             return dp_scene_export_surface_leaves(h_.get(), pose, action, b, c, n);
         });
     }
+    /// What point `p` is (leaf, DP_LEAF_* flags, flyable, label); the distance to solid
+    /// geometry is searched up to `clearance_cap_m` metres (0: not searched, the cheapest).
+    DpPointInfo query_point(DpVec3 p, float clearance_cap_m = 0.0f) const {
+        DpPointInfo i{};
+        check(dp_scene_query_point(h_.get(), p, clearance_cap_m, &i));
+        return i;
+    }
+    /// The first solid leaf the segment `from`–`to` enters (`hit` = 0 if none).
+    DpSegmentHit first_hit(DpVec3 from, DpVec3 to) const {
+        DpSegmentHit h{};
+        check(dp_scene_first_hit(h_.get(), from, to, &h));
+        return h;
+    }
     DpScene* get() const noexcept { return h_.get(); }
 
 private:
+#if defined(DRAGONPATH_LIVE)
+    friend class World;
+#endif
     explicit Scene(DpScene* s) : h_(s) {}
     detail::Handle<DpScene, dp_scene_free> h_;
 };
+
+#if defined(DRAGONPATH_LIVE)
+/// A live world: mesh chunks (a headset's spatial map) and moving obstacles, updated while
+/// planners run. Thread-safe; planners created on it keep it alive.
+class World {
+public:
+    /// The world defaults (dp_world_params_default), to change before constructing.
+    static DpWorldParams params_default() {
+        DpWorldParams p{};
+        check(dp_world_params_default(&p));
+        return p;
+    }
+    /// An empty world with `params`, or the defaults if null (struct_size is set by the wrapper).
+    explicit World(const DpWorldParams* params = nullptr) {
+        DpWorldParams p{};
+        if (params) {
+            p = *params;
+            p.struct_size = sizeof p;
+        }
+        DpWorld* h = nullptr;
+        check(dp_world_create(params ? &p : nullptr, &h));
+        h_ = detail::Handle<DpWorld, dp_world_free>(h);
+    }
+    /// An empty world with `params` (e.g. params_default() changed).
+    explicit World(const DpWorldParams& params) : World(&params) {}
+
+    /// Adds or replaces chunk `id`: `positions` 3 floats per vertex, `indices` 3 per triangle,
+    /// `labels` one per triangle or empty for the world's default label. Rebuilds the nodes the
+    /// chunk touches on the calling thread (keep it off the render thread).
+    DpUpdateInfo update_chunk(uint64_t id, const std::vector<float>& positions, const std::vector<uint32_t>& indices,
+                              const std::vector<uint8_t>& labels = {}) {
+        if (positions.size() % 3 != 0 || indices.size() % 3 != 0)
+            throw Error(DP_STATUS_ERR_INVALID_ARGUMENT, "chunk " + std::to_string(id) + ": " +
+                                                            std::to_string(positions.size()) + " position floats and " +
+                                                            std::to_string(indices.size()) + " indices are not multiples of 3");
+        const size_t vertices = positions.size() / 3, triangles = indices.size() / 3;
+        if (!labels.empty() && labels.size() != triangles)
+            throw Error(DP_STATUS_ERR_INVALID_ARGUMENT, "chunk " + std::to_string(id) + ": " + std::to_string(labels.size()) +
+                                                            " labels for " + std::to_string(triangles) + " triangles");
+        if (vertices > UINT32_MAX || triangles > UINT32_MAX)
+            throw Error(DP_STATUS_ERR_LIMIT, "chunk " + std::to_string(id) + ": too many vertices or triangles");
+        DpUpdateInfo info{};
+        check(dp_world_update_chunk(h_.get(), id, positions.data(), static_cast<uint32_t>(vertices), indices.data(),
+                                    static_cast<uint32_t>(triangles), labels.empty() ? nullptr : labels.data(), &info));
+        return info;
+    }
+    /// Removes chunk `id` (throws if the world has none).
+    DpUpdateInfo remove_chunk(uint64_t id) {
+        DpUpdateInfo info{};
+        check(dp_world_remove_chunk(h_.get(), id, &info));
+        return info;
+    }
+
+    /// A ball: centre, radius (metres).
+    static DpObstacle sphere(DpVec3 center, float radius_m) {
+        DpObstacle o{};
+        o.kind = DP_OBSTACLE_KIND_SPHERE;
+        o.a = center;
+        o.radius_m = radius_m;
+        return o;
+    }
+    /// A capsule from `a` to `b` (a standing person: feet to head), radius (metres).
+    static DpObstacle capsule(DpVec3 a, DpVec3 b, float radius_m) {
+        DpObstacle o{};
+        o.kind = DP_OBSTACLE_KIND_CAPSULE;
+        o.a = a;
+        o.b = b;
+        o.radius_m = radius_m;
+        return o;
+    }
+    /// A box: centre, half extents (metres), rotation (unit quaternion).
+    static DpObstacle box(DpVec3 center, DpVec3 half_extents, DpQuat rotation) {
+        DpObstacle o{};
+        o.kind = DP_OBSTACLE_KIND_BOX;
+        o.a = center;
+        o.b = half_extents;
+        o.rotation = rotation;
+        return o;
+    }
+    /// Adds obstacle `id` or moves it (struct_size is set by the wrapper); cheap, every frame.
+    void set_obstacle(uint64_t id, DpObstacle o) {
+        o.struct_size = sizeof o;
+        check(dp_world_set_obstacle(h_.get(), id, &o));
+    }
+    /// Removes obstacle `id` (throws if there is none).
+    void remove_obstacle(uint64_t id) { check(dp_world_remove_obstacle(h_.get(), id)); }
+
+    /// The world's scene now: an immutable snapshot that later updates do not change.
+    Scene scene() const {
+        DpScene* s = nullptr;
+        check(dp_world_scene(h_.get(), &s));
+        return Scene(s);
+    }
+    /// The scene version (+1 per chunk update) and the obstacle version (+1 per obstacle change).
+    struct Versions {
+        uint64_t scene;
+        uint64_t obstacles;
+    };
+    Versions versions() const {
+        Versions v{};
+        check(dp_world_versions(h_.get(), &v.scene, &v.obstacles));
+        return v;
+    }
+    /// What point `p` is now, obstacles included; the distance to solid geometry is searched up
+    /// to `clearance_cap_m` metres (0: not searched, the cheapest, as Scene::query_point).
+    DpPointInfo query_point(DpVec3 p, float clearance_cap_m = 0.0f) const {
+        DpPointInfo i{};
+        check(dp_world_query_point(h_.get(), p, clearance_cap_m, &i));
+        return i;
+    }
+    DpWorld* get() const noexcept { return h_.get(); }
+
+private:
+    detail::Handle<DpWorld, dp_world_free> h_;
+};
+#endif
 
 /// A planner with its own worker thread.
 class Planner {
@@ -254,6 +386,23 @@ public:
     }
     /// A planner with `params` (e.g. params_default() changed).
     Planner(const Scene& scene, const DpPlannerParams& params) : Planner(scene, &params) {}
+#if defined(DRAGONPATH_LIVE)
+    /// A planner on a live world: each request plans on the world (scene and obstacles) as it
+    /// is when the worker starts it; `params` or the defaults if null (struct_size is set by
+    /// the wrapper). The planner keeps the world alive.
+    explicit Planner(const World& world, const DpPlannerParams* params = nullptr) {
+        DpPlannerParams p{};
+        if (params) {
+            p = *params;
+            p.struct_size = sizeof p;
+        }
+        DpPlanner* h = nullptr;
+        check(dp_planner_create_live(world.get(), params ? &p : nullptr, &h));
+        h_ = detail::Handle<DpPlanner, dp_planner_free>(h);
+    }
+    /// A planner on a live world with `params`.
+    Planner(const World& world, const DpPlannerParams& params) : Planner(world, &params) {}
+#endif
     void set_story(const std::vector<uint32_t>& actions) {
         check(dp_planner_set_story(h_.get(), actions.data(), actions.size(), nullptr, nullptr));
     }
@@ -298,6 +447,14 @@ public:
         DpResult* r = nullptr;
         check(dp_planner_take_result(h_.get(), t, &r));
         return Result(r);
+    }
+    /// Is `result`'s curve, from arc length `from_length_m` on, still flyable in the planner's
+    /// scene now (a live planner: the world's geometry and obstacles)? Call it when
+    /// World::versions() changes; replan when `blocked`.
+    DpBlockCheck check_result(const Result& result, float from_length_m = 0.0f) const {
+        DpBlockCheck c{};
+        check(dp_planner_check_result(h_.get(), result.get(), from_length_m, &c));
+        return c;
     }
 
 private:

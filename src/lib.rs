@@ -47,9 +47,11 @@ compile_error!(
      (its .cargo/config.toml sets -C target-feature=+crt-static) or add that flag to RUSTFLAGS"
 );
 
-#[cfg(feature = "bake")]
+#[cfg(feature = "live")]
 pub mod bake;
 pub mod ffi;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod plan;
 pub mod runtime;
 pub mod scene;

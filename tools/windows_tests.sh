@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Windows, tested for real: the plugin cross-built for x86_64-pc-windows-gnu (the run-only
-# configuration a headset ships, --no-default-features), its import table checked (static CRT:
+# configuration a headset ships: --no-default-features --features live, the run half plus
+# live worlds from the headset's own spatial map), its import table checked (static CRT:
 # no vcruntime140.dll, no debug CRT, no libgcc_s / libwinpthread DLLs), and the C API tests and
 # the 4-thread stress test built with MinGW and run under Wine.
 #
@@ -14,8 +15,8 @@ W="$T/x86_64-pc-windows-gnu/release"
 OUT="$T/windows"
 mkdir -p "$OUT"
 
-echo "-- build: cargo build -p dragonpath --release --lib --no-default-features --target x86_64-pc-windows-gnu"
-cargo build -p dragonpath --release --lib --no-default-features --target x86_64-pc-windows-gnu
+echo "-- build: cargo build -p dragonpath --release --lib --no-default-features --features live --target x86_64-pc-windows-gnu"
+cargo build -p dragonpath --release --lib --no-default-features --features live --target x86_64-pc-windows-gnu
 
 echo "-- import table of dragonpath.dll (objdump -p)"
 imports="$(x86_64-w64-mingw32-objdump -p "$W/dragonpath.dll" | sed -n 's/^\s*DLL Name: //p' | sort -fu)"
@@ -35,12 +36,13 @@ gcc -std=c11 -Wall -Wextra -Wpedantic -Werror -Itests/c tests/c/windows/mini_cmo
 "$OUT/mini_cmocka_selftest" >/dev/null 2>&1 && rc=0 || rc=$?
 if [ "$rc" != 2 ]; then echo "mini_cmocka: 2 failing tests gave exit status $rc"; exit 1; fi
 
-echo "-- MinGW builds of the C tests, -Wall -Wextra -Wpedantic -Werror (no DRAGONPATH_BAKE/ONNX: run-only)"
-WCFLAGS=(-std=c11 -Wall -Wextra -Wpedantic -Werror -g -DDP_MINI_CMOCKA -Iinclude -Itests/c)
+echo "-- MinGW builds of the C tests, -Wall -Wextra -Wpedantic -Werror (DRAGONPATH_LIVE; no BAKE/ONNX)"
+WCFLAGS=(-std=c11 -Wall -Wextra -Wpedantic -Werror -g -DDP_MINI_CMOCKA -DDRAGONPATH_LIVE -Iinclude -Itests/c)
 # -static: the test executables carry their own MinGW runtime and winpthread; only the plugin
 # is a DLL, linked through its import library.
 x86_64-w64-mingw32-gcc "${WCFLAGS[@]}" tests/c/test_api.c "$W/libdragonpath.dll.a" -static -o "$OUT/test_api.exe"
 x86_64-w64-mingw32-gcc "${WCFLAGS[@]}" tests/c/test_stress.c "$W/libdragonpath.dll.a" -static -pthread -o "$OUT/test_stress.exe"
+x86_64-w64-mingw32-gcc "${WCFLAGS[@]}" tests/c/test_live_stress.c "$W/libdragonpath.dll.a" -static -pthread -o "$OUT/test_live_stress.exe"
 x86_64-w64-mingw32-gcc -std=c11 -Wall -Wextra -Werror -O2 -shared tests/c/windows/bcryptprimitives.c -ladvapi32 \
     -o "$OUT/bcryptprimitives.dll"
 cp "$W/dragonpath.dll" "$OUT/"
@@ -63,3 +65,4 @@ export DP_TEST_SCENE="Z:${OUT//\//\\}\\c-test.dpscene"
 cd "$OUT"
 "$WINE" ./test_api.exe
 DP_STRESS_SECONDS=3 "$WINE" ./test_stress.exe
+DP_LIVE_STRESS_UPDATES=2000 "$WINE" ./test_live_stress.exe

@@ -235,3 +235,342 @@ pub fn ffi(scene: &Scene, pose: UserPose, runs: usize) -> serde_json::Value {
         "note": "end to end = request until dp_planner_wait returns; overhead = (end to end - plan time) / plan time",
     })
 }
+
+/// Times `f` once, microseconds.
+fn time_us(f: impl FnOnce()) -> f64 {
+    let t = Instant::now();
+    f();
+    t.elapsed().as_secs_f64() * 1e6
+}
+
+/// `{p50, p95, max, mean, samples}` of samples.
+fn stats(v: &[f64]) -> serde_json::Value {
+    serde_json::json!({
+        "p50": percentile(v, 0.5),
+        "p95": percentile(v, 0.95),
+        "max": v.iter().copied().fold(f64::NAN, f64::max),
+        "mean": v.iter().sum::<f64>() / v.len().max(1) as f64,
+        "samples": v.len(),
+    })
+}
+
+/// Each triangle split in four (edge midpoints) until the mesh has at least `n` triangles:
+/// the same surface, the triangle density of a spatial-mapping chunk.
+fn subdivide(m: &dragonpath::scene::SceneMesh, n: usize) -> dragonpath::scene::SceneMesh {
+    let mut m = m.clone();
+    while m.triangles.len() < n && !m.triangles.is_empty() {
+        let mut out = dragonpath::scene::SceneMesh {
+            vertices: m.vertices.clone(),
+            ..Default::default()
+        };
+        for (t, &l) in m.triangles.iter().zip(&m.labels) {
+            let [a, b, c] = *t;
+            let mut mid = |x: u32, y: u32| {
+                out.vertices
+                    .push((m.vertices[x as usize] + m.vertices[y as usize]) * 0.5);
+                out.vertices.len() as u32 - 1
+            };
+            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+            for tri in [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]] {
+                out.triangles.push(tri);
+                out.labels.push(l);
+            }
+        }
+        m = out;
+    }
+    m
+}
+
+/// `dragonpath bench --live`: a live world on the campus (seed 1) at the demo's voxels
+/// (`BakeParams::default()`) with 8 m chunks: `update_chunk` for first arrivals (every chunk,
+/// twice over, in random order into a world filling from empty; the first 100 untimed) and
+/// for re-sends with ±2 cm noise (of random chunks in the full world; also with each chunk
+/// subdivided to ≥ 2,000 triangles), then `set_obstacle` (add, move), `remove_obstacle`, and
+/// the point query of a snapshot (`Octree::locate` + `is_solid`).
+pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
+    use dragonpath::live::{World, chunk_soup};
+    use dragonpath::scene::obstacle::Obstacle;
+    use rand::seq::SliceRandom;
+    const WARMUP: usize = 100;
+    const RESENDS: usize = 3000;
+    let (soup, _) = generate_with_layout(Preset::Campus, 1);
+    let params = super::live::world_params(&soup)?;
+    let chunks = chunk_soup(&soup, super::live::TILE);
+    let tris: Vec<f64> = chunks
+        .iter()
+        .map(|(_, m)| m.triangles.len() as f64)
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let noisy = |m: &dragonpath::scene::SceneMesh, rng: &mut rand_chacha::ChaCha8Rng| {
+        let mut m = m.clone();
+        for v in &mut m.vertices {
+            *v += Vec3::new(
+                rng.random_range(-0.02..0.02),
+                rng.random_range(-0.02..0.02),
+                rng.random_range(-0.02..0.02),
+            );
+        }
+        m
+    };
+
+    // (a) First arrivals: all chunks, twice (removed in between), random order.
+    let world = World::new(params.clone())?;
+    let (mut arrival, mut arrival_tris, mut seen) = (Vec::new(), Vec::new(), 0usize);
+    for pass in 0..2 {
+        let mut order: Vec<usize> = (0..chunks.len()).collect();
+        order.shuffle(&mut rng);
+        for &i in &order {
+            let (id, m) = &chunks[i];
+            let r = world.update_chunk(*id, noisy(m, &mut rng))?;
+            seen += 1;
+            if seen > WARMUP {
+                arrival.push(r.ms);
+                arrival_tris.push(m.triangles.len() as f64);
+            }
+        }
+        if pass == 0 {
+            for (id, _) in &chunks {
+                world.remove_chunk(*id);
+            }
+        }
+    }
+    let full = world.scene();
+    let world_tris = full.scene.mesh().triangles.len();
+    let leaves = full.scene.octree().leaf_count();
+
+    // (b) Noisy re-sends of random chunks in the full world.
+    let mut resend = Vec::new();
+    for k in 0..WARMUP + RESENDS {
+        let (id, m) = &chunks[rng.random_range(0..chunks.len())];
+        let r = world.update_chunk(*id, noisy(m, &mut rng))?;
+        if k >= WARMUP {
+            resend.push(r.ms);
+        }
+    }
+    // (c) The same with chunks of spatial-mapping density (≥ 2,000 triangles).
+    let (mut dense, mut dense_tris) = (Vec::new(), Vec::new());
+    let mut dense_chunks: Vec<usize> = (0..chunks.len()).collect();
+    dense_chunks.shuffle(&mut rng);
+    dense_chunks.truncate(400);
+    for (k, &i) in dense_chunks.iter().enumerate() {
+        let (id, m) = &chunks[i];
+        let d = subdivide(m, 2000);
+        dense_tris.push(d.triangles.len() as f64);
+        let r = world.update_chunk(*id, noisy(&d, &mut rng))?;
+        if k >= 20 {
+            dense.push(r.ms);
+        }
+    }
+    for &i in &dense_chunks {
+        let (id, m) = &chunks[i];
+        world.update_chunk(*id, m.clone())?;
+    }
+
+    // (d) A headset-scale world (the `WorldParams` defaults: 64 × 32 × 64 m at 0.25 m voxels,
+    // leaves up to 4 m) over the middle of the campus, fed its 8 m chunks subdivided to
+    // spatial-mapping density (≥ 2,000 triangles), then re-sent with noise.
+    let (headset, headset_tris, headset_leaves) = {
+        let (lo, hi) = soup.bounds().ok_or("empty campus")?;
+        let mid = (lo + hi) * 0.5;
+        let ground = lo.y;
+        let region = (
+            Vec3::new(mid.x - 32.0, ground - 1.0, mid.z - 32.0),
+            Vec3::new(mid.x + 32.0, ground + 31.0, mid.z + 32.0),
+        );
+        let mut hp = dragonpath::live::WorldParams::new(region);
+        hp.labels = soup.label_set.clone();
+        hp.default_label = params.default_label;
+        let hw = World::new(hp)?;
+        let inside: Vec<&(u64, dragonpath::scene::SceneMesh)> = chunks
+            .iter()
+            .filter(|(_, m)| {
+                m.vertices.iter().any(|v| {
+                    v.x >= region.0.x && v.x <= region.1.x && v.z >= region.0.z && v.z <= region.1.z
+                })
+            })
+            .collect();
+        let dense: Vec<(u64, dragonpath::scene::SceneMesh)> = inside
+            .iter()
+            .map(|(id, m)| (*id, subdivide(m, 2000)))
+            .collect();
+        for (id, m) in &dense {
+            hw.update_chunk(*id, noisy(m, &mut rng))?;
+        }
+        let (mut ms, mut tr) = (Vec::new(), Vec::new());
+        for k in 0..WARMUP + 1000 {
+            let (id, m) = &dense[rng.random_range(0..dense.len())];
+            let r = hw.update_chunk(*id, noisy(m, &mut rng))?;
+            if k >= WARMUP {
+                ms.push(r.ms);
+                tr.push(m.triangles.len() as f64);
+            }
+        }
+        (ms, tr, hw.scene().scene.octree().leaf_count())
+    };
+
+    // Obstacles: add 4,000 new ids, move each, remove them; three rounds.
+    let capsule = |rng: &mut rand_chacha::ChaCha8Rng| {
+        let a = Vec3::new(
+            rng.random_range(-100.0..100.0),
+            0.0,
+            rng.random_range(-100.0..100.0),
+        );
+        Obstacle::Capsule {
+            a,
+            b: a + Vec3::Y * 1.8,
+            radius: 0.3,
+        }
+    };
+    let (mut add, mut mv, mut rm) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..3 {
+        for id in 1..=4000u64 {
+            let o = capsule(&mut rng);
+            add.push(time_us(|| {
+                world.set_obstacle(id, o).expect("valid obstacle")
+            }));
+        }
+        for _ in 0..2 {
+            for id in 1..=4000u64 {
+                let o = capsule(&mut rng);
+                mv.push(time_us(|| {
+                    world.set_obstacle(id, o).expect("valid obstacle")
+                }));
+            }
+        }
+        for id in 1..=4000u64 {
+            rm.push(time_us(|| {
+                assert!(world.remove_obstacle(id));
+            }));
+        }
+    }
+    // Obstacle changes with a handful of pedestrians (the session's case).
+    let mut few = Vec::new();
+    for k in 0..20_000u64 {
+        let o = capsule(&mut rng);
+        few.push(time_us(|| {
+            world.set_obstacle(k % 8 + 1, o).expect("valid obstacle")
+        }));
+    }
+
+    // Point queries on a snapshot.
+    let snap = world.scene();
+    let o = snap.scene.octree();
+    let (lo, hi) = params.bounds;
+    let pts: Vec<Vec3> = (0..200_000)
+        .map(|_| {
+            Vec3::new(
+                rng.random_range(lo.x..hi.x),
+                rng.random_range(lo.y..hi.y),
+                rng.random_range(lo.z..hi.z),
+            )
+        })
+        .collect();
+    let t = Instant::now();
+    let solid = pts
+        .iter()
+        .filter(|&&p| o.locate(p).is_some_and(|l| o.is_solid(l)))
+        .count();
+    let query_us = t.elapsed().as_secs_f64() * 1e6 / pts.len() as f64;
+    let snapshot_us: Vec<f64> = (0..10_000)
+        .map(|_| time_us(|| drop(world.scene())))
+        .collect();
+
+    Ok(serde_json::json!({
+        "preset": "campus",
+        "seed": 1,
+        "min_voxel": params.min_voxel,
+        "max_leaf": params.max_leaf,
+        "clearance": params.clearance,
+        "ceiling_y": params.ceiling_y,
+        "chunk_m": super::live::TILE,
+        "chunks": chunks.len(),
+        "world_triangles": world_tris,
+        "world_leaves": leaves,
+        "triangles_per_chunk": stats(&tris),
+        "update_first_arrival_ms": stats(&arrival),
+        "update_first_arrival_triangles": stats(&arrival_tris),
+        "update_resend_noisy_ms": stats(&resend),
+        "update_resend_dense_ms": stats(&dense),
+        "update_resend_dense_triangles": stats(&dense_tris),
+        "headset_world_leaves": headset_leaves,
+        "headset_update_resend_dense_ms": stats(&headset),
+        "headset_update_resend_dense_triangles": stats(&headset_tris),
+        "set_obstacle_add_us": stats(&add),
+        "set_obstacle_move_us": stats(&mv),
+        "set_obstacle_move_8_obstacles_us": stats(&few),
+        "remove_obstacle_us": stats(&rm),
+        "point_query_us_mean": query_us,
+        "point_query_points": pts.len(),
+        "point_query_solid": solid,
+        "scene_snapshot_us": stats(&snapshot_us),
+        "goals": {
+            "update_p95_ms_for_2000_triangle_chunk": 5.0,
+            "obstacle_change_us": 5.0,
+        },
+        "note": "first arrivals: every chunk twice (removed between), random order, into a world filling up; the first 100 untimed. Re-sends: random chunks of the full world with ±2 cm noise; dense: chunks subdivided (edge midpoints) to ≥ 2,000 triangles. Obstacle calls timed one by one (Instant overhead included); add/move/remove with up to 4,000 obstacles present.",
+    }))
+}
+
+/// Prints [`live`]'s report.
+pub fn print_live(r: &serde_json::Value) {
+    let f = |v: &serde_json::Value, d: usize| {
+        format!(
+            "p50 {:.*}, p95 {:.*}, max {:.*} (n {})",
+            d,
+            v["p50"].as_f64().unwrap_or(f64::NAN),
+            d,
+            v["p95"].as_f64().unwrap_or(f64::NAN),
+            d,
+            v["max"].as_f64().unwrap_or(f64::NAN),
+            v["samples"]
+        )
+    };
+    println!(
+        "live world on the campus: {} chunks of {} m, {} triangles, {} leaves, {} m voxels",
+        r["chunks"], r["chunk_m"], r["world_triangles"], r["world_leaves"], r["min_voxel"]
+    );
+    println!(
+        "triangles per chunk            {}",
+        f(&r["triangles_per_chunk"], 0)
+    );
+    println!(
+        "update_chunk first arrival  ms {}",
+        f(&r["update_first_arrival_ms"], 2)
+    );
+    println!(
+        "update_chunk noisy re-send  ms {}",
+        f(&r["update_resend_noisy_ms"], 2)
+    );
+    println!(
+        "update_chunk dense re-send  ms {} ({} triangles p50)",
+        f(&r["update_resend_dense_ms"], 2),
+        r["update_resend_dense_triangles"]["p50"]
+    );
+    println!(
+        "headset world (64 × 32 × 64 m, 0.25 m voxels, {} leaves): dense re-send ms {} ({} triangles p50)",
+        r["headset_world_leaves"],
+        f(&r["headset_update_resend_dense_ms"], 2),
+        r["headset_update_resend_dense_triangles"]["p50"]
+    );
+    println!(
+        "set_obstacle add            µs {}",
+        f(&r["set_obstacle_add_us"], 3)
+    );
+    println!(
+        "set_obstacle move           µs {}",
+        f(&r["set_obstacle_move_us"], 3)
+    );
+    println!(
+        "set_obstacle move (8 obst.) µs {}",
+        f(&r["set_obstacle_move_8_obstacles_us"], 3)
+    );
+    println!(
+        "remove_obstacle             µs {}",
+        f(&r["remove_obstacle_us"], 3)
+    );
+    println!(
+        "point query (locate+solid)  µs {:.3} mean; snapshot µs {}",
+        r["point_query_us_mean"].as_f64().unwrap_or(f64::NAN),
+        f(&r["scene_snapshot_us"], 3)
+    );
+}

@@ -131,7 +131,7 @@ fn pose_rng(seed: u64, k: u64) -> ChaCha8Rng {
 }
 
 /// The paper's figure 9 weights (λ_l 0.7, λ_vw 0.3), other defaults.
-fn fig9_params(seed: u64) -> PlanParams {
+pub(crate) fn fig9_params(seed: u64) -> PlanParams {
     PlanParams {
         lambda_l: 0.7,
         lambda_vw: 0.3,

@@ -2,10 +2,13 @@
 //! `predict`. A workspace member of its own, so the plugin a game links (the root crate) carries
 //! none of clap, indicatif or the figure code.
 
+#![recursion_limit = "256"]
+
 mod bench;
 mod demo;
 mod eval;
 mod figures;
+mod live;
 mod predict;
 mod report;
 mod situations;
@@ -68,6 +71,10 @@ enum Cmd {
         /// Images per model run.
         #[arg(long, default_value_t = 64, requires = "model")]
         batch: usize,
+        /// Time a live world's updates instead: mesh chunks of the campus (first arrival and
+        /// noisy re-sends) and obstacle changes.
+        #[arg(long, conflicts_with = "model")]
+        live: bool,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -157,6 +164,14 @@ enum Cmd {
         /// Skip the figures (the plans and summary.json are the same).
         #[arg(long)]
         no_figures: bool,
+        /// Instead of the paper's scenarios: a simulated spatial-mapping session (a live
+        /// world fed mesh chunks as the user walks, pedestrians, replans on its snapshots);
+        /// writes live.json, live-session.png and live.html.
+        #[arg(long, conflicts_with = "seeds")]
+        live: bool,
+        /// Seconds the user walks in the live session (simulated time).
+        #[arg(long, default_value_t = 60.0, requires = "live")]
+        live_seconds: f32,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -387,6 +402,17 @@ fn run(cli: Cli) -> Res<()> {
             Ok(())
         }
         Cmd::Bench {
+            live: true, json, ..
+        } => {
+            let r = bench::live()?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+            } else {
+                bench::print_live(&r);
+            }
+            Ok(())
+        }
+        Cmd::Bench {
             preset, runs, json, ..
         } => {
             let r = bench::run(preset, runs.max(1))?;
@@ -470,6 +496,31 @@ fn run(cli: Cli) -> Res<()> {
                 reference: !no_reference,
             };
             eval::run(&preset, &scene_seeds, osm, scene, &opts, &out, json)
+        }
+        Cmd::Demo {
+            out,
+            seed,
+            live: true,
+            live_seconds,
+            no_figures,
+            json,
+            ..
+        } => {
+            if !(live_seconds.is_finite() && live_seconds > 0.0) {
+                return Err(format!("--live-seconds must be > 0, got {live_seconds}").into());
+            }
+            let opts = live::LiveOptions {
+                seed,
+                walk_s: live_seconds,
+                figures: !no_figures,
+            };
+            let s = live::run(&out, &opts)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&s).expect("json"));
+            } else {
+                live::print(&s, &out);
+            }
+            Ok(())
         }
         Cmd::Demo {
             out,

@@ -1002,6 +1002,89 @@ pub fn eval_page(
     page(&format!("DragonPath eval, seed {}", report["seed"]), &b)
 }
 
+/// The live session's page (`dragonpath demo --live`): its numbers and its figure.
+pub fn live_page(s: &Value, img: &RgbImage) -> String {
+    let seed = &s["seed"];
+    let mut b = String::new();
+    let _ = write!(
+        b,
+        r#"<h1>DragonPath live session — seed {seed}</h1>
+<p class="lead">A simulated spatial-mapping session on the procedural campus: the user walks {} m; the campus arrives in {} m mesh chunks as they come within {} m of the user, with ±{} cm vertex noise, re-sent while in range and once noise-free at the end; pedestrians cross the dragon's flight. The clock is simulated (steps of {} s) and each replan's result is waited for: this measures correctness, not latency. Every number is in <code>live.json</code> beside this page.</p>
+<table><tr><th class="l">measure</th><th>value</th></tr>"#,
+        num(&s["walk_m"], 1.0, 0),
+        super::live::TILE,
+        super::live::REVEAL,
+        super::live::NOISE * 100.0,
+        super::live::DT,
+    );
+    let rows: [(&str, String); 13] = [
+        (
+            "chunks revealed / total",
+            format!("{} / {}", s["chunks_revealed"], s["chunks_total"]),
+        ),
+        ("chunk updates", count_or_num(&s["updates"], 0)),
+        (
+            "update time p50 / p95 / max",
+            format!(
+                "{} / {} / {} ms",
+                num(&s["update_ms"]["p50"], 1.0, 2),
+                num(&s["update_ms"]["p95"], 1.0, 2),
+                num(&s["update_ms"]["max"], 1.0, 2)
+            ),
+        ),
+        ("replans", count_or_num(&s["replans"], 0)),
+        ("failed replans", count_or_num(&s["replan_failures"], 0)),
+        ("blocked events", count_or_num(&s["blocked_events"], 0)),
+        ("flown", format!("{} m", num(&s["flown_m"], 1.0, 0))),
+        (
+            "samples every 0.25 m",
+            count_or_num(&s["creature_samples"], 0),
+        ),
+        (
+            "samples in a solid leaf",
+            count_or_num(&s["creature_in_solid_samples"], 0),
+        ),
+        (
+            "samples inside a pedestrian",
+            count_or_num(&s["creature_obstacle_hits"], 0),
+        ),
+        (
+            "closest to a pedestrian",
+            format!("{} m", num(&s["creature_min_obstacle_distance_m"], 1.0, 2)),
+        ),
+        (
+            "final scene equals a full bake",
+            s["final_matches_full_bake"].to_string(),
+        ),
+        (
+            "memory: world / full bake",
+            format!(
+                "{} / {} bytes",
+                s["bytes_in_memory"]["world"], s["bytes_in_memory"]["full_bake"]
+            ),
+        ),
+    ];
+    for (k, v) in rows {
+        let _ = write!(
+            b,
+            r#"<tr><td class="l">{}</td><td>{}</td></tr>"#,
+            escape(k),
+            escape(&v)
+        );
+    }
+    b.push_str("</table>\n");
+    b.push_str(&figure(
+        &format!(
+            r#"<svg class="fig" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {w} {h}" width="{w}" height="{h}"><image href="{}" x="0" y="0" width="{w}" height="{h}"/><text class="title" x="12" y="24">Live session, seed {seed}: revealed chunks by first arrival, walk, pedestrians, flights</text></svg>"#,
+            png_uri(img),
+            w = img.width(),
+            h = img.height()
+        ),
+        "The campus from above as the world has it at the end (unrevealed areas pale). Revealed chunks are tinted by when they first arrived, blue early to yellow late; the red line is the user's walk (the dot its start), black lines the pedestrians' tracks, and the white-to-magenta lines the stretches of flight the dragon actually flew, first plan to last.",
+    ));
+    page(&format!("DragonPath live session, seed {seed}"), &b)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,14 +9,14 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 /// Where empty nodes must still split.
-pub(super) struct LeafLimits {
-    pub(super) max_leaf_level: u32,
+pub(crate) struct LeafLimits {
+    pub(crate) max_leaf_level: u32,
     /// Cell row (y) above which `max_leaf_level` no longer applies.
-    pub(super) ceiling_cell: u32,
+    pub(crate) ceiling_cell: u32,
 }
 
 #[allow(clippy::too_many_arguments)]
-pub(super) fn emit_leaves(
+pub(crate) fn emit_leaves(
     code: u64,
     level: u32,
     limits: &LeafLimits,
@@ -64,7 +64,7 @@ pub(super) fn emit_leaves(
 }
 
 /// Face neighbours of leaf `i`, appended to `out`.
-pub(super) fn leaf_neighbours(o: &Octree, i: LeafId, out: &mut Vec<LeafId>) {
+pub(crate) fn leaf_neighbours(o: &Octree, i: LeafId, out: &mut Vec<LeafId>) {
     let (m, s) = o.leaf_cells(i);
     let n = o.cells_per_side();
     let level = o.leaf_level(i);
@@ -135,43 +135,47 @@ pub(super) fn build_adjacency(o: &mut Octree) {
     o.adj = adj;
 }
 
-/// Marks free leaves with a solid leaf under their −Y face as surfaces and gives them the
-/// label they rest on: the label covering most of the face, ties to the higher priority.
+/// Surface flag and label of leaf `i` from its neighbours: a free leaf with a solid leaf under
+/// its −Y face is a surface and takes the label covering most of that face, ties to the higher
+/// priority. Solid leaves keep their own flags and label.
+pub(crate) fn surface_of(o: &Octree, prio: &[u8], i: LeafId) -> (u8, LabelId) {
+    if o.is_solid(i) {
+        return (flags::SOLID, o.labels[i as usize]);
+    }
+    let (m, _) = o.leaf_cells(i);
+    let mut best: Option<(u64, u8, LabelId)> = None;
+    let mut area: Vec<(LabelId, u64)> = Vec::new();
+    for &j in o.neighbours(i) {
+        let (jm, js) = o.leaf_cells(j);
+        if o.is_solid(j) && jm[1] + js == m[1] {
+            let l = o.labels[j as usize];
+            match area.iter_mut().find(|(x, _)| *x == l) {
+                Some(e) => e.1 += 1,
+                None => area.push((l, 1)),
+            }
+        }
+    }
+    for (l, a) in area {
+        let cand = (a, prio.get(l as usize).copied().unwrap_or(0), l);
+        if best.is_none_or(|b| (cand.0, cand.1) > (b.0, b.1)) {
+            best = Some(cand);
+        }
+    }
+    match best {
+        Some((_, _, l)) => (flags::SURFACE, l),
+        None => (0, NO_LABEL),
+    }
+}
+
+/// Marks free leaves with a solid leaf under their −Y face as surfaces ([`surface_of`]).
 pub(super) fn mark_surfaces(o: &mut Octree, prio: &[u8]) {
     let n = o.leaf_count();
     let updates: Vec<(u8, LabelId)> = (0..n as LeafId)
         .into_par_iter()
-        .map(|i| {
-            if o.is_solid(i) {
-                return (o.flags[i as usize], o.labels[i as usize]);
-            }
-            let (m, _) = o.leaf_cells(i);
-            let mut best: Option<(u64, u8, LabelId)> = None;
-            let mut area: Vec<(LabelId, u64)> = Vec::new();
-            for &j in o.neighbours(i) {
-                let (jm, js) = o.leaf_cells(j);
-                if o.is_solid(j) && jm[1] + js == m[1] {
-                    let l = o.labels[j as usize];
-                    match area.iter_mut().find(|(x, _)| *x == l) {
-                        Some(e) => e.1 += 1,
-                        None => area.push((l, 1)),
-                    }
-                }
-            }
-            for (l, a) in area {
-                let cand = (a, prio.get(l as usize).copied().unwrap_or(0), l);
-                if best.is_none_or(|b| (cand.0, cand.1) > (b.0, b.1)) {
-                    best = Some(cand);
-                }
-            }
-            match best {
-                Some((_, _, l)) => (flags::SURFACE, l),
-                None => (0, NO_LABEL),
-            }
-        })
+        .map(|i| surface_of(o, prio, i))
         .collect();
     for (i, (f, l)) in updates.into_iter().enumerate() {
-        o.flags[i] |= f;
+        o.flags[i] = (o.flags[i] & !(flags::SURFACE | flags::SOLID)) | f;
         o.labels[i] = l;
     }
 }
@@ -180,7 +184,10 @@ pub(super) fn mark_surfaces(o: &mut Octree, prio: &[u8]) {
 ///
 /// Leaves touching the root's bottom face are never entered: the bottom layer lies below all
 /// geometry (see `fit_grid`), and a terrain with skirts is then sealed without a floor.
-pub(super) fn mark_open(o: &mut Octree) {
+pub(crate) fn mark_open(o: &mut Octree) {
+    for f in &mut o.flags {
+        *f &= !flags::OPEN;
+    }
     let n = o.cells_per_side();
     let mut stack: Vec<LeafId> = Vec::new();
     for i in 0..o.leaf_count() as LeafId {
@@ -232,6 +239,20 @@ pub(super) fn solid_within(solid: &[u64], code: u64, level: u32, p: Vec3, r2: f3
         rest = &rest[k..];
     }
     false
+}
+
+/// `true` if free leaf `i`'s centre is at least `r` cells from every solid leaf: the test of
+/// [`mark_clear`], asked of the octree instead of the solid cell list (same result).
+pub(crate) fn clear_of(o: &Octree, i: LeafId, r: f32) -> bool {
+    if o.is_solid(i) {
+        return false;
+    }
+    let (m, s) = o.leaf_cells(i);
+    if s as f32 * 0.5 >= r {
+        return true;
+    }
+    let c = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32) + Vec3::splat(s as f32 * 0.5);
+    !o.solid_within(0, o.depth, c, r * r)
 }
 
 /// Sets [`flags::CLEAR`] on free leaves whose centre is at least `clearance` from every solid

@@ -1,20 +1,28 @@
 //! Build-time half: voxelize labelled triangles into a [`Scene`], importers, procedural scenes,
 //! virtual objects and the semantic compatibility prior.
 
+// Feature `live` (what a headset needs to voxelize its own spatial map): the voxelizer, the
+// octree building and the prior. Feature `bake` adds the importers and the offline tools.
+#[cfg(feature = "bake")]
 pub mod head;
+#[cfg(feature = "bake")]
 pub mod import;
 #[cfg(feature = "onnx")]
 pub mod predict;
 pub mod prior;
+#[cfg(feature = "bake")]
 pub mod procedural;
+#[cfg(feature = "bake")]
 pub mod render;
+#[cfg(feature = "bake")]
 pub mod sampling;
 pub mod soup;
+#[cfg(feature = "bake")]
 pub mod virtual_objects;
 pub mod voxelize;
 
 mod error;
-mod leaves;
+pub(crate) mod leaves;
 pub use error::BakeError;
 pub use soup::TriangleSoup;
 
@@ -133,17 +141,67 @@ fn report(progress: &mut Option<Progress<'_>>, f: f32) -> Result<(), BakeError> 
 pub fn bake(
     soup: &TriangleSoup,
     params: &BakeParams,
-    mut progress: Option<Progress<'_>>,
+    progress: Option<Progress<'_>>,
 ) -> Result<Scene, BakeError> {
     params.validate()?;
     soup.validate()?;
     let grid = fit_grid(soup, params)?;
+    let top = soup.bounds().map_or(grid.origin.y, |b| b.1.y) + params.ceiling;
+    bake_on(soup, params, grid, top, progress)
+}
+
+/// The label a finest cell gets from the labels of the geometry touching it: the highest
+/// priority, ties to the higher label id (so the result does not depend on the order the
+/// triangles came in).
+#[inline]
+pub(crate) fn merge_label(prio: &[u8], a: LabelId, b: LabelId) -> LabelId {
+    if (prio[b as usize], b) > (prio[a as usize], a) {
+        b
+    } else {
+        a
+    }
+}
+
+/// Sorted solid cells with their merged labels ([`merge_label`]) from `(code, label)` pairs.
+pub(crate) fn merge_cells(mut cells: Vec<(u64, LabelId)>, prio: &[u8]) -> (Vec<u64>, Vec<LabelId>) {
+    cells.par_sort_unstable_by_key(|c| c.0);
+    let mut solid: Vec<u64> = Vec::with_capacity(cells.len());
+    let mut solid_label: Vec<LabelId> = Vec::with_capacity(cells.len());
+    for (code, label) in cells {
+        if solid.last() == Some(&code) {
+            let l = solid_label.last_mut().expect("paired");
+            *l = merge_label(prio, *l, label);
+        } else {
+            solid.push(code);
+            solid_label.push(label);
+        }
+    }
+    (solid, solid_label)
+}
+
+/// Where free space must still split for a grid: `max_leaf` as a level, and the cell row
+/// above `top_y` (metres) from which sky leaves may grow as big as the octree allows.
+pub(crate) fn leaf_limits(params: &BakeParams, grid: &Grid, top_y: f32) -> LeafLimits {
+    LeafLimits {
+        max_leaf_level: ((params.max_leaf / params.min_voxel).log2().floor() as u32)
+            .min(grid.depth),
+        ceiling_cell: ((top_y - grid.origin.y) / grid.cell).ceil().max(0.0) as u32,
+    }
+}
+
+/// [`bake`] on a given grid, with sky leaves unlimited above `top_y` (metres): what a full bake
+/// and a live world ([`crate::live`]) share.
+pub(crate) fn bake_on(
+    soup: &TriangleSoup,
+    params: &BakeParams,
+    grid: Grid,
+    top_y: f32,
+    mut progress: Option<Progress<'_>>,
+) -> Result<Scene, BakeError> {
     report(&mut progress, 0.0)?;
 
     // 1. Solid cells with the highest-priority label of the triangles touching them.
-    let prio: Vec<u8> = (0..soup.label_set.len())
-        .map(|l| soup.label_set.priority(l as LabelId))
-        .collect();
+    let prio: Vec<u8> = soup.label_set.priorities().to_vec();
     let mut cells: Vec<(u64, LabelId)> = Vec::new();
     const CHUNK: usize = 1 << 15;
     let n_tri = soup.triangles.len();
@@ -170,29 +228,11 @@ pub fn bake(
             0.5 * ((ci + 1) * CHUNK).min(n_tri) as f32 / n_tri.max(1) as f32,
         )?;
     }
-    cells.par_sort_unstable_by_key(|c| c.0);
-    let mut solid: Vec<u64> = Vec::with_capacity(cells.len());
-    let mut solid_label: Vec<LabelId> = Vec::with_capacity(cells.len());
-    for (code, label) in cells {
-        if solid.last() == Some(&code) {
-            let l = solid_label.last_mut().expect("paired");
-            if prio[label as usize] > prio[*l as usize] {
-                *l = label;
-            }
-        } else {
-            solid.push(code);
-            solid_label.push(label);
-        }
-    }
+    let (solid, solid_label) = merge_cells(cells, &prio);
     report(&mut progress, 0.55)?;
 
     // 2. Leaves in Morton order.
-    let top = soup.bounds().map_or(grid.origin.y, |b| b.1.y) + params.ceiling;
-    let limits = LeafLimits {
-        max_leaf_level: ((params.max_leaf / params.min_voxel).log2().floor() as u32)
-            .min(grid.depth),
-        ceiling_cell: ((top - grid.origin.y) / grid.cell).ceil().max(0.0) as u32,
-    };
+    let limits = leaf_limits(params, &grid, top_y);
     let mut keys = Vec::new();
     let mut leaf_flags = Vec::new();
     let mut labels = Vec::new();
@@ -265,7 +305,7 @@ pub fn bake(
 }
 
 /// Chooses the root cube: bottom just below the lowest geometry, centred in x and z.
-fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, BakeError> {
+pub(crate) fn fit_grid(soup: &TriangleSoup, params: &BakeParams) -> Result<Grid, BakeError> {
     let (lo, hi) = match params.bounds {
         Some(b) => b,
         None => {

@@ -5,41 +5,63 @@
 use crate::scene::octree::{LeafId, flags};
 use crate::scene::{LabelId, Scene};
 use glam::Vec3;
-use std::collections::VecDeque;
+use std::collections::HashMap;
 
 /// Provenance string stored in scenes whose compatibility comes from this prior.
 pub const PRIOR_SOURCE: &str = "prior:semantic-v1";
 
-/// Distance (metres) from each open free leaf centre to the nearest leaf satisfying `seed`,
-/// by breadth-first growth over face adjacency up to `radius`; `f32::INFINITY` beyond.
-fn distance_field(scene: &Scene, radius: f32, seed: impl Fn(LeafId) -> bool) -> Vec<f32> {
-    let o = scene.octree();
-    let n = o.leaf_count();
-    let mut dist = vec![f32::INFINITY; n];
-    let mut src: Vec<Vec3> = vec![Vec3::ZERO; n];
-    let mut queue = VecDeque::new();
-    for i in 0..n as LeafId {
-        if seed(i) {
-            dist[i as usize] = 0.0;
-            src[i as usize] = o.leaf_center(i);
-            queue.push_back(i);
-        }
-    }
-    while let Some(i) = queue.pop_front() {
-        let s = src[i as usize];
-        for &j in o.neighbours(i) {
-            if o.is_solid(j) {
-                continue;
-            }
-            let d = o.leaf_center(j).distance(s);
-            if d <= radius && d < dist[j as usize] {
-                dist[j as usize] = d;
-                src[j as usize] = s;
-                queue.push_back(j);
+/// Seed points (leaf centres) bucketed on a grid of `radius`-sized cells, for the distance
+/// from a leaf centre to the nearest seed within `radius`.
+struct Seeds {
+    cell: f32,
+    radius: f32,
+    grid: HashMap<(i32, i32, i32), Vec<Vec3>>,
+}
+
+impl Seeds {
+    fn new(scene: &Scene, among: &[LeafId], radius: f32, seed: impl Fn(LeafId) -> bool) -> Seeds {
+        let o = scene.octree();
+        let mut grid: HashMap<(i32, i32, i32), Vec<Vec3>> = HashMap::new();
+        for &i in among {
+            if seed(i) {
+                let c = o.leaf_center(i);
+                grid.entry(Self::bucket(c, radius)).or_default().push(c);
             }
         }
+        Seeds {
+            cell: radius,
+            radius,
+            grid,
+        }
     }
-    dist
+
+    fn bucket(p: Vec3, cell: f32) -> (i32, i32, i32) {
+        let b = (p / cell).floor();
+        (b.x as i32, b.y as i32, b.z as i32)
+    }
+
+    /// Straight-line distance (metres) from `p` to the nearest seed, `f32::INFINITY` beyond
+    /// the radius.
+    fn distance(&self, p: Vec3) -> f32 {
+        let (bx, by, bz) = Self::bucket(p, self.cell);
+        let mut best = f32::INFINITY;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = self.grid.get(&(bx + dx, by + dy, bz + dz)) {
+                        for s in v {
+                            best = best.min(s.distance(p));
+                        }
+                    }
+                }
+            }
+        }
+        if best <= self.radius {
+            best
+        } else {
+            f32::INFINITY
+        }
+    }
 }
 
 /// `true` if a tree-labelled solid lies above the leaf within `height` metres.
@@ -62,7 +84,39 @@ fn under_canopy(scene: &Scene, i: LeafId, tree: LabelId, height: f32) -> bool {
 /// Compatibility per leaf and action (leaf-major) from labels: water surfaces suit *swim*,
 /// shores *drink*, ground under canopy *sleep*, rocks, roofs and lawns *sit*, lawns *eat*.
 /// Only open surface leaves get non-zero values; unknown action names get zero everywhere.
+///
+/// The distances to water and trees are straight lines between leaf centres, so a leaf's
+/// values depend only on the scene within 15 m of it (what a live update recomputes).
 pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
+    let all: Vec<LeafId> = (0..scene.octree().leaf_count() as LeafId).collect();
+    prior_for(scene, actions, &all)
+}
+
+/// How far (metres) a change of geometry, labels or flags moves the prior: the canopy search
+/// height, above the water and tree radii.
+pub(crate) const PRIOR_REACH: f32 = CANOPY_REACH;
+/// Distance (metres) up to which water surfaces make a shore.
+pub(crate) const WATER_REACH: f32 = 10.0;
+/// Distance (metres) up to which tree solids make a lawn a sleeping place.
+pub(crate) const TREE_REACH: f32 = 6.0;
+/// Height (metres) above a surface up to which a tree crown makes it "under canopy".
+pub(crate) const CANOPY_REACH: f32 = 15.0;
+
+/// [`semantic_prior`] of the leaves `leaves` only: `leaves.len() × actions.len()` values,
+/// leaf-major in the order given.
+pub(crate) fn prior_for(scene: &Scene, actions: &[String], leaves: &[LeafId]) -> Vec<f32> {
+    prior_for_near(scene, actions, leaves, None)
+}
+
+/// [`prior_for`] looking for water and trees only among the leaves overlapping the cell box
+/// `seeds_in` (inclusive; `None`: everywhere). The box must hold every leaf within the prior's
+/// reach of `leaves` for the result to equal [`prior_for`]'s.
+pub(crate) fn prior_for_near(
+    scene: &Scene,
+    actions: &[String],
+    leaves: &[LeafId],
+    seeds_in: Option<([u32; 3], [u32; 3])>,
+) -> Vec<f32> {
     let o = scene.octree();
     let labels = scene.labels();
     let id = |n: &str| labels.id(n);
@@ -76,22 +130,46 @@ pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
         id("rock"),
     );
     let is = |l: Option<LabelId>, want: Option<LabelId>| l.is_some() && l == want;
-    let n = o.leaf_count();
     let surface = |i: LeafId| {
         o.leaf_flags(i) & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
     };
-    let to_water = distance_field(scene, 10.0, |i| surface(i) && is(o.leaf_label(i), water));
-    let to_tree = distance_field(scene, 6.0, |i| o.is_solid(i) && is(o.leaf_label(i), tree));
-    let mut out = vec![0.0f32; n * actions.len()];
-    for i in 0..n as LeafId {
+    let wanted = leaves.iter().any(|&i| surface(i));
+    let (to_water, to_tree) = if wanted {
+        let among: Vec<LeafId> = match seeds_in {
+            None => (0..o.leaf_count() as LeafId).collect(),
+            Some((lo, hi)) => {
+                let mut v = Vec::new();
+                o.for_each_leaf_in_cells(lo, hi, &mut |i| v.push(i));
+                v
+            }
+        };
+        (
+            Seeds::new(scene, &among, WATER_REACH, |i| {
+                surface(i) && is(o.leaf_label(i), water)
+            }),
+            Seeds::new(scene, &among, TREE_REACH, |i| {
+                o.is_solid(i) && is(o.leaf_label(i), tree)
+            }),
+        )
+    } else {
+        let none = |r| Seeds {
+            cell: r,
+            radius: r,
+            grid: HashMap::new(),
+        };
+        (none(WATER_REACH), none(TREE_REACH))
+    };
+    let mut out = vec![0.0f32; leaves.len() * actions.len()];
+    for (k, &i) in leaves.iter().enumerate() {
         if !surface(i) {
             continue;
         }
         let l = o.leaf_label(i);
         let on_water = is(l, water);
-        let canopy = tree.is_some_and(|t| !on_water && under_canopy(scene, i, t, 15.0));
-        let dw = to_water[i as usize];
-        let dt = to_tree[i as usize];
+        let canopy = tree.is_some_and(|t| !on_water && under_canopy(scene, i, t, CANOPY_REACH));
+        let c = o.leaf_center(i);
+        let dw = to_water.distance(c);
+        let dt = to_tree.distance(c);
         let lawn = is(l, grass) || is(l, ground);
         for (a, name) in actions.iter().enumerate() {
             let v = match name.to_ascii_lowercase().as_str() {
@@ -153,7 +231,7 @@ pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
                 }
                 _ => 0.0,
             };
-            out[i as usize * actions.len() + a] = v;
+            out[k * actions.len() + a] = v;
         }
     }
     out

@@ -295,8 +295,8 @@ pub(crate) fn scene_fail(e: &SceneError) -> DpStatus {
     fail(scene_status(e), e.to_string())
 }
 
-/// The status of a bake-half error (importers, bake, renderer, head, predictor).
-#[cfg(feature = "bake")]
+/// The status of a bake-half error (importers, bake, renderer, head, predictor, live world).
+#[cfg(feature = "live")]
 pub(crate) fn bake_status(e: &crate::bake::BakeError) -> DpStatus {
     use crate::bake::BakeError;
     match e {
@@ -311,7 +311,7 @@ pub(crate) fn bake_status(e: &crate::bake::BakeError) -> DpStatus {
 }
 
 /// Records a bake-half error: its status and message.
-#[cfg(feature = "bake")]
+#[cfg(feature = "live")]
 pub(crate) fn bake_fail(e: &crate::bake::BakeError) -> DpStatus {
     fail(bake_status(e), e.to_string())
 }

@@ -23,6 +23,8 @@ mod planner;
 mod predictor;
 mod result;
 mod scene;
+#[cfg(feature = "live")]
+mod world;
 
 #[cfg(feature = "bake")]
 pub use bake::*;
@@ -33,6 +35,8 @@ pub use predictor::*;
 pub use result::*;
 pub use scene::*;
 pub use types::*;
+#[cfg(feature = "live")]
+pub use world::*;
 
 /// Version of the C ABI: bumped whenever a signature or struct layout changes.
 pub const DP_ABI_VERSION: u32 = 3;

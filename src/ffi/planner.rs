@@ -10,7 +10,7 @@ use super::scene::DpScene;
 use super::types::*;
 use crate::plan::{Creature, PlanParams, StoryStep, UserPose};
 use crate::runtime::{
-    Handover, JobError, JobState, ReplanInput, ReplanService, SharedScene, TicketError,
+    Handover, JobError, JobState, ReplanInput, ReplanService, SceneSource, TicketError,
 };
 use glam::Vec3;
 use parking_lot::Mutex;
@@ -21,7 +21,7 @@ use std::time::Duration;
 /// thread-safe.
 pub struct DpPlanner {
     service: ReplanService,
-    scene: Arc<SharedScene>,
+    source: Arc<dyn SceneSource>,
     story: Mutex<Arc<Vec<StoryStep>>>,
     params: Arc<PlanParams>,
 }
@@ -44,6 +44,44 @@ pub unsafe extern "C" fn dp_planner_params_default(out_params: *mut DpPlannerPar
     })
 }
 
+/// A planner on `source` with `params` (NULL for the defaults).
+///
+/// # Safety
+/// `params` NULL or valid.
+unsafe fn planner_on(
+    source: Arc<dyn SceneSource>,
+    params: *const DpPlannerParams,
+) -> Fallible<DpPlanner> {
+    // SAFETY: NULL or valid per the contract.
+    let params = match unsafe { params.as_ref() } {
+        None => PlanParams::default(),
+        Some(p) => {
+            sized::<DpPlannerParams>(p.struct_size, "params")?;
+            PlanParams::try_from(p)?
+        }
+    };
+    let observer: crate::runtime::Observer = Arc::new(|t, st: &JobState| match st {
+        JobState::Failed(e) => super::boundary::log(1, &format!("replan {t} failed: {e}")),
+        JobState::Done(p) => super::boundary::log(
+            2,
+            &format!("replan {t} done in {:.1} ms", p.timings.total_ms),
+        ),
+        _ => {}
+    });
+    let service = ReplanService::with_source(source.clone(), Some(observer)).map_err(|e| {
+        fail(
+            DpStatus::ErrInternal,
+            format!("cannot start the planner thread: {e}"),
+        )
+    })?;
+    Ok(DpPlanner {
+        service,
+        source,
+        story: Mutex::new(Arc::new(Vec::new())),
+        params: Arc::new(params),
+    })
+}
+
 /// Creates a planner on `scene` with its own worker thread. `params` may be NULL for the
 /// defaults. The planner keeps the scene alive. Free with `dp_planner_free`.
 ///
@@ -58,36 +96,80 @@ pub unsafe extern "C" fn dp_planner_create(
     boundary(|| {
         let s = arg!(scene, "scene");
         out!(out_planner, "out_planner");
-        // SAFETY: NULL or valid per the contract.
-        let params = match unsafe { params.as_ref() } {
-            None => PlanParams::default(),
-            Some(p) => {
-                sized::<DpPlannerParams>(p.struct_size, "params")?;
-                PlanParams::try_from(p)?
-            }
-        };
-        let observer: crate::runtime::Observer = Arc::new(|t, st: &JobState| match st {
-            JobState::Failed(e) => super::boundary::log(1, &format!("replan {t} failed: {e}")),
-            JobState::Done(p) => super::boundary::log(
-                2,
-                &format!("replan {t} done in {:.1} ms", p.timings.total_ms),
-            ),
-            _ => {}
-        });
-        let service = ReplanService::new(s.inner.clone(), Some(observer)).map_err(|e| {
-            fail(
-                DpStatus::ErrInternal,
-                format!("cannot start the planner thread: {e}"),
-            )
-        })?;
-        let p = DpPlanner {
-            service,
-            scene: s.inner.clone(),
-            story: Mutex::new(Arc::new(Vec::new())),
-            params: Arc::new(params),
-        };
+        // SAFETY: forwarded contract.
+        let p = unsafe { planner_on(Arc::new(s.inner.clone()), params) }?;
         // SAFETY: checked non-NULL.
         unsafe { *out_planner = new_box(p) };
+        Ok(())
+    })
+}
+
+/// Creates a planner on a live world: each request plans on the world (scene and obstacles)
+/// as it is when the worker starts it. `params` may be NULL for the defaults. The planner
+/// keeps the world alive. Free with `dp_planner_free`.
+///
+/// # Safety
+/// `world` is live; `params` NULL or valid; `out_planner` valid.
+#[cfg(feature = "live")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_planner_create_live(
+    world: *const super::world::DpWorld,
+    params: *const DpPlannerParams,
+    out_planner: *mut *mut DpPlanner,
+) -> DpStatus {
+    boundary(|| {
+        let w = arg!(world, "world");
+        out!(out_planner, "out_planner");
+        let source: Arc<dyn SceneSource> = w.inner.clone();
+        // SAFETY: forwarded contract.
+        let p = unsafe { planner_on(source, params) }?;
+        // SAFETY: checked non-NULL.
+        unsafe { *out_planner = new_box(p) };
+        Ok(())
+    })
+}
+
+/// Checks a result's curve against the planner's scene now (for a live planner, the world's
+/// current geometry and obstacles): from arc length `from_length_m` on (clamped to the
+/// curve), every 0.25 m, is a point inside solid geometry or closer than the clearance to an
+/// obstacle? An obstacle already that close at `from_length_m` (a pedestrian passing the
+/// creature) blocks only where the curve comes nearer to it or comes back. Call it when
+/// `dp_world_versions` changes; replan when `blocked`.
+///
+/// # Safety
+/// `planner` and `result` are live; `out_check` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_planner_check_result(
+    planner: *const DpPlanner,
+    result: *const DpResult,
+    from_length_m: f32,
+    out_check: *mut DpBlockCheck,
+) -> DpStatus {
+    boundary(|| {
+        let p = arg!(planner, "planner");
+        let r = arg!(result, "result");
+        out!(out_check, "out_check");
+        if !from_length_m.is_finite() {
+            return Err(fail(
+                DpStatus::ErrInvalidArgument,
+                "from_length_m is not finite",
+            ));
+        }
+        let snap = p.source.snapshot();
+        let at = crate::plan::blocked::first_blocked(
+            &snap.scene.scene,
+            &snap.obstacles,
+            &r.plan.curve,
+            from_length_m,
+            0.25,
+        );
+        // SAFETY: checked non-NULL.
+        unsafe {
+            *out_check = DpBlockCheck {
+                blocked: u32::from(at.is_some()),
+                at_length_m: at.unwrap_or(0.0),
+            }
+        };
         Ok(())
     })
 }
@@ -145,7 +227,8 @@ pub unsafe extern "C" fn dp_planner_set_story(
                 )
             })
         };
-        let names = p.scene.scene.actions();
+        let snap = p.source.snapshot();
+        let names = snap.scene.scene.actions();
         let mut story = Vec::with_capacity(count);
         for (i, &a) in acts.iter().enumerate() {
             let Some(name) = names.get(a as usize) else {

@@ -25,6 +25,97 @@ pub(crate) fn new_scene(s: Scene) -> *mut DpScene {
     })
 }
 
+/// A new scene handle sharing `s` (a world's snapshot).
+#[cfg_attr(not(feature = "live"), allow(dead_code))]
+pub(crate) fn new_shared(s: Arc<SharedScene>) -> *mut DpScene {
+    new_box(DpScene { inner: s })
+}
+
+/// `DpPointInfo` of point `p` (obstacle distance +infinity); `ErrInvalidArgument` outside
+/// the root.
+pub(crate) fn point_info(sc: &Scene, p: Vec3, cap: f32) -> Fallible<DpPointInfo> {
+    let q = sc.query_point(p, cap).ok_or_else(|| {
+        fail(
+            DpStatus::ErrInvalidArgument,
+            format!("point {p} is not finite or outside the scene's root"),
+        )
+    })?;
+    Ok(DpPointInfo {
+        leaf: q.leaf,
+        flags: u32::from(sc.octree().leaf_flags(q.leaf)),
+        flyable: u32::from(q.flyable),
+        label: q.label.map_or(255, u32::from),
+        clearance_m: q.clearance,
+        obstacle_distance_m: f32::INFINITY,
+    })
+}
+
+/// What point `p` of the scene is (see `DpPointInfo`): its leaf, flags, label and the distance
+/// to solid geometry, searched at most `clearance_cap_m` metres away (≤ 0 or NaN: none, the
+/// cheapest query). `DP_STATUS_ERR_INVALID_ARGUMENT` outside the root or for a non-finite point.
+///
+/// # Safety
+/// `scene` is live; `out_info` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_query_point(
+    scene: *const DpScene,
+    p: DpVec3,
+    clearance_cap_m: f32,
+    out_info: *mut DpPointInfo,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        out!(out_info, "out_info");
+        let cap = if clearance_cap_m > 0.0 {
+            clearance_cap_m
+        } else {
+            0.0
+        };
+        let info = point_info(&s.inner.scene, Vec3::from(p), cap)?;
+        // SAFETY: checked non-NULL.
+        unsafe { *out_info = info };
+        Ok(())
+    })
+}
+
+/// The first solid leaf the segment `from`–`to` enters (`out_hit->hit` = 0 if none; parts
+/// outside the root count as free). Walks leaf by leaf: cost grows with the leaves crossed.
+///
+/// # Safety
+/// `scene` is live; `out_hit` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_first_hit(
+    scene: *const DpScene,
+    from: DpVec3,
+    to: DpVec3,
+    out_hit: *mut DpSegmentHit,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        out!(out_hit, "out_hit");
+        let (a, b) = (Vec3::from(from), Vec3::from(to));
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(fail(
+                DpStatus::ErrInvalidArgument,
+                "from or to is not finite",
+            ));
+        }
+        let hit = match s.inner.scene.first_solid_on_segment(a, b) {
+            Some(h) => DpSegmentHit {
+                hit: 1,
+                point: h.point.into(),
+                distance_m: h.distance,
+                leaf: h.leaf,
+                label: h.label.map_or(255, u32::from),
+            },
+            None => DpSegmentHit::default(),
+        };
+        // SAFETY: checked non-NULL.
+        unsafe { *out_hit = hit };
+        Ok(())
+    })
+}
+
 /// `Ok` if `action` indexes one of the scene's actions.
 pub(crate) fn check_action(sc: &Scene, action: u32) -> Fallible {
     if action as usize >= sc.actions().len() {
@@ -158,6 +249,37 @@ pub unsafe extern "C" fn dp_scene_action_name(
         let s = arg!(scene, "scene");
         check_action(&s.inner.scene, index)?;
         let name = &s.inner.scene.actions()[index as usize];
+        // SAFETY: forwarded contract.
+        unsafe { write_str(name, buf, cap, out_len) }
+    })
+}
+
+/// Copies the name of label `index` (a `DpPointInfo::label`, `DpSegmentHit::label` or
+/// `DpLeafInfo::label`) like `dp_last_error_message` does; `DP_STATUS_ERR_INVALID_ARGUMENT`
+/// for an index the scene has no label for (255 is "no label").
+///
+/// # Safety
+/// `scene` is a live scene; `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_label_name(
+    scene: *const DpScene,
+    index: u32,
+    buf: *mut c_char,
+    cap: usize,
+    out_len: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        let labels = s.inner.scene.labels();
+        let name = u8::try_from(index)
+            .ok()
+            .and_then(|i| labels.name(i))
+            .ok_or_else(|| {
+                fail(
+                    DpStatus::ErrInvalidArgument,
+                    format!("label {index} of {}", labels.len()),
+                )
+            })?;
         // SAFETY: forwarded contract.
         unsafe { write_str(name, buf, cap, out_len) }
     })

@@ -472,3 +472,119 @@ pub type DpProgressCallback = Option<extern "C" fn(userdata: *mut c_void, fracti
 /// May be called on any thread, including planner worker threads. NULL for none.
 pub type DpLogCallback =
     Option<extern "C" fn(userdata: *mut c_void, level: u32, message: *const c_char)>;
+
+/// What a point of a scene is (`dp_scene_query_point`, `dp_world_query_point`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpPointInfo {
+    /// Index of the leaf holding the point.
+    pub leaf: u32,
+    /// The leaf's flag bits, `DP_LEAF_*` (solid, surface, open to the sky, clear).
+    pub flags: u32,
+    /// 1 if the creature may be here: free, open to the sky, clear of geometry (and, for a
+    /// world, farther than the clearance from every obstacle).
+    pub flyable: u32,
+    /// Label index (geometry's if solid, what it rests on if a surface), or 255 for none.
+    pub label: u32,
+    /// Distance to the nearest solid leaf, metres, capped at the cap asked for (0 in solid).
+    pub clearance_m: f32,
+    /// Distance to the nearest obstacle, metres (0 inside one; +infinity without obstacles
+    /// or for a plain scene).
+    pub obstacle_distance_m: f32,
+}
+
+/// The first solid leaf along a segment (`dp_scene_first_hit`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpSegmentHit {
+    /// 1 if the segment enters a solid leaf; the other fields are then set, else zero.
+    pub hit: u32,
+    /// Where it enters, metres.
+    pub point: DpVec3,
+    /// Distance from the segment's start, metres.
+    pub distance_m: f32,
+    /// Index of the solid leaf.
+    pub leaf: u32,
+    /// Its label index, or 255 for none.
+    pub label: u32,
+}
+
+/// Kind of a `DpObstacle` (`uint32_t`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DpObstacleKind {
+    /// A ball: centre `a`, `radius_m`.
+    Sphere = 0,
+    /// A capsule: axis `a`–`b`, `radius_m` (a standing person: feet to head).
+    Capsule = 1,
+    /// A box: centre `a`, half extents `b`, `rotation`.
+    Box = 2,
+}
+
+/// A moving obstacle, scene frame, metres.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpObstacle {
+    /// `sizeof(DpObstacle)`.
+    pub struct_size: u32,
+    /// `DpObstacleKind`.
+    pub kind: u32,
+    /// Sphere or box centre; capsule end.
+    pub a: DpVec3,
+    /// Capsule end; box half extents (≥ 0).
+    pub b: DpVec3,
+    /// Sphere or capsule radius, metres (≥ 0).
+    pub radius_m: f32,
+    /// Box rotation (unit quaternion; ignored for spheres and capsules).
+    pub rotation: DpQuat,
+}
+
+/// Parameters of a live world (`dp_world_params_default`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpWorldParams {
+    /// `sizeof(DpWorldParams)`.
+    pub struct_size: u32,
+    /// Min corner of the region the world covers, metres.
+    pub bounds_min: DpVec3,
+    /// Max corner, metres.
+    pub bounds_max: DpVec3,
+    /// Finest voxel edge, metres (> 0).
+    pub min_voxel_m: f32,
+    /// Largest free leaf edge below the ceiling, metres (≥ min_voxel_m).
+    pub max_leaf_m: f32,
+    /// Creature clearance radius, metres (≥ 0).
+    pub clearance_m: f32,
+    /// Height (y, metres) above which sky leaves grow unlimited.
+    pub ceiling_y_m: f32,
+    /// Label index for triangles given without one (built-in labels: 0 ground, 1 grass,
+    /// 2 water, 3 tree, 4 building, 5 road, 6 rock).
+    pub default_label: u32,
+}
+
+/// What one chunk update did.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpUpdateInfo {
+    /// The world's scene version after the update.
+    pub scene_version: u64,
+    /// Aligned octree nodes rebuilt.
+    pub nodes_rebuilt: u32,
+    /// Leaves removed.
+    pub leaves_removed: u32,
+    /// Leaves inserted.
+    pub leaves_inserted: u32,
+    /// Wall time of the update on the calling thread, milliseconds.
+    pub update_ms: f32,
+}
+
+/// Whether a result's curve is still flyable (`dp_planner_check_result`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpBlockCheck {
+    /// 1 if the curve, from the arc length asked for on, enters solid geometry known now or
+    /// comes closer than the clearance to an obstacle.
+    pub blocked: u32,
+    /// Arc length of the first such point, metres (0 when not blocked).
+    pub at_length_m: f32,
+}

@@ -82,6 +82,7 @@ impl<'p> Candidates<'p> {
         let mut seen = Vec::new();
         for (&c, &p) in list.iter().zip(centers) {
             if p.distance_squared(eye) > d_max * d_max
+                || field.blocked.has(c)
                 || floor.is_some_and(|(a, z)| field.scene.compatibility(c, a) < z)
             {
                 continue;
@@ -132,6 +133,7 @@ impl<'p> Candidates<'p> {
     /// within `D_max`, at the floor, and seen if only seen places are candidates.
     fn admits(&self, field: &mut CostField, leaf: LeafId) -> bool {
         field.scene.octree().leaf_center(leaf).distance(self.eye) <= self.d_max
+            && !field.blocked.has(leaf)
             && self
                 .floor
                 .is_none_or(|(a, z)| field.scene.compatibility(leaf, a) >= z)

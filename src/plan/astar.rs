@@ -206,7 +206,9 @@ pub fn search(
             o.neighbours(u)
         };
         for &v in list {
-            if space.closed[v as usize] == now || !(v == goal || passable(o, v, mode)) {
+            if space.closed[v as usize] == now
+                || !(v == goal || passable(o, v, mode) && !field.blocked.has(v))
+            {
                 continue;
             }
             let vc = centers[v as usize];

@@ -23,6 +23,8 @@ pub struct CostField<'a> {
     pub centers: &'a [Vec3],
     /// Memoised [`CostField::node_rate`] per leaf (NaN until asked).
     rate: Vec<f32>,
+    /// Leaves the request's obstacles block (none unless set after [`CostField::new`]).
+    pub blocked: super::blocked::Blocked,
 }
 
 impl<'a> CostField<'a> {
@@ -47,6 +49,7 @@ impl<'a> CostField<'a> {
             vis,
             centers: &prepared.centers,
             rate: vec![f32::NAN; scene.octree().leaf_count()],
+            blocked: Default::default(),
         }
     }
 

@@ -2,6 +2,7 @@
 
 use super::anneal::Outcome;
 use super::bezier::{self, Bezier, fit_through, simplify};
+use super::blocked::Blocked;
 use super::request::Creature;
 use crate::scene::{LeafId, Octree, Scene};
 use glam::Vec3;
@@ -97,6 +98,7 @@ const CHECK_STEP: f32 = 0.25;
 /// lands). Returns the curve and the polyline index of each curve key.
 pub(super) fn build_curve(
     scene: &Scene,
+    blocked: &Blocked,
     points: &[Vec3],
     path: &[LeafId],
     must: &[usize],
@@ -121,7 +123,7 @@ pub(super) fn build_curve(
     for _round in 0..64 {
         let pts: Vec<Vec3> = keys.iter().map(|&k| points[k]).collect();
         let curve = fit_through(&pts, heading, &scale);
-        let bad = bad_pieces(scene, &curve, &allowed);
+        let bad = bad_pieces(scene, blocked, &curve, &allowed);
         if bad.is_empty() {
             return (curve, keys);
         }
@@ -149,9 +151,9 @@ pub(super) fn build_curve(
     (fit_through(points, heading, &zero), keys)
 }
 
-/// Pieces of `curve` with a sample in a solid leaf, or in a non-flyable leaf other than the
-/// `allowed` endpoint leaves and their neighbours.
-fn bad_pieces(scene: &Scene, curve: &Bezier, allowed: &[LeafId]) -> Vec<usize> {
+/// Pieces of `curve` with a sample in a solid leaf, or in a non-flyable or blocked leaf other
+/// than the `allowed` endpoint leaves and their neighbours.
+fn bad_pieces(scene: &Scene, blocked: &Blocked, curve: &Bezier, allowed: &[LeafId]) -> Vec<usize> {
     let o = scene.octree();
     let mut bad = Vec::new();
     for (i, piece) in curve.pieces().iter().enumerate() {
@@ -164,7 +166,7 @@ fn bad_pieces(scene: &Scene, curve: &Bezier, allowed: &[LeafId]) -> Vec<usize> {
             if o.is_solid(l) {
                 return false;
             }
-            o.is_flyable(l)
+            o.is_flyable(l) && !blocked.has(l)
                 || allowed.contains(&l)
                 || o.neighbours(l).iter().any(|n| allowed.contains(n))
         });

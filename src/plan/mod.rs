@@ -11,6 +11,7 @@
 pub mod anneal;
 pub mod astar;
 pub mod bezier;
+pub mod blocked;
 pub mod cost;
 mod curve;
 pub mod handover;
@@ -34,6 +35,7 @@ pub use request::{Creature, MAX_STORY, MAX_VIEWERS, Placement, PlanError, PlanRe
 
 use crate::scene::{LeafId, Scene};
 use anneal::{AnnealError, Annealer, Candidates, Outcome, Slot};
+use blocked::Blocked;
 use cost::CostField;
 use curve::Polyline;
 use glam::Vec3;
@@ -90,6 +92,7 @@ pub fn plan_with(
         .map(|v| v.widened(req.params.view_margin_deg))
         .collect();
     let mut field = CostField::new(scene, prepared, &req.params, &viewers);
+    field.blocked = Blocked::new(scene, &req.obstacles, scene.clearance());
     let (slots, candidates, below_floor) =
         setup::candidate_slots(&mut field, prepared, req, &steps, &best)?;
     let warm = setup::warm_leaves(scene, req);
@@ -124,7 +127,14 @@ pub fn plan_with(
 
     let line = Polyline::new(scene.octree(), req.creature, start.map(|s| s.0), &outcome);
     let heading = start.map_or(Vec3::ZERO, |s| s.1);
-    let (curve, keys) = curve::build_curve(scene, &line.points, &line.path, &line.must, heading);
+    let (curve, keys) = curve::build_curve(
+        scene,
+        &field.blocked,
+        &line.points,
+        &line.path,
+        &line.must,
+        heading,
+    );
     let t_curve = t_start.elapsed();
 
     let mut waypoints = place_waypoints(&mut field, &steps, &outcome, &line.waypoint_params(&keys));

@@ -61,6 +61,7 @@ impl PlanRequest {
             creature,
             warm_start,
             params,
+            obstacles: Vec::new(),
         })
     }
 }

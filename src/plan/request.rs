@@ -78,6 +78,9 @@ pub struct PlanRequest {
     pub warm_start: Vec<Option<Vec3>>,
     /// Weights and settings.
     pub params: PlanParams,
+    /// Moving obstacles now (scene frame): leaves within the clearance of one are not flown
+    /// through, landed on or chosen as places.
+    pub obstacles: Vec<crate::scene::obstacle::Obstacle>,
 }
 
 impl PlanRequest {
@@ -89,6 +92,7 @@ impl PlanRequest {
             creature: None,
             warm_start: Vec::new(),
             params: PlanParams::default(),
+            obstacles: Vec::new(),
         }
     }
 }

@@ -1157,3 +1157,88 @@ fn a_waypoint_in_the_creatures_own_leaf_is_still_on_the_curve() {
     }
     assert!(checked > 0, "no plan chose the creature's own leaf");
 }
+
+/// Standing users on three small campuses, 2-action stories with the creature starting 20 m
+/// up: balls of 0.5 m are put on the first plan's curve at a quarter, half and three quarters
+/// of its length, and the story is planned again with them. Sampled every 0.1 m (an
+/// independent check: distances computed here, not `Blocked`), the new curve keeps the
+/// clearance from every ball except within the leaves the plan must reach (its waypoints and
+/// start, and their neighbours, where a ball may sit on the very place).
+#[test]
+fn replans_with_obstacles_on_the_curve_keep_the_clearance_from_them() {
+    use crate::scene::obstacle::Obstacle;
+    use rand::{RngExt, SeedableRng};
+    let (mut cases, mut kept, mut samples) = (0, 0, 0);
+    for seed in 1..=3u64 {
+        let f = crate::testutil::small(seed);
+        let (scene, layout) = (&f.scene, &f.layout);
+        let prep = Prepared::new(scene);
+        let o = scene.octree();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 40);
+        let half = layout.size * 0.4;
+        let mut poses = Vec::new();
+        while poses.len() < 4 {
+            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
+            if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
+                poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
+            }
+        }
+        for pose in poses {
+            let mut req =
+                PlanRequest::new(pose, vec![StoryStep::new("sit"), StoryStep::new("eat")]);
+            req.params.seed = seed;
+            req.creature = Some(Creature {
+                position: pose.eye + Vec3::new(10.0, 20.0, 0.0),
+                heading: Vec3::X,
+            });
+            let Ok(first) = plan_with(scene, &prep, &req, None) else {
+                continue;
+            };
+            let len = first.curve.length();
+            req.obstacles = [0.25, 0.5, 0.75]
+                .iter()
+                .map(|&k| Obstacle::Sphere {
+                    center: first.curve.point_at_length(k * len),
+                    radius: 0.5,
+                })
+                .collect();
+            let Ok(p) = plan_with(scene, &prep, &req, None) else {
+                continue;
+            };
+            cases += 1;
+            // The balls do stand in the first plan's way.
+            assert!(
+                super::blocked::first_blocked(scene, &req.obstacles, &first.curve, 0.0, 0.1)
+                    .is_some()
+            );
+            let mut must: Vec<LeafId> = p
+                .waypoints
+                .iter()
+                .filter_map(|w| o.locate(w.position))
+                .chain(o.locate(p.curve.eval(0.0)))
+                .collect();
+            let near: Vec<LeafId> = must
+                .iter()
+                .flat_map(|&l| o.neighbours(l).to_vec())
+                .collect();
+            must.extend(near);
+            let n = (p.curve.length() / 0.1).ceil() as usize;
+            let ok = (0..=n).all(|k| {
+                let q = p.curve.point_at_length(k as f32 * 0.1);
+                if o.locate(q).is_some_and(|l| must.contains(&l)) {
+                    return true;
+                }
+                samples += 1;
+                req.obstacles
+                    .iter()
+                    .all(|b| b.distance_to_point(q) >= scene.clearance() - 1e-3)
+            });
+            kept += usize::from(ok);
+        }
+    }
+    assert!(cases >= 9, "{cases} of 12 situations planned twice");
+    assert_eq!(
+        kept, cases,
+        "{kept} of {cases} replans keep the clearance ({samples} samples)"
+    );
+}

@@ -35,6 +35,33 @@ impl SharedScene {
     }
 }
 
+/// What a planner plans on: a fixed scene, or a live world that changes between requests.
+pub trait SceneSource: Send + Sync {
+    /// The scene and obstacles as they are now (cheap: `Arc` clones and a short copy).
+    fn snapshot(&self) -> Snapshot;
+}
+
+/// One request's view of the world: immutable while it is planned.
+#[derive(Clone)]
+pub struct Snapshot {
+    /// The scene.
+    pub scene: Arc<SharedScene>,
+    /// The dynamic obstacles.
+    pub obstacles: Arc<Vec<crate::scene::obstacle::Obstacle>>,
+    /// (scene version, obstacle version) of the source; a fixed scene is `(1, 1)`.
+    pub version: (u64, u64),
+}
+
+impl SceneSource for Arc<SharedScene> {
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            scene: self.clone(),
+            obstacles: Arc::new(Vec::new()),
+            version: (1, 1),
+        }
+    }
+}
+
 /// Identifies one request; never 0; increasing per planner.
 pub type Ticket = u64;
 
@@ -191,6 +218,15 @@ impl ReplanService {
         scene: Arc<SharedScene>,
         observer: Option<Observer>,
     ) -> std::io::Result<ReplanService> {
+        Self::with_source(Arc::new(scene), observer)
+    }
+
+    /// Starts the worker thread for a scene source (a live world): each job plans on the
+    /// source's snapshot taken when the worker starts it.
+    pub fn with_source(
+        source: Arc<dyn SceneSource>,
+        observer: Option<Observer>,
+    ) -> std::io::Result<ReplanService> {
         let shared = Arc::new(Shared {
             inner: Mutex::new(Inner {
                 next: 1,
@@ -207,7 +243,7 @@ impl ReplanService {
         let s = shared.clone();
         let worker = std::thread::Builder::new()
             .name("dragonpath-planner".into())
-            .spawn(move || worker(s, scene, observer))?;
+            .spawn(move || worker(s, source, observer))?;
         Ok(ReplanService {
             shared,
             worker: Some(worker),
@@ -391,6 +427,7 @@ fn job_request(job: &Job, previous: Option<&(Arc<Plan>, usize)>) -> Result<PlanR
 fn run_job(
     scene: &Scene,
     prepared: &Prepared,
+    obstacles: &[crate::scene::obstacle::Obstacle],
     job: &Job,
     previous: Option<&(Arc<Plan>, usize)>,
 ) -> Result<Plan, PlanError> {
@@ -398,7 +435,8 @@ fn run_job(
     if job.story.iter().any(|s| s.action == "__panic__") {
         panic!("forced test panic");
     }
-    let req = job_request(job, previous)?;
+    let mut req = job_request(job, previous)?;
+    req.obstacles = obstacles.to_vec();
     let mut plan = plan_with(scene, prepared, &req, Some(&job.cancel))?;
     if let (Some(h), Some(j)) = (&job.input.handover, job_join(job)?) {
         handover::splice(&mut plan, &h.flying.curve, &j, scene, &req.viewers[0]);
@@ -406,7 +444,7 @@ fn run_job(
     Ok(plan)
 }
 
-fn worker(shared: Arc<Shared>, scene: Arc<SharedScene>, observer: Option<Observer>) {
+fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Observer>) {
     loop {
         let (job, previous) = {
             let mut g = shared.inner.lock();
@@ -423,7 +461,15 @@ fn worker(shared: Arc<Shared>, scene: Arc<SharedScene>, observer: Option<Observe
         };
         // No lock is held while planning.
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            run_job(&scene.scene, scene.prepared(), &job, previous.as_ref())
+            let snap = source.snapshot();
+            let s = &snap.scene;
+            run_job(
+                &s.scene,
+                s.prepared(),
+                &snap.obstacles,
+                &job,
+                previous.as_ref(),
+            )
         }));
         let state = match outcome {
             Ok(Ok(p)) => JobState::Done(Arc::new(p)),
@@ -830,6 +876,7 @@ mod tests {
                     let with = run_job(
                         scene,
                         &prep,
+                        &[],
                         &job(
                             Some(Handover {
                                 flying: first.clone(),
@@ -846,8 +893,13 @@ mod tests {
                         position: first.curve.eval(t0),
                         heading: first.curve.tangent(t0),
                     };
-                    let without =
-                        run_job(scene, &prep, &job(None, Some(at_request)), prev.as_ref());
+                    let without = run_job(
+                        scene,
+                        &prep,
+                        &[],
+                        &job(None, Some(at_request)),
+                        prev.as_ref(),
+                    );
                     let (Ok(with), Ok(without)) = (with, without) else {
                         failed_plans += 1;
                         continue;

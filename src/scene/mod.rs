@@ -7,8 +7,10 @@ pub mod error;
 pub mod format;
 pub mod labels;
 pub mod morton;
+pub mod obstacle;
 pub mod occlusion;
 pub mod octree;
+pub mod query;
 
 pub use error::SceneError;
 pub use labels::{LabelId, LabelSet};

@@ -367,6 +367,98 @@ impl Octree {
         lo..hi
     }
 
+    /// Calls `f` once for every leaf overlapping the finest-cell box `lo..=hi` (inclusive
+    /// cell coordinates, clamped to the root), in Morton order. Descends from the root, so the
+    /// cost grows with the leaves found, not with the scene.
+    pub fn for_each_leaf_in_cells(&self, lo: [u32; 3], hi: [u32; 3], f: &mut impl FnMut(LeafId)) {
+        let side = self.cells_per_side() - 1;
+        let hi = hi.map(|v| v.min(side));
+        if (0..3).any(|a| lo[a] > hi[a]) {
+            return;
+        }
+        self.visit_cells(0, self.depth, 0..self.keys.len(), lo, hi, f);
+    }
+
+    /// Visits node `code`/`level`, whose leaves (or the one leaf holding it) are among
+    /// `keys[range]`: each level narrows the range, so no lookup searches the whole array.
+    fn visit_cells(
+        &self,
+        code: u64,
+        level: u32,
+        range: Range<usize>,
+        lo: [u32; 3],
+        hi: [u32; 3],
+        f: &mut impl FnMut(LeafId),
+    ) {
+        let m = morton::decode(code);
+        let s = 1u32 << level;
+        if (0..3).any(|a| m[a] > hi[a] || m[a] + s <= lo[a]) {
+            return;
+        }
+        let keys = &self.keys[range.clone()];
+        // The last leaf starting at or before the node's code holds its first cell.
+        let bound = (code << LEVEL_BITS) | ((1 << LEVEL_BITS) - 1);
+        let first = range.start + keys.partition_point(|&k| k <= bound).max(1) - 1;
+        if key_level(self.keys[first]) >= level {
+            f(first as LeafId);
+            return;
+        }
+        let span = morton::span(level - 1);
+        let mut start = first;
+        for c in 0..8u64 {
+            let child = code + c * span;
+            let end_code = child + span;
+            let end =
+                start + self.keys[start..range.end].partition_point(|&k| key_code(k) < end_code);
+            self.visit_cells(child, level - 1, start..end.max(start + 1), lo, hi, f);
+            start = end.max(start);
+        }
+    }
+
+    /// Finest-cell box `(lo, hi)` (inclusive) of the cells a metre box `lo..hi` touches,
+    /// clamped to the root; `None` if it misses the root or is not finite.
+    pub fn cells_of_box(&self, lo: Vec3, hi: Vec3) -> Option<([u32; 3], [u32; 3])> {
+        let a = (lo - self.origin) / self.cell;
+        let b = (hi - self.origin) / self.cell;
+        let n = self.cells_per_side() as f32;
+        if !(a.is_finite() && b.is_finite())
+            || b.cmplt(Vec3::ZERO).any()
+            || a.cmpge(Vec3::splat(n)).any()
+        {
+            return None;
+        }
+        let side = self.cells_per_side() - 1;
+        let c = |v: f32| (v.max(0.0) as u32).min(side);
+        Some(([c(a.x), c(a.y), c(a.z)], [c(b.x), c(b.y), c(b.z)]))
+    }
+
+    /// Calls `f` for every leaf overlapping the metre box `lo..hi` (see
+    /// [`Octree::for_each_leaf_in_cells`]).
+    pub fn for_each_leaf_in_box(&self, lo: Vec3, hi: Vec3, f: &mut impl FnMut(LeafId)) {
+        if let Some((a, b)) = self.cells_of_box(lo, hi) {
+            self.for_each_leaf_in_cells(a, b, f);
+        }
+    }
+
+    /// `true` if a solid leaf lies closer than `sqrt(r2)` (cells) to point `p` (cells),
+    /// searching the node `code`/`level`: the same test, node for node, as the bake's search
+    /// over its sorted solid cells, so the two agree exactly.
+    #[cfg_attr(not(feature = "live"), allow(dead_code))]
+    pub(crate) fn solid_within(&self, code: u64, level: u32, p: Vec3, r2: f32) -> bool {
+        let m = morton::decode(code);
+        let lo = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32);
+        let hi = lo + Vec3::splat((1u32 << level) as f32);
+        if super::point_box_dist2(p, lo, hi) >= r2 {
+            return false;
+        }
+        let l = self.locate_code(code);
+        if self.leaf_level(l) >= level {
+            return self.is_solid(l);
+        }
+        let span = morton::span(level - 1);
+        (0..8u64).any(|c| self.solid_within(code + c * span, level - 1, p, r2))
+    }
+
     /// Bytes held in memory by the leaf arrays and adjacency (not the triangles).
     pub fn bytes_in_memory(&self) -> usize {
         self.keys.len() * 8

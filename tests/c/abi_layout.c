@@ -19,5 +19,11 @@ int main(void) {
     S(DpCostBreakdown); F(DpCostBreakdown, total);
     S(DpPlanMetrics); F(DpPlanMetrics, plan_ms); F(DpPlanMetrics, iterations); F(DpPlanMetrics, flags);
     S(DpLeafInfo); F(DpLeafInfo, size_m); F(DpLeafInfo, visibility);
+    S(DpPointInfo); F(DpPointInfo, flags); F(DpPointInfo, flyable); F(DpPointInfo, label); F(DpPointInfo, clearance_m); F(DpPointInfo, obstacle_distance_m);
+    S(DpSegmentHit); F(DpSegmentHit, point); F(DpSegmentHit, distance_m); F(DpSegmentHit, leaf); F(DpSegmentHit, label);
+    S(DpBlockCheck); F(DpBlockCheck, at_length_m);
+    S(DpWorldParams); F(DpWorldParams, bounds_min); F(DpWorldParams, bounds_max); F(DpWorldParams, min_voxel_m); F(DpWorldParams, max_leaf_m); F(DpWorldParams, clearance_m); F(DpWorldParams, ceiling_y_m); F(DpWorldParams, default_label);
+    S(DpUpdateInfo); F(DpUpdateInfo, nodes_rebuilt); F(DpUpdateInfo, leaves_removed); F(DpUpdateInfo, leaves_inserted); F(DpUpdateInfo, update_ms);
+    S(DpObstacle); F(DpObstacle, kind); F(DpObstacle, a); F(DpObstacle, b); F(DpObstacle, radius_m); F(DpObstacle, rotation);
     return 0;
 }

@@ -870,6 +870,280 @@ static void test_predictor_on_engine_images(void **state) {
 }
 #endif
 
+
+#if defined(DRAGONPATH_LIVE)
+/* The C test scene (lawn, wall, pond) sent to a live world as three chunks. */
+static const float k_lawn[] = {-64, 0, -64, 64, 0, -64, 64, 0, 64, -64, 0, 64};
+static const uint32_t k_quad[] = {0, 2, 1, 0, 3, 2};
+static const float k_wall[] = {-8, 0, -31, 8, 0, -31, 8, 12, -31, -8, 12, -31};
+static const float k_pond[] = {-30, 0.05f, -70, -20, 0.05f, -70, -20, 0.05f, -60, -30, 0.05f, -60};
+
+static DpWorld *make_world(void) {
+    DpWorldParams wp;
+    assert_int_equal(dp_world_params_default(&wp), DP_STATUS_OK);
+    wp.bounds_min = (DpVec3){-64, -1, -80};
+    wp.bounds_max = (DpVec3){64, 40, 64};
+    wp.min_voxel_m = 1.0f;
+    wp.max_leaf_m = 16.0f;
+    wp.clearance_m = 0.5f;
+    wp.ceiling_y_m = 60.0f;
+    wp.default_label = 1; /* grass */
+    DpWorld *w = NULL;
+    assert_int_equal(dp_world_create(&wp, &w), DP_STATUS_OK);
+    assert_non_null(w);
+    return w;
+}
+
+static void test_world_chunks_queries_and_obstacles(void **state) {
+    (void)state;
+    DpWorld *w = make_world();
+    uint64_t sv = 0, ov = 0;
+    assert_int_equal(dp_world_versions(w, &sv, &ov), DP_STATUS_OK);
+    assert_int_equal(sv, 1);
+    /* Empty world: all sky, a point on the future lawn is free. */
+    DpPointInfo pi;
+    assert_int_equal(dp_world_query_point(w, (DpVec3){0, 0.2f, 0}, 2.0f, &pi), DP_STATUS_OK);
+    assert_int_equal(pi.flags & DP_LEAF_SOLID, 0);
+    DpUpdateInfo ui;
+    memset(&ui, 0, sizeof ui);
+    assert_int_equal(dp_world_update_chunk(w, 1, k_lawn, 4, k_quad, 2, NULL, &ui), DP_STATUS_OK);
+    assert_int_equal(ui.scene_version, 2);
+    assert_true(ui.nodes_rebuilt > 0 && ui.leaves_inserted > 0 && ui.update_ms >= 0.0f);
+    const uint8_t wall_labels[] = {4, 4}; /* building */
+    assert_int_equal(dp_world_update_chunk(w, 2, k_wall, 4, k_quad, 2, wall_labels, NULL), DP_STATUS_OK);
+    const uint8_t pond_labels[] = {2, 2}; /* water */
+    assert_int_equal(dp_world_update_chunk(w, 3, k_pond, 4, k_quad, 2, pond_labels, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_world_versions(w, &sv, NULL), DP_STATUS_OK);
+    assert_int_equal(sv, 4);
+
+    /* The lawn is solid grass now; above it is free with a clearance of about a metre. */
+    assert_int_equal(dp_world_query_point(w, (DpVec3){0, 0.2f, 0}, 2.0f, &pi), DP_STATUS_OK);
+    assert_true(pi.flags & DP_LEAF_SOLID);
+    assert_int_equal(pi.label, 1);
+    assert_true(pi.clearance_m == 0.0f && isinf(pi.obstacle_distance_m));
+    assert_int_equal(dp_world_query_point(w, (DpVec3){10, 3.5f, 10}, 8.0f, &pi), DP_STATUS_OK);
+    assert_int_equal(pi.flags & DP_LEAF_SOLID, 0);
+    assert_true(pi.flyable == 1 && pi.clearance_m > 1.5f && pi.clearance_m < 4.0f);
+
+    /* A segment towards the wall hits it at about 30 m; one over it hits nothing. */
+    DpScene *snap = NULL;
+    assert_int_equal(dp_world_scene(w, &snap), DP_STATUS_OK);
+    DpSegmentHit h;
+    assert_int_equal(dp_scene_first_hit(snap, (DpVec3){0, 5, 0}, (DpVec3){0, 5, -60}, &h), DP_STATUS_OK);
+    assert_int_equal(h.hit, 1);
+    assert_int_equal(h.label, 4);
+    assert_true(fabsf(h.distance_m - 30.0f) < 2.5f);
+    char lname[16];
+    size_t ln = 0;
+    assert_int_equal(dp_scene_label_name(snap, h.label, lname, sizeof lname, &ln), DP_STATUS_OK);
+    assert_string_equal(lname, "building");
+    assert_int_equal(dp_scene_label_name(snap, 255, lname, sizeof lname, &ln), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_label_name(snap, 1u << 20, lname, sizeof lname, &ln), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_first_hit(snap, (DpVec3){0, 20, 0}, (DpVec3){0, 20, -60}, &h), DP_STATUS_OK);
+    assert_int_equal(h.hit, 0);
+    DpPointInfo sp;
+    assert_int_equal(dp_scene_query_point(snap, (DpVec3){0, 0.2f, 0}, 0.0f, &sp), DP_STATUS_OK);
+    assert_true(sp.flags & DP_LEAF_SOLID);
+
+    /* A snapshot is immutable: taking the wall away changes the world, not the snapshot. */
+    assert_int_equal(dp_world_remove_chunk(w, 2, &ui), DP_STATUS_OK);
+    assert_int_equal(ui.scene_version, 5);
+    assert_int_equal(dp_scene_first_hit(snap, (DpVec3){0, 5, 0}, (DpVec3){0, 5, -60}, &h), DP_STATUS_OK);
+    assert_int_equal(h.hit, 1);
+    DpScene *snap2 = NULL;
+    assert_int_equal(dp_world_scene(w, &snap2), DP_STATUS_OK);
+    assert_int_equal(dp_scene_first_hit(snap2, (DpVec3){0, 5, 0}, (DpVec3){0, 5, -60}, &h), DP_STATUS_OK);
+    assert_int_equal(h.hit, 0);
+    dp_scene_free(snap2);
+    dp_scene_free(snap);
+
+    /* Obstacles: a person standing at (5, 0, 5) makes the point beside them unflyable. */
+    DpObstacle ob;
+    memset(&ob, 0, sizeof ob);
+    ob.struct_size = sizeof ob;
+    ob.kind = DP_OBSTACLE_KIND_CAPSULE;
+    ob.a = (DpVec3){5, 0, 5};
+    ob.b = (DpVec3){5, 1.8f, 5};
+    ob.radius_m = 0.3f;
+    assert_int_equal(dp_world_set_obstacle(w, 7, &ob), DP_STATUS_OK);
+    assert_int_equal(dp_world_query_point(w, (DpVec3){5.5f, 1.0f, 5}, 2.0f, &pi), DP_STATUS_OK);
+    assert_true(fabsf(pi.obstacle_distance_m - 0.2f) < 1e-4f);
+    assert_int_equal(pi.flyable, 0);
+    ob.a.x = ob.b.x = 20; /* moved away */
+    assert_int_equal(dp_world_set_obstacle(w, 7, &ob), DP_STATUS_OK);
+    assert_int_equal(dp_world_query_point(w, (DpVec3){5.5f, 1.0f, 5}, 2.0f, &pi), DP_STATUS_OK);
+    assert_true(pi.obstacle_distance_m > 14.0f);
+    assert_int_equal(dp_world_versions(w, NULL, &ov), DP_STATUS_OK);
+    assert_int_equal(ov, 3);
+    assert_int_equal(dp_world_remove_obstacle(w, 7), DP_STATUS_OK);
+    assert_int_equal(dp_world_remove_obstacle(w, 7), DP_STATUS_ERR_INVALID_ARGUMENT);
+    dp_world_free(w);
+    dp_world_free(NULL);
+}
+
+static void test_world_argument_errors(void **state) {
+    (void)state;
+    DpWorld *w = make_world();
+    DpWorld *none = (DpWorld *)0x1;
+    DpWorldParams wp;
+    assert_int_equal(dp_world_params_default(NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_world_params_default(&wp), DP_STATUS_OK);
+    assert_int_equal(dp_world_create(&wp, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpWorldParams bad = wp;
+    bad.min_voxel_m = NAN;
+    DpWorld *out = none;
+    assert_int_equal(dp_world_create(&bad, &out), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_ptr_equal(out, none); /* out-parameters are written only on success */
+    bad = wp;
+    bad.struct_size = 4;
+    assert_int_equal(dp_world_create(&bad, &out), DP_STATUS_ERR_INVALID_ARGUMENT);
+    bad = wp;
+    bad.default_label = 200;
+    assert_int_equal(dp_world_create(&bad, &out), DP_STATUS_ERR_INVALID_ARGUMENT);
+    bad = wp;
+    bad.bounds_max = bad.bounds_min;
+    assert_int_equal(dp_world_create(&bad, &out), DP_STATUS_ERR_INVALID_ARGUMENT);
+
+    /* Chunks: NULL arrays, an index past the vertices, a NaN vertex, a bad label, a limit. */
+    assert_int_equal(dp_world_update_chunk(NULL, 1, k_lawn, 4, k_quad, 2, NULL, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_world_update_chunk(w, 1, NULL, 4, k_quad, 2, NULL, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_world_update_chunk(w, 1, k_lawn, 4, NULL, 2, NULL, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    const uint32_t past[] = {0, 1, 4};
+    assert_int_equal(dp_world_update_chunk(w, 1, k_lawn, 4, past, 1, NULL, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    float nan_v[12];
+    memcpy(nan_v, k_lawn, sizeof nan_v);
+    nan_v[4] = NAN;
+    assert_int_equal(dp_world_update_chunk(w, 1, nan_v, 4, k_quad, 2, NULL, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    const uint8_t bad_labels[] = {0, 99};
+    assert_int_equal(dp_world_update_chunk(w, 1, k_lawn, 4, k_quad, 2, bad_labels, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_world_update_chunk(w, 1, k_lawn, 1u << 30, k_quad, 2, NULL, NULL), DP_STATUS_ERR_LIMIT);
+    uint64_t sv = 0;
+    assert_int_equal(dp_world_versions(w, &sv, NULL), DP_STATUS_OK);
+    assert_int_equal(sv, 1); /* nothing above changed the world */
+    /* An empty chunk is a valid chunk; removing an unknown one is an error. */
+    assert_int_equal(dp_world_update_chunk(w, 9, NULL, 0, NULL, 0, NULL, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_world_remove_chunk(w, 9, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_world_remove_chunk(w, 9, NULL), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_world_remove_chunk(NULL, 9, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+
+    /* Obstacles: NULL, bad kind, NaN, negative radius, degenerate rotation, struct_size. */
+    DpObstacle ob;
+    memset(&ob, 0, sizeof ob);
+    ob.struct_size = sizeof ob;
+    ob.kind = DP_OBSTACLE_KIND_SPHERE;
+    ob.radius_m = 1.0f;
+    assert_int_equal(dp_world_set_obstacle(w, 1, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_world_set_obstacle(NULL, 1, &ob), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpObstacle b = ob;
+    b.kind = 3;
+    assert_int_equal(dp_world_set_obstacle(w, 1, &b), DP_STATUS_ERR_INVALID_ARGUMENT);
+    b = ob;
+    b.a.y = NAN;
+    assert_int_equal(dp_world_set_obstacle(w, 1, &b), DP_STATUS_ERR_INVALID_ARGUMENT);
+    b = ob;
+    b.radius_m = -1.0f;
+    assert_int_equal(dp_world_set_obstacle(w, 1, &b), DP_STATUS_ERR_INVALID_ARGUMENT);
+    b = ob;
+    b.kind = DP_OBSTACLE_KIND_BOX;
+    b.b = (DpVec3){1, 1, 1};
+    assert_int_equal(dp_world_set_obstacle(w, 1, &b), DP_STATUS_ERR_INVALID_ARGUMENT); /* rotation 0 */
+    b.rotation.w = 1.0f;
+    assert_int_equal(dp_world_set_obstacle(w, 1, &b), DP_STATUS_OK);
+    b.struct_size = 8;
+    assert_int_equal(dp_world_set_obstacle(w, 1, &b), DP_STATUS_ERR_INVALID_ARGUMENT);
+
+    /* Queries: outside the root, NaN, NULL out. */
+    DpPointInfo pi;
+    assert_int_equal(dp_world_query_point(w, (DpVec3){1e6f, 0, 0}, 1.0f, &pi), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_world_query_point(w, (DpVec3){NAN, 0, 0}, 1.0f, &pi), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_world_query_point(w, (DpVec3){0, 0, 0}, 1.0f, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpScene *snap = NULL;
+    assert_int_equal(dp_world_scene(w, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_world_scene(w, &snap), DP_STATUS_OK);
+    DpSegmentHit h;
+    assert_int_equal(dp_scene_first_hit(snap, (DpVec3){0, 0, 0}, (DpVec3){INFINITY, 0, 0}, &h), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_first_hit(snap, (DpVec3){0, 0, 0}, (DpVec3){1, 0, 0}, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    dp_scene_free(snap);
+    dp_world_free(w);
+}
+
+static void test_live_planner_sees_the_world_and_reports_a_blocked_curve(void **state) {
+    (void)state;
+    DpWorld *w = make_world();
+    const uint8_t wall_labels[] = {4, 4}, pond_labels[] = {2, 2};
+    assert_int_equal(dp_world_update_chunk(w, 1, k_lawn, 4, k_quad, 2, NULL, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_world_update_chunk(w, 2, k_wall, 4, k_quad, 2, wall_labels, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_world_update_chunk(w, 3, k_pond, 4, k_quad, 2, pond_labels, NULL), DP_STATUS_OK);
+    DpPlannerParams p;
+    assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
+    p.seed = 3;
+    DpPlanner *pl = NULL;
+    assert_int_equal(dp_planner_create_live(NULL, &p, &pl), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_planner_create_live(w, &p, &pl), DP_STATUS_OK);
+    DpScene *snap = NULL;
+    assert_int_equal(dp_world_scene(w, &snap), DP_STATUS_OK);
+    uint32_t sit = 99, swim = 99;
+    assert_int_equal(dp_scene_find_action(snap, "sit", &sit), DP_STATUS_OK);
+    assert_int_equal(dp_scene_find_action(snap, "swim", &swim), DP_STATUS_OK);
+    uint32_t story[2] = {sit, swim};
+    assert_int_equal(dp_planner_set_story(pl, story, 2, NULL, NULL), DP_STATUS_OK);
+    /* The creature starts 25 m up and to the right: a curve of some length. */
+    DpReplanRequest r = dp_test_request();
+    r.has_creature = 1;
+    r.creature_position = (DpVec3){25, 25, -20};
+    r.creature_heading = (DpVec3){-1, 0, 0};
+    uint64_t t = 0;
+    uint32_t st = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, t, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    DpResult *res = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t, &res), DP_STATUS_OK);
+    DpWaypoint wp[2];
+    size_t got = 0;
+    assert_int_equal(dp_result_waypoints(res, wp, 2, &got), DP_STATUS_OK);
+    assert_true(wp[1].compatibility > 0.9f); /* swims in the pond the world was sent */
+    DpBlockCheck c;
+    assert_int_equal(dp_planner_check_result(pl, res, 0.0f, &c), DP_STATUS_OK);
+    assert_int_equal(c.blocked, 0);
+    /* A 0.2 m ball on the curve halfway: the check stops within the ball plus the 0.5 m
+     * clearance before it; from the end point on, it is blocked only if the end is that near. */
+    float len = 0.0f;
+    assert_int_equal(dp_result_length(res, &len), DP_STATUS_OK);
+    assert_true(len > 20.0f);
+    DpVec3 mid, end;
+    assert_int_equal(dp_result_evaluate_at_length(res, 0.5f * len, &mid, NULL), DP_STATUS_OK);
+    assert_int_equal(dp_result_evaluate_at_length(res, len, &end, NULL), DP_STATUS_OK);
+    DpObstacle ob;
+    memset(&ob, 0, sizeof ob);
+    ob.struct_size = sizeof ob;
+    ob.kind = DP_OBSTACLE_KIND_SPHERE;
+    ob.a = mid;
+    ob.radius_m = 0.2f;
+    assert_int_equal(dp_world_set_obstacle(w, 1, &ob), DP_STATUS_OK);
+    assert_int_equal(dp_planner_check_result(pl, res, 0.0f, &c), DP_STATUS_OK);
+    assert_int_equal(c.blocked, 1);
+    assert_true(c.at_length_m > 0.5f * len - 0.7f - 0.26f && c.at_length_m <= 0.5f * len);
+    assert_int_equal(dp_planner_check_result(pl, res, len, &c), DP_STATUS_OK);
+    float dx = end.x - mid.x, dy = end.y - mid.y, dz = end.z - mid.z;
+    assert_int_equal(c.blocked, sqrtf(dx * dx + dy * dy + dz * dz) < 0.7f);
+    assert_int_equal(dp_planner_check_result(pl, res, NAN, &c), DP_STATUS_ERR_INVALID_ARGUMENT);
+    /* The replan goes around the ball. */
+    dp_world_free(w);
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, t, 60000, &st), DP_STATUS_OK);
+    assert_int_equal(st, DP_JOB_STATE_DONE);
+    DpResult *res2 = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t, &res2), DP_STATUS_OK);
+    assert_int_equal(dp_planner_check_result(pl, res2, 0.0f, &c), DP_STATUS_OK);
+    assert_int_equal(c.blocked, 0);
+    dp_result_free(res2);
+    dp_result_free(res);
+    dp_scene_free(snap);
+    dp_planner_free(pl);
+}
+#endif
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_version_and_status_strings),
@@ -890,6 +1164,11 @@ int main(void) {
         cmocka_unit_test(test_supersede_cancel_and_free_while_running),
         cmocka_unit_test(test_log_callback),
         cmocka_unit_test(test_predictor_on_engine_images),
+#if defined(DRAGONPATH_LIVE)
+        cmocka_unit_test(test_world_chunks_queries_and_obstacles),
+        cmocka_unit_test(test_world_argument_errors),
+        cmocka_unit_test(test_live_planner_sees_the_world_and_reports_a_blocked_curve),
+#endif
     };
     return cmocka_run_group_tests(tests, setup_scene, teardown_scene);
 }

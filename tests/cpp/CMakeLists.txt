@@ -17,7 +17,7 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Linux" AND READELF)
     COMMAND sh -c "'${READELF}' -d '$<TARGET_FILE:test_wrapper>' | grep -F 'NEEDED' | grep -F '[libdragonpath.so]' && ! '${READELF}' -d '$<TARGET_FILE:test_wrapper>' | grep -F 'NEEDED' | grep -F '/libdragonpath'")
 endif()
 
-# DRAGONPATH_BAKE / DRAGONPATH_ONNX follow the library's exported symbols: the package is
+# DRAGONPATH_BAKE / DRAGONPATH_LIVE / DRAGONPATH_ONNX follow the library's exported symbols: the package is
 # configured against stand-in files with and without them.
 add_test(NAME feature_macros_follow_the_library
   COMMAND ${CMAKE_COMMAND} -DDragonPath_DIR=${DragonPath_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/features

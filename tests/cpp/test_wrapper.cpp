@@ -1,4 +1,5 @@
-// The C++ RAII wrapper through the CMake package: bake, plan, read, and errors as exceptions.
+// The C++ RAII wrapper through the CMake package: bake, plan, read, and errors as exceptions;
+// with DRAGONPATH_LIVE, a live world fed chunks and obstacles, a live planner and its checks.
 #include <dragonpath.hpp>
 
 #include <cmath>
@@ -37,6 +38,158 @@ static dragonpath::Scene lawn_with_pond() {
     p.min_voxel_m = 1.0f;
     return dragonpath::Scene::bake(m, &p);
 }
+
+// The package defines DRAGONPATH_LIVE from the library's exports; `bake` implies `live`.
+#if defined(DRAGONPATH_BAKE) && !defined(DRAGONPATH_LIVE)
+#error "a library with the bake half has the live world: the CMake package must define DRAGONPATH_LIVE"
+#endif
+
+#if defined(DRAGONPATH_LIVE)
+static float dist(DpVec3 a, DpVec3 b) {
+    float dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+/// The C test's lawn, wall and pond as three chunks of a live world.
+static void live_world(const DpReplanRequest& request) {
+    const std::vector<uint32_t> quad = {0, 2, 1, 0, 3, 2};
+    const std::vector<float> lawn = {-64, 0, -64, 64, 0, -64, 64, 0, 64, -64, 0, 64};
+    const std::vector<float> wall = {-8, 0, -31, 8, 0, -31, 8, 12, -31, -8, 12, -31};
+    const std::vector<float> pond = {-30, 0.05f, -70, -20, 0.05f, -70, -20, 0.05f, -60, -30, 0.05f, -60};
+    DpWorldParams wp = dragonpath::World::params_default();
+    expect(wp.min_voxel_m > 0 && wp.struct_size == sizeof wp, "world params default");
+    wp.struct_size = 0;  // the wrapper sets it
+    wp.bounds_min = DpVec3{-64, -1, -80};
+    wp.bounds_max = DpVec3{64, 40, 64};
+    wp.min_voxel_m = 1.0f;
+    wp.max_leaf_m = 16.0f;
+    wp.clearance_m = 0.5f;
+    wp.ceiling_y_m = 60.0f;
+    wp.default_label = 1;  // grass
+    dragonpath::World world(wp);
+    expect(world.versions().scene == 1 && world.versions().obstacles == 1, "a new world's versions: both start at 1");
+    DpUpdateInfo u = world.update_chunk(1, lawn, quad);
+    expect(u.scene_version == 2 && u.nodes_rebuilt > 0 && u.leaves_inserted > 0, "lawn chunk rebuilds nodes");
+    world.update_chunk(2, wall, quad, {4, 4});  // building
+    world.update_chunk(3, pond, quad, {2, 2});  // water
+    expect(world.versions().scene == 4, "three chunk updates");
+
+    // Above the lawn: free, flyable, about 3 m clear; on it: solid grass.
+    DpPointInfo above = world.query_point(DpVec3{10, 3.5f, 10}, 8.0f);
+    expect(!(above.flags & DP_LEAF_SOLID) && above.flyable == 1 && above.clearance_m > 1.5f && above.clearance_m < 4.0f &&
+               std::isinf(above.obstacle_distance_m),
+           "a point above the lawn is flyable, clear of the ground");
+    DpPointInfo on = world.query_point(DpVec3{0, 0.2f, 0});
+    expect((on.flags & DP_LEAF_SOLID) && on.label == 1 && on.clearance_m == 0.0f, "the lawn is solid grass");
+
+    // A snapshot is a Scene: point queries and segments; it does not change with the world.
+    dragonpath::Scene snap = world.scene();
+    expect(snap.info().leaf_count > 0 && snap.find_action("swim") < snap.info().action_count, "the snapshot is a scene");
+    expect((snap.query_point(DpVec3{0, 0.2f, 0}).flags & DP_LEAF_SOLID) != 0, "Scene::query_point");
+    DpSegmentHit h = snap.first_hit(DpVec3{0, 5, 0}, DpVec3{0, 5, -60});
+    expect(h.hit == 1 && h.label == 4 && std::fabs(h.distance_m - 30.0f) < 2.5f, "Scene::first_hit meets the wall at 30 m");
+    expect(snap.first_hit(DpVec3{0, 20, 0}, DpVec3{0, 20, -60}).hit == 0, "over the wall nothing is hit");
+    DpUpdateInfo r = world.remove_chunk(2);
+    expect(r.scene_version == 5 && world.scene().first_hit(DpVec3{0, 5, 0}, DpVec3{0, 5, -60}).hit == 0 &&
+               snap.first_hit(DpVec3{0, 5, 0}, DpVec3{0, 5, -60}).hit == 1,
+           "removing the wall changes the world, not the snapshot");
+    world.update_chunk(2, wall, quad, {4, 4});
+
+    // A person beside a point makes it unflyable; moving them away frees it.
+    world.set_obstacle(7, dragonpath::World::capsule(DpVec3{5, 0, 5}, DpVec3{5, 1.8f, 5}, 0.3f));
+    DpPointInfo near = world.query_point(DpVec3{5.5f, 1.0f, 5});
+    expect(std::fabs(near.obstacle_distance_m - 0.2f) < 1e-4f && near.flyable == 0, "a capsule obstacle blocks the point beside it");
+    world.set_obstacle(7, dragonpath::World::capsule(DpVec3{20, 0, 5}, DpVec3{20, 1.8f, 5}, 0.3f));
+    expect(world.query_point(DpVec3{5.5f, 1.0f, 5}).obstacle_distance_m > 14.0f && world.versions().obstacles == 3,
+           "a moved obstacle");
+    world.set_obstacle(8, dragonpath::World::box(DpVec3{-5, 1, 5}, DpVec3{1, 1, 1}, DpQuat{0, 0, 0, 1}));
+    expect(world.query_point(DpVec3{-5, 1.5f, 5}).obstacle_distance_m == 0.0f, "inside a box obstacle");
+    world.remove_obstacle(8);
+    world.remove_obstacle(7);
+
+    // A live planner plans on the world; an obstacle on its curve blocks it; the replan avoids it.
+    DpPlannerParams pp = dragonpath::Planner::params_default();
+    pp.seed = 3;
+    dragonpath::Planner planner(world, pp);
+    planner.set_story({snap.find_action("sit"), snap.find_action("swim")});
+    DpReplanRequest req = request;
+    req.has_creature = 1;
+    req.creature_position = DpVec3{25, 25, -20};
+    req.creature_heading = DpVec3{-1, 0, 0};
+    uint64_t t = planner.request(req);
+    expect(planner.wait(t, 60000) == DP_JOB_STATE_DONE, "live plan finishes");
+    dragonpath::Result res = planner.take_result(t);
+    std::vector<DpWaypoint> wps = res.waypoints();
+    expect(wps.size() == 2 && wps[1].compatibility > 0.9f, "the live plan swims in the pond the world was sent");
+    expect(planner.check_result(res).blocked == 0, "the fresh curve is not blocked");
+    float len = res.length();
+    DpVec3 mid = res.evaluate_at_length(0.5f * len).first;
+    world.set_obstacle(1, dragonpath::World::sphere(mid, 0.2f));
+    DpBlockCheck c = planner.check_result(res);
+    expect(c.blocked == 1 && c.at_length_m > 0.5f * len - 0.96f && c.at_length_m <= 0.5f * len,
+           "a ball on the curve blocks it just before the ball");
+    DpVec3 end = res.evaluate_at_length(len).first;
+    expect(planner.check_result(res, len).blocked == (dist(end, mid) < 0.7f ? 1u : 0u), "check_result from the end");
+    uint64_t t2 = planner.request(req);
+    expect(planner.wait(t2, 60000) == DP_JOB_STATE_DONE, "replan finishes");
+    expect(planner.check_result(planner.take_result(t2)).blocked == 0, "the replan goes around the ball");
+    // A plain planner checks against its scene: the snapshot's lawn is solid under the curve only.
+    dragonpath::Planner plain(snap);
+    expect(plain.check_result(res).blocked == 0, "check_result on a scene planner");
+
+    // Errors: the library's message, naming the problem.
+    try {
+        world.update_chunk(9, {0, 0, 0, 1, NAN, 0, 0, 0, 1}, {0, 1, 2});
+        expect(false, "a NaN vertex throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT && std::string(e.what()).find("vertex 1 is not finite") != std::string::npos,
+               "a NaN vertex throws naming it");
+    }
+    try {
+        world.update_chunk(9, lawn, quad, {0, 99});
+        expect(false, "a bad label throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT && std::string(e.what()).find("label id 99") != std::string::npos,
+               "a bad label throws naming it");
+    }
+    try {
+        world.update_chunk(9, lawn, quad, {1, 1, 1});
+        expect(false, "labels of the wrong count throw");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT && std::string(e.what()).find("3 labels for 2 triangles") != std::string::npos,
+               "labels of the wrong count throw before the call");
+    }
+    try {
+        world.remove_chunk(42);
+        expect(false, "an unknown chunk throws");
+    } catch (const dragonpath::Error& e) {
+        expect(std::string(e.what()).find("no chunk 42") != std::string::npos, "an unknown chunk throws naming it");
+    }
+    try {
+        world.set_obstacle(2, dragonpath::World::sphere(DpVec3{0, 1, 0}, -1.0f));
+        expect(false, "a negative radius throws");
+    } catch (const dragonpath::Error& e) {
+        expect(std::string(e.what()).find("radius") != std::string::npos, "a negative radius throws naming it");
+    }
+    try {
+        world.query_point(DpVec3{1e6f, 0, 0});
+        expect(false, "a point outside the world throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT, "a point outside the world throws");
+    }
+    try {
+        DpWorldParams bad = wp;
+        bad.bounds_max = bad.bounds_min;
+        dragonpath::World none(bad);
+        expect(false, "empty bounds throw");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT, "empty bounds throw");
+    }
+    expect(world.versions().scene == 6, "failed updates leave the world alone");
+    dragonpath::World moved = std::move(world);
+    expect(moved.query_point(DpVec3{10, 3.5f, 10}).flyable == 1, "a moved world works");
+}
+#endif
 
 int main() {
     dragonpath::check_abi();
@@ -148,6 +301,17 @@ int main() {
     dragonpath::Planner moved = std::move(planner);
     uint64_t t2 = moved.request(r);
     expect(moved.wait(t2, 60000) == DP_JOB_STATE_DONE, "moved planner works");
+
+    // Point and segment queries on a baked scene; a plan checked against it.
+    DpPointInfo above = scene.query_point(DpVec3{0, 3, 0}, 4.0f);
+    expect(above.flyable == 1 && above.clearance_m > 1.0f && above.clearance_m <= 4.0f && std::isinf(above.obstacle_distance_m),
+           "Scene::query_point above the lawn");
+    DpSegmentHit down = scene.first_hit(DpVec3{0, 10, 0}, DpVec3{0, -0.5f, 0});
+    expect(down.hit == 1 && down.label == 1 /* grass, built-in 1 */ && down.distance_m > 8.0f && down.distance_m < 10.5f, "Scene::first_hit meets the lawn");
+    expect(moved.check_result(res).blocked == 0, "Planner::check_result: a plan is flyable in its own scene");
+#if defined(DRAGONPATH_LIVE)
+    live_world(r);
+#endif
 
     std::printf("%d passed, %d failed\n", passed, failed);
     return failed == 0 ? 0 : 1;

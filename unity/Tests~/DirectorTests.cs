@@ -47,6 +47,52 @@ sealed class DelayedPlanner : IPlanner
     public void Cancel(ulong t) { _p.Cancel(t); }
 }
 
+/// <summary>A <see cref="DelayedPlanner"/> whose world and block checks are the test's: a version
+/// it bumps and the one result it says is blocked; it counts the checks and records handovers.</summary>
+sealed class BlockingPlanner : IBlockCheckingPlanner
+{
+    readonly DelayedPlanner _p;
+    public ulong Version = 1;
+    /// <summary>This result is blocked from <see cref="BlockedAt"/> on; others are not.</summary>
+    public PlanResult BlockedResult;
+    public float BlockedAt;
+    public int Checks, Handovers;
+    public float LastCheckFrom, LastHandoverAt;
+    public PlanResult LastHandoverFlying;
+
+    public BlockingPlanner(DelayedPlanner p) { _p = p; }
+
+    public ulong WorldVersion { get { return Version; } }
+
+    public DpBlockCheck CheckResult(PlanResult result, float fromLength)
+    {
+        Checks++;
+        LastCheckFrom = fromLength;
+        DpBlockCheck c;
+        bool blocked = ReferenceEquals(result, BlockedResult) && fromLength <= BlockedAt;
+        c.blocked = blocked ? 1u : 0u;
+        c.at_length_m = blocked ? BlockedAt : 0f;
+        return c;
+    }
+
+    public ulong Request(DpPose pose, bool hasCreature, Vector3 pos, Vector3 heading, int done)
+    {
+        return _p.Request(pose, hasCreature, pos, heading, done);
+    }
+
+    public ulong RequestHandover(DpPose pose, PlanResult flying, float atLength, float speed, int done, float leadMs)
+    {
+        Handovers++;
+        LastHandoverFlying = flying;
+        LastHandoverAt = atLength;
+        return _p.RequestHandover(pose, flying, atLength, speed, done, leadMs);
+    }
+
+    public DpJobState Poll(ulong t) { return _p.Poll(t); }
+    public PlanResult TakeResult(ulong t) { return _p.TakeResult(t); }
+    public void Cancel(ulong t) { _p.Cancel(t); }
+}
+
 static class DirectorTests
 {
     static void Expect(bool ok, string what) { BindingTests.Expect(ok, what); }
@@ -254,6 +300,89 @@ static class DirectorTests
         }
     }
 
+    /// <summary>The flown result blocked at a version bump: one handover replan from where the
+    /// creature is, no check while the versions stand still, none repeated while that replan
+    /// runs, the new result checked for what changed meanwhile; off: nothing.</summary>
+    static void BlockedReplan(SceneData scene)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.25);
+            var fake = new BlockingPlanner(delayed);
+            flight.Speed = 2f;
+            var director = new StoryDirector(fake, flight, 3);
+            director.HandoverLeadMs = 300f;
+            Expect(director.ReplanWhenBlocked, "replanning when blocked is on by default");
+            var blockedAt = new List<float>();
+            director.Blocked += s => blockedAt.Add(s);
+            const float dt = 0.02f;
+            double t = 0;
+            var user = new Vector3(0, 2, 0); // standing still: no walk or turn triggers
+            float distanceAtUpdate = 0f;
+            Action frame = () =>
+            {
+                delayed.Now = t;
+                distanceAtUpdate = flight.Follower.Distance;
+                director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward);
+                flight.Step(dt);
+                t += dt;
+            };
+            while (flight.Plan == null && t < 5) frame();
+            // Past the second action, so none is reached while the replans run (a plan would be
+            // discarded and requested again: correct, but not what is tested here).
+            while (flight.ActionsDone < 2 && t < 60) frame();
+            for (int i = 0; i < 5; i++) frame();
+            var wl = flight.Plan.WaypointLengths;
+            Console.WriteLine("blocked replan: blocked at " + flight.Follower.Distance + " m, the last action at " + wl[wl.Length - 1] + " m");
+            Expect(flight.ActionsDone == 2 && wl[wl.Length - 1] - flight.Follower.Distance > 5f,
+                "flying to the last action (" + flight.Follower.Distance + " of " + wl[wl.Length - 1] + " m)");
+            Expect(flight.Plan != null && director.Requests == 1 && fake.Checks == 0,
+                "the versions stand still: no check (" + fake.Checks + " checks, " + director.Requests + " requests)");
+
+            // The world changes and the flown result is blocked ahead of the creature.
+            var flown = flight.Plan;
+            fake.BlockedResult = flown;
+            fake.BlockedAt = flight.Follower.Distance + 3f;
+            fake.Version++;
+            frame();
+            Expect(fake.Checks == 1 && Math.Abs(fake.LastCheckFrom - distanceAtUpdate) < 1e-6f,
+                "a version bump checks once, from the creature's arc length (" + fake.LastCheckFrom + " vs " + distanceAtUpdate + ")");
+            Expect(director.BlockedReplans == 1 && director.Requests == 2 && director.Busy && blockedAt.Count == 1 &&
+                   blockedAt[0] == fake.BlockedAt, "blocked: one replan and the event with where (" + string.Join(",", blockedAt) + ")");
+            Expect(fake.Handovers == 1 && ReferenceEquals(fake.LastHandoverFlying, flown) &&
+                   Math.Abs(fake.LastHandoverAt - distanceAtUpdate) < 1e-6f,
+                "a handover from the flown result at the creature (" + fake.LastHandoverAt + " m)");
+
+            // While that replan runs the world keeps changing (a walking person): no new trigger.
+            int checks = fake.Checks;
+            int landed = 0;
+            director.PlanReady += r => landed++;
+            for (int i = 0; i < 40 && landed == 0; i++) { fake.Version++; frame(); }
+            Expect(landed == 1, "the replan lands");
+            Expect(director.BlockedReplans == 1 && director.Requests == 2 && blockedAt.Count == 1,
+                "no repeated trigger while the replan for the block is in flight (" + director.Requests + " requests, " + director.Discarded + " discarded, " + director.Superseded + " superseded, done " + flight.ActionsDone + ", at " + flight.Follower.Distance + " of " + flight.Plan.Length + ")");
+            Expect(fake.Checks == checks + 1 && !ReferenceEquals(flight.Plan, flown),
+                "the new result is checked at once for what changed during its planning (" + (fake.Checks - checks) + " checks)");
+            checks = fake.Checks;
+            for (int i = 0; i < 25; i++) frame();
+            Expect(fake.Checks == checks && director.Requests == 2, "the versions stand still again: no check, no request");
+
+            // Off: a blocked result at a version bump is neither checked nor replanned.
+            director.ReplanWhenBlocked = false;
+            fake.BlockedResult = flight.Plan;
+            fake.BlockedAt = flight.Follower.Distance + 2f;
+            for (int i = 0; i < 10; i++) { fake.Version++; frame(); }
+            Expect(fake.Checks == checks && director.Requests == 2 && director.BlockedReplans == 1,
+                "option off: no check, no replan (" + director.Requests + " requests)");
+            // On again: the change made meanwhile is not lost.
+            director.ReplanWhenBlocked = true;
+            frame();
+            Expect(fake.Checks == checks + 1 && director.BlockedReplans == 2 && director.Requests == 3,
+                "on again: the next frame checks and replans (" + director.BlockedReplans + " blocked replans)");
+        }
+    }
+
     static void Call(object o, string method)
     {
         var m = o.GetType().GetMethod(method, BindingFlags.Instance | BindingFlags.NonPublic | BindingFlags.Public);
@@ -287,6 +416,11 @@ static class DirectorTests
         Call(dir, "OnEnable");
         Call(dir, "Update");
         Expect(dir.Core.Requests == 2, "enabled again, it replans at once");
+        Expect(dir.replanWhenBlocked && dir.Core.ReplanWhenBlocked, "replanning when blocked is on by default");
+        dir.replanWhenBlocked = false;
+        Call(dir, "Update");
+        Expect(!dir.Core.ReplanWhenBlocked, "and the serialized field reaches the director");
+        dir.replanWhenBlocked = true;
         fl.speed = 40f;
         for (int frame = 0; frame < 3000 && actions.Count < 3; frame++)
         {
@@ -323,6 +457,7 @@ static class DirectorTests
             Starvation(scene);
             Deadline(scene);
             StopRestartAndLiveThresholds(scene);
+            BlockedReplan(scene);
         }
         Components(scenePath);
     }

@@ -4,8 +4,7 @@ using System;
 
 namespace UnityEngine
 {
-    public class Mesh { public Vector3[] vertices = new Vector3[0]; public int[] triangles = new int[0]; }
-    public class MeshFilter : Component { public Mesh sharedMesh; }
+    // Mesh, MeshFilter and Transform.TransformPoint: UnityEngineStub.cs (the runtime uses them too).
     public class TerrainData
     {
         public int heightmapResolution = 33;
@@ -16,14 +15,6 @@ namespace UnityEngine
     public class ScriptableObject : Object { public static T[] FindObjectsOfType<T>() { return new T[0]; } }
     public static class GUILayout { public static bool Button(string text) { return false; } }
     public static class TransformExt { }
-}
-
-namespace UnityEngine
-{
-    public static class TransformPointExt
-    {
-        public static Vector3 TransformPoint(this Transform t, Vector3 v) { return t.position + v; }
-    }
 }
 
 namespace UnityEditor

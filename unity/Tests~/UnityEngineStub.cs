@@ -40,6 +40,14 @@ namespace UnityEngine
             return new Quaternion(0, (float)Math.Sin(h), 0, (float)Math.Cos(h));
         }
         public static Quaternion LookRotation(Vector3 forward, Vector3 up) { return identity; }
+        public static Vector3 operator *(Quaternion q, Vector3 v)
+        {
+            // v + 2w(u × v) + 2u × (u × v), u = (x, y, z).
+            var u = new Vector3(q.x, q.y, q.z);
+            var t = Cross(u, v) * 2f;
+            return v + t * q.w + Cross(u, t);
+        }
+        static Vector3 Cross(Vector3 a, Vector3 b) { return new Vector3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x); }
     }
 
     public struct Color
@@ -50,11 +58,28 @@ namespace UnityEngine
         public static Color blue { get { return new Color(0, 0, 1, 1); } }
     }
 
-    public class Object { }
+    public class Object
+    {
+        static int s_next;
+        readonly int _id = System.Threading.Interlocked.Increment(ref s_next);
+        public int GetInstanceID() { return _id; }
+    }
     public class Component : Object { public Transform transform = new Transform(); public T GetComponent<T>() { return default(T); } }
     public class Behaviour : Component { public bool enabled = true; }
     public class MonoBehaviour : Behaviour { }
-    public class Transform { public Vector3 position; public Quaternion rotation = Quaternion.identity; public Vector3 forward = Vector3.forward; }
+    public class Transform
+    {
+        public Vector3 position; public Quaternion rotation = Quaternion.identity; public Vector3 forward = Vector3.forward;
+        public Vector3 TransformPoint(Vector3 p) { return position + rotation * p; }
+    }
+    public class Mesh : Object
+    {
+        Vector3[] _vertices = new Vector3[0];
+        // Unity's getters return copies.
+        public Vector3[] vertices { get { return (Vector3[])_vertices.Clone(); } set { _vertices = (Vector3[])value.Clone(); } }
+        public int[] triangles = new int[0];
+    }
+    public class MeshFilter : Component { public Mesh sharedMesh; }
     public class Animator { public void SetTrigger(string name) { } }
     public class Camera : Behaviour { public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f; }
     public static class Time { public static float deltaTime = 0.02f; public static float realtimeSinceStartup; }

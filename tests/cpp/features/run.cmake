@@ -25,5 +25,8 @@ string(ASCII 1 SOH)
 case(run_half "x${NUL}dp_scene_load_file${NUL}dp_planner_create${NUL}" "")
 case(bake "x${NUL}dp_bake_params_default${NUL}dp_scene_bake${NUL}" "DRAGONPATH_BAKE=1")
 case(bake_onnx "dp_bake_params_default${NUL}dp_predictor_load${NUL}" "DRAGONPATH_BAKE=1;DRAGONPATH_ONNX=1")
+# The headset's build (run + live halves, no bake), and the default build.
+case(live "x${NUL}dp_scene_load_file${NUL}dp_world_create${NUL}" "DRAGONPATH_LIVE=1")
+case(bake_live_onnx "dp_bake_params_default${NUL}dp_world_create${NUL}dp_predictor_load${NUL}" "DRAGONPATH_BAKE=1;DRAGONPATH_LIVE=1;DRAGONPATH_ONNX=1")
 # Only whole strings count: a message naming a function is not the function.
-case(message_only "call dp_predictor_load first${SOH}see dp_bake_params_default_x${NUL}" "")
+case(message_only "call dp_predictor_load first${SOH}see dp_bake_params_default_x${NUL}dp_world_create_x${NUL}" "")

@@ -31,6 +31,8 @@ namespace DragonPath
         public float deadlineMs = 500f;
         [Tooltip("A new trigger supersedes the running request only while it is younger than this fraction of the expected latency.")]
         public float keepRunningAfter = 0.5f;
+        [Tooltip("When the planner's world changes, check the flown curve from the creature on and replan when it is blocked (solid geometry or a moving obstacle). A baked scene never changes: this matters for planners on a live world.")]
+        public bool replanWhenBlocked = true;
 
         /// <summary>The engine-independent director (null until the scene is loaded).</summary>
         public StoryDirector Core { get; private set; }
@@ -84,6 +86,7 @@ namespace DragonPath
             Core.ReplanDegrees = replanDegrees;
             Core.HandoverLeadMs = handoverLeadMs;
             Core.KeepRunningAfter = keepRunningAfter;
+            Core.ReplanWhenBlocked = replanWhenBlocked;
             var t = cam.transform;
             var pose = Dp.Pose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
             Core.Update(Time.realtimeSinceStartup, pose, t.position, t.forward);

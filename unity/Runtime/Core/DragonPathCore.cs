@@ -85,12 +85,25 @@ namespace DragonPath
         }
     }
 
-    /// <summary>A baked scene (immutable, shareable by planners on any thread).</summary>
+    /// <summary>The first solid leaf a segment enters (<see cref="SceneData.FirstHit"/>), Unity frame.</summary>
+    public struct SegmentHit
+    {
+        /// <summary>False if the segment stays in free space; the other fields are then zero.</summary>
+        public bool Hit;
+        public Vector3 Point;
+        /// <summary>From the segment's start to <see cref="Point"/>, metres.</summary>
+        public float Distance;
+        public uint Leaf;
+        /// <summary>Label index of the solid leaf, 255 for none.</summary>
+        public uint Label;
+    }
+
+    /// <summary>A baked scene or a live world's snapshot (immutable, shareable by planners on any thread).</summary>
     public sealed class SceneData : IDisposable
     {
         public SceneHandle Handle { get; private set; }
 
-        SceneData(SceneHandle h) { Handle = h; }
+        internal SceneData(SceneHandle h) { Handle = h; }
 
         /// <summary>Loads .dpscene bytes (e.g. read from StreamingAssets).</summary>
         public static SceneData FromBytes(byte[] bytes)
@@ -142,6 +155,32 @@ namespace DragonPath
             uint a;
             Dp.Check(NativeMethods.dp_scene_find_action(Handle, Dp.Utf8Z(name), out a));
             return a;
+        }
+
+        /// <summary>What point <paramref name="p"/> (Unity frame) is: leaf, DP_LEAF_* flags,
+        /// flyable, label; the distance to solid geometry is searched up to
+        /// <paramref name="clearanceCap"/> metres (0: not searched, the cheapest). No managed
+        /// allocation.</summary>
+        public DpPointInfo QueryPoint(Vector3 p, float clearanceCap = 0f)
+        {
+            DpPointInfo i;
+            Dp.Check(NativeMethods.dp_scene_query_point(Handle, Frame.ToNative(p), clearanceCap, out i));
+            return i;
+        }
+
+        /// <summary>The first solid leaf the segment <paramref name="from"/>–<paramref name="to"/>
+        /// (Unity frame) enters. No managed allocation.</summary>
+        public SegmentHit FirstHit(Vector3 from, Vector3 to)
+        {
+            DpSegmentHit h;
+            Dp.Check(NativeMethods.dp_scene_first_hit(Handle, Frame.ToNative(from), Frame.ToNative(to), out h));
+            SegmentHit r;
+            r.Hit = h.hit != 0;
+            r.Point = r.Hit ? Frame.FromNative(h.point) : Vector3.zero;
+            r.Distance = h.distance_m;
+            r.Leaf = h.leaf;
+            r.Label = h.label;
+            return r;
         }
 
         public void Dispose() { Handle.Dispose(); }
@@ -210,10 +249,13 @@ namespace DragonPath
     }
 
     /// <summary>A planner with its own native worker thread. Calls return at once.</summary>
-    public sealed class Planner : IDisposable, IPlanner
+    public sealed class Planner : IDisposable, IBlockCheckingPlanner
     {
         readonly PlannerHandle _h;
         DpReplanRequest _request;
+        // A live planner's world, for its versions (null: a fixed scene).
+        readonly DragonPathWorld _world;
+        ulong _worldVersion;
 
         public Planner(SceneData scene)
         {
@@ -227,6 +269,24 @@ namespace DragonPath
         {
             Dp.Check(NativeMethods.dp_planner_create(scene.Handle, ref p, out _h));
             _request.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpReplanRequest));
+        }
+
+        /// <summary>A planner on a live world: each request plans on the world (chunks and
+        /// obstacles) as it is when the worker starts it. The planner keeps the world alive.</summary>
+        public Planner(DragonPathWorld world)
+        {
+            DpPlannerParams p;
+            Dp.Check(NativeMethods.dp_planner_params_default(out p));
+            Dp.Check(NativeMethods.dp_planner_create_live(world.Handle, ref p, out _h));
+            _request.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpReplanRequest));
+            _world = world;
+        }
+
+        public Planner(DragonPathWorld world, DpPlannerParams p)
+        {
+            Dp.Check(NativeMethods.dp_planner_create_live(world.Handle, ref p, out _h));
+            _request.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpReplanRequest));
+            _world = world;
         }
 
         public void SetStory(uint[] actions)
@@ -303,6 +363,36 @@ namespace DragonPath
             ResultHandle r;
             Dp.Check(NativeMethods.dp_planner_take_result(_h, ticket, out r));
             return new PlanResult(r);
+        }
+
+        /// <summary>Is <paramref name="result"/>'s curve, from arc length <paramref name="fromLength"/>
+        /// metres on (the creature's position on it), still flyable in the planner's scene now (a
+        /// live planner: the world's geometry and obstacles)? Call it when the world's versions
+        /// change; replan when blocked. No managed allocation.</summary>
+        public DpBlockCheck CheckResult(PlanResult result, float fromLength = 0f)
+        {
+            DpBlockCheck c;
+            Dp.Check(NativeMethods.dp_planner_check_result(_h, result.Handle, fromLength, out c));
+            return c;
+        }
+
+        /// <summary>The world's scene version + obstacle version for a live planner (each only
+        /// grows, so the sum changes whenever either does); 0 for a fixed scene. Once the world is
+        /// disposed nothing can change it: the last value. No managed allocation.</summary>
+        public ulong WorldVersion
+        {
+            get
+            {
+                if (_world == null || _world.Handle.IsClosed) return _worldVersion;
+                try
+                {
+                    ulong s, o;
+                    _world.GetVersions(out s, out o);
+                    _worldVersion = s + o;
+                }
+                catch (ObjectDisposedException) { } // disposed meanwhile: frozen since
+                return _worldVersion;
+            }
         }
 
         public void Dispose() { _h.Dispose(); }

@@ -17,6 +17,21 @@ namespace DragonPath
         void Cancel(ulong ticket);
     }
 
+    /// <summary>A planner that can tell whether a result is still flyable (<see cref="Planner"/>,
+    /// on a live world or a fixed scene; tests fake it). <see cref="StoryDirector"/> checks the
+    /// flown result with it when <see cref="WorldVersion"/> changes
+    /// (<see cref="StoryDirector.ReplanWhenBlocked"/>).</summary>
+    public interface IBlockCheckingPlanner : IPlanner
+    {
+        /// <summary>Changes whenever what <see cref="CheckResult"/> checks against may have changed
+        /// (a live world: its scene and obstacle versions; a fixed scene: constant). Read every
+        /// frame: cheap, no managed allocation.</summary>
+        ulong WorldVersion { get; }
+        /// <summary>Whether <paramref name="result"/>'s curve from arc length
+        /// <paramref name="fromLength"/> metres on is blocked now, and where. No managed allocation.</summary>
+        DpBlockCheck CheckResult(PlanResult result, float fromLength);
+    }
+
     /// <summary>Replans when the user walked ≥ <see cref="ReplanMetres"/> or turned ≥
     /// <see cref="ReplanDegrees"/> (paper 6.2), polls without blocking, and joins each result to
     /// the flight:
@@ -25,6 +40,10 @@ namespace DragonPath
     /// creature's nearest point on it (no jump);</item>
     /// <item>a result planned before the creature performed another action is discarded and
     /// requested again (it would repeat that action); actions done stay done;</item>
+    /// <item>with <see cref="ReplanWhenBlocked"/> and a planner that checks results
+    /// (<see cref="IBlockCheckingPlanner"/>), the flown result is checked from the creature on
+    /// whenever the planner's world changed, and a blocked one is replanned like a walk (once per
+    /// block: not again until that replan's result is taken);</item>
     /// <item>a new trigger supersedes the running request only within
     /// <see cref="KeepRunningAfter"/> × the expected latency of the first request since the last
     /// result; later ones let the running request finish and the newest pose is requested right
@@ -40,17 +59,27 @@ namespace DragonPath
         /// <summary>Fraction of the expected latency after which a running request is not
         /// superseded by a new trigger (0 = never supersede, large = always).</summary>
         public float KeepRunningAfter = 0.5f;
+        /// <summary>Check the flown result from the creature on whenever the planner's world
+        /// changed (<see cref="IBlockCheckingPlanner.WorldVersion"/>) and replan when it is
+        /// blocked (without such a planner: nothing happens).</summary>
+        public bool ReplanWhenBlocked = true;
 
         /// <summary>A plan was taken and is now flown.</summary>
         public event Action<PlanResult> PlanReady;
         /// <summary>A request failed (the native message).</summary>
         public event Action<string> PlanFailed;
+        /// <summary>The flown result is blocked from this arc length (metres along it) on; a
+        /// replan was triggered.</summary>
+        public event Action<float> Blocked;
 
         /// <summary>Requests issued, superseded while running, and results discarded because an
         /// action was done meanwhile (for diagnostics and tests).</summary>
         public int Requests { get; private set; }
         public int Superseded { get; private set; }
         public int Discarded { get; private set; }
+        /// <summary>Replans triggered because the flown result was blocked, and checks made.</summary>
+        public int BlockedReplans { get; private set; }
+        public int BlockChecks { get; private set; }
         /// <summary>Whether a request is in flight.</summary>
         public bool Busy { get { return _ticket != 0; } }
         /// <summary>Expected request-to-result time, seconds: the slowest of the last 8 (0.3 s
@@ -66,6 +95,7 @@ namespace DragonPath
         }
 
         readonly IPlanner _planner;
+        readonly IBlockCheckingPlanner _checker; // null: the planner cannot check results
         readonly StoryFlight _flight;
         readonly int _storyLength;
         readonly ReplanTrigger _trigger = new ReplanTrigger();
@@ -75,12 +105,18 @@ namespace DragonPath
         double _requestedAt, _chainStart;
         int _doneAtRequest;
         bool _handover, _pending, _stopped;
+        // The world version the flown result is known to be unblocked at, the version at the
+        // running request, and a block's replan: triggered (not yet requested) or requested (its
+        // result not yet taken). No check while either is set.
+        ulong _checkedVersion, _versionAtRequest;
+        bool _blockPending, _blockRequested;
 
         public StoryDirector(IPlanner planner, StoryFlight flight, int storyLength)
         {
             if (planner == null) throw new ArgumentNullException("planner");
             if (flight == null) throw new ArgumentNullException("flight");
             _planner = planner;
+            _checker = planner as IBlockCheckingPlanner;
             _flight = flight;
             _storyLength = storyLength;
             flight.StoryLength = storyLength;
@@ -92,6 +128,7 @@ namespace DragonPath
             if (_ticket != 0) _planner.Cancel(_ticket);
             _ticket = 0;
             _pending = false;
+            _blockPending = _blockRequested = false;
             _stopped = true;
         }
 
@@ -112,6 +149,7 @@ namespace DragonPath
             _trigger.TurnDegrees = ReplanDegrees;
             if (_trigger.Check(position, forward)) _pending = true;
             PollRunning(now);
+            CheckBlocked();
             if (!_pending || _flight.ActionsDone >= _storyLength) return;
             if (_ticket == 0) Issue(now, pose);
             else if (now - _chainStart < KeepRunningAfter * ExpectedLatency)
@@ -128,6 +166,8 @@ namespace DragonPath
             // last result, so a trigger every frame cannot supersede forever.
             if (_ticket == 0) _chainStart = now;
             _pending = false;
+            if (_blockPending) { _blockPending = false; _blockRequested = true; }
+            if (_checker != null) _versionAtRequest = _checker.WorldVersion; // before the worker reads the world
             _doneAtRequest = _flight.ActionsDone;
             _handover = _flight.Plan != null;
             _ticket = _handover
@@ -160,6 +200,10 @@ namespace DragonPath
                 float resume = 0f, off;
                 if (_handover && _flight.Plan != null) resume = result.NearestLength(_flight.Follower.Position, out off);
                 _flight.SetPlan(result, _doneAtRequest, resume);
+                // Planned on the world as it was at the request or later: checked again when it
+                // changed since (a block triggered after the request is still to be requested).
+                _checkedVersion = _versionAtRequest;
+                _blockRequested = false;
                 var h = PlanReady;
                 if (h != null) h(result);
             }
@@ -167,6 +211,7 @@ namespace DragonPath
             {
                 var ticket = _ticket;
                 _ticket = 0;
+                _blockRequested = false; // checked again at the world's next change
                 string message = "replan failed";
                 try { _planner.TakeResult(ticket).Dispose(); }
                 catch (DragonPathException e) { message = e.Message; }
@@ -178,6 +223,27 @@ namespace DragonPath
                 _ticket = 0;
                 _pending = true;
             }
+        }
+
+        /// <summary>When the world changed since the flown result was last known unblocked:
+        /// checks it from the creature on and, blocked, triggers a replan (the pending request
+        /// goes out like a walk's: a handover, superseding or after the running one).</summary>
+        void CheckBlocked()
+        {
+            if (_checker == null || !ReplanWhenBlocked || _blockPending || _blockRequested) return;
+            var plan = _flight.Plan;
+            if (plan == null || _flight.ActionsDone >= _storyLength) return;
+            ulong version = _checker.WorldVersion; // read before the check: a change during it is seen next frame
+            if (version == _checkedVersion) return;
+            _checkedVersion = version;
+            BlockChecks++;
+            var check = _checker.CheckResult(plan, _flight.Follower.Distance);
+            if (check.blocked == 0) return;
+            BlockedReplans++;
+            _blockPending = true;
+            _pending = true;
+            var h = Blocked;
+            if (h != null) h(check.at_length_m);
         }
     }
 }

@@ -18,6 +18,8 @@ namespace DragonPath.Native
 
     public enum DpMode : uint { Flying = 0, Surface = 1, Traditional = 2 }
 
+    public enum DpObstacleKind : uint { Sphere = 0, Capsule = 1, Box = 2 }
+
     /// <summary>Metres, DragonPath frame (right-handed, +Y up). Convert with <see cref="Frame"/>.</summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct DpVec3 { public float x, y, z; }
@@ -125,6 +127,60 @@ namespace DragonPath.Native
         public float compatibility, visibility;
     }
 
+    /// <summary>What a point of a scene or world is (DP_LEAF_* flags; label 255 = none).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpPointInfo
+    {
+        public uint leaf, flags, flyable, label;
+        public float clearance_m, obstacle_distance_m;
+    }
+
+    /// <summary>The first solid leaf along a segment; point in the DragonPath frame.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpSegmentHit
+    {
+        public uint hit;
+        public DpVec3 point;
+        public float distance_m;
+        public uint leaf, label;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpBlockCheck
+    {
+        public uint blocked;
+        public float at_length_m;
+    }
+
+    /// <summary>A live world's region and resolution (DragonPath frame: bounds_min.z is the
+    /// most negative native z, i.e. −(Unity's largest z)).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpWorldParams
+    {
+        public uint struct_size;
+        public DpVec3 bounds_min, bounds_max;
+        public float min_voxel_m, max_leaf_m, clearance_m, ceiling_y_m;
+        public uint default_label;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpUpdateInfo
+    {
+        public ulong scene_version;
+        public uint nodes_rebuilt, leaves_removed, leaves_inserted;
+        public float update_ms;
+    }
+
+    /// <summary>Sphere: centre a, radius. Capsule: a–b, radius. Box: centre a, half extents b, rotation.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpObstacle
+    {
+        public uint struct_size, kind;
+        public DpVec3 a, b;
+        public float radius_m;
+        public DpQuat rotation;
+    }
+
     [UnmanagedFunctionPointer(CallingConvention.Cdecl)]
     public delegate uint DpProgressCallback(IntPtr userdata, float fraction);
 
@@ -149,11 +205,15 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_find_action(SceneHandle scene, byte[] utf8Name, out uint index);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_compatibility_at(SceneHandle scene, DpVec3 point, uint action, out float value);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_export_surface_leaves(SceneHandle scene, IntPtr pose, uint action, [Out] DpLeafInfo[] leaves, UIntPtr cap, out UIntPtr count);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_query_point(SceneHandle scene, DpVec3 p, float clearanceCapM, out DpPointInfo info);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_first_hit(SceneHandle scene, DpVec3 from, DpVec3 to, out DpSegmentHit hit);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_bake_params_default(out DpBakeParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_bake(ref DpBakeMesh mesh, ref DpBakeParams p, DpProgressCallback progress, IntPtr userdata, out SceneHandle scene);
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_params_default(out DpPlannerParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create(SceneHandle scene, ref DpPlannerParams p, out PlannerHandle planner);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create_live(WorldHandle world, ref DpPlannerParams p, out PlannerHandle planner);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_check_result(PlannerHandle planner, ResultHandle result, float fromLengthM, out DpBlockCheck check);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_planner_free(IntPtr planner);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_set_story(PlannerHandle planner, uint[] actions, UIntPtr count, DpVec3[] fixedPositions, byte[] fixedMask);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_request_replan(PlannerHandle planner, ref DpReplanRequest request, out ulong ticket);
@@ -173,6 +233,21 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length(ResultHandle result, out float length);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_at(ResultHandle result, float t, out float length);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_nearest(ResultHandle result, DpVec3 point, out float length, out float distance);
+
+        // Live worlds (cargo feature `live`, in every default and headset build).
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_params_default(out DpWorldParams p);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_create(ref DpWorldParams p, out WorldHandle world);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_world_free(IntPtr world);
+        /// <summary>positions: 3 floats per vertex (DragonPath frame); indices: 3 per triangle
+        /// (int and uint32_t share their bits; negative ones are refused as out of range);
+        /// labels: one per triangle, or null for the world's default.</summary>
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_update_chunk(WorldHandle world, ulong chunkId, float[] positions, uint vertexCount, int[] indices, uint triangleCount, byte[] labels, out DpUpdateInfo info);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_remove_chunk(WorldHandle world, ulong chunkId, out DpUpdateInfo info);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_set_obstacle(WorldHandle world, ulong obstacleId, ref DpObstacle obstacle);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_remove_obstacle(WorldHandle world, ulong obstacleId);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_scene(WorldHandle world, out SceneHandle scene);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_versions(WorldHandle world, out ulong sceneVersion, out ulong obstacleVersion);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_query_point(WorldHandle world, DpVec3 p, float clearanceCapM, out DpPointInfo info);
     }
 
     /// <summary>Owns a DpScene*; freed exactly once by the runtime.</summary>
@@ -189,6 +264,14 @@ namespace DragonPath.Native
         public PlannerHandle() : base(IntPtr.Zero, true) { }
         public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
         protected override bool ReleaseHandle() { NativeMethods.dp_planner_free(handle); return true; }
+    }
+
+    /// <summary>Owns a DpWorld*; planners created on it keep the world alive.</summary>
+    public sealed class WorldHandle : SafeHandle
+    {
+        public WorldHandle() : base(IntPtr.Zero, true) { }
+        public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
+        protected override bool ReleaseHandle() { NativeMethods.dp_world_free(handle); return true; }
     }
 
     /// <summary>Owns a DpResult*.</summary>

@@ -1,0 +1,743 @@
+//! The splice of a live update: the leaves of the aligned nodes a change touches are rebuilt
+//! and put in place of the old ones (a Morton-ordered octree stores any aligned node's leaves
+//! as one contiguous run), adjacency is redone only where it can have changed, and the flags
+//! and the prior are recomputed where they depend on the change. The result equals a full
+//! bake of the same geometry leaf for leaf (tested in `super::tests`).
+
+use crate::bake::leaves::{LeafLimits, clear_of, emit_leaves, leaf_neighbours, surface_of};
+use crate::bake::{merge_cells, prior};
+use crate::scene::morton;
+use crate::scene::octree::{LeafId, Octree, flags};
+use crate::scene::{LabelId, Scene};
+use std::ops::Range;
+
+/// An inclusive box of finest cells: (min, max) cell coordinates.
+pub(super) type CellBox = ([u32; 3], [u32; 3]);
+
+/// Sorted Morton codes, 4 bytes each while they fit (roots up to 1,024 cells per side), else 8.
+#[derive(Clone, Debug)]
+enum Codes {
+    Narrow(Vec<u32>),
+    Wide(Vec<u64>),
+}
+
+impl Codes {
+    fn len(&self) -> usize {
+        match self {
+            Codes::Narrow(v) => v.len(),
+            Codes::Wide(v) => v.len(),
+        }
+    }
+    /// Index of the first code ≥ `code`.
+    fn lower_bound(&self, code: u64) -> usize {
+        match self {
+            Codes::Narrow(v) => v.partition_point(|&c| u64::from(c) < code),
+            Codes::Wide(v) => v.partition_point(|&c| c < code),
+        }
+    }
+    fn get(&self, i: usize) -> u64 {
+        match self {
+            Codes::Narrow(v) => u64::from(v[i]),
+            Codes::Wide(v) => v[i],
+        }
+    }
+}
+
+/// Solid cells of one chunk: sorted Morton codes of finest cells with their merged labels
+/// (one label for the chunk when all agree, as for most spatial-mapping surfaces), and their
+/// bounding box in cells (inclusive).
+#[derive(Clone, Debug)]
+pub(super) struct ChunkCells {
+    codes: Codes,
+    /// One label per cell, or a single one for all.
+    labels: Vec<LabelId>,
+    pub bounds: Option<CellBox>,
+}
+
+impl ChunkCells {
+    pub fn new(codes: Vec<u64>, mut labels: Vec<LabelId>) -> ChunkCells {
+        let mut bounds: Option<CellBox> = None;
+        for &c in &codes {
+            let m = morton::decode(c);
+            bounds = Some(match bounds {
+                None => (m, m),
+                Some((lo, hi)) => (
+                    [lo[0].min(m[0]), lo[1].min(m[1]), lo[2].min(m[2])],
+                    [hi[0].max(m[0]), hi[1].max(m[1]), hi[2].max(m[2])],
+                ),
+            });
+        }
+        if labels.windows(2).all(|w| w[0] == w[1]) {
+            labels.truncate(1);
+        }
+        let codes = if codes.last().is_none_or(|&c| c <= u64::from(u32::MAX)) {
+            Codes::Narrow(codes.into_iter().map(|c| c as u32).collect())
+        } else {
+            Codes::Wide(codes)
+        };
+        ChunkCells {
+            codes,
+            labels,
+            bounds,
+        }
+    }
+
+    /// Bytes held for the cells.
+    pub fn bytes(&self) -> usize {
+        let per = match self.codes {
+            Codes::Narrow(_) => 4,
+            Codes::Wide(_) => 8,
+        };
+        self.codes.len() * per + self.labels.len()
+    }
+
+    /// All cells with their labels, in code order.
+    fn all(&self) -> impl Iterator<Item = (u64, LabelId)> + '_ {
+        (0..self.codes.len()).map(move |i| (self.codes.get(i), self.label(i)))
+    }
+
+    fn label(&self, i: usize) -> LabelId {
+        if self.labels.len() == 1 {
+            self.labels[0]
+        } else {
+            self.labels[i]
+        }
+    }
+
+    /// The cells inside the node `code .. code + span`, with their labels.
+    fn in_node(&self, code: u64, span: u64) -> impl Iterator<Item = (u64, LabelId)> + '_ {
+        let a = self.codes.lower_bound(code);
+        let b = self.codes.lower_bound(code + span);
+        (a..b).map(move |i| (self.codes.get(i), self.label(i)))
+    }
+}
+
+/// The cells whose contribution a chunk's update changes: in one of `old` and `new` but not
+/// the other, or in both with another label (sorted codes), and their bounding box.
+pub(super) fn changed_cells(
+    old: Option<&ChunkCells>,
+    new: Option<&ChunkCells>,
+) -> (Vec<u64>, Option<CellBox>) {
+    let mut a = old.into_iter().flat_map(|c| c.all()).peekable();
+    let mut b = new.into_iter().flat_map(|c| c.all()).peekable();
+    let mut out = Vec::new();
+    loop {
+        match (a.peek().copied(), b.peek().copied()) {
+            (None, None) => break,
+            (Some(x), None) => {
+                out.push(x.0);
+                a.next();
+            }
+            (None, Some(y)) => {
+                out.push(y.0);
+                b.next();
+            }
+            (Some(x), Some(y)) => {
+                if x.0 < y.0 {
+                    out.push(x.0);
+                    a.next();
+                } else if y.0 < x.0 {
+                    out.push(y.0);
+                    b.next();
+                } else {
+                    if x.1 != y.1 {
+                        out.push(x.0);
+                    }
+                    a.next();
+                    b.next();
+                }
+            }
+        }
+    }
+    let mut bounds = None;
+    for &c in &out {
+        let m = morton::decode(c);
+        bounds = union(bounds, Some((m, m)));
+    }
+    (out, bounds)
+}
+
+/// Union of two inclusive cell boxes.
+pub(super) fn union(a: Option<CellBox>, b: Option<CellBox>) -> Option<CellBox> {
+    match (a, b) {
+        (None, x) | (x, None) => x,
+        (Some((al, ah)), Some((bl, bh))) => Some((
+            [al[0].min(bl[0]), al[1].min(bl[1]), al[2].min(bl[2])],
+            [ah[0].max(bh[0]), ah[1].max(bh[1]), ah[2].max(bh[2])],
+        )),
+    }
+}
+
+/// An aligned node: minimum Morton code and level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Node {
+    code: u64,
+    level: u32,
+}
+
+impl Node {
+    fn span(self) -> u64 {
+        morton::span(self.level)
+    }
+    fn contains(self, code: u64) -> bool {
+        code >= self.code && code < self.code + self.span()
+    }
+}
+
+/// What a splice changed, for the callers' statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SpliceStats {
+    /// Aligned nodes rebuilt.
+    pub nodes: usize,
+    /// Leaves removed.
+    pub removed: usize,
+    /// Leaves inserted.
+    pub inserted: usize,
+    /// Leaves whose compatibility was recomputed.
+    pub prior_leaves: usize,
+}
+
+/// Everything a splice needs to know of the world.
+pub(super) struct Context<'a> {
+    pub limits: &'a LeafLimits,
+    pub prio: &'a [u8],
+    /// Clearance radius in cells.
+    pub clear_cells: f32,
+    pub actions: &'a [String],
+}
+
+/// The nodes to rebuild for a change of the solid cells `changed` (sorted codes): the nodes
+/// of `max_leaf_level` holding one (no leaf below the ceiling is bigger), each widened to the
+/// old leaf holding it if that is bigger, and up through every ancestor above the ceiling
+/// (there free nodes of any size are leaves, so a change may merge or split them).
+fn splice_nodes(o: &Octree, limits: &LeafLimits, changed: &[u64]) -> Vec<Node> {
+    let l0 = limits.max_leaf_level.min(o.depth);
+    let unit_span = morton::span(l0);
+    let mut nodes = Vec::new();
+    let mut last = None;
+    for &c in changed {
+        let unit = c & !(unit_span - 1);
+        if last == Some(unit) {
+            continue;
+        }
+        last = Some(unit);
+        let mut n = Node {
+            code: unit,
+            level: l0,
+        };
+        let l = o.locate_code(n.code);
+        if o.leaf_level(l) > n.level {
+            n = Node {
+                code: o.leaf_code(l),
+                level: o.leaf_level(l),
+            };
+        }
+        while n.level < o.depth {
+            let span = morton::span(n.level + 1);
+            let parent = Node {
+                code: n.code & !(span - 1),
+                level: n.level + 1,
+            };
+            if morton::decode(parent.code)[1] >= limits.ceiling_cell {
+                n = parent;
+            } else {
+                break;
+            }
+        }
+        nodes.push(n);
+    }
+    // Sorted by code, bigger first on a tie; drop nodes inside an earlier one.
+    nodes.sort_by(|a, b| a.code.cmp(&b.code).then(b.level.cmp(&a.level)));
+    let mut out: Vec<Node> = Vec::with_capacity(nodes.len());
+    for n in nodes {
+        if out.last().is_none_or(|p| !p.contains(n.code)) {
+            out.push(n);
+        }
+    }
+    out
+}
+
+/// The old leaves of each node, as id ranges (nodes hold whole leaves by construction).
+fn old_ranges(o: &Octree, nodes: &[Node]) -> Vec<Range<usize>> {
+    nodes
+        .iter()
+        .map(|n| o.leaves_in_node(n.code, n.level))
+        .collect()
+}
+
+/// The runs of old leaves between rebuilt nodes, each with the shift of its ids.
+struct Gaps {
+    old: Vec<Range<usize>>,
+    shift: Vec<isize>,
+}
+
+impl Gaps {
+    fn new(olds: &[Range<usize>], news: &[Range<usize>], n_old: usize) -> Gaps {
+        let (mut old, mut shift) = (Vec::new(), Vec::new());
+        let (mut at_old, mut at_new) = (0usize, 0usize);
+        for (r, nr) in olds.iter().zip(news) {
+            old.push(at_old..r.start);
+            shift.push(at_new as isize - at_old as isize);
+            at_new = nr.end;
+            at_old = r.end;
+        }
+        old.push(at_old..n_old);
+        shift.push(at_new as isize - at_old as isize);
+        Gaps { old, shift }
+    }
+
+    /// The new id of old leaf `i`; `None` if it was rebuilt.
+    fn new_of(&self, i: usize) -> Option<usize> {
+        let g = self.old.partition_point(|r| r.end <= i);
+        (g < self.old.len() && self.old[g].contains(&i))
+            .then(|| i.wrapping_add_signed(self.shift[g]))
+    }
+
+    /// The old id of new leaf `j`; `None` if it is a rebuilt one.
+    fn old_of(&self, j: usize) -> Option<usize> {
+        let g = self
+            .old
+            .iter()
+            .zip(&self.shift)
+            .position(|(r, &s)| j < r.end.wrapping_add_signed(s))?;
+        let i = j.wrapping_add_signed(-self.shift[g]);
+        self.old[g].contains(&i).then_some(i)
+    }
+}
+
+/// A hasher for leaf ids (a multiply, as FxHash does): the open-to-sky search hashes every
+/// leaf it reaches, and SipHash's resistance to chosen keys buys nothing for ids.
+#[derive(Default, Clone, Copy)]
+struct IdHasher(u64);
+
+impl std::hash::Hasher for IdHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(5) ^ u64::from(b)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+        }
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.0 = (self.0.rotate_left(5) ^ u64::from(v)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+type IdHash = std::hash::BuildHasherDefault<IdHasher>;
+
+/// Open-to-sky after a splice, the same sets as `mark_open`'s flood from the top, found from
+/// the change outward. Outside leaves keep their old adjacency among themselves, so an old open
+/// leaf never borders an old closed one except through the rebuilt nodes. Hence:
+/// - each rebuilt free leaf, and each old open leaf next to a rebuilt one, searches upward (best
+///   first by height) through rebuilt and old open leaves for the root's top face or a leaf
+///   already decided open; every leaf the search reached gets its outcome (a search that
+///   exhausts its reach without the sky found a region sealed by the change, e.g. a courtyard
+///   whose last wall arrived);
+/// - old closed regions (under the terrain, inside buildings) are never searched: they open only
+///   by joining an open region through rebuilt leaves, and openness spreads from every open
+///   leaf into closed and decided-closed neighbours (a bridge of closed leaves between two
+///   rebuilt nodes is opened the same way).
+///
+/// The cost follows the rebuilt nodes and the regions they seal or open, not the scene.
+/// Returns the leaves whose flag was decided (a superset of those that changed).
+fn update_open(t: &mut Octree, news: &[Range<usize>], touched: &[usize]) -> Vec<usize> {
+    use std::collections::BinaryHeap;
+    type HashMap<K, V> = std::collections::HashMap<K, V, IdHash>;
+    type HashSet<K> = std::collections::HashSet<K, IdHash>;
+    let n = t.cells_per_side();
+    let passable = |t: &Octree, j: LeafId| !t.is_solid(j) && t.leaf_cells(j).0[1] != 0;
+    let top = |t: &Octree, j: LeafId| {
+        let (m, s) = t.leaf_cells(j);
+        m[1] + s == n
+    };
+    let height = |t: &Octree, j: LeafId| {
+        let (m, s) = t.leaf_cells(j);
+        m[1] + s
+    };
+    let rebuilt = |j: LeafId| {
+        let j = j as usize;
+        let k = news.partition_point(|r| r.end <= j);
+        k < news.len() && news[k].contains(&j)
+    };
+    // Flags are written at the end: until then an outside leaf's OPEN bit is its old one.
+    let old_open = |t: &Octree, j: LeafId| t.flags[j as usize] & flags::OPEN != 0;
+    let searchable = |t: &Octree, j: LeafId| passable(t, j) && (rebuilt(j) || old_open(t, j));
+    let mut decided: HashMap<LeafId, bool> = HashMap::default();
+    let candidates: Vec<LeafId> = news
+        .iter()
+        .flat_map(|r| r.start as LeafId..r.end as LeafId)
+        .chain(
+            touched
+                .iter()
+                .map(|&j| j as LeafId)
+                .filter(|&j| old_open(t, j)),
+        )
+        .filter(|&j| !t.is_solid(j))
+        .collect();
+    let mut heap: BinaryHeap<(u32, LeafId)> = BinaryHeap::new();
+    for &c in &candidates {
+        if decided.contains_key(&c) {
+            continue;
+        }
+        if top(t, c) {
+            decided.insert(c, true);
+            continue;
+        }
+        if !passable(t, c) {
+            // On the root's bottom face: the flood from the top never enters it.
+            decided.insert(c, false);
+            continue;
+        }
+        heap.clear();
+        heap.push((height(t, c), c));
+        let mut reached: HashSet<LeafId> = HashSet::default();
+        reached.insert(c);
+        let mut open = false;
+        'search: while let Some((_, u)) = heap.pop() {
+            for &v in t.neighbours(u) {
+                if !passable(t, v) {
+                    continue;
+                }
+                if let Some(&d) = decided.get(&v) {
+                    // Decided closed means a search exhausted the region holding v, so it
+                    // cannot hold c: only "open" is met here.
+                    open = d;
+                    break 'search;
+                }
+                if top(t, v) {
+                    open = true;
+                    break 'search;
+                }
+                if searchable(t, v) && reached.insert(v) {
+                    heap.push((height(t, v), v));
+                }
+            }
+        }
+        for v in reached {
+            decided.insert(v, open);
+        }
+    }
+    // Openness spreads into closed regions the change connected to an open one.
+    let mut stack: Vec<LeafId> = decided
+        .iter()
+        .filter(|&(_, &d)| d)
+        .map(|(&j, _)| j)
+        .collect();
+    while let Some(u) = stack.pop() {
+        for &v in t.neighbours(u) {
+            if !passable(t, v) {
+                continue;
+            }
+            let flip = match decided.get(&v) {
+                Some(&d) => !d,
+                None => !old_open(t, v),
+            };
+            if flip {
+                decided.insert(v, true);
+                stack.push(v);
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(decided.len());
+    for (j, d) in decided {
+        let f = &mut t.flags[j as usize];
+        *f = (*f & !flags::OPEN) | if d { flags::OPEN } else { 0 };
+        out.push(j as usize);
+    }
+    out
+}
+
+/// Rebuilds `old` (with its compatibility `old_compat`) for a change of solid cells inside
+/// `dirty` (inclusive cell box); `chunks` are all chunks' cells after the change. Returns the
+/// new octree and compatibility.
+pub(super) fn splice<'c>(
+    old: &Scene,
+    ctx: &Context<'_>,
+    changed: &[u64],
+    dirty: ([u32; 3], [u32; 3]),
+    chunks: impl Iterator<Item = &'c ChunkCells> + Clone,
+) -> (Octree, Vec<u8>, SpliceStats) {
+    let o = old.octree();
+    let nodes = splice_nodes(o, ctx.limits, changed);
+    let olds = old_ranges(o, &nodes);
+
+    // New leaves of each node from the chunks' cells inside it.
+    let mut new_keys: Vec<Vec<u64>> = Vec::with_capacity(nodes.len());
+    let mut new_flags: Vec<Vec<u8>> = Vec::with_capacity(nodes.len());
+    let mut new_labels: Vec<Vec<LabelId>> = Vec::with_capacity(nodes.len());
+    for n in &nodes {
+        let m = morton::decode(n.code);
+        let s = 1u32 << n.level;
+        let mut cells: Vec<(u64, LabelId)> = Vec::new();
+        for c in chunks.clone() {
+            let Some((lo, hi)) = c.bounds else { continue };
+            if (0..3).any(|a| lo[a] >= m[a] + s || hi[a] < m[a]) {
+                continue;
+            }
+            cells.extend(c.in_node(n.code, n.span()));
+        }
+        // Merged across chunks as the bake merges across triangles.
+        let (solid, label) = merge_cells(cells, ctx.prio);
+        let (mut k, mut f, mut lb) = (Vec::new(), Vec::new(), Vec::new());
+        emit_leaves(
+            n.code, n.level, ctx.limits, &solid, &label, 0, &mut k, &mut f, &mut lb,
+        );
+        new_keys.push(k);
+        new_flags.push(f);
+        new_labels.push(lb);
+    }
+
+    // The new leaf arrays: old runs between the nodes, new runs in them.
+    let n_old = o.leaf_count();
+    let n_new = n_old - olds.iter().map(|r| r.len()).sum::<usize>()
+        + new_keys.iter().map(Vec::len).sum::<usize>();
+    let mut keys = Vec::with_capacity(n_new);
+    let mut fl = Vec::with_capacity(n_new);
+    let mut lb = Vec::with_capacity(n_new);
+    let mut news: Vec<Range<usize>> = Vec::with_capacity(nodes.len());
+    let mut at = 0;
+    for (k, r) in olds.iter().enumerate() {
+        keys.extend_from_slice(&o.keys[at..r.start]);
+        fl.extend_from_slice(&o.flags[at..r.start]);
+        lb.extend_from_slice(&o.labels[at..r.start]);
+        let s = keys.len();
+        keys.extend_from_slice(&new_keys[k]);
+        fl.extend_from_slice(&new_flags[k]);
+        lb.extend_from_slice(&new_labels[k]);
+        news.push(s..keys.len());
+        at = r.end;
+    }
+    keys.extend_from_slice(&o.keys[at..]);
+    fl.extend_from_slice(&o.flags[at..]);
+    lb.extend_from_slice(&o.labels[at..]);
+    // Old ids between the rebuilt runs keep their order: each gap is shifted by one offset.
+    let gaps = Gaps::new(&olds, &news, n_old);
+
+    // Outside leaves next to a rebuilt node: their neighbour lists change.
+    let mut touched: Vec<usize> = Vec::new();
+    for r in &olds {
+        for i in r.clone() {
+            for &j in o.neighbours(i as LeafId) {
+                if let Some(nj) = gaps.new_of(j as usize) {
+                    touched.push(nj);
+                }
+            }
+        }
+    }
+    touched.sort_unstable();
+    touched.dedup();
+
+    let mut t = Octree {
+        origin: o.origin,
+        cell: o.cell,
+        depth: o.depth,
+        keys,
+        flags: fl,
+        labels: lb,
+        adj_offsets: Vec::new(),
+        adj: Vec::new(),
+    };
+    // Adjacency: recomputed for rebuilt and touched leaves, shifted for all others (the
+    // shift keeps Morton order, so the lists come out as a full build orders them).
+    let mut offsets = Vec::with_capacity(n_new + 1);
+    let mut adj = Vec::with_capacity(o.adj.len() + 64);
+    offsets.push(0u32);
+    let mut ti = 0;
+    for g in 0..gaps.old.len() {
+        let (lo, hi, shift) = (gaps.old[g].start, gaps.old[g].end, gaps.shift[g]);
+        let mut i = lo;
+        while i < hi {
+            // The run of untouched leaves up to the next touched one is copied in bulk.
+            while ti < touched.len() && touched[ti] < i.wrapping_add_signed(shift) {
+                ti += 1;
+            }
+            let stop = match touched.get(ti) {
+                Some(&j) if j.wrapping_add_signed(-shift) < hi => j.wrapping_add_signed(-shift),
+                _ => hi,
+            };
+            if stop > i {
+                let (b0, b1) = (o.adj_offsets[i] as usize, o.adj_offsets[stop] as usize);
+                let base = adj.len();
+                offsets.extend(
+                    o.adj_offsets[i + 1..=stop]
+                        .iter()
+                        .map(|&v| (v as usize - b0 + base) as u32),
+                );
+                adj.extend(o.adj[b0..b1].iter().map(|&x| {
+                    let x = x as usize;
+                    // Most neighbours lie in the same gap; the others are looked up.
+                    let nx = if x >= lo && x < hi {
+                        x.wrapping_add_signed(shift)
+                    } else {
+                        gaps.new_of(x)
+                            .expect("untouched leaves border no rebuilt node")
+                    };
+                    nx as LeafId
+                }));
+            }
+            if stop < hi {
+                leaf_neighbours(&t, stop.wrapping_add_signed(shift) as LeafId, &mut adj);
+                offsets.push(adj.len() as u32);
+                ti += 1;
+            }
+            i = stop + 1;
+        }
+        if let Some(r) = news.get(g) {
+            for j in r.clone() {
+                leaf_neighbours(&t, j as LeafId, &mut adj);
+                offsets.push(adj.len() as u32);
+            }
+        }
+    }
+    debug_assert_eq!(offsets.len(), n_new + 1);
+    t.adj_offsets = offsets;
+    t.adj = adj;
+
+    // Flags. Surface and label where a neighbour changed; clearance near the changed cells;
+    // open-to-sky for the connected regions the change borders (`update_open`).
+    let mut recompute: Vec<usize> = touched.clone();
+    for r in &news {
+        recompute.extend(r.clone());
+    }
+    for &j in &recompute {
+        let (f, l) = surface_of(&t, ctx.prio, j as LeafId);
+        t.flags[j] = (t.flags[j] & !(flags::SURFACE | flags::SOLID)) | f;
+        t.labels[j] = l;
+    }
+    let reach = ctx.clear_cells.ceil() as u32 + 1;
+    let (dlo, dhi) = dirty;
+    let grow = |c: [u32; 3], by: u32| c.map(|v| v.saturating_sub(by));
+    let shrink = |c: [u32; 3], by: u32| c.map(|v| v.saturating_add(by));
+    let mut near: Vec<usize> = Vec::new();
+    t.for_each_leaf_in_cells(grow(dlo, reach), shrink(dhi, reach), &mut |j| {
+        near.push(j as usize)
+    });
+    for r in &news {
+        near.extend(r.clone());
+    }
+    for &j in &near {
+        let c = clear_of(&t, j as LeafId, ctx.clear_cells);
+        t.flags[j] = (t.flags[j] & !flags::CLEAR) | if c { flags::CLEAR } else { 0 };
+    }
+    let opened = update_open(&mut t, &news, &touched);
+
+    // The prior: rebuilt leaves, leaves within its reach of the changed cells, and leaves
+    // within its reach of any outside leaf whose flags or label changed.
+    let na = ctx.actions.len();
+    let mut compat = Vec::with_capacity(n_new * na);
+    {
+        let mut at = 0;
+        for (r, nr) in olds.iter().zip(&news) {
+            compat.extend_from_slice(&old.compat[at * na..r.start * na]);
+            compat.resize(compat.len() + nr.len() * na, 0);
+            at = r.end;
+        }
+        compat.extend_from_slice(&old.compat[at * na..]);
+    }
+    // Which leaves the prior must redo. A leaf's values read its own flags and label, the
+    // water surfaces within 10 m, the tree solids within 6 m and the column above it up to
+    // 15 m (`prior::prior_for`). So: the rebuilt leaves, the outside leaves whose flags or label
+    // changed, the leaves near a water surface or tree solid that appeared or went, and the
+    // leaves under the changed cells.
+    let labels = old.labels();
+    let (water, tree) = (labels.id("water"), labels.id("tree"));
+    let water_seed = |x: &Octree, i: usize| {
+        water.is_some()
+            && x.labels[i] == water.unwrap_or(u8::MAX)
+            && x.flags[i] & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
+            && x.flags[i] & flags::SOLID == 0
+    };
+    let tree_seed = |x: &Octree, i: usize| {
+        tree.is_some() && x.flags[i] & flags::SOLID != 0 && x.labels[i] == tree.unwrap_or(u8::MAX)
+    };
+    let cells_of = |x: &Octree, i: usize| {
+        let (m, s) = x.leaf_cells(i as LeafId);
+        Some((m, m.map(|v| v + s - 1)))
+    };
+    let (mut water_box, mut tree_box) = (None, None);
+    for r in &olds {
+        for i in r.clone() {
+            if water_seed(o, i) {
+                water_box = union(water_box, cells_of(o, i));
+            }
+            if tree_seed(o, i) {
+                tree_box = union(tree_box, cells_of(o, i));
+            }
+        }
+    }
+    let mut redo: Vec<LeafId> = Vec::new();
+    for r in &news {
+        for j in r.clone() {
+            if water_seed(&t, j) {
+                water_box = union(water_box, cells_of(&t, j));
+            }
+            if tree_seed(&t, j) {
+                tree_box = union(tree_box, cells_of(&t, j));
+            }
+            redo.push(j as LeafId);
+        }
+    }
+    for &j in touched.iter().chain(&near).chain(&opened) {
+        let Some(i) = gaps.old_of(j) else { continue };
+        if t.flags[j] != o.flags[i] || t.labels[j] != o.labels[i] {
+            redo.push(j as LeafId);
+            if water_seed(o, i) != water_seed(&t, j) {
+                water_box = union(water_box, cells_of(&t, j));
+            }
+            if tree_seed(o, i) != tree_seed(&t, j) {
+                tree_box = union(tree_box, cells_of(&t, j));
+            }
+        }
+    }
+    let cells = |m: f32| (m / o.cell).ceil() as u32 + 1;
+    let reach = cells(prior::PRIOR_REACH);
+    if let Some(b) = water_box {
+        let r = cells(prior::WATER_REACH);
+        t.for_each_leaf_in_cells(grow(b.0, r), shrink(b.1, r), &mut |j| redo.push(j));
+    }
+    if let Some(b) = tree_box {
+        let r = cells(prior::TREE_REACH);
+        t.for_each_leaf_in_cells(grow(b.0, r), shrink(b.1, r), &mut |j| redo.push(j));
+    }
+    // Under the changed cells: their canopy search passes through them.
+    let (mut below, above) = dirty;
+    below[1] = below[1].saturating_sub(cells(prior::CANOPY_REACH));
+    t.for_each_leaf_in_cells(below, above, &mut |j| redo.push(j));
+    redo.sort_unstable();
+    redo.dedup();
+    // The prior's seeds (water surfaces, trees) within its reach of the leaves it redoes.
+    let mut seed_box: Option<CellBox> = None;
+    for &j in &redo {
+        let (m, s) = t.leaf_cells(j);
+        seed_box = union(seed_box, Some((m, m.map(|v| v + s - 1))));
+    }
+    let seed_box = seed_box.map(|(a, b)| (grow(a, reach), shrink(b, reach)));
+    let stats = SpliceStats {
+        nodes: nodes.len(),
+        removed: olds.iter().map(|r| r.len()).sum(),
+        inserted: news.iter().map(|r| r.len()).sum(),
+        prior_leaves: redo.len(),
+    };
+    if na > 0 {
+        // The prior reads a scene; this one shares the octree only for the call.
+        let probe = Scene::from_parts(
+            t,
+            old.labels().clone(),
+            Vec::new(),
+            Vec::new(),
+            String::new(),
+            Default::default(),
+            old.clearance(),
+        )
+        .expect("no compatibility, no mesh: nothing to disagree");
+        let values = prior::prior_for_near(&probe, ctx.actions, &redo, seed_box);
+        for (k, &j) in redo.iter().enumerate() {
+            for a in 0..na {
+                compat[j as usize * na + a] = (values[k * na + a] * 255.0).round() as u8;
+            }
+        }
+        t = probe.octree;
+    }
+    (t, compat, stats)
+}

@@ -1,0 +1,116 @@
+using System.Collections.Generic;
+using UnityEngine;
+
+namespace DragonPath
+{
+    /// <summary>A live world fed by the headset's spatial map and the people around. Forward an
+    /// ARMeshManager's changes to <see cref="OnMeshesChanged"/> (e.g. <c>meshManager.meshesChanged
+    /// += e => map.OnMeshesChanged(e.added, e.updated, e.removed)</c>); meshes are read here and
+    /// applied on a worker thread (<see cref="SpatialMapCore"/>). Plan on <see cref="World"/> with
+    /// <c>new Planner(map.World)</c>.</summary>
+    [DisallowMultipleComponent]
+    [AddComponentMenu("DragonPath/Dragon Path Spatial Map")]
+    public class DragonPathSpatialMap : MonoBehaviour
+    {
+        [Tooltip("Centre of the region the world covers, Unity world space, metres.")]
+        public Vector3 regionCenter = new Vector3(0, 12, 0);
+        [Tooltip("Size of the region the world covers, metres.")]
+        public Vector3 regionSize = new Vector3(64, 32, 64);
+        [Tooltip("Finest voxel edge, metres.")]
+        public float minVoxel = 0.25f;
+        [Tooltip("Largest free leaf edge, metres.")]
+        public float maxLeaf = 4f;
+        [Tooltip("Creature clearance radius, metres.")]
+        public float clearance = 0.5f;
+        [Tooltip("Label of the spatial mesh's triangles (built-in: 0 ground, 1 grass, 2 water, 3 tree, 4 building, 5 road, 6 rock).")]
+        public int label = DragonPathWorld.LabelGround;
+        [Tooltip("People to fly around: a capsule from each Transform's position (their feet) up by personHeight.")]
+        public Transform[] people = new Transform[0];
+        public float personHeight = 1.8f;
+        public float personRadius = 0.3f;
+
+        /// <summary>The engine-independent half (null if the world could not be made).</summary>
+        public SpatialMapCore Core { get; private set; }
+        public DragonPathWorld World { get { return Core != null ? Core.World : null; } }
+
+        Vector3[] _bottoms = new Vector3[0], _tops = new Vector3[0];
+        string _lastError;
+
+        void Awake()
+        {
+            try
+            {
+                var half = regionSize * 0.5f;
+                var p = DragonPathWorld.DefaultParams(regionCenter - half, regionCenter + half);
+                p.min_voxel_m = minVoxel;
+                p.max_leaf_m = maxLeaf;
+                p.clearance_m = clearance;
+                p.ceiling_y_m = System.Math.Max(p.ceiling_y_m, p.bounds_max.y + 20f);
+                p.default_label = (uint)label;
+                Core = new SpatialMapCore(new DragonPathWorld(p), true);
+                Core.OnChunkError = (id, e) => Debug.LogError("DragonPath: spatial mesh " + id + " refused: " + e.Message);
+            }
+            catch (DragonPathException e)
+            {
+                Debug.LogError("DragonPath: cannot create the spatial map's world: " + e.Message);
+                enabled = false;
+            }
+        }
+
+        /// <summary>An ARMeshManager's meshesChanged lists (any may be null).</summary>
+        public void OnMeshesChanged(List<MeshFilter> added, List<MeshFilter> updated, List<MeshFilter> removed)
+        {
+            if (Core == null) return;
+            if (added != null) foreach (var mf in added) Submit(mf);
+            if (updated != null) foreach (var mf in updated) Submit(mf);
+            if (removed != null) foreach (var mf in removed) if (mf != null) Core.Remove(ChunkId(mf));
+        }
+
+        static ulong ChunkId(MeshFilter mf) { return (ulong)(uint)mf.GetInstanceID(); }
+
+        void Submit(MeshFilter mf)
+        {
+            if (mf == null || mf.sharedMesh == null) return;
+            // Unity's mesh API works on the main thread only: read and transform here.
+            var vertices = mf.sharedMesh.vertices;
+            var t = mf.transform;
+            for (int i = 0; i < vertices.Length; i++) vertices[i] = t.TransformPoint(vertices[i]);
+            Core.Submit(ChunkId(mf), vertices, mf.sharedMesh.triangles, null);
+        }
+
+        void Update()
+        {
+            if (Core == null) return;
+            if (_bottoms.Length < people.Length)
+            {
+                _bottoms = new Vector3[people.Length];
+                _tops = new Vector3[people.Length];
+            }
+            int n = 0;
+            foreach (var person in people)
+            {
+                if (person == null) continue;
+                _bottoms[n] = person.position;
+                _tops[n] = person.position + Vector3.up * personHeight;
+                n++;
+            }
+            try
+            {
+                Core.SetCapsules(_bottoms, _tops, n, personRadius);
+                _lastError = null;
+            }
+            catch (DragonPathException e)
+            {
+                // Said once, not every frame.
+                if (_lastError != e.Message) Debug.LogError("DragonPath: people obstacles: " + e.Message);
+                _lastError = e.Message;
+            }
+        }
+
+        void OnDestroy()
+        {
+            if (Core != null) Core.Dispose();
+            Core = null;
+        }
+    }
+}
