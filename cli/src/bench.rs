@@ -254,6 +254,25 @@ fn stats(v: &[f64]) -> serde_json::Value {
     })
 }
 
+/// Medians (ms) of each phase of a set of updates, for the JSON.
+fn phase_medians(rs: &[dragonpath::live::UpdateReport]) -> serde_json::Value {
+    let m = |f: &dyn Fn(&dragonpath::live::UpdateReport) -> f64| {
+        percentile(&rs.iter().map(f).collect::<Vec<_>>(), 0.5)
+    };
+    serde_json::json!({
+        "voxelize": m(&|r| r.phases.voxelize),
+        "splice": m(&|r| r.phases.splice),
+        "splice_leaves": m(&|r| r.splice.ms.leaves),
+        "splice_adjacency": m(&|r| r.splice.ms.adjacency),
+        "splice_flags": m(&|r| r.splice.ms.flags),
+        "splice_prior": m(&|r| r.splice.ms.prior),
+        "mesh": m(&|r| r.phases.mesh),
+        "publish": m(&|r| r.phases.publish),
+        "leaves_rebuilt": m(&|r| r.splice.inserted as f64),
+        "prior_leaves": m(&|r| r.splice.prior_leaves as f64),
+    })
+}
+
 /// Each triangle split in four (edge midpoints) until the mesh has at least `n` triangles:
 /// the same surface, the triangle density of a spatial-mapping chunk.
 fn subdivide(m: &dragonpath::scene::SceneMesh, n: usize) -> dragonpath::scene::SceneMesh {
@@ -348,7 +367,7 @@ pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
         }
     }
     // (c) The same with chunks of spatial-mapping density (≥ 2,000 triangles).
-    let (mut dense, mut dense_tris) = (Vec::new(), Vec::new());
+    let (mut dense, mut dense_tris, mut dense_reports) = (Vec::new(), Vec::new(), Vec::new());
     let mut dense_chunks: Vec<usize> = (0..chunks.len()).collect();
     dense_chunks.shuffle(&mut rng);
     dense_chunks.truncate(400);
@@ -359,6 +378,7 @@ pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
         let r = world.update_chunk(*id, noisy(&d, &mut rng))?;
         if k >= 20 {
             dense.push(r.ms);
+            dense_reports.push(r);
         }
     }
     for &i in &dense_chunks {
@@ -369,7 +389,7 @@ pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
     // (d) A headset-scale world (the `WorldParams` defaults: 64 × 32 × 64 m at 0.25 m voxels,
     // leaves up to 4 m) over the middle of the campus, fed its 8 m chunks subdivided to
     // spatial-mapping density (≥ 2,000 triangles), then re-sent with noise.
-    let (headset, headset_tris, headset_leaves) = {
+    let (headset, headset_tris, headset_leaves, headset_reports) = {
         let (lo, hi) = soup.bounds().ok_or("empty campus")?;
         let mid = (lo + hi) * 0.5;
         let ground = lo.y;
@@ -396,16 +416,17 @@ pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
         for (id, m) in &dense {
             hw.update_chunk(*id, noisy(m, &mut rng))?;
         }
-        let (mut ms, mut tr) = (Vec::new(), Vec::new());
+        let (mut ms, mut tr, mut reps) = (Vec::new(), Vec::new(), Vec::new());
         for k in 0..WARMUP + 1000 {
             let (id, m) = &dense[rng.random_range(0..dense.len())];
             let r = hw.update_chunk(*id, noisy(m, &mut rng))?;
             if k >= WARMUP {
                 ms.push(r.ms);
                 tr.push(m.triangles.len() as f64);
+                reps.push(r);
             }
         }
-        (ms, tr, hw.scene().scene.octree().leaf_count())
+        (ms, tr, hw.scene().scene.octree().leaf_count(), reps)
     };
 
     // Obstacles: add 4,000 new ids, move each, remove them; three rounds.
@@ -492,9 +513,11 @@ pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
         "update_resend_noisy_ms": stats(&resend),
         "update_resend_dense_ms": stats(&dense),
         "update_resend_dense_triangles": stats(&dense_tris),
+        "update_resend_dense_phase_p50_ms": phase_medians(&dense_reports),
         "headset_world_leaves": headset_leaves,
         "headset_update_resend_dense_ms": stats(&headset),
         "headset_update_resend_dense_triangles": stats(&headset_tris),
+        "headset_update_resend_dense_phase_p50_ms": phase_medians(&headset_reports),
         "set_obstacle_add_us": stats(&add),
         "set_obstacle_move_us": stats(&mv),
         "set_obstacle_move_8_obstacles_us": stats(&few),

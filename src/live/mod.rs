@@ -10,7 +10,7 @@
 
 mod splice;
 
-pub use splice::SpliceStats;
+pub use splice::{SpliceStats, SpliceTimes};
 
 use crate::bake::leaves::LeafLimits;
 use crate::bake::voxelize::Grid;
@@ -20,7 +20,7 @@ use crate::scene::labels::{DEFAULT_ACTIONS, LabelSet};
 use crate::scene::morton;
 use crate::scene::obstacle::{Obstacle, ObstacleId};
 use crate::scene::octree::NO_LABEL;
-use crate::scene::{LabelId, Scene, SceneMesh};
+use crate::scene::{LabelId, MeshStore, Scene, SceneMesh};
 use glam::Vec3;
 use parking_lot::{Mutex, RwLock};
 use splice::{CellBox, ChunkCells, Context, changed_cells};
@@ -151,11 +151,11 @@ pub fn chunk_soup(soup: &TriangleSoup, tile: f32) -> Vec<(ChunkId, SceneMesh)> {
     out.into_iter().map(|(id, (m, _))| (id, m)).collect()
 }
 
-/// One chunk as the world keeps it: its solid cells and where its triangles are in the mesh.
+/// One chunk as the world keeps it: its solid cells and its triangles (shared with every
+/// snapshot's mesh).
 struct Chunk {
     cells: ChunkCells,
-    vertices: std::ops::Range<usize>,
-    triangles: std::ops::Range<usize>,
+    mesh: Arc<SceneMesh>,
 }
 
 struct State {
@@ -171,6 +171,21 @@ pub struct UpdateReport {
     pub splice: SpliceStats,
     /// Wall time of the update on the calling thread, milliseconds.
     pub ms: f64,
+    /// Where that time went, milliseconds.
+    pub phases: UpdatePhases,
+}
+
+/// Wall time (milliseconds) of an update's phases on the calling thread.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UpdatePhases {
+    /// Checking and voxelizing the chunk, and the changed cells.
+    pub voxelize: f64,
+    /// The octree splice (its own phases are in [`SpliceStats::ms`]).
+    pub splice: f64,
+    /// The world's mesh in chunk order.
+    pub mesh: f64,
+    /// Making the scene and publishing it.
+    pub publish: f64,
 }
 
 /// A live scene: mesh chunks in, immutable scene snapshots out; obstacles beside.
@@ -299,8 +314,8 @@ impl World {
             });
         }
         let old = self.scene();
-        let total: usize = old.scene.mesh().triangles.len()
-            - st.chunks.get(&id).map_or(0, |c| c.triangles.len())
+        let total: usize = old.scene.triangle_count()
+            - st.chunks.get(&id).map_or(0, |c| c.mesh.triangles.len())
             + mesh.triangles.len();
         if total > crate::bake::soup::MAX_TRIANGLES {
             return Err(BakeError::Limit {
@@ -310,13 +325,14 @@ impl World {
             });
         }
         let changed = changed_cells(st.chunks.get(&id).map(|c| &c.cells), Some(&cells));
-        let placeholder = Chunk {
-            cells,
-            vertices: 0..0,
-            triangles: 0..0,
-        };
-        st.chunks.insert(id, placeholder);
-        let report = self.commit(&mut st, &old, &changed, Some((id, &mesh)), t0);
+        st.chunks.insert(
+            id,
+            Chunk {
+                cells,
+                mesh: Arc::new(mesh),
+            },
+        );
+        let report = self.commit(&mut st, old, &changed, t0);
         Ok(report)
     }
 
@@ -327,7 +343,7 @@ impl World {
         let old = self.scene();
         let previous = st.chunks.remove(&id)?;
         let changed = changed_cells(Some(&previous.cells), None);
-        Some(self.commit(&mut st, &old, &changed, None, t0))
+        Some(self.commit(&mut st, old, &changed, t0))
     }
 
     /// Splices the octree for the `changed` cells (and their bounds), rebuilds the mesh and
@@ -335,11 +351,16 @@ impl World {
     fn commit(
         &self,
         st: &mut State,
-        old: &SharedScene,
+        old: Arc<SharedScene>,
         changed: &(Vec<u64>, Option<CellBox>),
-        added: Option<(ChunkId, &SceneMesh)>,
         t0: Instant,
     ) -> UpdateReport {
+        let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+        let mut phases = UpdatePhases {
+            voxelize: ms(t0),
+            ..UpdatePhases::default()
+        };
+        let t1 = Instant::now();
         let ctx = Context {
             limits: &self.limits,
             prio: self.params.labels.priorities(),
@@ -360,45 +381,24 @@ impl World {
                 SpliceStats::default(),
             ),
         };
-        // The mesh in chunk id order, as a bake of the chunks concatenated in that order.
-        let om = old.scene.mesh();
-        let mut mesh = SceneMesh::default();
-        for (cid, c) in st.chunks.iter_mut() {
-            let base = mesh.vertices.len() as u32;
-            let t_start = mesh.triangles.len();
-            match added {
-                Some((aid, m)) if aid == *cid => {
-                    mesh.vertices.extend_from_slice(&m.vertices);
-                    mesh.triangles
-                        .extend(m.triangles.iter().map(|t| t.map(|v| v + base)));
-                    mesh.labels.extend_from_slice(&m.labels);
-                }
-                _ => {
-                    let shift = c.vertices.start as u32;
-                    mesh.vertices
-                        .extend_from_slice(&om.vertices[c.vertices.clone()]);
-                    mesh.triangles.extend(
-                        om.triangles[c.triangles.clone()]
-                            .iter()
-                            .map(|t| t.map(|v| v - shift + base)),
-                    );
-                    mesh.labels
-                        .extend_from_slice(&om.labels[c.triangles.clone()]);
-                }
-            }
-            c.vertices = base as usize..mesh.vertices.len();
-            c.triangles = t_start..mesh.triangles.len();
-        }
-        let scene = Scene::from_parts(
+        phases.splice = ms(t1);
+        let t2 = Instant::now();
+        // The mesh: the chunks' own meshes in chunk id order (a bake of the chunks
+        // concatenated in that order has the same triangles), shared, not copied.
+        let pieces: Vec<Arc<SceneMesh>> = st.chunks.values().map(|c| c.mesh.clone()).collect();
+        phases.mesh = ms(t2);
+        let t3 = Instant::now();
+        let mut scene = Scene::from_parts(
             octree,
             self.params.labels.clone(),
             self.params.actions.clone(),
             compat,
             crate::bake::prior::PRIOR_SOURCE.to_string(),
-            mesh,
+            SceneMesh::default(),
             self.params.clearance,
         )
-        .expect("the splice keeps one compatibility row per leaf and one label per triangle");
+        .expect("the splice keeps one compatibility row per leaf");
+        scene.mesh = MeshStore::pieces(pieces);
         // Debug builds check every invariant of the spliced octree, as the loader does.
         debug_assert!(
             crate::scene::octree::Octree::from_parts(
@@ -415,10 +415,14 @@ impl World {
             cur.0 = shared;
             cur.1
         };
+        // Timed with the rest: the old scene is freed here unless a planner still holds it.
+        drop(old);
+        phases.publish = ms(t3);
         UpdateReport {
             version,
             splice: stats,
-            ms: t0.elapsed().as_secs_f64() * 1e3,
+            ms: ms(t0),
+            phases,
         }
     }
 

@@ -195,6 +195,23 @@ pub struct SpliceStats {
     pub inserted: usize,
     /// Leaves whose compatibility was recomputed.
     pub prior_leaves: usize,
+    /// Wall time (milliseconds) of the splice's phases: choosing and rebuilding the nodes'
+    /// leaves with the new leaf arrays, adjacency, flags (surface, clearance, open-to-sky), the
+    /// prior.
+    pub ms: SpliceTimes,
+}
+
+/// Wall time (milliseconds) of each phase of a splice.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SpliceTimes {
+    /// Choosing the nodes, emitting their leaves and building the new leaf arrays.
+    pub leaves: f64,
+    /// Neighbour lists: recomputed near the change, shifted copies elsewhere.
+    pub adjacency: f64,
+    /// Surface, clearance and open-to-sky flags.
+    pub flags: f64,
+    /// The prior's compatibility values (with the copy of the old ones).
+    pub prior: f64,
 }
 
 /// Everything a splice needs to know of the world.
@@ -206,18 +223,30 @@ pub(super) struct Context<'a> {
     pub actions: &'a [String],
 }
 
-/// The nodes to rebuild for a change of the solid cells `changed` (sorted codes): the nodes
-/// of `max_leaf_level` holding one (no leaf below the ceiling is bigger), each widened to the
-/// old leaf holding it if that is bigger, and up through every ancestor above the ceiling
-/// (there free nodes of any size are leaves, so a change may merge or split them).
-fn splice_nodes(o: &Octree, limits: &LeafLimits, changed: &[u64]) -> Vec<Node> {
-    let l0 = limits.max_leaf_level.min(o.depth);
+/// Level of the smallest node a splice rebuilds (4 finest cells per side): smaller nodes mean
+/// fewer leaves rebuilt, more nodes to splice.
+const UNIT_LEVEL: u32 = 2;
+
+/// The nodes to rebuild for a change of the solid cells `changed` (sorted codes); `solid_in`
+/// says whether a node holds a solid cell after the change. A node's leaves depend only on
+/// the cells inside it once it is known to split, and a node splits iff it holds a solid cell
+/// or is bigger than `max_leaf_level` below the ceiling (`emit_leaves`). So for each changed
+/// cell, its node of `UNIT_LEVEL` is rebuilt, widened to the old leaf holding it if that is
+/// bigger (a free leaf that may now split), and up through each ancestor that the change
+/// turns into a leaf (its last solid cell went).
+fn splice_nodes(
+    o: &Octree,
+    limits: &LeafLimits,
+    changed: &[u64],
+    solid_in: impl Fn(Node) -> bool,
+) -> Vec<Node> {
+    let l0 = UNIT_LEVEL.min(limits.max_leaf_level).min(o.depth);
     let unit_span = morton::span(l0);
-    let mut nodes = Vec::new();
+    let mut nodes: Vec<Node> = Vec::new();
     let mut last = None;
     for &c in changed {
         let unit = c & !(unit_span - 1);
-        if last == Some(unit) {
+        if last == Some(unit) || nodes.last().is_some_and(|p| p.contains(unit)) {
             continue;
         }
         last = Some(unit);
@@ -232,13 +261,14 @@ fn splice_nodes(o: &Octree, limits: &LeafLimits, changed: &[u64]) -> Vec<Node> {
                 level: o.leaf_level(l),
             };
         }
-        while n.level < o.depth {
-            let span = morton::span(n.level + 1);
+        while n.level < o.depth && !solid_in(n) {
             let parent = Node {
-                code: n.code & !(span - 1),
+                code: n.code & !(morton::span(n.level + 1) - 1),
                 level: n.level + 1,
             };
-            if morton::decode(parent.code)[1] >= limits.ceiling_cell {
+            let may_be_leaf = parent.level <= limits.max_leaf_level
+                || morton::decode(parent.code)[1] >= limits.ceiling_cell;
+            if may_be_leaf && !solid_in(parent) {
                 n = parent;
             } else {
                 break;
@@ -269,6 +299,8 @@ fn old_ranges(o: &Octree, nodes: &[Node]) -> Vec<Range<usize>> {
 struct Gaps {
     old: Vec<Range<usize>>,
     shift: Vec<isize>,
+    /// The end of each gap's new id range.
+    new_ends: Vec<usize>,
 }
 
 impl Gaps {
@@ -283,7 +315,16 @@ impl Gaps {
         }
         old.push(at_old..n_old);
         shift.push(at_new as isize - at_old as isize);
-        Gaps { old, shift }
+        let new_ends = old
+            .iter()
+            .zip(&shift)
+            .map(|(r, &s)| r.end.wrapping_add_signed(s))
+            .collect();
+        Gaps {
+            old,
+            shift,
+            new_ends,
+        }
     }
 
     /// The new id of old leaf `i`; `None` if it was rebuilt.
@@ -295,11 +336,11 @@ impl Gaps {
 
     /// The old id of new leaf `j`; `None` if it is a rebuilt one.
     fn old_of(&self, j: usize) -> Option<usize> {
-        let g = self
-            .old
-            .iter()
-            .zip(&self.shift)
-            .position(|(r, &s)| j < r.end.wrapping_add_signed(s))?;
+        // Gaps and their new id ranges are both in increasing order.
+        let g = self.new_ends.partition_point(|&end| end <= j);
+        if g == self.old.len() {
+            return None;
+        }
         let i = j.wrapping_add_signed(-self.shift[g]);
         self.old[g].contains(&i).then_some(i)
     }
@@ -456,10 +497,55 @@ pub(super) fn splice<'c>(
     ctx: &Context<'_>,
     changed: &[u64],
     dirty: ([u32; 3], [u32; 3]),
-    chunks: impl Iterator<Item = &'c ChunkCells> + Clone,
+    chunks: impl Iterator<Item = &'c ChunkCells>,
 ) -> (Octree, Vec<u8>, SpliceStats) {
+    let clock = std::time::Instant::now();
+    let lap = |since: &mut f64| {
+        let now = clock.elapsed().as_secs_f64() * 1e3;
+        let d = now - *since;
+        *since = now;
+        d
+    };
+    let mut since = 0.0;
+    let mut times = SpliceTimes::default();
     let o = old.octree();
-    let nodes = splice_nodes(o, ctx.limits, changed);
+    // The chunks that can hold cells of a rebuilt node: those near the change (a node grows
+    // at most to the old leaf or the ancestor holding a changed cell, both inside the root).
+    let overlaps = |c: &ChunkCells, n: Node| {
+        let m = morton::decode(n.code);
+        let s = 1u32 << n.level;
+        c.bounds
+            .is_some_and(|(lo, hi)| (0..3).all(|a| lo[a] < m[a] + s && hi[a] >= m[a]))
+    };
+    let all: Vec<&ChunkCells> = chunks.collect();
+    // Nodes inside the change's box aligned out to leaves of `max_leaf_level` (most of them)
+    // need only the chunks overlapping it.
+    let big = 1u32 << ctx.limits.max_leaf_level.min(o.depth);
+    let near_box = (
+        dirty.0.map(|v| v & !(big - 1)),
+        dirty.1.map(|v| (v | (big - 1)).min(o.cells_per_side() - 1)),
+    );
+    let near: Vec<&ChunkCells> = all
+        .iter()
+        .copied()
+        .filter(|c| {
+            c.bounds.is_some_and(|(lo, hi)| {
+                (0..3).all(|a| lo[a] <= near_box.1[a] && hi[a] >= near_box.0[a])
+            })
+        })
+        .collect();
+    let candidates = |n: Node| {
+        let m = morton::decode(n.code);
+        let s = 1u32 << n.level;
+        let inside = (0..3).all(|a| m[a] >= near_box.0[a] && m[a] + s - 1 <= near_box.1[a]);
+        if inside { &near } else { &all }
+    };
+    let solid_in = |n: Node| {
+        candidates(n)
+            .iter()
+            .any(|c| overlaps(c, n) && c.in_node(n.code, n.span()).next().is_some())
+    };
+    let nodes = splice_nodes(o, ctx.limits, changed, solid_in);
     let olds = old_ranges(o, &nodes);
 
     // New leaves of each node from the chunks' cells inside it.
@@ -467,14 +553,8 @@ pub(super) fn splice<'c>(
     let mut new_flags: Vec<Vec<u8>> = Vec::with_capacity(nodes.len());
     let mut new_labels: Vec<Vec<LabelId>> = Vec::with_capacity(nodes.len());
     for n in &nodes {
-        let m = morton::decode(n.code);
-        let s = 1u32 << n.level;
         let mut cells: Vec<(u64, LabelId)> = Vec::new();
-        for c in chunks.clone() {
-            let Some((lo, hi)) = c.bounds else { continue };
-            if (0..3).any(|a| lo[a] >= m[a] + s || hi[a] < m[a]) {
-                continue;
-            }
+        for c in candidates(*n).iter().filter(|c| overlaps(c, *n)) {
             cells.extend(c.in_node(n.code, n.span()));
         }
         // Merged across chunks as the bake merges across triangles.
@@ -514,6 +594,7 @@ pub(super) fn splice<'c>(
     // Old ids between the rebuilt runs keep their order: each gap is shifted by one offset.
     let gaps = Gaps::new(&olds, &news, n_old);
 
+    times.leaves = lap(&mut since);
     // Outside leaves next to a rebuilt node: their neighbour lists change.
     let mut touched: Vec<usize> = Vec::new();
     for r in &olds {
@@ -593,6 +674,7 @@ pub(super) fn splice<'c>(
     debug_assert_eq!(offsets.len(), n_new + 1);
     t.adj_offsets = offsets;
     t.adj = adj;
+    times.adjacency = lap(&mut since);
 
     // Flags. Surface and label where a neighbour changed; clearance near the changed cells;
     // open-to-sky for the connected regions the change borders (`update_open`).
@@ -621,6 +703,7 @@ pub(super) fn splice<'c>(
         t.flags[j] = (t.flags[j] & !flags::CLEAR) | if c { flags::CLEAR } else { 0 };
     }
     let opened = update_open(&mut t, &news, &touched);
+    times.flags = lap(&mut since);
 
     // The prior: rebuilt leaves, leaves within its reach of the changed cells, and leaves
     // within its reach of any outside leaf whose flags or label changed.
@@ -713,11 +796,12 @@ pub(super) fn splice<'c>(
         seed_box = union(seed_box, Some((m, m.map(|v| v + s - 1))));
     }
     let seed_box = seed_box.map(|(a, b)| (grow(a, reach), shrink(b, reach)));
-    let stats = SpliceStats {
+    let mut stats = SpliceStats {
         nodes: nodes.len(),
         removed: olds.iter().map(|r| r.len()).sum(),
         inserted: news.iter().map(|r| r.len()).sum(),
         prior_leaves: redo.len(),
+        ms: times,
     };
     if na > 0 {
         // The prior reads a scene; this one shares the octree only for the call.
@@ -739,5 +823,6 @@ pub(super) fn splice<'c>(
         }
         t = probe.octree;
     }
+    stats.ms.prior = lap(&mut since);
     (t, compat, stats)
 }

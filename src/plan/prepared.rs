@@ -93,28 +93,26 @@ impl Prepared {
             }
             g
         };
-        let m = scene.mesh();
         let mut by_tile: HashMap<(i32, i32), Vec<u32>> = HashMap::new();
-        for (i, t) in m.triangles.iter().enumerate() {
-            let c =
-                (m.vertices[t[0] as usize] + m.vertices[t[1] as usize] + m.vertices[t[2] as usize])
-                    / 3.0;
+        scene.mesh.for_each_triangle(|i, t| {
+            let c = (t[0] + t[1] + t[2]) / 3.0;
             by_tile
                 .entry(((c.x / TILE).floor() as i32, (c.z / TILE).floor() as i32))
                 .or_default()
                 .push(i as u32);
-        }
+        });
         let mut keys: Vec<(i32, i32)> = by_tile.keys().copied().collect();
         keys.sort_unstable();
         let mut tiles = Vec::with_capacity(keys.len());
-        let mut tile_triangles = Vec::with_capacity(m.triangles.len());
+        let mut tile_triangles = Vec::with_capacity(scene.triangle_count());
+        let mut piece = 0;
         for k in keys {
             let start = tile_triangles.len() as u32;
             let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
             for &t in &by_tile[&k] {
-                for &v in &m.triangles[t as usize] {
-                    lo = lo.min(m.vertices[v as usize]);
-                    hi = hi.max(m.vertices[v as usize]);
+                for v in scene.mesh.triangle(t as usize, &mut piece) {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
                 }
                 tile_triangles.push(t);
             }

@@ -54,14 +54,17 @@ impl DepthMap {
         width: u32,
     ) -> DepthMap {
         let mut map = DepthMap::blank(pose, width);
-        let m = scene.mesh();
+        // A tile's triangles are in increasing order: the piece cursor seldom searches.
+        let mut piece = 0;
         for tile in &prepared.tiles {
             if !map.box_may_be_seen(tile.lo, tile.hi) {
                 continue;
             }
             for &t in &prepared.tile_triangles[tile.range.start as usize..tile.range.end as usize] {
-                let v =
-                    m.triangles[t as usize].map(|i| map.frustum.to_camera(m.vertices[i as usize]));
+                let v = scene
+                    .mesh
+                    .triangle(t as usize, &mut piece)
+                    .map(|p| map.frustum.to_camera(p));
                 map.draw(v);
             }
         }

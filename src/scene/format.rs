@@ -205,8 +205,8 @@ impl Scene {
             o.depth,
             o.keys.len() as u32,
             o.adj.len() as u32,
-            self.mesh.vertices.len() as u32,
-            self.mesh.triangles.len() as u32,
+            self.mesh().vertices.len() as u32,
+            self.mesh().triangles.len() as u32,
             self.labels.len() as u32,
             self.actions.len() as u32,
         ] {
@@ -218,14 +218,14 @@ impl Scene {
         let le64 = |v: &[u64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let le32 = |v: &[u32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let verts: Vec<u8> = self
-            .mesh
+            .mesh()
             .vertices
             .iter()
             .flat_map(|v| v.to_array())
             .flat_map(f32::to_le_bytes)
             .collect();
         let tris: Vec<u8> = self
-            .mesh
+            .mesh()
             .triangles
             .iter()
             .flatten()
@@ -247,7 +247,7 @@ impl Scene {
             (ADJN, le32(&o.adj)),
             (VERT, verts),
             (TRIS, tris),
-            (TLAB, self.mesh.labels.clone()),
+            (TLAB, self.mesh().labels.clone()),
         ];
         let table_end = HEADER_SIZE + sections.len() * SECTION_ENTRY;
         let mut offsets = Vec::with_capacity(sections.len());

@@ -18,7 +18,7 @@ pub use octree::{LeafId, LeafKind, Octree};
 
 use glam::Vec3;
 use parry3d::shape::TriMesh;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 /// Labelled triangles of a scene (scene frame, metres).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -29,6 +29,105 @@ pub struct SceneMesh {
     pub triangles: Vec<[u32; 3]>,
     /// Label id per triangle.
     pub labels: Vec<LabelId>,
+}
+
+/// A scene's triangles: one mesh (a bake, a file), or pieces shared with a live world (its
+/// chunks, in chunk order) that are joined only if [`Scene::mesh`] is called; planners read
+/// the pieces as they are, so an update does not copy the world's mesh.
+pub(crate) struct MeshStore {
+    pieces: Vec<Arc<SceneMesh>>,
+    /// First global triangle index of each piece, and the total at the end.
+    first_triangle: Vec<usize>,
+    vertex_count: usize,
+    joined: OnceLock<SceneMesh>,
+}
+
+impl MeshStore {
+    /// One mesh.
+    pub(crate) fn one(mesh: SceneMesh) -> MeshStore {
+        MeshStore::pieces(vec![Arc::new(mesh)])
+    }
+
+    /// Pieces in order: piece k's triangles follow piece k − 1's, its vertex indices its own.
+    pub(crate) fn pieces(pieces: Vec<Arc<SceneMesh>>) -> MeshStore {
+        let mut first_triangle = Vec::with_capacity(pieces.len() + 1);
+        let (mut t, mut v) = (0, 0);
+        for p in &pieces {
+            first_triangle.push(t);
+            t += p.triangles.len();
+            v += p.vertices.len();
+        }
+        first_triangle.push(t);
+        MeshStore {
+            pieces,
+            first_triangle,
+            vertex_count: v,
+            joined: OnceLock::new(),
+        }
+    }
+
+    /// The whole mesh (joined on first call when there are several pieces).
+    pub(crate) fn get(&self) -> &SceneMesh {
+        if self.pieces.len() == 1 {
+            return &self.pieces[0];
+        }
+        self.joined.get_or_init(|| {
+            let mut m = SceneMesh {
+                vertices: Vec::with_capacity(self.vertex_count),
+                triangles: Vec::with_capacity(self.triangle_count()),
+                labels: Vec::with_capacity(self.triangle_count()),
+            };
+            for p in &self.pieces {
+                let base = m.vertices.len() as u32;
+                m.vertices.extend_from_slice(&p.vertices);
+                m.triangles
+                    .extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
+                m.labels.extend_from_slice(&p.labels);
+            }
+            m
+        })
+    }
+
+    /// Triangles in all pieces.
+    pub(crate) fn triangle_count(&self) -> usize {
+        self.first_triangle.last().copied().unwrap_or(0)
+    }
+
+    /// Vertices in all pieces.
+    pub(crate) fn vertex_count(&self) -> usize {
+        self.vertex_count
+    }
+
+    /// The pieces in order.
+    pub(crate) fn parts(&self) -> &[Arc<SceneMesh>] {
+        &self.pieces
+    }
+
+    /// Corners of triangle `t` (global index, `< triangle_count()`). `piece` is a cursor: the
+    /// piece of the previous call, so that calls in increasing order cost no search.
+    #[inline]
+    pub(crate) fn triangle(&self, t: usize, piece: &mut usize) -> [Vec3; 3] {
+        let k = *piece;
+        if k + 1 >= self.first_triangle.len()
+            || t < self.first_triangle[k]
+            || t >= self.first_triangle[k + 1]
+        {
+            *piece = self.first_triangle.partition_point(|&f| f <= t) - 1;
+        }
+        let p = &self.pieces[*piece];
+        p.triangles[t - self.first_triangle[*piece]].map(|i| p.vertices[i as usize])
+    }
+
+    /// Calls `f` with every triangle's global index and corners, in order.
+    pub(crate) fn for_each_triangle(&self, mut f: impl FnMut(usize, [Vec3; 3])) {
+        let mut t = 0;
+        for p in &self.pieces {
+            for tri in &p.triangles {
+                f(t, tri.map(|i| p.vertices[i as usize]));
+                t += 1;
+            }
+        }
+    }
 }
 
 /// Longest provenance string of a scene's compatibility, bytes.
@@ -42,7 +141,7 @@ pub struct Scene {
     /// Compatibility per leaf and action, leaf-major, quantised to `value / 255`.
     pub(crate) compat: Vec<u8>,
     pub(crate) compat_source: String,
-    pub(crate) mesh: SceneMesh,
+    pub(crate) mesh: MeshStore,
     pub(crate) clearance: f32,
     /// parry3d BVH over `mesh`, built on first exact query (`None` for an empty mesh).
     pub(crate) bvh: OnceLock<Option<TriMesh>>,
@@ -58,7 +157,7 @@ impl PartialEq for Scene {
             && self.actions == o.actions
             && self.compat == o.compat
             && self.compat_source == o.compat_source
-            && self.mesh == o.mesh
+            && self.mesh() == o.mesh()
             && self.clearance.to_bits() == o.clearance.to_bits()
     }
 }
@@ -68,7 +167,7 @@ impl std::fmt::Debug for Scene {
         f.debug_struct("Scene")
             .field("leaves", &self.octree.leaf_count())
             .field("min_voxel", &self.octree.min_voxel())
-            .field("triangles", &self.mesh.triangles.len())
+            .field("triangles", &self.mesh.triangle_count())
             .field("actions", &self.actions)
             .finish()
     }
@@ -146,7 +245,7 @@ impl Scene {
             actions,
             compat,
             compat_source,
-            mesh,
+            mesh: MeshStore::one(mesh),
             clearance,
             bvh: OnceLock::new(),
             info: OnceLock::new(),
@@ -179,9 +278,14 @@ impl Scene {
     pub fn compat_source(&self) -> &str {
         &self.compat_source
     }
-    /// The labelled triangles.
+    /// The labelled triangles. A live world's snapshot joins its chunks' meshes on the first
+    /// call (planners do not need it: they read the pieces).
     pub fn mesh(&self) -> &SceneMesh {
-        &self.mesh
+        self.mesh.get()
+    }
+    /// Number of triangles (without joining a live snapshot's pieces).
+    pub fn triangle_count(&self) -> usize {
+        self.mesh.triangle_count()
     }
     /// Creature clearance radius the scene was baked with, metres.
     pub fn clearance(&self) -> f32 {
@@ -248,9 +352,10 @@ impl Scene {
             Vec::new(),
             Vec::new(),
             String::new(),
-            self.mesh.clone(),
+            SceneMesh::default(),
             self.clearance,
         )?;
+        s.mesh = MeshStore::pieces(self.mesh.parts().to_vec());
         s.set_compatibility(actions, values, source)?;
         Ok(s)
     }
@@ -286,7 +391,7 @@ impl Scene {
             }
         }
         let leaf_bytes = o.bytes_in_memory() + self.compat.len();
-        let mesh_bytes = self.mesh.vertices.len() * 12 + self.mesh.triangles.len() * 13;
+        let mesh_bytes = self.mesh.vertex_count() * 12 + self.mesh.triangle_count() * 13;
         let (lo, hi) = o.root_bounds();
         SceneInfo {
             leaves: n,
@@ -299,7 +404,7 @@ impl Scene {
             bounds_min: lo.to_array(),
             bounds_max: hi.to_array(),
             clearance: self.clearance,
-            triangles: self.mesh.triangles.len(),
+            triangles: self.mesh.triangle_count(),
             adjacency: o.adjacency_len(),
             leaf_bytes,
             bytes_per_leaf: leaf_bytes as f64 / n.max(1) as f64,

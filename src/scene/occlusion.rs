@@ -15,11 +15,18 @@ impl Scene {
     pub fn exact_mesh(&self) -> Option<&TriMesh> {
         self.bvh
             .get_or_init(|| {
-                if self.mesh.triangles.is_empty() {
-                    None
-                } else {
-                    TriMesh::new(self.mesh.vertices.clone(), self.mesh.triangles.clone()).ok()
+                if self.mesh.triangle_count() == 0 {
+                    return None;
                 }
+                // Built from the pieces, so a live snapshot's mesh is never joined twice.
+                let mut vertices = Vec::with_capacity(self.mesh.vertex_count());
+                let mut triangles = Vec::with_capacity(self.mesh.triangle_count());
+                for p in self.mesh.parts() {
+                    let base = vertices.len() as u32;
+                    vertices.extend_from_slice(&p.vertices);
+                    triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
+                }
+                TriMesh::new(vertices, triangles).ok()
             })
             .as_ref()
     }
