@@ -241,20 +241,6 @@ pub(super) fn solid_within(solid: &[u64], code: u64, level: u32, p: Vec3, r2: f3
     false
 }
 
-/// `true` if free leaf `i`'s centre is at least `r` cells from every solid leaf: the test of
-/// [`mark_clear`], asked of the octree instead of the solid cell list (same result).
-pub(crate) fn clear_of(o: &Octree, i: LeafId, r: f32) -> bool {
-    if o.is_solid(i) {
-        return false;
-    }
-    let (m, s) = o.leaf_cells(i);
-    if s as f32 * 0.5 >= r {
-        return true;
-    }
-    let c = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32) + Vec3::splat(s as f32 * 0.5);
-    !o.solid_within(0, o.depth, c, r * r)
-}
-
 /// Sets [`flags::CLEAR`] on free leaves whose centre is at least `clearance` from every solid
 /// cell. Solid cells contain all geometry, so this never clears a centre closer than that to a
 /// triangle (it may refuse centres up to a voxel diagonal farther: the safe side for wings).

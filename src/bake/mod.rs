@@ -162,9 +162,19 @@ pub(crate) fn merge_label(prio: &[u8], a: LabelId, b: LabelId) -> LabelId {
     }
 }
 
+/// Fewest cells [`merge_cells`] sorts on the thread pool.
+const PARALLEL_SORT_MIN: usize = 1 << 18;
+
 /// Sorted solid cells with their merged labels ([`merge_label`]) from `(code, label)` pairs.
 pub(crate) fn merge_cells(mut cells: Vec<(u64, LabelId)>, prio: &[u8]) -> (Vec<u64>, Vec<LabelId>) {
-    cells.par_sort_unstable_by_key(|c| c.0);
+    // A live update sorts a chunk's or a node's cells on the engine's thread: the thread pool
+    // is for bakes (its wake-ups cost more than a small sort and stall behind other work).
+    // The merged labels do not depend on the order of equal codes.
+    if cells.len() < PARALLEL_SORT_MIN {
+        cells.sort_unstable_by_key(|c| c.0);
+    } else {
+        cells.par_sort_unstable_by_key(|c| c.0);
+    }
     let mut solid: Vec<u64> = Vec::with_capacity(cells.len());
     let mut solid_label: Vec<LabelId> = Vec::with_capacity(cells.len());
     for (code, label) in cells {

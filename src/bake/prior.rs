@@ -92,9 +92,6 @@ pub fn semantic_prior(scene: &Scene, actions: &[String]) -> Vec<f32> {
     prior_for(scene, actions, &all)
 }
 
-/// How far (metres) a change of geometry, labels or flags moves the prior: the canopy search
-/// height, above the water and tree radii.
-pub(crate) const PRIOR_REACH: f32 = CANOPY_REACH;
 /// Distance (metres) up to which water surfaces make a shore.
 pub(crate) const WATER_REACH: f32 = 10.0;
 /// Distance (metres) up to which tree solids make a lawn a sleeping place.
@@ -108,14 +105,15 @@ pub(crate) fn prior_for(scene: &Scene, actions: &[String], leaves: &[LeafId]) ->
     prior_for_near(scene, actions, leaves, None)
 }
 
-/// [`prior_for`] looking for water and trees only among the leaves overlapping the cell box
-/// `seeds_in` (inclusive; `None`: everywhere). The box must hold every leaf within the prior's
-/// reach of `leaves` for the result to equal [`prior_for`]'s.
+/// [`prior_for`] looking for water only among the leaves overlapping the cell box
+/// `seeds_in[0]` and for trees only among those overlapping `seeds_in[1]` (inclusive; `None`:
+/// everywhere). The boxes must hold every leaf within [`WATER_REACH`] and [`TREE_REACH`] of
+/// `leaves` for the result to equal [`prior_for`]'s.
 pub(crate) fn prior_for_near(
     scene: &Scene,
     actions: &[String],
     leaves: &[LeafId],
-    seeds_in: Option<([u32; 3], [u32; 3])>,
+    seeds_in: Option<[([u32; 3], [u32; 3]); 2]>,
 ) -> Vec<f32> {
     let o = scene.octree();
     let labels = scene.labels();
@@ -134,30 +132,34 @@ pub(crate) fn prior_for_near(
         o.leaf_flags(i) & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
     };
     let wanted = leaves.iter().any(|&i| surface(i));
-    let (to_water, to_tree) = if wanted {
-        let among: Vec<LeafId> = match seeds_in {
+    let among = |k: usize| -> Vec<LeafId> {
+        match seeds_in {
             None => (0..o.leaf_count() as LeafId).collect(),
-            Some((lo, hi)) => {
+            Some(b) => {
                 let mut v = Vec::new();
-                o.for_each_leaf_in_cells(lo, hi, &mut |i| v.push(i));
+                o.for_each_leaf_in_cells(b[k].0, b[k].1, &mut |i| v.push(i));
                 v
             }
-        };
-        (
-            Seeds::new(scene, &among, WATER_REACH, |i| {
-                surface(i) && is(o.leaf_label(i), water)
-            }),
-            Seeds::new(scene, &among, TREE_REACH, |i| {
-                o.is_solid(i) && is(o.leaf_label(i), tree)
-            }),
-        )
+        }
+    };
+    let none = |r| Seeds {
+        cell: r,
+        radius: r,
+        grid: HashMap::new(),
+    };
+    let to_water = if wanted && water.is_some() {
+        Seeds::new(scene, &among(0), WATER_REACH, |i| {
+            surface(i) && is(o.leaf_label(i), water)
+        })
     } else {
-        let none = |r| Seeds {
-            cell: r,
-            radius: r,
-            grid: HashMap::new(),
-        };
-        (none(WATER_REACH), none(TREE_REACH))
+        none(WATER_REACH)
+    };
+    let to_tree = if wanted && tree.is_some() {
+        Seeds::new(scene, &among(1), TREE_REACH, |i| {
+            o.is_solid(i) && is(o.leaf_label(i), tree)
+        })
+    } else {
+        none(TREE_REACH)
     };
     let mut out = vec![0.0f32; leaves.len() * actions.len()];
     for (k, &i) in leaves.iter().enumerate() {

@@ -4,11 +4,12 @@
 //! and the prior are recomputed where they depend on the change. The result equals a full
 //! bake of the same geometry leaf for leaf (tested in `super::tests`).
 
-use crate::bake::leaves::{LeafLimits, clear_of, emit_leaves, leaf_neighbours, surface_of};
+use crate::bake::leaves::{LeafLimits, emit_leaves, leaf_neighbours, surface_of};
 use crate::bake::{merge_cells, prior};
 use crate::scene::morton;
 use crate::scene::octree::{LeafId, Octree, flags};
 use crate::scene::{LabelId, Scene};
+use glam::Vec3;
 use std::ops::Range;
 
 /// An inclusive box of finest cells: (min, max) cell coordinates.
@@ -346,6 +347,90 @@ impl Gaps {
     }
 }
 
+/// The solid cells of a box, bucketed, for the clearance of many leaves near a change at once
+/// (the octree search of `clear_of` costs a descent per leaf).
+struct SolidCells {
+    lo: [u32; 3],
+    /// Bucket edge, cells: at least the clearance radius plus one, so the cells a leaf's
+    /// clearance sphere reaches lie in the 27 buckets around its centre.
+    edge: u32,
+    dims: [usize; 3],
+    /// Bucket `b`'s cells are `cells[start[b]..start[b + 1]]`.
+    start: Vec<u32>,
+    cells: Vec<[u32; 3]>,
+}
+
+impl SolidCells {
+    /// The solid cells of `t` inside `lo..=hi` (inclusive cells), in buckets of `edge` cells.
+    fn near(t: &Octree, lo: [u32; 3], hi: [u32; 3], edge: u32) -> SolidCells {
+        let side = t.cells_per_side() - 1;
+        let hi = hi.map(|v| v.min(side));
+        let edge = edge.max(1);
+        let dims = [0, 1, 2].map(|a| (hi[a].saturating_sub(lo[a]) / edge) as usize + 1);
+        let mut found: Vec<[u32; 3]> = Vec::new();
+        t.for_each_leaf_in_cells(lo, hi, &mut |j| {
+            if t.is_solid(j) {
+                found.push(t.leaf_cells(j).0);
+            }
+        });
+        let bucket = |c: [u32; 3]| {
+            let b = [0, 1, 2].map(|a| ((c[a] - lo[a]) / edge) as usize);
+            (b[2] * dims[1] + b[1]) * dims[0] + b[0]
+        };
+        let mut start = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
+        for &c in &found {
+            start[bucket(c) + 1] += 1;
+        }
+        for b in 1..start.len() {
+            start[b] += start[b - 1];
+        }
+        let mut fill = start.clone();
+        let mut cells = vec![[0u32; 3]; found.len()];
+        for &c in &found {
+            let b = bucket(c);
+            cells[fill[b] as usize] = c;
+            fill[b] += 1;
+        }
+        SolidCells {
+            lo,
+            edge,
+            dims,
+            start,
+            cells,
+        }
+    }
+
+    /// `clear_of` for a leaf whose clearance sphere lies inside the box: no solid cell closer
+    /// than `r` cells to its centre (the same test, on the same numbers, as the octree search).
+    fn clear_of(&self, t: &Octree, i: LeafId, r: f32) -> bool {
+        if t.is_solid(i) {
+            return false;
+        }
+        let (m, s) = t.leaf_cells(i);
+        if s as f32 * 0.5 >= r {
+            return true;
+        }
+        let c = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32) + Vec3::splat(s as f32 * 0.5);
+        let r2 = r * r;
+        let b = [0, 1, 2].map(|a| ((c[a] as u32).saturating_sub(self.lo[a]) / self.edge) as usize);
+        for z in b[2].saturating_sub(1)..(b[2] + 2).min(self.dims[2]) {
+            for y in b[1].saturating_sub(1)..(b[1] + 2).min(self.dims[1]) {
+                for x in b[0].saturating_sub(1)..(b[0] + 2).min(self.dims[0]) {
+                    let k = (z * self.dims[1] + y) * self.dims[0] + x;
+                    let cells = &self.cells[self.start[k] as usize..self.start[k + 1] as usize];
+                    for q in cells {
+                        let lo = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32);
+                        if crate::scene::point_box_dist2(c, lo, lo + Vec3::ONE) < r2 {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
 /// A hasher for leaf ids (a multiply, as FxHash does): the open-to-sky search hashes every
 /// leaf it reaches, and SipHash's resistance to chosen keys buys nothing for ids.
 #[derive(Default, Clone, Copy)]
@@ -621,6 +706,15 @@ pub(super) fn splice<'c>(
     };
     // Adjacency: recomputed for rebuilt and touched leaves, shifted for all others (the
     // shift keeps Morton order, so the lists come out as a full build orders them).
+    // Every old id's new one (untouched leaves border no rebuilt leaf, so they never read
+    // the placeholder of a rebuilt one): a table lookup per entry, no search.
+    let mut new_id: Vec<LeafId> = Vec::with_capacity(n_old);
+    for (g, r) in gaps.old.iter().enumerate() {
+        new_id.resize(r.start, LeafId::MAX);
+        let shift = gaps.shift[g];
+        new_id.extend(r.clone().map(|i| i.wrapping_add_signed(shift) as LeafId));
+    }
+    debug_assert_eq!(new_id.len(), n_old);
     let mut offsets = Vec::with_capacity(n_new + 1);
     let mut adj = Vec::with_capacity(o.adj.len() + 64);
     offsets.push(0u32);
@@ -645,17 +739,7 @@ pub(super) fn splice<'c>(
                         .iter()
                         .map(|&v| (v as usize - b0 + base) as u32),
                 );
-                adj.extend(o.adj[b0..b1].iter().map(|&x| {
-                    let x = x as usize;
-                    // Most neighbours lie in the same gap; the others are looked up.
-                    let nx = if x >= lo && x < hi {
-                        x.wrapping_add_signed(shift)
-                    } else {
-                        gaps.new_of(x)
-                            .expect("untouched leaves border no rebuilt node")
-                    };
-                    nx as LeafId
-                }));
+                adj.extend(o.adj[b0..b1].iter().map(|&x| new_id[x as usize]));
             }
             if stop < hi {
                 leaf_neighbours(&t, stop.wrapping_add_signed(shift) as LeafId, &mut adj);
@@ -698,8 +782,21 @@ pub(super) fn splice<'c>(
     for r in &news {
         near.extend(r.clone());
     }
+    // The solid cells the clearance spheres of the near leaves can reach (leaves at least
+    // twice the radius are clear without a search).
+    let mut sphere_box: Option<CellBox> = None;
     for &j in &near {
-        let c = clear_of(&t, j as LeafId, ctx.clear_cells);
+        let (m, s) = t.leaf_cells(j as LeafId);
+        if !t.is_solid(j as LeafId) && (s as f32 * 0.5) < ctx.clear_cells {
+            sphere_box = union(sphere_box, Some((grow(m, reach), shrink(m, s + reach))));
+        }
+    }
+    let solids = match sphere_box {
+        Some((lo, hi)) => SolidCells::near(&t, lo, hi, reach),
+        None => SolidCells::near(&t, [1; 3], [0; 3], reach),
+    };
+    for &j in &near {
+        let c = solids.clear_of(&t, j as LeafId, ctx.clear_cells);
         t.flags[j] = (t.flags[j] & !flags::CLEAR) | if c { flags::CLEAR } else { 0 };
     }
     let opened = update_open(&mut t, &news, &touched);
@@ -738,27 +835,56 @@ pub(super) fn splice<'c>(
         let (m, s) = x.leaf_cells(i as LeafId);
         Some((m, m.map(|v| v + s - 1)))
     };
+    let surface_open = |x: &Octree, j: usize| {
+        x.flags[j] & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
+    };
     let (mut water_box, mut tree_box) = (None, None);
-    for r in &olds {
-        for i in r.clone() {
-            if water_seed(o, i) {
-                water_box = union(water_box, cells_of(o, i));
-            }
-            if tree_seed(o, i) {
-                tree_box = union(tree_box, cells_of(o, i));
-            }
-        }
-    }
     let mut redo: Vec<LeafId> = Vec::new();
-    for r in &news {
-        for j in r.clone() {
-            if water_seed(&t, j) {
-                water_box = union(water_box, cells_of(&t, j));
+    // Rebuilt leaves, matched to the old ones by key: a leaf of the same key, flags and label
+    // keeps its values (what else they read is redone below where it changed); every other
+    // one is redone, and a seed that is not in both marks its reach.
+    for (r, nr) in olds.iter().zip(&news) {
+        let (mut i, mut j) = (r.start, nr.start);
+        while i < r.end || j < nr.end {
+            let ki = (i < r.end).then(|| o.keys[i]);
+            let kj = (j < nr.end).then(|| t.keys[j]);
+            match (ki, kj) {
+                (Some(a), Some(b)) if a == b => {
+                    if water_seed(o, i) != water_seed(&t, j) {
+                        water_box = union(water_box, cells_of(&t, j));
+                    }
+                    if tree_seed(o, i) != tree_seed(&t, j) {
+                        tree_box = union(tree_box, cells_of(&t, j));
+                    }
+                    if o.flags[i] == t.flags[j] && o.labels[i] == t.labels[j] {
+                        compat[j * na..(j + 1) * na]
+                            .copy_from_slice(&old.compat[i * na..(i + 1) * na]);
+                    } else {
+                        redo.push(j as LeafId);
+                    }
+                    i += 1;
+                    j += 1;
+                }
+                (Some(a), b) if b.is_none_or(|b| a < b) => {
+                    if water_seed(o, i) {
+                        water_box = union(water_box, cells_of(o, i));
+                    }
+                    if tree_seed(o, i) {
+                        tree_box = union(tree_box, cells_of(o, i));
+                    }
+                    i += 1;
+                }
+                _ => {
+                    if water_seed(&t, j) {
+                        water_box = union(water_box, cells_of(&t, j));
+                    }
+                    if tree_seed(&t, j) {
+                        tree_box = union(tree_box, cells_of(&t, j));
+                    }
+                    redo.push(j as LeafId);
+                    j += 1;
+                }
             }
-            if tree_seed(&t, j) {
-                tree_box = union(tree_box, cells_of(&t, j));
-            }
-            redo.push(j as LeafId);
         }
     }
     for &j in touched.iter().chain(&near).chain(&opened) {
@@ -773,29 +899,49 @@ pub(super) fn splice<'c>(
             }
         }
     }
+    // Leaves that are not open surfaces have no values to change (0 for every action) unless
+    // their flags changed, and those are in `redo` already.
     let cells = |m: f32| (m / o.cell).ceil() as u32 + 1;
-    let reach = cells(prior::PRIOR_REACH);
+    let push_surfaces = |lo: [u32; 3], hi: [u32; 3], redo: &mut Vec<LeafId>| {
+        t.for_each_leaf_in_cells(lo, hi, &mut |j| {
+            if surface_open(&t, j as usize) {
+                redo.push(j)
+            }
+        })
+    };
     if let Some(b) = water_box {
         let r = cells(prior::WATER_REACH);
-        t.for_each_leaf_in_cells(grow(b.0, r), shrink(b.1, r), &mut |j| redo.push(j));
+        push_surfaces(grow(b.0, r), shrink(b.1, r), &mut redo);
     }
     if let Some(b) = tree_box {
         let r = cells(prior::TREE_REACH);
-        t.for_each_leaf_in_cells(grow(b.0, r), shrink(b.1, r), &mut |j| redo.push(j));
+        push_surfaces(grow(b.0, r), shrink(b.1, r), &mut redo);
     }
-    // Under the changed cells: their canopy search passes through them.
-    let (mut below, above) = dirty;
-    below[1] = below[1].saturating_sub(cells(prior::CANOPY_REACH));
-    t.for_each_leaf_in_cells(below, above, &mut |j| redo.push(j));
+    // Under the rebuilt nodes: the canopy search walks up through their leaves.
+    let mut node_box = Some(dirty);
+    for n in &nodes {
+        let m = morton::decode(n.code);
+        node_box = union(node_box, Some((m, m.map(|v| v + (1u32 << n.level) - 1))));
+    }
+    if let Some((mut below, above)) = node_box {
+        below[1] = below[1].saturating_sub(cells(prior::CANOPY_REACH));
+        push_surfaces(below, above, &mut redo);
+    }
     redo.sort_unstable();
     redo.dedup();
-    // The prior's seeds (water surfaces, trees) within its reach of the leaves it redoes.
-    let mut seed_box: Option<CellBox> = None;
+    // The prior's seeds (water surfaces, trees) within their reach of the open surfaces it
+    // redoes (only those look for seeds).
+    let mut query_box: Option<CellBox> = None;
     for &j in &redo {
-        let (m, s) = t.leaf_cells(j);
-        seed_box = union(seed_box, Some((m, m.map(|v| v + s - 1))));
+        if surface_open(&t, j as usize) {
+            let (m, s) = t.leaf_cells(j);
+            query_box = union(query_box, Some((m, m.map(|v| v + s - 1))));
+        }
     }
-    let seed_box = seed_box.map(|(a, b)| (grow(a, reach), shrink(b, reach)));
+    let seed_boxes = query_box.map(|(a, b)| {
+        let (w, tr) = (cells(prior::WATER_REACH), cells(prior::TREE_REACH));
+        [(grow(a, w), shrink(b, w)), (grow(a, tr), shrink(b, tr))]
+    });
     let mut stats = SpliceStats {
         nodes: nodes.len(),
         removed: olds.iter().map(|r| r.len()).sum(),
@@ -815,7 +961,11 @@ pub(super) fn splice<'c>(
             old.clearance(),
         )
         .expect("no compatibility, no mesh: nothing to disagree");
-        let values = prior::prior_for_near(&probe, ctx.actions, &redo, seed_box);
+        let values = match seed_boxes {
+            Some(b) => prior::prior_for_near(&probe, ctx.actions, &redo, Some(b)),
+            // No open surface to redo: every value is 0, no seed needed.
+            None => vec![0.0; redo.len() * na],
+        };
         for (k, &j) in redo.iter().enumerate() {
             for a in 0..na {
                 compat[j as usize * na + a] = (values[k * na + a] * 255.0).round() as u8;

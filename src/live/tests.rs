@@ -7,11 +7,17 @@ use rand::{RngExt, SeedableRng};
 
 /// The world's parameters for a soup: its bounds, 1 m voxels, leaves up to 8 m.
 fn params_for(soup: &TriangleSoup) -> WorldParams {
+    params_with(soup, 1.0, 8.0, 1.0)
+}
+
+/// The world's parameters for a soup: its bounds, `voxel` m voxels, leaves up to `max_leaf`
+/// m, a clearance of `clearance` m.
+fn params_with(soup: &TriangleSoup, voxel: f32, max_leaf: f32, clearance: f32) -> WorldParams {
     let (lo, hi) = soup.bounds().unwrap();
     let mut p = WorldParams::new((lo - Vec3::new(0.0, 0.375, 0.0), hi));
-    p.min_voxel = 1.0;
-    p.max_leaf = 8.0;
-    p.clearance = 1.0;
+    p.min_voxel = voxel;
+    p.max_leaf = max_leaf;
+    p.clearance = clearance;
     p.ceiling_y = hi.y + 10.0;
     p
 }
@@ -98,9 +104,17 @@ fn jitter(m: &SceneMesh, rng: &mut impl rand::Rng, amp: f32) -> SceneMesh {
 #[test]
 fn a_world_after_chunks_in_any_order_equals_a_full_bake_leaf_for_leaf() {
     let (mut runs, mut equal) = (0, 0);
-    for seed in [1u64, 2, 3] {
+    // 1 m voxels with leaves up to 8 m (three levels above the rebuilt unit), and 0.5 m
+    // voxels with leaves up to 2 m and a clearance of 1.5 m (3 cells: the bucketed clearance
+    // search reaches past its own bucket).
+    for (seed, voxel, max_leaf, clearance) in [
+        (1u64, 1.0, 8.0, 1.0),
+        (2, 1.0, 8.0, 1.0),
+        (3, 1.0, 8.0, 1.0),
+        (4, 0.5, 2.0, 1.5),
+    ] {
         let soup = generate(Preset::Small, seed);
-        let w = World::new(params_for(&soup)).unwrap();
+        let w = World::new(params_with(&soup, voxel, max_leaf, clearance)).unwrap();
         let all = chunk_soup(&soup, 8.0);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut order: Vec<usize> = (0..all.len()).collect();
@@ -140,7 +154,7 @@ fn a_world_after_chunks_in_any_order_equals_a_full_bake_leaf_for_leaf() {
         assert_eq!(w.chunk_ids(), now.keys().copied().collect::<Vec<_>>());
     }
     assert_eq!(equal, runs);
-    assert!(runs >= 9, "{runs} comparisons");
+    assert!(runs >= 12, "{runs} comparisons");
 }
 
 /// Order-sensitive fingerprint of everything a planner reads from a scene.

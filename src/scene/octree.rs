@@ -440,25 +440,6 @@ impl Octree {
         }
     }
 
-    /// `true` if a solid leaf lies closer than `sqrt(r2)` (cells) to point `p` (cells),
-    /// searching the node `code`/`level`: the same test, node for node, as the bake's search
-    /// over its sorted solid cells, so the two agree exactly.
-    #[cfg_attr(not(feature = "live"), allow(dead_code))]
-    pub(crate) fn solid_within(&self, code: u64, level: u32, p: Vec3, r2: f32) -> bool {
-        let m = morton::decode(code);
-        let lo = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32);
-        let hi = lo + Vec3::splat((1u32 << level) as f32);
-        if super::point_box_dist2(p, lo, hi) >= r2 {
-            return false;
-        }
-        let l = self.locate_code(code);
-        if self.leaf_level(l) >= level {
-            return self.is_solid(l);
-        }
-        let span = morton::span(level - 1);
-        (0..8u64).any(|c| self.solid_within(code + c * span, level - 1, p, r2))
-    }
-
     /// Bytes held in memory by the leaf arrays and adjacency (not the triangles).
     pub fn bytes_in_memory(&self) -> usize {
         self.keys.len() * 8
