@@ -5,61 +5,82 @@
 use crate::scene::octree::{LeafId, flags};
 use crate::scene::{LabelId, Scene};
 use glam::Vec3;
-use std::collections::HashMap;
 
 /// Provenance string stored in scenes whose compatibility comes from this prior.
 pub const PRIOR_SOURCE: &str = "prior:semantic-v1";
 
-/// Seed points (leaf centres) bucketed on a grid of `radius`-sized cells, for the distance
-/// from a leaf centre to the nearest seed within `radius`.
+/// Seed points (leaf centres) in an implicit k-d tree (each slice's middle point splits the
+/// rest on axis `depth % 3`), for the distance from a leaf centre to the nearest seed within
+/// `radius`. Tree crowns and ponds give thousands of seeds within a radius, so a search that
+/// prunes by distance beats scanning every seed of the nearby grid cells.
 struct Seeds {
-    cell: f32,
     radius: f32,
-    grid: HashMap<(i32, i32, i32), Vec<Vec3>>,
+    points: Vec<Vec3>,
 }
 
 impl Seeds {
     fn new(scene: &Scene, among: &[LeafId], radius: f32, seed: impl Fn(LeafId) -> bool) -> Seeds {
         let o = scene.octree();
-        let mut grid: HashMap<(i32, i32, i32), Vec<Vec3>> = HashMap::new();
-        for &i in among {
-            if seed(i) {
-                let c = o.leaf_center(i);
-                grid.entry(Self::bucket(c, radius)).or_default().push(c);
-            }
-        }
+        let mut points: Vec<Vec3> = among
+            .iter()
+            .filter(|&&i| seed(i))
+            .map(|&i| o.leaf_center(i))
+            .collect();
+        Self::build(&mut points, 0);
+        Seeds { radius, points }
+    }
+
+    fn none(radius: f32) -> Seeds {
         Seeds {
-            cell: radius,
             radius,
-            grid,
+            points: Vec::new(),
         }
     }
 
-    fn bucket(p: Vec3, cell: f32) -> (i32, i32, i32) {
-        let b = (p / cell).floor();
-        (b.x as i32, b.y as i32, b.z as i32)
+    fn build(pts: &mut [Vec3], depth: usize) {
+        if pts.len() <= 1 {
+            return;
+        }
+        let axis = depth % 3;
+        let mid = pts.len() / 2;
+        pts.select_nth_unstable_by(mid, |a, b| a[axis].total_cmp(&b[axis]));
+        let (left, right) = pts.split_at_mut(mid);
+        Self::build(left, depth + 1);
+        Self::build(&mut right[1..], depth + 1);
     }
 
     /// Straight-line distance (metres) from `p` to the nearest seed, `f32::INFINITY` beyond
-    /// the radius.
+    /// the radius: the minimum of `seed.distance(p)` over every seed within the radius,
+    /// whatever the order the seeds came in.
     fn distance(&self, p: Vec3) -> f32 {
-        let (bx, by, bz) = Self::bucket(p, self.cell);
         let mut best = f32::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(v) = self.grid.get(&(bx + dx, by + dy, bz + dz)) {
-                        for s in v {
-                            best = best.min(s.distance(p));
-                        }
-                    }
-                }
-            }
-        }
+        Self::nearest(&self.points, 0, p, self.radius, &mut best);
         if best <= self.radius {
             best
         } else {
             f32::INFINITY
+        }
+    }
+
+    fn nearest(pts: &[Vec3], depth: usize, p: Vec3, radius: f32, best: &mut f32) {
+        if pts.is_empty() {
+            return;
+        }
+        let mid = pts.len() / 2;
+        let s = pts[mid];
+        *best = best.min(s.distance(p));
+        let axis = depth % 3;
+        let d = p[axis] - s[axis];
+        let (near, far) = if d < 0.0 {
+            (&pts[..mid], &pts[mid + 1..])
+        } else {
+            (&pts[mid + 1..], &pts[..mid])
+        };
+        Self::nearest(near, depth + 1, p, radius, best);
+        // A seed beyond the splitting plane is at least |d| away (the margin covers the
+        // rounding of a computed distance against |d|).
+        if d.abs() <= best.min(radius) * (1.0 + 1e-5) {
+            Self::nearest(far, depth + 1, p, radius, best);
         }
     }
 }
@@ -142,11 +163,7 @@ pub(crate) fn prior_for_near(
             }
         }
     };
-    let none = |r| Seeds {
-        cell: r,
-        radius: r,
-        grid: HashMap::new(),
-    };
+    let none = Seeds::none;
     let to_water = if wanted && water.is_some() {
         Seeds::new(scene, &among(0), WATER_REACH, |i| {
             surface(i) && is(o.leaf_label(i), water)
@@ -245,6 +262,66 @@ mod tests {
     use crate::bake::procedural::{Preset, generate_with_layout};
     use crate::bake::{BakeParams, bake};
     use glam::Vec2;
+    use rand::{RngExt, SeedableRng};
+
+    /// The k-d tree's nearest seed equals a scan of every seed, to the bit, over clustered
+    /// and spread seeds, points inside and outside the radius, and several seeds.
+    #[test]
+    fn seed_distances_equal_a_scan_of_every_seed() {
+        let (mut checked, mut within) = (0, 0);
+        for seed in 0..6u64 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let n = [0usize, 1, 2, 50, 2000, 5000][seed as usize];
+            // Half the seeds on a grid of 0.25 m (ties on the splitting planes), half spread.
+            let mut points: Vec<Vec3> = (0..n)
+                .map(|k| {
+                    if k % 2 == 0 {
+                        Vec3::new(
+                            rng.random_range(0..40) as f32 * 0.25,
+                            rng.random_range(0..8) as f32 * 0.25,
+                            rng.random_range(0..40) as f32 * 0.25,
+                        )
+                    } else {
+                        Vec3::new(
+                            rng.random_range(-20.0..30.0),
+                            rng.random_range(-5.0..10.0),
+                            rng.random_range(-20.0..30.0),
+                        )
+                    }
+                })
+                .collect();
+            let all = points.clone();
+            Seeds::build(&mut points, 0);
+            let seeds = Seeds {
+                radius: 6.0,
+                points,
+            };
+            for _ in 0..3000 {
+                let p = Vec3::new(
+                    rng.random_range(-30.0..40.0),
+                    rng.random_range(-10.0..15.0),
+                    rng.random_range(-30.0..40.0),
+                );
+                let scan = all
+                    .iter()
+                    .map(|s| s.distance(p))
+                    .fold(f32::INFINITY, f32::min);
+                let want = if scan <= 6.0 { scan } else { f32::INFINITY };
+                assert_eq!(
+                    seeds.distance(p).to_bits(),
+                    want.to_bits(),
+                    "seed {seed}, {p}"
+                );
+                checked += 1;
+                within += usize::from(want.is_finite());
+            }
+        }
+        assert_eq!(checked, 18_000);
+        assert!(
+            within > 3000,
+            "{within} points had a seed within the radius"
+        );
+    }
 
     #[test]
     fn the_prior_on_the_baked_campus_puts_swim_on_the_lake_and_sleep_under_trees() {

@@ -739,7 +739,16 @@ pub(super) fn splice<'c>(
                         .iter()
                         .map(|&v| (v as usize - b0 + base) as u32),
                 );
-                adj.extend(o.adj[b0..b1].iter().map(|&x| new_id[x as usize]));
+                // Most neighbours lie in the same gap: shifted without a table load.
+                let len = hi - lo;
+                adj.extend(o.adj[b0..b1].iter().map(|&x| {
+                    let x = x as usize;
+                    if x.wrapping_sub(lo) < len {
+                        x.wrapping_add_signed(shift) as LeafId
+                    } else {
+                        new_id[x]
+                    }
+                }));
             }
             if stop < hi {
                 leaf_neighbours(&t, stop.wrapping_add_signed(shift) as LeafId, &mut adj);
