@@ -370,7 +370,7 @@ pub fn live() -> Result<serde_json::Value, Box<dyn std::error::Error>> {
     let (mut dense, mut dense_tris, mut dense_reports) = (Vec::new(), Vec::new(), Vec::new());
     let mut dense_chunks: Vec<usize> = (0..chunks.len()).collect();
     dense_chunks.shuffle(&mut rng);
-    dense_chunks.truncate(400);
+    dense_chunks.truncate(1200);
     for (k, &i) in dense_chunks.iter().enumerate() {
         let (id, m) = &chunks[i];
         let d = subdivide(m, 2000);

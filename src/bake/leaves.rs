@@ -88,18 +88,16 @@ pub(crate) fn leaf_neighbours(o: &Octree, i: LeafId, out: &mut Vec<LeafId>) {
                 out.push(j);
                 continue;
             }
-            // The same-size node across the face is subdivided: keep its leaves on the face.
-            for k in o.leaves_in_node(code, level) {
-                let (km, ks) = o.leaf_cells(k as LeafId);
-                let touches = if positive {
-                    km[axis] == nb[axis]
-                } else {
-                    km[axis] + ks == m[axis]
-                };
-                if touches {
-                    out.push(k as LeafId);
-                }
+            // The same-size node across the face is subdivided: its leaves on the face are
+            // those overlapping its layer of cells next to the face, found in Morton (= id)
+            // order by a descent that skips the rest of the node.
+            let mut lo = nb;
+            let mut hi = nb.map(|v| v + s - 1);
+            if !positive {
+                lo[axis] = m[axis] - 1;
             }
+            hi[axis] = lo[axis];
+            o.for_each_leaf_in_node_cells(code, level, lo, hi, &mut |k| out.push(k));
         }
     }
 }
@@ -267,5 +265,62 @@ pub(super) fn mark_clear(o: &mut Octree, solid: &[u64], clearance: f32) {
         if c {
             o.flags[i] |= flags::CLEAR;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::procedural::{Preset, generate};
+    use crate::bake::{BakeParams, bake};
+
+    /// Face neighbours by the definition: every leaf sharing a face with `i`, per face (−x,
+    /// +x, −y, +y, −z, +z), in id order.
+    fn neighbours_by_scan(o: &Octree, i: LeafId) -> Vec<LeafId> {
+        let (m, s) = o.leaf_cells(i);
+        let mut out = Vec::new();
+        for axis in 0..3 {
+            for positive in [false, true] {
+                for k in 0..o.leaf_count() as LeafId {
+                    let (km, ks) = o.leaf_cells(k);
+                    let across = if positive {
+                        km[axis] == m[axis] + s
+                    } else {
+                        km[axis] + ks == m[axis]
+                    };
+                    let overlap = (0..3)
+                        .filter(|&a| a != axis)
+                        .all(|a| km[a] < m[a] + s && m[a] < km[a] + ks);
+                    if across && overlap {
+                        out.push(k);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The adjacency a bake builds (descents over the face layers) equals the definition,
+    /// leaf for leaf and in order, on small scenes of three seeds at two voxel sizes.
+    #[test]
+    fn leaf_neighbours_are_the_face_leaves_in_face_then_id_order() {
+        let mut checked = 0;
+        for (seed, voxel) in [(1u64, 2.0), (2, 2.0), (3, 1.0)] {
+            let soup = generate(Preset::Small, seed);
+            let params = BakeParams {
+                min_voxel: voxel,
+                ..BakeParams::default()
+            };
+            let scene = bake(&soup, &params, None).unwrap();
+            let o = scene.octree();
+            // Every leaf of a few thousand, spread over the scene (the scan is quadratic).
+            let step = (o.leaf_count() / 1500).max(1);
+            for i in (0..o.leaf_count()).step_by(step) {
+                let i = i as LeafId;
+                assert_eq!(o.neighbours(i), &neighbours_by_scan(o, i)[..], "leaf {i}");
+                checked += 1;
+            }
+        }
+        assert!(checked >= 3000, "{checked} leaves checked");
     }
 }

@@ -92,14 +92,27 @@ fn under_canopy(scene: &Scene, i: LeafId, tree: LabelId, height: f32) -> bool {
     let mut p = o.leaf_center(i);
     let top = p.y + height;
     p.y = max.y + 0.5 * o.min_voxel();
+    let mut below = i;
     while p.y < top {
-        let Some(j) = o.locate(p) else { return false };
+        let Some(c) = o.cell_of(p) else { return false };
+        // The leaf holding `c` borders the one below it: looked up among that leaf's
+        // neighbours (the walk goes up one leaf at a time), not searched from the root.
+        let j = leaf_among(o, o.neighbours(below), c).unwrap_or_else(|| o.locate_cell(c));
         if o.is_solid(j) {
             return o.leaf_label(j) == Some(tree);
         }
         p.y = o.leaf_bounds(j).1.y + 0.5 * o.min_voxel();
+        below = j;
     }
     false
+}
+
+/// The leaf of `leaves` holding finest cell `c`, if any.
+fn leaf_among(o: &crate::scene::Octree, leaves: &[LeafId], c: [u32; 3]) -> Option<LeafId> {
+    leaves.iter().copied().find(|&v| {
+        let (m, s) = o.leaf_cells(v);
+        (0..3).all(|a| c[a] >= m[a] && c[a] < m[a] + s)
+    })
 }
 
 /// Compatibility per leaf and action (leaf-major) from labels: water surfaces suit *swim*,
@@ -263,6 +276,56 @@ mod tests {
     use crate::bake::{BakeParams, bake};
     use glam::Vec2;
     use rand::{RngExt, SeedableRng};
+
+    /// The canopy walk that steps through neighbour lists finds what a walk locating every
+    /// step from the root finds, for every open surface of three baked scenes.
+    #[test]
+    fn the_canopy_walk_through_neighbours_equals_the_walk_by_locate() {
+        let by_locate = |scene: &Scene, i: LeafId, tree: LabelId, height: f32| {
+            let o = scene.octree();
+            let (_, max) = o.leaf_bounds(i);
+            let mut p = o.leaf_center(i);
+            let top = p.y + height;
+            p.y = max.y + 0.5 * o.min_voxel();
+            while p.y < top {
+                let Some(j) = o.locate(p) else { return false };
+                if o.is_solid(j) {
+                    return o.leaf_label(j) == Some(tree);
+                }
+                p.y = o.leaf_bounds(j).1.y + 0.5 * o.min_voxel();
+            }
+            false
+        };
+        let (mut surfaces, mut covered) = (0, 0);
+        for (seed, voxel) in [(1u64, 2.0), (2, 1.0), (3, 0.5)] {
+            let soup = crate::bake::procedural::generate(Preset::Small, seed);
+            let params = BakeParams {
+                min_voxel: voxel,
+                ..BakeParams::default()
+            };
+            let scene = bake(&soup, &params, None).unwrap();
+            let o = scene.octree();
+            let tree = scene.labels().id("tree").unwrap();
+            for i in 0..o.leaf_count() as LeafId {
+                if o.leaf_flags(i) & (flags::SURFACE | flags::OPEN) != flags::SURFACE | flags::OPEN
+                {
+                    continue;
+                }
+                let want = by_locate(&scene, i, tree, CANOPY_REACH);
+                assert_eq!(
+                    under_canopy(&scene, i, tree, CANOPY_REACH),
+                    want,
+                    "leaf {i}"
+                );
+                surfaces += 1;
+                covered += usize::from(want);
+            }
+        }
+        assert!(
+            surfaces > 10_000 && covered > 100,
+            "{surfaces} surfaces, {covered} under trees"
+        );
+    }
 
     /// The k-d tree's nearest seed equals a scan of every seed, to the bit, over clustered
     /// and spread seeds, points inside and outside the radius, and several seeds.

@@ -716,7 +716,10 @@ pub(super) fn splice<'c>(
     }
     debug_assert_eq!(new_id.len(), n_old);
     let mut offsets = Vec::with_capacity(n_new + 1);
-    let mut adj = Vec::with_capacity(o.adj.len() + 64);
+    // Room for the lists to grow (a reallocation would copy the whole array again).
+    let mut adj = Vec::with_capacity(
+        o.adj.len() + o.adj.len() / 32 + 8 * (n_new.saturating_sub(n_old) + touched.len()) + 1024,
+    );
     offsets.push(0u32);
     let mut ti = 0;
     for g in 0..gaps.old.len() {

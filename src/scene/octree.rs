@@ -379,6 +379,22 @@ impl Octree {
         self.visit_cells(0, self.depth, 0..self.keys.len(), lo, hi, f);
     }
 
+    /// [`Octree::for_each_leaf_in_cells`] within the subdivided node `code`/`level` (whose
+    /// leaves are one run): the descent starts at the node.
+    pub(crate) fn for_each_leaf_in_node_cells(
+        &self,
+        code: u64,
+        level: u32,
+        lo: [u32; 3],
+        hi: [u32; 3],
+        f: &mut impl FnMut(LeafId),
+    ) {
+        let range = self.leaves_in_node(code, level);
+        if !range.is_empty() {
+            self.visit_cells(code, level, range, lo, hi, f);
+        }
+    }
+
     /// Visits node `code`/`level`, whose leaves (or the one leaf holding it) are among
     /// `keys[range]`: each level narrows the range, so no lookup searches the whole array.
     fn visit_cells(
