@@ -346,8 +346,8 @@ impl World {
         Some(self.commit(&mut st, old, &changed, t0))
     }
 
-    /// Splices the octree for the `changed` cells (and their bounds), rebuilds the mesh and
-    /// publishes the new scene.
+    /// Splices the octree for the `changed` cells (and their bounds), makes the mesh from the
+    /// chunks' shared meshes and publishes the new scene.
     fn commit(
         &self,
         st: &mut State,

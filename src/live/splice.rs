@@ -348,60 +348,104 @@ impl Gaps {
 }
 
 /// The solid cells of a box, bucketed, for the clearance of many leaves near a change at once
-/// (the octree search of `clear_of` costs a descent per leaf).
+/// (an octree search per leaf costs a descent each).
 struct SolidCells {
     lo: [u32; 3],
     /// Bucket edge, cells: at least the clearance radius plus one, so the cells a leaf's
     /// clearance sphere reaches lie in the 27 buckets around its centre.
     edge: u32,
-    dims: [usize; 3],
-    /// Bucket `b`'s cells are `cells[start[b]..start[b + 1]]`.
-    start: Vec<u32>,
+    dims: [u64; 3],
+    /// The cells, ordered by bucket number.
     cells: Vec<[u32; 3]>,
+    index: BucketIndex,
 }
+
+/// Where each bucket's cells are in [`SolidCells::cells`].
+enum BucketIndex {
+    /// Bucket `b`'s cells are `cells[start[b]..start[b + 1]]` (a box of few buckets).
+    Dense(Vec<u32>),
+    /// The non-empty buckets' numbers, ascending, and where each one's cells start (a change
+    /// spread over a large box: memory follows the cells, not the box's volume).
+    Sparse(Vec<u64>, Vec<u32>),
+}
+
+/// Most buckets a dense index has (4 MB).
+const DENSE_BUCKETS: u64 = 1 << 20;
 
 impl SolidCells {
     /// The solid cells of `t` inside `lo..=hi` (inclusive cells), in buckets of `edge` cells.
     fn near(t: &Octree, lo: [u32; 3], hi: [u32; 3], edge: u32) -> SolidCells {
+        Self::near_indexed(t, lo, hi, edge, DENSE_BUCKETS)
+    }
+
+    /// [`SolidCells::near`] with a dense index up to `dense_max` buckets.
+    fn near_indexed(
+        t: &Octree,
+        lo: [u32; 3],
+        hi: [u32; 3],
+        edge: u32,
+        dense_max: u64,
+    ) -> SolidCells {
         let side = t.cells_per_side() - 1;
         let hi = hi.map(|v| v.min(side));
         let edge = edge.max(1);
-        let dims = [0, 1, 2].map(|a| (hi[a].saturating_sub(lo[a]) / edge) as usize + 1);
-        let mut found: Vec<[u32; 3]> = Vec::new();
+        let dims = [0, 1, 2].map(|a| u64::from(hi[a].saturating_sub(lo[a]) / edge) + 1);
+        let mut cells: Vec<[u32; 3]> = Vec::new();
         t.for_each_leaf_in_cells(lo, hi, &mut |j| {
             if t.is_solid(j) {
-                found.push(t.leaf_cells(j).0);
+                cells.push(t.leaf_cells(j).0);
             }
         });
         let bucket = |c: [u32; 3]| {
-            let b = [0, 1, 2].map(|a| ((c[a] - lo[a]) / edge) as usize);
+            let b = [0, 1, 2].map(|a| u64::from((c[a] - lo[a]) / edge));
             (b[2] * dims[1] + b[1]) * dims[0] + b[0]
         };
-        let mut start = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
-        for &c in &found {
-            start[bucket(c) + 1] += 1;
-        }
-        for b in 1..start.len() {
-            start[b] += start[b - 1];
-        }
-        let mut fill = start.clone();
-        let mut cells = vec![[0u32; 3]; found.len()];
-        for &c in &found {
-            let b = bucket(c);
-            cells[fill[b] as usize] = c;
-            fill[b] += 1;
-        }
+        cells.sort_by_key(|&c| bucket(c));
+        let buckets = dims[0] * dims[1] * dims[2];
+        let index = if buckets <= dense_max {
+            let mut start = vec![0u32; buckets as usize + 1];
+            for &c in &cells {
+                start[bucket(c) as usize + 1] += 1;
+            }
+            for b in 1..start.len() {
+                start[b] += start[b - 1];
+            }
+            BucketIndex::Dense(start)
+        } else {
+            let (mut keys, mut start) = (Vec::new(), Vec::new());
+            for (k, &c) in cells.iter().enumerate() {
+                let b = bucket(c);
+                if keys.last() != Some(&b) {
+                    keys.push(b);
+                    start.push(k as u32);
+                }
+            }
+            start.push(cells.len() as u32);
+            BucketIndex::Sparse(keys, start)
+        };
         SolidCells {
             lo,
             edge,
             dims,
-            start,
             cells,
+            index,
         }
     }
 
-    /// `clear_of` for a leaf whose clearance sphere lies inside the box: no solid cell closer
-    /// than `r` cells to its centre (the same test, on the same numbers, as the octree search).
+    /// The cells of bucket `b`.
+    fn bucket(&self, b: u64) -> &[[u32; 3]] {
+        let range = match &self.index {
+            BucketIndex::Dense(start) => start[b as usize]..start[b as usize + 1],
+            BucketIndex::Sparse(keys, start) => match keys.binary_search(&b) {
+                Ok(k) => start[k]..start[k + 1],
+                Err(_) => 0..0,
+            },
+        };
+        &self.cells[range.start as usize..range.end as usize]
+    }
+
+    /// Whether leaf `i`, whose clearance sphere lies inside the box, has no solid cell closer
+    /// than `r` cells to its centre: the bake's test (`mark_clear`) on the same numbers.
     fn clear_of(&self, t: &Octree, i: LeafId, r: f32) -> bool {
         if t.is_solid(i) {
             return false;
@@ -412,13 +456,11 @@ impl SolidCells {
         }
         let c = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32) + Vec3::splat(s as f32 * 0.5);
         let r2 = r * r;
-        let b = [0, 1, 2].map(|a| ((c[a] as u32).saturating_sub(self.lo[a]) / self.edge) as usize);
+        let b = [0, 1, 2].map(|a| u64::from((c[a] as u32).saturating_sub(self.lo[a]) / self.edge));
         for z in b[2].saturating_sub(1)..(b[2] + 2).min(self.dims[2]) {
             for y in b[1].saturating_sub(1)..(b[1] + 2).min(self.dims[1]) {
                 for x in b[0].saturating_sub(1)..(b[0] + 2).min(self.dims[0]) {
-                    let k = (z * self.dims[1] + y) * self.dims[0] + x;
-                    let cells = &self.cells[self.start[k] as usize..self.start[k + 1] as usize];
-                    for q in cells {
+                    for q in self.bucket((z * self.dims[1] + y) * self.dims[0] + x) {
                         let lo = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32);
                         if crate::scene::point_box_dist2(c, lo, lo + Vec3::ONE) < r2 {
                             return false;
@@ -574,7 +616,7 @@ fn update_open(t: &mut Octree, news: &[Range<usize>], touched: &[usize]) -> Vec<
     out
 }
 
-/// Rebuilds `old` (with its compatibility `old_compat`) for a change of solid cells inside
+/// Rebuilds `old` (with its compatibility) for a change of solid cells inside
 /// `dirty` (inclusive cell box); `chunks` are all chunks' cells after the change. Returns the
 /// new octree and compatibility.
 pub(super) fn splice<'c>(
@@ -814,8 +856,8 @@ pub(super) fn splice<'c>(
     let opened = update_open(&mut t, &news, &touched);
     times.flags = lap(&mut since);
 
-    // The prior: rebuilt leaves, leaves within its reach of the changed cells, and leaves
-    // within its reach of any outside leaf whose flags or label changed.
+    // The prior: the old values where nothing a leaf's values read changed, recomputed
+    // elsewhere.
     let na = ctx.actions.len();
     let mut compat = Vec::with_capacity(n_new * na);
     {
@@ -829,9 +871,9 @@ pub(super) fn splice<'c>(
     }
     // Which leaves the prior must redo. A leaf's values read its own flags and label, the
     // water surfaces within 10 m, the tree solids within 6 m and the column above it up to
-    // 15 m (`prior::prior_for`). So: the rebuilt leaves, the outside leaves whose flags or label
-    // changed, the leaves near a water surface or tree solid that appeared or went, and the
-    // leaves under the changed cells.
+    // 15 m (`prior::prior_for`). So: the rebuilt leaves unlike the old leaf of their key, the
+    // outside leaves whose flags or label changed, the open surfaces near a water surface or
+    // tree solid that appeared or went, and the open surfaces under the rebuilt nodes.
     let labels = old.labels();
     let (water, tree) = (labels.id("water"), labels.id("tree"));
     let water_seed = |x: &Octree, i: usize| {
@@ -987,4 +1029,59 @@ pub(super) fn splice<'c>(
     }
     stats.ms.prior = lap(&mut since);
     (t, compat, stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::procedural::{Preset, generate};
+    use crate::bake::{BakeParams, bake};
+
+    /// The bucketed clearance test, with a dense and with a sparse index, equals a scan of
+    /// every solid cell, for sampled leaves of two scenes at three clearance radii.
+    #[test]
+    fn bucketed_clearance_equals_a_scan_of_every_solid_cell() {
+        let (mut checked, mut clear) = (0, 0);
+        for (seed, voxel) in [(1u64, 1.0), (2, 0.5)] {
+            let soup = generate(Preset::Small, seed);
+            let params = BakeParams {
+                min_voxel: voxel,
+                ..BakeParams::default()
+            };
+            let scene = bake(&soup, &params, None).unwrap();
+            let t = scene.octree();
+            let solids: Vec<[u32; 3]> = (0..t.leaf_count() as LeafId)
+                .filter(|&j| t.is_solid(j))
+                .map(|j| t.leaf_cells(j).0)
+                .collect();
+            let side = t.cells_per_side() - 1;
+            for r in [0.5f32, 1.5, 3.0] {
+                let reach = r.ceil() as u32 + 1;
+                let dense = SolidCells::near_indexed(t, [0; 3], [side; 3], reach, u64::MAX);
+                let sparse = SolidCells::near_indexed(t, [0; 3], [side; 3], reach, 0);
+                assert!(matches!(sparse.index, BucketIndex::Sparse(..)));
+                let step = (t.leaf_count() / 700).max(1);
+                for i in (0..t.leaf_count()).step_by(step) {
+                    let i = i as LeafId;
+                    let (m, s) = t.leaf_cells(i);
+                    let c = Vec3::new(m[0] as f32, m[1] as f32, m[2] as f32)
+                        + Vec3::splat(s as f32 * 0.5);
+                    let want = !t.is_solid(i)
+                        && (s as f32 * 0.5 >= r
+                            || !solids.iter().any(|q| {
+                                let lo = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32);
+                                crate::scene::point_box_dist2(c, lo, lo + Vec3::ONE) < r * r
+                            }));
+                    assert_eq!(dense.clear_of(t, i, r), want, "leaf {i}, r {r}");
+                    assert_eq!(sparse.clear_of(t, i, r), want, "leaf {i}, r {r}");
+                    checked += 1;
+                    clear += usize::from(want);
+                }
+            }
+        }
+        assert!(
+            checked > 3000 && clear > 300 && clear < checked,
+            "{clear} of {checked}"
+        );
+    }
 }

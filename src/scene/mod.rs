@@ -279,7 +279,8 @@ impl Scene {
         &self.compat_source
     }
     /// The labelled triangles. A live world's snapshot joins its chunks' meshes on the first
-    /// call (planners do not need it: they read the pieces).
+    /// call (planning reads the pieces; saving, rendering a location image and the untiled
+    /// depth map join them).
     pub fn mesh(&self) -> &SceneMesh {
         self.mesh.get()
     }
