@@ -400,9 +400,9 @@ impl SolidCells {
             let b = [0, 1, 2].map(|a| u64::from((c[a] - lo[a]) / edge));
             (b[2] * dims[1] + b[1]) * dims[0] + b[0]
         };
-        cells.sort_by_key(|&c| bucket(c));
         let buckets = dims[0] * dims[1] * dims[2];
         let index = if buckets <= dense_max {
+            // A counting sort into the buckets.
             let mut start = vec![0u32; buckets as usize + 1];
             for &c in &cells {
                 start[bucket(c) as usize + 1] += 1;
@@ -410,8 +410,17 @@ impl SolidCells {
             for b in 1..start.len() {
                 start[b] += start[b - 1];
             }
+            let mut fill = start.clone();
+            let mut sorted = vec![[0u32; 3]; cells.len()];
+            for &c in &cells {
+                let b = bucket(c) as usize;
+                sorted[fill[b] as usize] = c;
+                fill[b] += 1;
+            }
+            cells = sorted;
             BucketIndex::Dense(start)
         } else {
+            cells.sort_by_key(|&c| bucket(c));
             let (mut keys, mut start) = (Vec::new(), Vec::new());
             for (k, &c) in cells.iter().enumerate() {
                 let b = bucket(c);
