@@ -29,6 +29,9 @@ namespace DragonPath.Editor
             if (GUILayout.Button("Bake")) Bake(labelled);
         }
 
+        // Called by the native bake on this (the calling) thread; static and marked, as every
+        // delegate the package hands to native code.
+        [AOT.MonoPInvokeCallback(typeof(BakeNative.DpProgressCallback))]
         static uint OnProgress(IntPtr userdata, float f)
         {
             return EditorUtility.DisplayCancelableProgressBar("DragonPath", "Baking octree", f) ? 0u : 1u;
@@ -104,7 +107,7 @@ namespace DragonPath.Editor
             for (int i = 0; i < names.Count; i++) namePtrs[i] = Marshal.StringToCoTaskMemUTF8(names[i]);
             var np = GCHandle.Alloc(namePtrs, GCHandleType.Pinned);
             // Kept alive across the native call (and past it, below).
-            DpProgressCallback cb = OnProgress;
+            BakeNative.DpProgressCallback cb = OnProgress;
             try
             {
                 var mesh = new DpBakeMesh
@@ -124,7 +127,7 @@ namespace DragonPath.Editor
                 p.max_leaf_m = _maxLeaf;
                 p.clearance_m = _clearance;
                 SceneHandle scene;
-                Dp.Check(NativeMethods.dp_scene_bake(ref mesh, ref p, cb, IntPtr.Zero, out scene));
+                Dp.Check(BakeNative.dp_scene_bake(ref mesh, ref p, cb, IntPtr.Zero, out scene));
                 using (scene)
                 {
                     Directory.CreateDirectory(Application.streamingAssetsPath);

@@ -110,3 +110,10 @@ namespace UnityEngine.Events
         public void Invoke(T v) { if (_e != null) _e(v); }
     }
 }
+
+namespace AOT
+{
+    // UnityEngine.CoreModule's marker for methods IL2CPP turns into native-callable functions.
+    [AttributeUsage(AttributeTargets.Method)]
+    public sealed class MonoPInvokeCallbackAttribute : Attribute { public MonoPInvokeCallbackAttribute(Type type) { } }
+}

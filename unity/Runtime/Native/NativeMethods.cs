@@ -181,10 +181,10 @@ namespace DragonPath.Native
         public DpQuat rotation;
     }
 
-    [UnmanagedFunctionPointer(CallingConvention.Cdecl)]
-    public delegate uint DpProgressCallback(IntPtr userdata, float fraction);
-
-    /// <summary>The one class with DllImports. Every entry point is Cdecl.</summary>
+    /// <summary>The one class with DllImports of the runtime (the Editor's bake binding is in the
+    /// Editor assembly). Every entry point is Cdecl. Delegates passed to native code are not
+    /// public: IL2CPP can only marshal static methods marked <c>[AOT.MonoPInvokeCallback]</c>, so
+    /// the package passes only its own.</summary>
     public static class NativeMethods
     {
         public const string Lib = "dragonpath";
@@ -208,7 +208,6 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_query_point(SceneHandle scene, DpVec3 p, float clearanceCapM, out DpPointInfo info);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_first_hit(SceneHandle scene, DpVec3 from, DpVec3 to, out DpSegmentHit hit);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_bake_params_default(out DpBakeParams p);
-        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_bake(ref DpBakeMesh mesh, ref DpBakeParams p, DpProgressCallback progress, IntPtr userdata, out SceneHandle scene);
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_params_default(out DpPlannerParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create(SceneHandle scene, ref DpPlannerParams p, out PlannerHandle planner);
