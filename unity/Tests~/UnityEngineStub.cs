@@ -82,16 +82,24 @@ namespace UnityEngine
     public class MeshFilter : Component { public Mesh sharedMesh; }
     public class Animator { public void SetTrigger(string name) { } }
     public class Camera : Behaviour { public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f; }
-    public static class Time { public static float deltaTime = 0.02f; public static float realtimeSinceStartup; }
+    public static class Time { public static float deltaTime = 0.02f; public static float realtimeSinceStartup; public static int frameCount; }
     [AttributeUsage(AttributeTargets.Field)] public sealed class TooltipAttribute : Attribute { public TooltipAttribute(string tooltip) { } }
     [AttributeUsage(AttributeTargets.Class)] public sealed class DisallowMultipleComponent : Attribute { }
     [AttributeUsage(AttributeTargets.Class)] public sealed class AddComponentMenu : Attribute { public AddComponentMenu(string menuName) { } }
     [AttributeUsage(AttributeTargets.Class)] public sealed class HelpURLAttribute : Attribute { public HelpURLAttribute(string url) { } }
-    public static class Application { public static string streamingAssetsPath = "."; }
+    public static class Application
+    {
+        public static string streamingAssetsPath = ".";
+        public static event Action quitting { add { } remove { } }
+    }
     public static class Debug
     {
-        public static void Log(object o) { Console.WriteLine(o); }
-        public static void LogError(object o) { Console.Error.WriteLine(o); }
+        /// <summary>Test hook: sees every message ("Log", "LogWarning", "LogError"; the text).</summary>
+        public static Action<string, string> Logged;
+        public static void Log(object o) { Console.WriteLine(o); Tell("Log", o); }
+        public static void LogWarning(object o) { Console.Error.WriteLine(o); Tell("LogWarning", o); }
+        public static void LogError(object o) { Console.Error.WriteLine(o); Tell("LogError", o); }
+        static void Tell(string kind, object o) { var l = Logged; if (l != null) l(kind, o == null ? "Null" : o.ToString()); }
     }
     public static class Gizmos
     {

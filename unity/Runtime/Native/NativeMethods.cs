@@ -20,6 +20,9 @@ namespace DragonPath.Native
 
     public enum DpObstacleKind : uint { Sphere = 0, Capsule = 1, Box = 2 }
 
+    /// <summary>Levels of the native log (DpLogCallback's <c>level</c>).</summary>
+    public enum DpLogLevel : uint { Error = 0, Warning = 1, Info = 2 }
+
     /// <summary>Metres, DragonPath frame (right-handed, +Y up). Convert with <see cref="Frame"/>.</summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct DpVec3 { public float x, y, z; }
@@ -181,6 +184,11 @@ namespace DragonPath.Native
         public DpQuat rotation;
     }
 
+    /// <summary>DpLogCallback: any thread; <c>message</c> is valid during the call only. Bound by
+    /// <see cref="DragonPath.DragonPathLog"/>, the one caller of dp_set_log_callback.</summary>
+    [UnmanagedFunctionPointer(CallingConvention.Cdecl)]
+    internal delegate void DpLogCallback(IntPtr userdata, uint level, IntPtr message);
+
     /// <summary>The one class with DllImports of the runtime (the Editor's bake binding is in the
     /// Editor assembly). Every entry point is Cdecl. Delegates passed to native code are not
     /// public: IL2CPP can only marshal static methods marked <c>[AOT.MonoPInvokeCallback]</c>, so
@@ -195,6 +203,8 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_version_string();
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_status_string(uint status);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_last_error_message(byte[] buf, UIntPtr cap, out UIntPtr len);
+        /// <summary>Set and cleared only by <see cref="DragonPath.DragonPathLog"/> (it keeps the delegate alive).</summary>
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] internal static extern DpStatus dp_set_log_callback(DpLogCallback callback, IntPtr userdata);
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_load_memory(byte[] data, UIntPtr len, out SceneHandle scene);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_load_file(byte[] utf8Path, out SceneHandle scene);
