@@ -422,13 +422,21 @@ static class DirectorTests
         Expect(!dir.Core.ReplanWhenBlocked, "and the serialized field reaches the director");
         dir.replanWhenBlocked = true;
         fl.speed = 40f;
+        // The components forward the native log once a frame: a normal flight has nothing to say.
+        var forwarded = new List<string>();
+        Debug.Logged = (kind, m) => forwarded.Add(kind + " " + m);
+        Expect(DragonPathLog.Installed, "the components installed the native log");
+        DragonPathLog.Drain((l, m) => { }); // what earlier tests provoked on purpose
         for (int frame = 0; frame < 3000 && actions.Count < 3; frame++)
         {
             Time.realtimeSinceStartup += 0.02f;
+            Time.frameCount++;
             System.Threading.Thread.Sleep(2);
             Call(dir, "Update");
             Call(fl, "Update");
         }
+        Debug.Logged = null;
+        Expect(forwarded.Count == 0, "a normal flight forwards no native errors or warnings: " + string.Join(" | ", forwarded.ToArray()));
         Expect(string.Join(",", actions) == "sleep,sit,swim", "onAction per story action, named from the scene: " + string.Join(",", actions));
         Expect(Vector3.Distance(fl.transform.position, fl.Follower.Position) < 1e-6f, "the transform follows the flight");
         Call(dir, "OnDestroy");
@@ -442,6 +450,7 @@ static class DirectorTests
         Call(bad, "OnDestroy");
         Call(fl, "OnDestroy");
         Call(sc, "OnDestroy");
+        DragonPathLog.Uninstall();
     }
 
     public static void Run(byte[] bytes, string scenePath)

@@ -215,5 +215,6 @@ static class LogTests
         PlannerWorkerMessagesAreQueuedAtInfo(scene);
         OverflowDropsAndCounts(scene);
         UninstallStopsDelivery(scene);
+        ComponentsForwardToTheConsoleOncePerFrame(scene);
     }
 }

@@ -28,6 +28,7 @@ namespace DragonPath
 
         void Awake()
         {
+            DragonPathLog.ComponentAwake();
             Core = new StoryFlight();
             Core.ActionReached += OnReached;
         }
@@ -40,6 +41,7 @@ namespace DragonPath
 
         void Update()
         {
+            DragonPathLog.ComponentUpdate();
             if (Core.Plan == null) return;
             Core.Speed = speed;
             Core.Step(Time.deltaTime);

@@ -68,6 +68,11 @@ namespace DragonPath
             return true;
         }
 
+        void Awake()
+        {
+            DragonPathLog.ComponentAwake();
+        }
+
         void OnEnable()
         {
             if (Core != null) Core.Restart();
@@ -80,6 +85,7 @@ namespace DragonPath
 
         void Update()
         {
+            DragonPathLog.ComponentUpdate();
             var cam = Camera.main;
             if (cam == null || !EnsureStarted()) return;
             Core.ReplanMetres = replanMetres;

@@ -21,13 +21,16 @@ namespace DragonPath
             if (Data == null || string.IsNullOrEmpty(overlayAction)) return;
             if (_overlay == null || _overlayFor != overlayAction)
             {
+                // Tried once per action name, not on every repaint: a failed call logs an error.
+                _overlayFor = overlayAction;
+                _overlay = new DpLeafInfo[0];
                 uint a;
                 if (NativeMethods.dp_scene_find_action(Data.Handle, Dp.Utf8Z(overlayAction), out a) != DpStatus.Ok) return;
                 UIntPtr n;
                 NativeMethods.dp_scene_export_surface_leaves(Data.Handle, IntPtr.Zero, a, null, UIntPtr.Zero, out n);
-                _overlay = new DpLeafInfo[(int)n];
-                if (NativeMethods.dp_scene_export_surface_leaves(Data.Handle, IntPtr.Zero, a, _overlay, n, out n) != DpStatus.Ok) { _overlay = null; return; }
-                _overlayFor = overlayAction;
+                var leaves = new DpLeafInfo[(int)n];
+                if (NativeMethods.dp_scene_export_surface_leaves(Data.Handle, IntPtr.Zero, a, leaves, n, out n) != DpStatus.Ok) return;
+                _overlay = leaves;
             }
             foreach (var l in _overlay)
             {
@@ -40,6 +43,7 @@ namespace DragonPath
 
         void Awake()
         {
+            DragonPathLog.ComponentAwake();
             var path = Path.Combine(Application.streamingAssetsPath, fileName);
             try
             {
@@ -49,6 +53,11 @@ namespace DragonPath
             {
                 Debug.LogError("DragonPath: cannot load " + path + ": " + e.Message);
             }
+        }
+
+        void Update()
+        {
+            DragonPathLog.ComponentUpdate();
         }
 
         void OnDestroy()

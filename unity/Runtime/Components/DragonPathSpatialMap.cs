@@ -38,6 +38,7 @@ namespace DragonPath
 
         void Awake()
         {
+            DragonPathLog.ComponentAwake();
             try
             {
                 var half = regionSize * 0.5f;
@@ -80,6 +81,7 @@ namespace DragonPath
 
         void Update()
         {
+            DragonPathLog.ComponentUpdate();
             if (Core == null) return;
             if (_bottoms.Length < people.Length)
             {
