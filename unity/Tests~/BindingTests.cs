@@ -1,7 +1,7 @@
 // Tests of the C# layer under Mono against the real libdragonpath.so:
 //   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene>
-// Prints "N passed, N failed". The native log: LogTests.cs; the live world: WorldTests.cs; the
-// director: DirectorTests.cs.
+// Prints "N passed, N failed". The native log: LogTests.cs; async scene loads: SceneLoadTests.cs;
+// the live world: WorldTests.cs; the director: DirectorTests.cs.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -192,6 +192,7 @@ static class BindingTests
         Expect(trig.Check(new Vector3(1.1f, 0, 0), new Vector3(0.5f, 0, 0.86f)), "a 30° turn does");
 
         using (var scene = SceneData.FromBytes(bytes)) LogTests.Run(scene);
+        SceneLoadTests.Run(bytes, args[1]);
         WorldTests.Run();
         DirectorTests.Run(bytes, args[1]);
 

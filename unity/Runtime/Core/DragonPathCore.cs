@@ -2,7 +2,10 @@
 // converts between Unity's left-handed frame and DragonPath's right-handed one, and
 // allocation-free wrappers for the per-frame calls.
 using System;
+using System.IO;
 using System.Text;
+using System.Threading;
+using System.Threading.Tasks;
 using DragonPath.Native;
 using UnityEngine;
 
@@ -113,6 +116,51 @@ namespace DragonPath
             SceneHandle h;
             Dp.Check(NativeMethods.dp_scene_load_memory(bytes, (UIntPtr)bytes.Length, out h));
             return new SceneData(h);
+        }
+
+        /// <summary>Reads a .dpscene file as bytes (as StreamingAssets is read on UWP) and loads it,
+        /// on the calling thread: blocking I/O and parsing, for tools and tests. Components use
+        /// <see cref="FromFileAsync"/> (through <see cref="SceneLoad"/>).</summary>
+        public static SceneData FromFile(string path)
+        {
+            if (path == null) throw new ArgumentNullException("path");
+            return FromBytes(File.ReadAllBytes(path));
+        }
+
+        /// <summary><see cref="FromFile"/> on a worker thread (the thread pool): the render thread
+        /// goes on. A scene is immutable and thread-safe, so the one made on the worker may be used
+        /// on any thread. The task faults with the file's exception (e.g.
+        /// <see cref="FileNotFoundException"/>) or a <see cref="DragonPathException"/> (its message
+        /// read on the worker, whose error it is). Cancelled before the scene exists, or after it
+        /// was loaded but before the task completed, the task is cancelled and no scene is left
+        /// (a late one is freed); once the task completed, the caller owns the scene. With Unity's
+        /// synchronization context <c>await</c> resumes on the main thread.</summary>
+        public static Task<SceneData> FromFileAsync(string path, CancellationToken cancel = default(CancellationToken))
+        {
+            if (path == null) throw new ArgumentNullException("path");
+            return Task.Run(() => LoadOnWorker(path, null, cancel), cancel);
+        }
+
+        /// <summary><see cref="FromBytes"/> on a worker thread; as <see cref="FromFileAsync"/>. The
+        /// bytes are read during the task: do not change them until it completes.</summary>
+        public static Task<SceneData> FromBytesAsync(byte[] bytes, CancellationToken cancel = default(CancellationToken))
+        {
+            if (bytes == null) throw new ArgumentNullException("bytes");
+            return Task.Run(() => LoadOnWorker(null, bytes, cancel), cancel);
+        }
+
+        static SceneData LoadOnWorker(string path, byte[] bytes, CancellationToken cancel)
+        {
+            if (bytes == null) bytes = File.ReadAllBytes(path);
+            cancel.ThrowIfCancellationRequested();
+            var scene = FromBytes(bytes);
+            if (cancel.IsCancellationRequested)
+            {
+                // Cancelled while the library parsed: nobody will take this scene.
+                scene.Dispose();
+                cancel.ThrowIfCancellationRequested();
+            }
+            return scene;
         }
 
         public DpSceneInfo Info
