@@ -395,8 +395,9 @@ static class DirectorTests
         Application.streamingAssetsPath = Path.GetDirectoryName(Path.GetFullPath(scenePath));
         var sc = new DragonPathScene();
         sc.fileName = Path.GetFileName(scenePath);
+        sc.loadAsync = false;
         Call(sc, "Awake");
-        Expect(sc.Data != null, "DragonPathScene loads from StreamingAssets");
+        Expect(sc.Data != null && sc.Status == SceneLoadStatus.Loaded, "DragonPathScene with loadAsync off loads from StreamingAssets in Awake");
         var fl = new DragonFlight();
         Call(fl, "Awake");
         var actions = new List<string>();

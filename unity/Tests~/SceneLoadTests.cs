@@ -1,7 +1,8 @@
 // Async scene loads under Mono against the real library: a scene loaded on a worker thread plans
 // and answers queries like one loaded on the main thread; a missing or corrupt file surfaces its
-// error (the native text read on the worker); disposing during a load frees a scene that
-// arrives late; no task exception goes unobserved.
+// error (the native text read on the worker); disposing or destroying during a load frees a
+// scene that arrives late; the director waits for a scene that is loading and stops, once, for
+// one that failed; no task exception goes unobserved.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -181,6 +182,84 @@ static class SceneLoadTests
         Expect(s != null && s.Handle.IsClosed && done.Scene == null, "Dispose after the load frees the scene");
     }
 
+    /// <summary>DragonPathScene loading on a worker (by default), the director waiting for it,
+    /// and the scene destroyed while loading.</summary>
+    static void ComponentsWaitForTheAsyncScene(byte[] bytes, string scenePath)
+    {
+        Application.streamingAssetsPath = Path.GetDirectoryName(Path.GetFullPath(scenePath));
+        var logged = new List<string>();
+        Debug.Logged = (kind, m) => logged.Add(kind + " " + m);
+        try
+        {
+            var sc = new DragonPathScene();
+            sc.fileName = Path.GetFileName(scenePath);
+            Expect(sc.loadAsync && sc.Status == SceneLoadStatus.NotStarted, "async by default; NotStarted before Awake");
+            Call(sc, "Awake");
+            Expect(sc.WaitForLoad(30000) && sc.Status == SceneLoadStatus.Loaded && sc.Data != null && sc.Data.Info.leaf_count > 1000,
+                "DragonPathScene loads StreamingAssets on a worker thread: " + sc.Status);
+            Call(sc, "OnDestroy");
+
+            // The director waits while the scene loads (the test holds the worker back).
+            var gate = new TaskCompletionSource<SceneData>();
+            var waiting = new DragonPathScene();
+            waiting.Begin(new SceneLoad(gate.Task, new CancellationTokenSource()), "gated.dpscene");
+            var fl = new DragonFlight();
+            Call(fl, "Awake");
+            var dir = new DragonPathDirector();
+            dir.scene = waiting;
+            dir.flight = fl;
+            Camera.main = new Camera();
+            Camera.main.transform.position = new Vector3(0, 2, 0);
+            Call(dir, "Awake");
+            Call(dir, "OnEnable");
+            for (int i = 0; i < 3; i++) Call(dir, "Update");
+            Expect(waiting.Status == SceneLoadStatus.Loading && waiting.Data == null && dir.Core == null && dir.enabled,
+                "while the scene loads the director waits, enabled, without a planner");
+            gate.SetResult(SceneData.FromBytes(bytes));
+            Call(dir, "Update");
+            Expect(dir.Core != null && dir.Core.Requests == 1 && waiting.Data != null,
+                "the frame the scene arrives the director starts and requests");
+            Call(dir, "OnDestroy");
+            Call(waiting, "OnDestroy");
+            Expect(waiting.Data == null, "a destroyed scene component has no Data");
+
+            // A scene that does not load: logged once by the scene, once by the director, which stops.
+            logged.Clear();
+            var bad = new DragonPathScene();
+            bad.fileName = "dragonpath-missing.dpscene";
+            Call(bad, "Awake");
+            Expect(bad.WaitForLoad(30000) && bad.Status == SceneLoadStatus.Failed && bad.Error is FileNotFoundException,
+                "a missing StreamingAssets file fails the scene's load with FileNotFoundException");
+            var dir2 = new DragonPathDirector();
+            dir2.scene = bad;
+            dir2.flight = fl;
+            for (int i = 0; i < 3; i++) { Call(bad, "Update"); if (dir2.enabled) Call(dir2, "Update"); }
+            int sceneErrors = logged.FindAll(m => m.StartsWith("LogError DragonPath: cannot load ", StringComparison.Ordinal) && m.Contains("dragonpath-missing.dpscene")).Count;
+            int directorErrors = logged.FindAll(m => m.StartsWith("LogError DragonPath: the director has no scene", StringComparison.Ordinal)).Count;
+            Expect(sceneErrors == 1 && directorErrors == 1 && !dir2.enabled && dir2.Core == null,
+                "the failure is logged once by the scene and once by the director, which disables itself: " + string.Join(" | ", logged.ToArray()));
+            Call(dir2, "OnDestroy");
+            Call(bad, "OnDestroy");
+
+            // Destroyed while loading: the scene that arrives later is freed.
+            var lateGate = new TaskCompletionSource<SceneData>();
+            var gone = new DragonPathScene();
+            gone.Begin(new SceneLoad(lateGate.Task, new CancellationTokenSource()), "late.dpscene");
+            Call(gone, "OnDestroy");
+            var late = SceneData.FromBytes(bytes);
+            lateGate.SetResult(late);
+            Expect(WaitFor(() => late.Handle.IsClosed, 5000) && gone.Data == null && gone.Status == SceneLoadStatus.Cancelled,
+                "a scene arriving after its component was destroyed is freed");
+            Call(fl, "OnDestroy");
+        }
+        finally
+        {
+            Debug.Logged = null;
+            DragonPathLog.Uninstall();
+            DragonPathLog.Drain((l, m) => { });
+        }
+    }
+
     /// <summary>The unobserved-exception check itself: a faulted task nobody looks at is reported.</summary>
     static bool DetectorWorks()
     {
@@ -228,6 +307,7 @@ static class SceneLoadTests
                 AsyncLoadOfAMissingFileFails();
                 AsyncLoadOfACorruptFileFails(bytes);
                 CancelledLoadFreesALateScene(bytes, scenePath);
+                ComponentsWaitForTheAsyncScene(bytes, scenePath);
             });
             for (int i = 0; i < 3; i++)
             {

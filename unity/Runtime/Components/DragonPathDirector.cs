@@ -34,15 +34,27 @@ namespace DragonPath
         [Tooltip("When the planner's world changes, check the flown curve from the creature on and replan when it is blocked (solid geometry or a moving obstacle). A baked scene never changes: this matters for planners on a live world.")]
         public bool replanWhenBlocked = true;
 
-        /// <summary>The engine-independent director (null until the scene is loaded).</summary>
+        /// <summary>The engine-independent director (null until the scene is loaded: while it
+        /// loads the director waits; if it fails to load, the director disables itself).</summary>
         public StoryDirector Core { get; private set; }
         Planner _planner;
 
         bool EnsureStarted()
         {
             if (Core != null) return true;
-            if (scene == null || scene.Data == null || flight == null || flight.Core == null) return false;
+            if (scene == null || flight == null || flight.Core == null) return false;
             var data = scene.Data;
+            if (data == null)
+            {
+                // Still loading (on a worker thread): wait. It will not load: say so once, stop.
+                var status = scene.Status;
+                if (status == SceneLoadStatus.Failed || status == SceneLoadStatus.Cancelled)
+                {
+                    Debug.LogError("DragonPath: the director has no scene: " + scene.fileName + " did not load");
+                    enabled = false;
+                }
+                return false;
+            }
             try
             {
                 DpPlannerParams p;

@@ -5,16 +5,46 @@ using UnityEngine;
 
 namespace DragonPath
 {
-    /// <summary>Loads a .dpscene from StreamingAssets as bytes (works on UWP/HoloLens 2).
-    /// Selected in the Scene view, it draws the compatibility of <see cref="overlayAction"/>.</summary>
+    /// <summary>Loads a .dpscene from StreamingAssets as bytes (works on UWP/HoloLens 2), by
+    /// default on a worker thread: <see cref="Data"/> is null until <see cref="Status"/> is
+    /// Loaded, and the components that need it wait. Selected in the Scene view, it draws the
+    /// compatibility of <see cref="overlayAction"/>.</summary>
     public class DragonPathScene : MonoBehaviour
     {
         public string fileName = "campus.dpscene";
+        [Tooltip("Read and load the file on a worker thread (the main thread keeps rendering; the director starts when it is loaded). Off: Awake blocks until it is loaded.")]
+        public bool loadAsync = true;
         /// <summary>Action whose compatibility the Scene-view overlay shows (empty: none).</summary>
         public string overlayAction = "swim";
-        public SceneData Data { get; private set; }
+
+        SceneLoad _load;
+        bool _published;
+        string _path;
+        SceneData _data;
         DpLeafInfo[] _overlay;
         string _overlayFor;
+
+        /// <summary>The loaded scene (null while loading, after a failure, and after destroy).
+        /// Owned by this component. Main thread.</summary>
+        public SceneData Data { get { Publish(); return _data; } }
+
+        /// <summary>NotStarted before Awake, then Loading, Loaded or Failed (see
+        /// <see cref="Error"/>); Cancelled once destroyed while loading. Main thread.</summary>
+        public SceneLoadStatus Status { get { Publish(); return _load != null ? _load.Status : SceneLoadStatus.NotStarted; } }
+
+        /// <summary>Why the scene did not load (Status Failed): the file's exception or a
+        /// <see cref="DragonPathException"/>. Logged once.</summary>
+        public Exception Error { get { return _load != null ? _load.Error : null; } }
+
+        /// <summary>Blocks until the load is over (Loaded or Failed), up to
+        /// <paramref name="timeoutMs"/>; false on timeout. For tests and loading screens, not
+        /// for the render thread.</summary>
+        public bool WaitForLoad(int timeoutMs)
+        {
+            if (_load == null || !_load.Wait(timeoutMs)) return false;
+            Publish();
+            return true;
+        }
 
         void OnDrawGizmosSelected()
         {
@@ -44,25 +74,56 @@ namespace DragonPath
         void Awake()
         {
             DragonPathLog.ComponentAwake();
+            // Unity's API on the main thread; only the path goes to the worker.
             var path = Path.Combine(Application.streamingAssetsPath, fileName);
-            try
+            if (loadAsync) Begin(SceneLoad.FromFile(path), path);
+            else
             {
-                Data = SceneData.FromBytes(File.ReadAllBytes(path));
+                SceneData data = null;
+                Exception error = null;
+                try { data = SceneData.FromFile(path); }
+                catch (Exception e) { error = e; }
+                Begin(SceneLoad.Completed(data, error), path);
             }
-            catch (Exception e)
+        }
+
+        /// <summary>Takes over <paramref name="load"/> (Awake's, or a test's).</summary>
+        internal void Begin(SceneLoad load, string path)
+        {
+            _load = load;
+            _path = path;
+            _published = false;
+            Publish();
+        }
+
+        /// <summary>Hands a finished load to the main thread: the scene becomes Data, a failure
+        /// is logged once.</summary>
+        void Publish()
+        {
+            if (_load == null || _published) return;
+            var status = _load.Status;
+            if (status == SceneLoadStatus.Loading) return;
+            _published = true;
+            if (status == SceneLoadStatus.Loaded)
             {
-                Debug.LogError("DragonPath: cannot load " + path + ": " + e.Message);
+                _data = _load.Scene;
+                _overlay = null;
             }
+            else if (status == SceneLoadStatus.Failed)
+                Debug.LogError("DragonPath: cannot load " + _path + ": " + _load.Error.Message);
         }
 
         void Update()
         {
+            Publish();
             DragonPathLog.ComponentUpdate();
         }
 
         void OnDestroy()
         {
-            if (Data != null) Data.Dispose();
+            // Frees the scene, or cancels the load and frees a scene that arrives later.
+            if (_load != null) _load.Dispose();
+            _data = null;
         }
     }
 }
