@@ -39,7 +39,23 @@ namespace UnityEngine
             var h = deg * Math.PI / 360.0;
             return new Quaternion(0, (float)Math.Sin(h), 0, (float)Math.Cos(h));
         }
+        /// <summary>Rotation by <paramref name="angle"/> degrees about <paramref name="axis"/> (Unity's AngleAxis).</summary>
+        public static Quaternion AngleAxis(float angle, Vector3 axis)
+        {
+            var h = angle * Math.PI / 360.0;
+            var a = axis.normalized * (float)Math.Sin(h);
+            return new Quaternion(a.x, a.y, a.z, (float)Math.Cos(h));
+        }
         public static Quaternion LookRotation(Vector3 forward, Vector3 up) { return identity; }
+        /// <summary>The Hamilton product: rotate by <paramref name="b"/>, then by <paramref name="a"/>.</summary>
+        public static Quaternion operator *(Quaternion a, Quaternion b)
+        {
+            return new Quaternion(
+                a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+                a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w,
+                a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z);
+        }
         public static Vector3 operator *(Quaternion q, Vector3 v)
         {
             // v + 2w(u × v) + 2u × (u × v), u = (x, y, z).
@@ -70,6 +86,9 @@ namespace UnityEngine
     public class Transform
     {
         public Vector3 position; public Quaternion rotation = Quaternion.identity; public Vector3 forward = Vector3.forward;
+        /// <summary>Read-only in Unity (the product of the parents' scales); set by tests here.</summary>
+        public Vector3 lossyScale = new Vector3(1, 1, 1);
+        public void SetPositionAndRotation(Vector3 p, Quaternion r) { position = p; rotation = r; }
         public Vector3 TransformPoint(Vector3 p) { return position + rotation * p; }
     }
     public class Mesh : Object

@@ -19,7 +19,10 @@ namespace DragonPath
     }
 
     /// <summary>Unity (left-handed, +Y up) ⇄ DragonPath (right-handed, +Y up): negate z.
-    /// The only place in the package that knows about handedness.</summary>
+    /// The only place in the package that knows about handedness. It maps the scene frame onto
+    /// the scene root's local space (Unity axes); <see cref="SceneRegistration"/> places that
+    /// root in Unity world space (the Vector3 APIs of the core classes are in root-local space,
+    /// which is Unity world space when the root is at the origin, unrotated).</summary>
     public static class Frame
     {
         public static DpVec3 ToNative(Vector3 v) { DpVec3 r; r.x = v.x; r.y = v.y; r.z = -v.z; return r; }
@@ -27,6 +30,8 @@ namespace DragonPath
         /// <summary>Mirroring z conjugates the rotation: (x, y, z, w) → (−x, −y, z, w). A Unity
         /// camera looks along its +Z; DragonPath's along −Z: the mirror maps one onto the other.</summary>
         public static DpQuat ToNative(Quaternion q) { DpQuat r; r.x = -q.x; r.y = -q.y; r.z = q.z; r.w = q.w; return r; }
+        /// <summary>The inverse of <see cref="ToNative(Quaternion)"/> (the same conjugation).</summary>
+        public static Quaternion FromNative(DpQuat q) { return new Quaternion(-q.x, -q.y, q.z, q.w); }
     }
 
     /// <summary>Status checks, error text, ABI check.</summary>
@@ -216,6 +221,15 @@ namespace DragonPath
             return i;
         }
 
+        /// <summary><see cref="QueryPoint(Vector3, float)"/> of a point in the scene frame, e.g. a
+        /// Unity world point through <see cref="SceneRegistration.ToScene(Vector3)"/>.</summary>
+        public DpPointInfo QueryPoint(DpVec3 scenePoint, float clearanceCap = 0f)
+        {
+            DpPointInfo i;
+            Dp.Check(NativeMethods.dp_scene_query_point(Handle, scenePoint, clearanceCap, out i));
+            return i;
+        }
+
         /// <summary>The first solid leaf the segment <paramref name="from"/>–<paramref name="to"/>
         /// (Unity frame) enters. No managed allocation.</summary>
         public SegmentHit FirstHit(Vector3 from, Vector3 to)
@@ -268,24 +282,40 @@ namespace DragonPath
         }
 
         /// <summary>Arc length (metres) of the curve's point nearest to <paramref name="position"/>
-        /// (Unity frame); <paramref name="distance"/> is how far that point is, metres. After a
-        /// handover, resume the creature there.</summary>
+        /// (Unity axes, the scene root's local space); <paramref name="distance"/> is how far that
+        /// point is, metres. After a handover, resume the creature there.</summary>
         public float NearestLength(Vector3 position, out float distance)
         {
+            return NearestLengthInScene(Frame.ToNative(position), out distance);
+        }
+
+        /// <summary><see cref="NearestLength"/> of a point in the scene frame (e.g.
+        /// <see cref="CurveFollower.ScenePosition"/>: independent of where the scene is placed).</summary>
+        public float NearestLengthInScene(DpVec3 scenePoint, out float distance)
+        {
             float s;
-            Dp.Check(NativeMethods.dp_result_length_nearest(_h, Frame.ToNative(position), out s, out distance));
+            Dp.Check(NativeMethods.dp_result_length_nearest(_h, scenePoint, out s, out distance));
             return s;
         }
 
         internal ResultHandle Handle { get { return _h; } }
 
-        /// <summary>Position and unit tangent (Unity frame) at arc length s metres.</summary>
+        /// <summary>Position and unit tangent at arc length s metres, Unity axes in the scene
+        /// root's local space (Unity world space for the identity registration; otherwise use
+        /// <see cref="EvaluateInScene"/> and <see cref="SceneRegistration.FromScene(DpVec3)"/>).</summary>
         public void EvaluateAtLength(float s, out Vector3 position, out Vector3 tangent)
         {
             DpVec3 p, d;
-            Dp.Check(NativeMethods.dp_result_evaluate_at_length(_h, s, out p, out d));
+            EvaluateInScene(s, out p, out d);
             position = Frame.FromNative(p);
             tangent = Frame.FromNative(d);
+        }
+
+        /// <summary>Position and unit tangent in the scene frame at arc length s metres. No
+        /// managed allocation.</summary>
+        public void EvaluateInScene(float s, out DpVec3 position, out DpVec3 tangent)
+        {
+            Dp.Check(NativeMethods.dp_result_evaluate_at_length(_h, s, out position, out tangent));
         }
 
         public DpPlanMetrics Metrics
@@ -452,9 +482,25 @@ namespace DragonPath
     {
         PlanResult _plan;
         int _next;
+        SceneRegistration _registration = new SceneRegistration();
         public float Distance { get; private set; }
-        public Vector3 Position { get; private set; }
-        public Vector3 Forward { get; private set; }
+        /// <summary>Where the creature is and flies, in the scene frame: what the flight is. The
+        /// world-space <see cref="Position"/> and <see cref="Forward"/> are made from these.</summary>
+        public DpVec3 ScenePosition { get; private set; }
+        public DpVec3 SceneForward { get; private set; }
+        /// <summary>Places the scene in Unity world space (default: the identity). Set by the
+        /// director from its <see cref="DragonPathScene.Registration"/>.</summary>
+        public SceneRegistration Registration
+        {
+            get { return _registration; }
+            set { _registration = value ?? new SceneRegistration(); }
+        }
+        /// <summary>The creature's position in Unity world space, re-expressed through
+        /// <see cref="Registration"/> on every read: the scene root's pose now, so a moved or
+        /// re-localized anchor carries a flight in progress with it.</summary>
+        public Vector3 Position { get { return _registration.FromScene(ScenePosition); } }
+        /// <summary>The unit tangent in Unity world space (rotated by the root, not translated).</summary>
+        public Vector3 Forward { get { return _registration.FromSceneDirection(SceneForward); } }
         /// <summary>Actions of the current plan already reached.</summary>
         public int Reached { get { return _next; } }
         public bool Finished { get { return _plan == null || Distance >= _plan.Length; } }
@@ -471,21 +517,23 @@ namespace DragonPath
             Distance = Math.Max(0f, Math.Min(plan.Length, startDistance));
             _next = 0;
             while (_next < plan.WaypointLengths.Length && plan.WaypointLengths[_next] < Distance - 1e-3f) _next++;
-            Vector3 p, d;
-            plan.EvaluateAtLength(Distance, out p, out d);
-            Position = p;
-            if (d.sqrMagnitude > 1e-12f || Distance == 0f) Forward = d;
+            DpVec3 p, d;
+            plan.EvaluateInScene(Distance, out p, out d);
+            ScenePosition = p;
+            if (SqrLength(d) > 1e-12f || Distance == 0f) SceneForward = d;
         }
+
+        static float SqrLength(DpVec3 v) { return v.x * v.x + v.y * v.y + v.z * v.z; }
 
         /// <summary>Advances by speed × dt metres; calls onWaypoint(index) for each reached.</summary>
         public void Step(float dt, float speed, Action<int> onWaypoint)
         {
             if (_plan == null) return;
             Distance = Math.Min(_plan.Length, Distance + Math.Max(0f, dt * speed));
-            Vector3 p, d;
-            _plan.EvaluateAtLength(Distance, out p, out d);
-            Position = p;
-            if (d.sqrMagnitude > 1e-12f) Forward = d;
+            DpVec3 p, d;
+            _plan.EvaluateInScene(Distance, out p, out d);
+            ScenePosition = p;
+            if (SqrLength(d) > 1e-12f) SceneForward = d;
             while (_next < _plan.WaypointLengths.Length && _plan.WaypointLengths[_next] <= Distance + 1e-3f)
             {
                 if (onWaypoint != null) onWaypoint(_next);

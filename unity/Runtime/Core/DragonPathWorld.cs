@@ -185,6 +185,15 @@ namespace DragonPath
             return i;
         }
 
+        /// <summary><see cref="QueryPoint(Vector3, float)"/> of a point in the scene frame, e.g. a
+        /// Unity world point through <see cref="SceneRegistration.ToScene(Vector3)"/>. No managed allocation.</summary>
+        public DpPointInfo QueryPoint(DpVec3 scenePoint, float clearanceCap = 0f)
+        {
+            DpPointInfo i;
+            Dp.Check(NativeMethods.dp_world_query_point(Handle, scenePoint, clearanceCap, out i));
+            return i;
+        }
+
         /// <summary>The world's scene now: an immutable snapshot (dispose it) that later updates do not change.</summary>
         public SceneData Snapshot()
         {

@@ -52,7 +52,9 @@ namespace DragonPath
             _worker.Start();
         }
 
-        /// <summary>Queues chunk <paramref name="id"/>'s new mesh: vertices in Unity world space,
+        /// <summary>Queues chunk <paramref name="id"/>'s new mesh: vertices in the scene root's
+        /// local space (Unity axes; Unity world space for the identity registration: convert with
+        /// <see cref="SceneRegistration.ToLocalPoint"/> on the main thread),
         /// a Unity mesh's triangles, labels per triangle or null for the world's default. The
         /// arrays are read later on the worker thread: do not change them afterwards.</summary>
         public void Submit(ulong id, Vector3[] worldVertices, int[] triangles, byte[] labels)
@@ -140,7 +142,7 @@ namespace DragonPath
         }
 
         /// <summary>The people now: capsule i from <paramref name="bottoms"/>[i] to
-        /// <paramref name="tops"/>[i] (Unity frame) for i &lt; <paramref name="count"/>; capsules of
+        /// <paramref name="tops"/>[i] (Unity axes, the scene root's local space) for i &lt; <paramref name="count"/>; capsules of
         /// the previous call beyond count are removed. Main thread, every frame, no managed allocation.</summary>
         public void SetCapsules(Vector3[] bottoms, Vector3[] tops, int count, float radius)
         {

@@ -141,7 +141,11 @@ namespace DragonPath
         }
 
         /// <summary>One frame: <paramref name="now"/> in seconds (any monotonic clock), the user's
-        /// pose and camera position and forward (Unity frame).</summary>
+        /// pose in the scene frame (<see cref="SceneRegistration.ToScenePose"/>) and camera position
+        /// and forward in the scene root's local space (<see cref="SceneRegistration.ToLocalPoint"/>,
+        /// <see cref="SceneRegistration.ToLocalDirection"/>): the replan thresholds apply to the
+        /// user's motion relative to the scene, so a re-localized anchor that moved the scene
+        /// past them replans too.</summary>
         public void Update(double now, DpPose pose, Vector3 position, Vector3 forward)
         {
             if (_stopped) return;
@@ -198,7 +202,8 @@ namespace DragonPath
                     return;
                 }
                 float resume = 0f, off;
-                if (_handover && _flight.Plan != null) resume = result.NearestLength(_flight.Follower.Position, out off);
+                // In the scene frame: where the scene is placed does not matter here.
+                if (_handover && _flight.Plan != null) resume = result.NearestLengthInScene(_flight.Follower.ScenePosition, out off);
                 _flight.SetPlan(result, _doneAtRequest, resume);
                 // Planned on the world as it was at the request or later: checked again when it
                 // changed since (a block triggered after the request is still to be requested).
