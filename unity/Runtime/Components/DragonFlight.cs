@@ -1,4 +1,5 @@
 using System;
+using DragonPath.Native;
 using UnityEngine;
 
 namespace DragonPath
@@ -45,26 +46,44 @@ namespace DragonPath
             if (Core.Plan == null) return;
             Core.Speed = speed;
             Core.Step(Time.deltaTime);
-            transform.position = Core.Follower.Position;
-            if (Core.Follower.Forward.sqrMagnitude > 0f) transform.rotation = Quaternion.LookRotation(Core.Follower.Forward, Vector3.up);
+            Place();
+        }
+
+        void LateUpdate()
+        {
+            // Again after every Update: an anchor re-localized (or moved by the app) this frame
+            // carries the dragon with it, whatever ran first.
+            if (Core != null && Core.Plan != null) Place();
+        }
+
+        /// <summary>The curve's point in the scene frame, re-expressed in Unity world space through
+        /// the follower's registration (the scene root's pose now).</summary>
+        void Place()
+        {
+            var f = Core.Follower;
+            transform.position = f.Position;
+            var forward = f.Forward;
+            if (forward.sqrMagnitude > 0f) transform.rotation = Quaternion.LookRotation(forward, f.Registration.FromLocalDirection(Vector3.up));
         }
 
         void OnDrawGizmos()
         {
             var plan = Core != null ? Core.Plan : null;
             if (plan == null) return;
+            var reg = Core.Follower.Registration;
             Gizmos.color = Color.red;
-            Vector3 prev, d;
-            plan.EvaluateAtLength(0, out prev, out d);
+            DpVec3 p, d;
+            plan.EvaluateInScene(0, out p, out d);
+            var prev = reg.FromScene(p);
             for (float s = 1f; s <= plan.Length; s += 1f)
             {
-                Vector3 p;
-                plan.EvaluateAtLength(s, out p, out d);
-                Gizmos.DrawLine(prev, p);
-                prev = p;
+                plan.EvaluateInScene(s, out p, out d);
+                var next = reg.FromScene(p);
+                Gizmos.DrawLine(prev, next);
+                prev = next;
             }
             Gizmos.color = Color.blue;
-            foreach (var w in plan.Waypoints) Gizmos.DrawSphere(Frame.FromNative(w.position), 0.5f);
+            foreach (var w in plan.Waypoints) Gizmos.DrawSphere(reg.FromScene(w.position), 0.5f);
         }
 
         void OnDestroy()

@@ -75,6 +75,8 @@ namespace DragonPath
                 return false;
             }
             flight.Core.ActionNames = data.ActionNames;
+            // The flight is re-expressed through the scene's root, the pose is taken through it.
+            flight.Core.Follower.Registration = scene.Registration;
             Core = new StoryDirector(_planner, flight.Core, story.Length);
             Core.PlanFailed += m => Debug.LogError("DragonPath replan failed: " + m);
             return true;
@@ -106,8 +108,9 @@ namespace DragonPath
             Core.KeepRunningAfter = keepRunningAfter;
             Core.ReplanWhenBlocked = replanWhenBlocked;
             var t = cam.transform;
-            var pose = Dp.Pose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
-            Core.Update(Time.realtimeSinceStartup, pose, t.position, t.forward);
+            var reg = scene.Registration;
+            var pose = reg.ToScenePose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
+            Core.Update(Time.realtimeSinceStartup, pose, reg.ToLocalPoint(t.position), reg.ToLocalDirection(t.forward));
         }
 
         void OnDestroy()

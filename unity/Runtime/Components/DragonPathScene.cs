@@ -16,7 +16,10 @@ namespace DragonPath
         public bool loadAsync = true;
         /// <summary>Action whose compatibility the Scene-view overlay shows (empty: none).</summary>
         public string overlayAction = "swim";
+        [Tooltip("Where the baked scene's origin sits in the real world: put it on an ARAnchor / OpenXR spatial anchor / World Locking Tools pin. Position and rotation only (scale is ignored, with a warning). Empty: this GameObject's transform.")]
+        public Transform sceneRoot;
 
+        SceneRegistration _registration;
         SceneLoad _load;
         bool _published;
         string _path;
@@ -46,6 +49,29 @@ namespace DragonPath
             return true;
         }
 
+        /// <summary>Places the scene in Unity world space through <see cref="sceneRoot"/> (this
+        /// transform when empty), read on every conversion: the one object every conversion
+        /// between Unity world space and this scene goes through (the director's user pose, the
+        /// flight's curve, the gizmos). The same object for the component's lifetime. Main thread.</summary>
+        public SceneRegistration Registration
+        {
+            get
+            {
+                if (_registration == null) _registration = new SceneRegistration();
+                _registration.Root = sceneRoot != null ? sceneRoot : transform;
+                return _registration;
+            }
+        }
+
+        /// <summary><see cref="SceneData.QueryPoint(DpVec3, float)"/> of a Unity world point
+        /// (through <see cref="Registration"/>). Throws if the scene is not loaded.</summary>
+        public DpPointInfo QueryWorldPoint(Vector3 worldPoint, float clearanceCap = 0f)
+        {
+            var data = Data;
+            if (data == null) throw new InvalidOperationException("DragonPath: " + fileName + " is not loaded (Status " + Status + ")");
+            return data.QueryPoint(Registration.ToScene(worldPoint), clearanceCap);
+        }
+
         void OnDrawGizmosSelected()
         {
             if (Data == null || string.IsNullOrEmpty(overlayAction)) return;
@@ -62,12 +88,16 @@ namespace DragonPath
                 if (NativeMethods.dp_scene_export_surface_leaves(Data.Handle, IntPtr.Zero, a, leaves, n, out n) != DpStatus.Ok) return;
                 _overlay = leaves;
             }
+            var reg = Registration;
+            DpVec3 up;
+            up.x = 0f; up.y = 1f; up.z = 0f;
+            var worldUp = reg.FromSceneDirection(up); // the scene's up, turned with the root
             foreach (var l in _overlay)
             {
                 if (l.compatibility < 0.05f) continue;
                 Gizmos.color = new Color(1f, 1f - l.compatibility, 1f - l.compatibility, 0.6f);
-                var c = Frame.FromNative(l.center);
-                Gizmos.DrawLine(c, c + Vector3.up * l.size_m);
+                var c = reg.FromScene(l.center);
+                Gizmos.DrawLine(c, c + worldUp * l.size_m);
             }
         }
 

@@ -12,7 +12,9 @@ namespace DragonPath
     [AddComponentMenu("DragonPath/Dragon Path Spatial Map")]
     public class DragonPathSpatialMap : MonoBehaviour
     {
-        [Tooltip("Centre of the region the world covers, Unity world space, metres.")]
+        [Tooltip("Optional: the scene whose frame the world is in (its scene root places it in the real world). Empty: the world's frame is Unity world space.")]
+        public DragonPathScene scene;
+        [Tooltip("Centre of the region the world covers, metres, in the scene root's local space (Unity world space without a scene).")]
         public Vector3 regionCenter = new Vector3(0, 12, 0);
         [Tooltip("Size of the region the world covers, metres.")]
         public Vector3 regionSize = new Vector3(64, 32, 64);
@@ -34,6 +36,13 @@ namespace DragonPath
         public DragonPathWorld World { get { return Core != null ? Core.World : null; } }
 
         Vector3[] _bottoms = new Vector3[0], _tops = new Vector3[0];
+        readonly SceneRegistration _identity = new SceneRegistration();
+
+        /// <summary>Where the world's frame is in Unity world space: <see cref="scene"/>'s
+        /// registration, or the identity. Every mesh vertex and person goes through it (on the
+        /// main thread, when it is read: a chunk keeps the scene position it had when it was
+        /// submitted).</summary>
+        public SceneRegistration Registration { get { return scene != null ? scene.Registration : _identity; } }
         string _lastError;
 
         void Awake()
@@ -75,7 +84,8 @@ namespace DragonPath
             // Unity's mesh API works on the main thread only: read and transform here.
             var vertices = mf.sharedMesh.vertices;
             var t = mf.transform;
-            for (int i = 0; i < vertices.Length; i++) vertices[i] = t.TransformPoint(vertices[i]);
+            var reg = Registration;
+            for (int i = 0; i < vertices.Length; i++) vertices[i] = reg.ToLocalPoint(t.TransformPoint(vertices[i]));
             Core.Submit(ChunkId(mf), vertices, mf.sharedMesh.triangles, null);
         }
 
@@ -89,11 +99,13 @@ namespace DragonPath
                 _tops = new Vector3[people.Length];
             }
             int n = 0;
+            var reg = Registration;
             foreach (var person in people)
             {
                 if (person == null) continue;
-                _bottoms[n] = person.position;
-                _tops[n] = person.position + Vector3.up * personHeight;
+                // Upright in the real world (Unity's up), then into the scene's frame.
+                _bottoms[n] = reg.ToLocalPoint(person.position);
+                _tops[n] = reg.ToLocalPoint(person.position + Vector3.up * personHeight);
                 n++;
             }
             try
