@@ -103,15 +103,36 @@ namespace DragonPath
 
         static Quaternion Inverse(Quaternion q) { return new Quaternion(-q.x, -q.y, -q.z, q.w); }
 
+        /// <summary>q · v · q⁻¹ in double, plus an offset, rounded once: a scene tens of metres
+        /// from the app's origin round-trips within a float's spacing there.</summary>
+        static Vector3 Rotate(Quaternion q, double vx, double vy, double vz, double ox, double oy, double oz)
+        {
+            // v + 2w (u × v) + 2 u × (u × v), u = (x, y, z)
+            double x = q.x, y = q.y, z = q.z, w = q.w;
+            double tx = 2 * (y * vz - z * vy), ty = 2 * (z * vx - x * vz), tz = 2 * (x * vy - y * vx);
+            return new Vector3(
+                (float)(ox + vx + w * tx + (y * tz - z * ty)),
+                (float)(oy + vy + w * ty + (z * tx - x * tz)),
+                (float)(oz + vz + w * tz + (x * ty - y * tx)));
+        }
+
         // ---- Unity world ⇄ the scene root's local space (Unity axes): the rigid part only ----
 
         /// <summary>A world point in the root's local space (Unity axes, metres).</summary>
-        public Vector3 ToLocalPoint(Vector3 world) { return Inverse(Rotation) * (world - Position); }
+        public Vector3 ToLocalPoint(Vector3 world)
+        {
+            var p = Position;
+            return Rotate(Inverse(Rotation), (double)world.x - p.x, (double)world.y - p.y, (double)world.z - p.z, 0, 0, 0);
+        }
         /// <summary>A world direction in the root's local space: rotated, not translated.</summary>
-        public Vector3 ToLocalDirection(Vector3 world) { return Inverse(Rotation) * world; }
+        public Vector3 ToLocalDirection(Vector3 world) { return Rotate(Inverse(Rotation), world.x, world.y, world.z, 0, 0, 0); }
         public Quaternion ToLocalRotation(Quaternion world) { return Inverse(Rotation) * world; }
-        public Vector3 FromLocalPoint(Vector3 local) { return Position + Rotation * local; }
-        public Vector3 FromLocalDirection(Vector3 local) { return Rotation * local; }
+        public Vector3 FromLocalPoint(Vector3 local)
+        {
+            var p = Position;
+            return Rotate(Rotation, local.x, local.y, local.z, p.x, p.y, p.z);
+        }
+        public Vector3 FromLocalDirection(Vector3 local) { return Rotate(Rotation, local.x, local.y, local.z, 0, 0, 0); }
         public Quaternion FromLocalRotation(Quaternion local) { return Rotation * local; }
 
         // ---- Unity world ⇄ the scene frame (native): the rigid part, then Frame ----
