@@ -1,7 +1,8 @@
 // Tests of the C# layer under Mono against the real libdragonpath.so:
 //   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene>
 // Prints "N passed, N failed". The native log: LogTests.cs; async scene loads: SceneLoadTests.cs;
-// the live world: WorldTests.cs; the director: DirectorTests.cs.
+// the live world: WorldTests.cs; the director: DirectorTests.cs; placing the scene in the world:
+// RegistrationTests.cs.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -195,6 +196,7 @@ static class BindingTests
         SceneLoadTests.Run(bytes, args[1]);
         WorldTests.Run();
         DirectorTests.Run(bytes, args[1]);
+        RegistrationTests.Run(bytes, args[1]);
 
         Console.WriteLine(passed + " passed, " + failed + " failed");
         Environment.Exit(failed == 0 ? 0 : 1);
