@@ -149,6 +149,9 @@ mono "$T/mono/BindingTests.exe" "$T/mono/layout.txt" "$T/mono/small.dpscene"
 # The editor sources only type-check (UnityEditor cannot run here).
 mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/EditorCheck.dll" \
     $(find unity/Runtime unity/Editor -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/UnityEditorStub.cs
+# The samples only type-check (against AR Foundation stubs: Tests~/ARFoundationStub.cs).
+mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/SampleCheck.dll" \
+    $(find unity/Runtime unity/Samples~ -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/ARFoundationStub.cs
 
 step "Miri on the C ABI's unsafe boundary (ffi driven from Rust, without the bake half)"
 rustup +nightly component add miri rust-src >/dev/null 2>&1 || true

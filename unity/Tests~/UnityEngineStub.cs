@@ -79,8 +79,15 @@ namespace UnityEngine
         static int s_next;
         readonly int _id = System.Threading.Interlocked.Increment(ref s_next);
         public int GetInstanceID() { return _id; }
+        public static void Destroy(Object o) { }
     }
-    public class Component : Object { public Transform transform = new Transform(); public T GetComponent<T>() { return default(T); } }
+    public class Component : Object { public Transform transform = new Transform(); public GameObject gameObject; public T GetComponent<T>() { return default(T); } }
+    public class GameObject : Object
+    {
+        public Transform transform = new Transform();
+        public GameObject(string name) { }
+        public T AddComponent<T>() where T : Component, new() { var c = new T(); c.transform = transform; c.gameObject = this; return c; }
+    }
     public class Behaviour : Component { public bool enabled = true; }
     public class MonoBehaviour : Behaviour { }
     public class Transform
