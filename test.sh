@@ -110,9 +110,30 @@ SAN=(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-poin
 clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_api.c -L"$T/release" -ldragonpath -lcmocka -lm -o "$T/c/test_api_asan"
 clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_stress.c -L"$T/release" -ldragonpath -lpthread -lm -o "$T/c/test_stress_asan"
 clang "${CFLAGS[@]}" "${SAN[@]}" tests/c/test_live_stress.c -L"$T/release" -ldragonpath -lpthread -lm -o "$T/c/test_live_stress_asan"
-ASAN_OPTIONS=detect_leaks=1 "$T/c/test_api_asan"
-DP_STRESS_SECONDS=3 ASAN_OPTIONS=detect_leaks=1 "$T/c/test_stress_asan"
-DP_LIVE_STRESS_UPDATES=2000 ASAN_OPTIONS=detect_leaks=1 "$T/c/test_live_stress_asan"
+# LeakSanitizer's exit-time tracer itself crashes now and then ("Tracer caught signal 11 ...
+# LeakSanitizer has encountered a fatal error", right after it prints a bogus dynamic-TLS range
+# for the main thread: its bookkeeping of the dlopen'd ONNX Runtime's TLS; about 4 runs in 100
+# on a loaded 2-core machine, none reporting a leak). Such a run is repeated, at most twice; a
+# leak report, a sanitizer error or a failed test fails at once.
+lsan_run() {
+    local log rc try
+    log="$(mktemp)"
+    for try in 1 2 3; do
+        rc=0
+        ASAN_OPTIONS=detect_leaks=1 "$@" >"$log" 2>&1 || rc=$?
+        cat "$log"
+        if [ "$rc" -eq 0 ] || ! grep -q "LeakSanitizer has encountered a fatal error" "$log" ||
+            grep -q -E "ERROR: (LeakSanitizer: detected memory leaks|AddressSanitizer)|runtime error:|FAILED" "$log"; then
+            break
+        fi
+        [ "$try" -lt 3 ] && echo "LeakSanitizer's tracer failed (no leak reported): $1 once more"
+    done
+    rm -f "$log"
+    return "$rc"
+}
+lsan_run "$T/c/test_api_asan"
+DP_STRESS_SECONDS=3 lsan_run "$T/c/test_stress_asan"
+DP_LIVE_STRESS_UPDATES=2000 lsan_run "$T/c/test_live_stress_asan"
 
 step "C++ wrapper through the CMake package"
 cmake -S tests/cpp -B "$T/cpp" -DDragonPath_DIR="$PWD/cmake" -DDRAGONPATH_LIBRARY_DIR="$T/release" -DCMAKE_BUILD_TYPE=Release >/dev/null
