@@ -3,7 +3,7 @@
 //! ([`PRIOR_SOURCE`]); the learned predictor replaces it.
 
 use crate::scene::octree::{LeafId, flags};
-use crate::scene::{LabelId, Scene};
+use crate::scene::{LabelId, Octree, Scene};
 use glam::Vec3;
 
 /// Provenance string stored in scenes whose compatibility comes from this prior.
@@ -83,6 +83,19 @@ impl Seeds {
             Self::nearest(far, depth + 1, p, radius, best);
         }
     }
+}
+
+/// Whether leaf `i` is a water seed of the prior: an open water surface (`water`: the label's
+/// id, if the scene has it). A live splice asks the same of old and new leaves.
+pub(crate) fn is_water_seed(o: &Octree, i: LeafId, water: Option<LabelId>) -> bool {
+    water.is_some()
+        && o.leaf_label(i) == water
+        && o.leaf_flags(i) & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
+}
+
+/// Whether leaf `i` is a tree seed of the prior: a tree-labelled solid.
+pub(crate) fn is_tree_seed(o: &Octree, i: LeafId, tree: Option<LabelId>) -> bool {
+    tree.is_some() && o.is_solid(i) && o.leaf_label(i) == tree
 }
 
 /// `true` if a tree-labelled solid lies above the leaf within `height` metres.
@@ -179,15 +192,13 @@ pub(crate) fn prior_for_near(
     let none = Seeds::none;
     let to_water = if wanted && water.is_some() {
         Seeds::new(scene, &among(0), WATER_REACH, |i| {
-            surface(i) && is(o.leaf_label(i), water)
+            is_water_seed(o, i, water)
         })
     } else {
         none(WATER_REACH)
     };
     let to_tree = if wanted && tree.is_some() {
-        Seeds::new(scene, &among(1), TREE_REACH, |i| {
-            o.is_solid(i) && is(o.leaf_label(i), tree)
-        })
+        Seeds::new(scene, &among(1), TREE_REACH, |i| is_tree_seed(o, i, tree))
     } else {
         none(TREE_REACH)
     };

@@ -885,15 +885,8 @@ pub(super) fn splice<'c>(
     // tree solid that appeared or went, and the open surfaces under the rebuilt nodes.
     let labels = old.labels();
     let (water, tree) = (labels.id("water"), labels.id("tree"));
-    let water_seed = |x: &Octree, i: usize| {
-        water.is_some()
-            && x.labels[i] == water.unwrap_or(u8::MAX)
-            && x.flags[i] & (flags::SURFACE | flags::OPEN) == flags::SURFACE | flags::OPEN
-            && x.flags[i] & flags::SOLID == 0
-    };
-    let tree_seed = |x: &Octree, i: usize| {
-        tree.is_some() && x.flags[i] & flags::SOLID != 0 && x.labels[i] == tree.unwrap_or(u8::MAX)
-    };
+    let water_seed = |x: &Octree, i: usize| prior::is_water_seed(x, i as LeafId, water);
+    let tree_seed = |x: &Octree, i: usize| prior::is_tree_seed(x, i as LeafId, tree);
     let cells_of = |x: &Octree, i: usize| {
         let (m, s) = x.leaf_cells(i as LeafId);
         Some((m, m.map(|v| v + s - 1)))

@@ -71,21 +71,26 @@ impl MeshStore {
         if self.pieces.len() == 1 {
             return &self.pieces[0];
         }
-        self.joined.get_or_init(|| {
-            let mut m = SceneMesh {
-                vertices: Vec::with_capacity(self.vertex_count),
-                triangles: Vec::with_capacity(self.triangle_count()),
-                labels: Vec::with_capacity(self.triangle_count()),
-            };
-            for p in &self.pieces {
-                let base = m.vertices.len() as u32;
-                m.vertices.extend_from_slice(&p.vertices);
-                m.triangles
-                    .extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
+        self.joined.get_or_init(|| self.join(true))
+    }
+
+    /// The pieces joined into one new mesh, with the labels or without them (empty).
+    pub(crate) fn join(&self, labels: bool) -> SceneMesh {
+        let mut m = SceneMesh {
+            vertices: Vec::with_capacity(self.vertex_count),
+            triangles: Vec::with_capacity(self.triangle_count()),
+            labels: Vec::with_capacity(if labels { self.triangle_count() } else { 0 }),
+        };
+        for p in &self.pieces {
+            let base = m.vertices.len() as u32;
+            m.vertices.extend_from_slice(&p.vertices);
+            m.triangles
+                .extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
+            if labels {
                 m.labels.extend_from_slice(&p.labels);
             }
-            m
-        })
+        }
+        m
     }
 
     /// Triangles in all pieces.

@@ -18,15 +18,10 @@ impl Scene {
                 if self.mesh.triangle_count() == 0 {
                     return None;
                 }
-                // Built from the pieces, so a live snapshot's mesh is never joined twice.
-                let mut vertices = Vec::with_capacity(self.mesh.vertex_count());
-                let mut triangles = Vec::with_capacity(self.mesh.triangle_count());
-                for p in self.mesh.parts() {
-                    let base = vertices.len() as u32;
-                    vertices.extend_from_slice(&p.vertices);
-                    triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
-                }
-                TriMesh::new(vertices, triangles).ok()
+                // Joined straight into the BVH's own arrays, so a live snapshot's mesh is not
+                // also kept joined.
+                let m = self.mesh.join(false);
+                TriMesh::new(m.vertices, m.triangles).ok()
             })
             .as_ref()
     }
