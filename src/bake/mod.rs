@@ -304,6 +304,7 @@ pub(crate) fn bake_on(
         mesh,
         params.clearance,
     )?;
+    scene.set_geo(soup.geo);
     let values = prior::semantic_prior(&scene, &params.actions);
     scene.set_compatibility(
         params.actions.clone(),

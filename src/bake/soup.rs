@@ -20,6 +20,9 @@ pub struct TriangleSoup {
     pub labels: Vec<LabelId>,
     /// The labels the ids refer to.
     pub label_set: LabelSet,
+    /// Where the soup is on Earth (its frame x east, y up, z south), if its source said; a bake
+    /// records it in the scene.
+    pub geo: Option<crate::scene::GeoFrame>,
 }
 
 impl TriangleSoup {

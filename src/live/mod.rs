@@ -268,6 +268,7 @@ impl World {
             triangles: m.triangles.clone(),
             labels: m.labels.clone(),
             label_set: self.params.labels.clone(),
+            geo: None,
         };
         crate::bake::bake_on(
             &soup,
@@ -455,6 +456,7 @@ impl World {
             triangles: mesh.triangles,
             labels: mesh.labels,
             label_set: self.params.labels.clone(),
+            geo: None,
         };
         soup.validate()?;
         Ok(SceneMesh {

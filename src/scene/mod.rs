@@ -5,6 +5,7 @@
 
 pub mod error;
 pub mod format;
+pub mod geo;
 pub mod labels;
 pub mod morton;
 pub mod obstacle;
@@ -13,6 +14,7 @@ pub mod octree;
 pub mod query;
 
 pub use error::SceneError;
+pub use geo::GeoFrame;
 pub use labels::{LabelId, LabelSet};
 pub use octree::{LeafId, LeafKind, Octree};
 
@@ -148,6 +150,8 @@ pub struct Scene {
     pub(crate) compat_source: String,
     pub(crate) mesh: MeshStore,
     pub(crate) clearance: f32,
+    /// Where the scene is on Earth, if its source said (an OSM import, `--origin`).
+    pub(crate) geo: Option<GeoFrame>,
     /// parry3d BVH over `mesh`, built on first exact query (`None` for an empty mesh).
     pub(crate) bvh: OnceLock<Option<TriMesh>>,
     /// [`Scene::info`], computed on first use (a scan of every leaf); reset by
@@ -164,6 +168,7 @@ impl PartialEq for Scene {
             && self.compat_source == o.compat_source
             && self.mesh() == o.mesh()
             && self.clearance.to_bits() == o.clearance.to_bits()
+            && self.geo == o.geo
     }
 }
 
@@ -218,6 +223,8 @@ pub struct SceneInfo {
     pub actions: Vec<String>,
     /// Where the compatibility values came from.
     pub compat_source: String,
+    /// Where the scene is on Earth (WGS84 origin; x east, y up, z south), if known.
+    pub geo: Option<GeoFrame>,
 }
 
 impl Scene {
@@ -252,9 +259,22 @@ impl Scene {
             compat_source,
             mesh: MeshStore::one(mesh),
             clearance,
+            geo: None,
             bvh: OnceLock::new(),
             info: OnceLock::new(),
         })
+    }
+
+    /// Where the scene is on Earth: the WGS84 point at scene (0, 0, 0), with the scene's x east,
+    /// y up, z south (see [`geo`]). `None` for scenes not made from geographic data.
+    pub fn geo(&self) -> Option<GeoFrame> {
+        self.geo
+    }
+
+    /// Records (or clears) where the scene is on Earth.
+    pub fn set_geo(&mut self, geo: Option<GeoFrame>) {
+        self.geo = geo;
+        self.info = OnceLock::new();
     }
     /// The octree.
     pub fn octree(&self) -> &Octree {
@@ -423,6 +443,7 @@ impl Scene {
                 .collect(),
             actions: self.actions.clone(),
             compat_source: self.compat_source.clone(),
+            geo: self.geo,
         }
     }
 }
