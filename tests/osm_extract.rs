@@ -109,13 +109,15 @@ fn check_buildings(scene: &Scene, stats: &OsmStats) {
     let cell = scene.octree().min_voxel();
     let (n, ok) = share(
         &stats.buildings,
-        |(fp, _)| {
+        |b| {
+            let fp = &b.outline;
             let c = fp.iter().copied().sum::<Vec2>() / fp.len() as f32;
             area(fp) > 16.0 * cell * cell && inside(fp, c)
         },
-        |(fp, h)| {
+        |b| {
+            let fp = &b.outline;
             let c = fp.iter().copied().sum::<Vec2>() / fp.len() as f32;
-            label_at(scene, Vec3::new(c.x, *h, c.y)) == Some("building")
+            label_at(scene, Vec3::new(c.x, b.height, c.y)) == Some("building")
         },
     );
     assert!(
@@ -146,6 +148,7 @@ fn test_extract_yields_its_buildings_as_solid_roofs() {
 fn helsinki_extract_yields_buildings_trees_and_water_where_the_file_has_them() {
     let path = data_dir().join("Helsinki.osm.pbf");
     let (soup, stats) = import_osm(&path).unwrap();
+    eprintln!("{}", stats.summary());
     let counts = count(&path);
     assert!(
         counts.tree_nodes > 500 && counts.closed_water > 0,

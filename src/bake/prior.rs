@@ -129,7 +129,8 @@ fn leaf_among(o: &crate::scene::Octree, leaves: &[LeafId], c: [u32; 3]) -> Optio
 }
 
 /// Compatibility per leaf and action (leaf-major) from labels: water surfaces suit *swim*,
-/// shores *drink*, ground under canopy *sleep*, rocks, roofs and lawns *sit*, lawns *eat*.
+/// shores *drink*, ground under canopy *sleep*, benches, rocks, roofs and lawns *sit*, lawns
+/// *eat*.
 /// Only open surface leaves get non-zero values; unknown action names get zero everywhere.
 ///
 /// The distances to water and trees are straight lines between leaf centres, so a leaf's
@@ -165,7 +166,7 @@ pub(crate) fn prior_for_near(
     let o = scene.octree();
     let labels = scene.labels();
     let id = |n: &str| labels.id(n);
-    let (water, tree, grass, ground, road, building, rock) = (
+    let (water, tree, grass, ground, road, building, rock, bench) = (
         id("water"),
         id("tree"),
         id("grass"),
@@ -173,6 +174,8 @@ pub(crate) fn prior_for_near(
         id("road"),
         id("building"),
         id("rock"),
+        // Not built in: the OSM importer adds it for benches and picnic tables.
+        id("bench"),
     );
     let is = |l: Option<LabelId>, want: Option<LabelId>| l.is_some() && l == want;
     let surface = |i: LeafId| {
@@ -243,7 +246,9 @@ pub(crate) fn prior_for_near(
                     }
                 }
                 "sit" => {
-                    if is(l, rock) {
+                    if is(l, bench) {
+                        0.95
+                    } else if is(l, rock) {
                         0.9
                     } else if is(l, building) {
                         0.7
