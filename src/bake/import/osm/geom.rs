@@ -84,6 +84,12 @@ impl Rect {
         }
     }
 
+    /// The corners passed walking the boundary the shorter way from `a` to `b` (both on it).
+    fn shorter_walk(&self, a: Vec2, b: Vec2) -> Vec<Vec2> {
+        let d = (self.param(b) - self.param(a)).rem_euclid(self.perimeter());
+        self.walk(a, b, d <= self.perimeter() * 0.5)
+    }
+
     /// The corners passed walking the boundary from `a` to `b` (both on it), in walking order;
     /// counter-clockwise if `ccw`, else clockwise.
     fn walk(&self, a: Vec2, b: Vec2, ccw: bool) -> Vec<Vec2> {
@@ -263,12 +269,38 @@ fn clip_segment(a: Vec2, b: Vec2, r: &Rect) -> Option<(Vec2, Vec2, bool)> {
 
 /// Closes a ring of which the extract kept only `runs` (the stretches of present nodes, in
 /// ring order; the missing nodes between them lie outside `data`, the box the extract was cut
-/// to): each gap becomes the way out to the box's edge, along the edge, and back in, walking the
-/// edge in the ring's own turning sense so that the kept part is what lies inside the box.
+/// to): each gap becomes the way out to the box's edge, along the edge, and back in.
+///
+/// Where the ring really crosses the edge is not in the data (the nodes outside are gone), so
+/// the way out is straight to the nearest edge point, and the way along the edge is the
+/// shorter one. Its turning sense cannot decide: two crossings a few metres apart swap order
+/// as soon as they are estimated, and the long way round then covers the whole box. A feature
+/// whose part outside spans more than half the box's edge is drawn by its nearer side. A ring
+/// that kept a single node is drawn as the square from that node to the edge: its extent
+/// inside is not in the data either.
 pub fn close_cut_ring(runs: &[Vec<Vec2>], data: &Rect) -> Vec<Vec2> {
-    let chord: Vec<Vec2> = runs.iter().flatten().copied().collect();
-    let ccw = signed_area2(&chord) >= 0.0;
-    let mut out = Vec::with_capacity(chord.len() + 4 * runs.len());
+    let kept: usize = runs.iter().map(Vec::len).sum();
+    if kept == 1 {
+        let a = runs[0][0];
+        let b = data.to_boundary(a);
+        // Inward normal of the edge `b` lies on; side at least a metre.
+        let inward = if (b.x - data.min.x).abs() < 1e-3 {
+            Vec2::X
+        } else if (b.x - data.max.x).abs() < 1e-3 {
+            Vec2::NEG_X
+        } else if (b.y - data.min.y).abs() < 1e-3 {
+            Vec2::Y
+        } else {
+            Vec2::NEG_Y
+        };
+        let side = a.distance(b).max(1.0);
+        let (n, t) = (inward * side, inward.perp() * (side * 0.5));
+        return [b - t, b + t, b + n + t, b + n - t]
+            .into_iter()
+            .map(|p| p.clamp(data.min, data.max))
+            .collect();
+    }
+    let mut out = Vec::with_capacity(kept + 6 * runs.len());
     for (k, run) in runs.iter().enumerate() {
         out.extend_from_slice(run);
         let next = &runs[(k + 1) % runs.len()];
@@ -277,7 +309,7 @@ pub fn close_cut_ring(runs: &[Vec<Vec2>], data: &Rect) -> Vec<Vec2> {
             data.to_boundary(next[0]),
         );
         out.push(a);
-        out.extend(data.walk(a, b, ccw));
+        out.extend(data.shorter_walk(a, b));
         out.push(b);
     }
     out.dedup();
@@ -418,7 +450,7 @@ mod tests {
     }
 
     #[test]
-    fn a_ring_cut_by_the_extract_is_closed_along_the_edge_in_its_own_sense() {
+    fn a_ring_cut_by_the_extract_is_closed_along_the_edge_the_shorter_way() {
         // A 20 m square straddling the east edge, either orientation; the extract kept the two
         // inside corners only.
         for ccw in [true, false] {
@@ -429,8 +461,18 @@ mod tests {
             let ring = close_cut_ring(&[run], &rect());
             assert!((area(&ring) - 200.0).abs() < 1e-3, "{ccw}: {ring:?}");
         }
+        // One node kept, 0.1 m from the edge: a square of a metre from the edge, holding it.
+        let one = close_cut_ring(&[vec![Vec2::new(99.9, 20.0)]], &rect());
+        assert!(
+            (area(&one) - 1.0).abs() < 1e-3 && inside(&one, Vec2::new(99.95, 20.0)),
+            "{one:?}"
+        );
         // A ring around the south-east corner: the walk passes the corner.
-        let run = vec![Vec2::new(90.0, 0.5), Vec2::new(90.0, 10.0), Vec2::new(99.0, 10.0)];
+        let run = vec![
+            Vec2::new(90.0, 0.5),
+            Vec2::new(90.0, 10.0),
+            Vec2::new(99.0, 10.0),
+        ];
         let ring = close_cut_ring(&[run], &rect());
         assert!((area(&ring) - 100.0).abs() < 1.0, "{ring:?}");
     }
@@ -454,8 +496,16 @@ mod tests {
         assert!((sea[0].area() - 3000.0).abs() < 1e-3, "{sea:?}");
         // Two headlands cutting the box: two seas.
         let two = vec![
-            vec![Vec2::new(0.0, 10.0), Vec2::new(30.0, 10.0), Vec2::new(30.0, 0.0)],
-            vec![Vec2::new(70.0, 0.0), Vec2::new(70.0, 10.0), Vec2::new(100.0, 10.0)],
+            vec![
+                Vec2::new(0.0, 10.0),
+                Vec2::new(30.0, 10.0),
+                Vec2::new(30.0, 0.0),
+            ],
+            vec![
+                Vec2::new(70.0, 0.0),
+                Vec2::new(70.0, 10.0),
+                Vec2::new(100.0, 10.0),
+            ],
         ];
         let sea = sea_polygons(&two, &[], &rect());
         let total: f64 = sea.iter().map(Polygon::area).sum();

@@ -352,7 +352,10 @@ fn classify(t: &Tags) -> (Option<Area>, Option<Line>) {
                 .unwrap_or(top - CANOPY_THICKNESS);
             return (Some(Area::Canopy(Heights { min, top })), None);
         }
-        return (Some(Area::Building(heights(t, DEFAULT_BUILDING_HEIGHT))), None);
+        return (
+            Some(Area::Building(heights(t, DEFAULT_BUILDING_HEIGHT))),
+            None,
+        );
     }
     if get(t, "natural") == Some("coastline") {
         return (None, Some(Line::Coast));
@@ -385,7 +388,10 @@ fn classify(t: &Tags) -> (Option<Area>, Option<Line>) {
     if get(t, "natural") == Some("wood") || get(t, "landuse") == Some("forest") {
         return (Some(Area::Wood), None);
     }
-    if matches!(get(t, "natural"), Some("bare_rock" | "rock" | "stone" | "scree")) {
+    if matches!(
+        get(t, "natural"),
+        Some("bare_rock" | "rock" | "stone" | "scree")
+    ) {
         return (Some(Area::Rock), None);
     }
     if get(t, "natural") == Some("tree_row") {
@@ -453,7 +459,8 @@ struct Relation {
     id: i64,
     outers: Vec<i64>,
     inners: Vec<i64>,
-    area: Area,
+    /// `None` for an old-style multipolygon, whose tags are on its outer way.
+    area: Option<Area>,
 }
 
 struct Raw {
@@ -462,6 +469,8 @@ struct Raw {
     points: Vec<(i64, Point)>,
     ways: HashMap<i64, Vec<i64>>,
     areas: Vec<(i64, Vec<i64>, Area)>,
+    /// What each tagged way is as an area, open or closed (for multipolygons' members).
+    way_area: HashMap<i64, Area>,
     lines: Vec<(Vec<i64>, Line)>,
     relations: Vec<Relation>,
     tunnels: usize,
@@ -475,6 +484,7 @@ fn read(blobs: BlobReader<impl std::io::Read + Send>) -> Result<Raw, BakeError> 
         points: Vec::new(),
         ways: HashMap::new(),
         areas: Vec::new(),
+        way_area: HashMap::new(),
         lines: Vec::new(),
         relations: Vec::new(),
         tunnels: 0,
@@ -502,6 +512,9 @@ fn read(blobs: BlobReader<impl std::io::Read + Send>) -> Result<Raw, BakeError> 
             let t: Vec<(&str, &str)> = w.tags().collect();
             if !t.is_empty() {
                 let (area, line) = classify(&t);
+                if let Some(a) = area {
+                    raw.way_area.insert(w.id(), a);
+                }
                 if (area.is_some() || line.is_some()) && underground(&t) {
                     raw.tunnels += 1;
                 } else {
@@ -525,8 +538,9 @@ fn read(blobs: BlobReader<impl std::io::Read + Send>) -> Result<Raw, BakeError> 
             if get(&t, "type") != Some("multipolygon") {
                 return;
             }
-            if let (Some(a), _) = classify(&t) {
-                if underground(&t) {
+            let (area, _) = classify(&t);
+            {
+                if area.is_some() && underground(&t) {
                     raw.tunnels += 1;
                     return;
                 }
@@ -545,7 +559,7 @@ fn read(blobs: BlobReader<impl std::io::Read + Send>) -> Result<Raw, BakeError> 
                     id: r.id(),
                     outers,
                     inners,
-                    area: a,
+                    area,
                 });
             }
         }
@@ -722,7 +736,12 @@ struct Cutter {
 impl Cutter {
     /// A ring as drawn: closed along the data box where the extract cut it, clipped to the cut
     /// box; `None` (counted as dropped) when nothing of it is left.
-    fn ring(&mut self, p: &Projected, refs: &[i64], kind: &'static str) -> Option<(Vec<Vec2>, bool)> {
+    fn ring(
+        &mut self,
+        p: &Projected,
+        refs: &[i64],
+        kind: &'static str,
+    ) -> Option<(Vec<Vec2>, bool)> {
         let (runs, missing) = p.ring_runs(refs);
         let n: usize = runs.iter().map(Vec::len).sum();
         if n == 0 || (!missing && n < 3) {
@@ -821,7 +840,11 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
     let centre = |b: [f64; 4]| ((b[0] + b[2]) * 0.5, (b[1] + b[3]) * 0.5);
     let (clat, clon) = match opts.around {
         Some([lat, lon, _]) => (lat, lon),
-        None => centre(if opts.bbox.is_some() { cut_box } else { data_box }),
+        None => centre(if opts.bbox.is_some() {
+            cut_box
+        } else {
+            data_box
+        }),
     };
     let frame = match opts.origin {
         Some(f) => f,
@@ -878,9 +901,27 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         dropped: BTreeMap::new(),
     };
 
+    // Multipolygons take their kind from their tags, else (old style) from their first tagged
+    // outer way; an outer way of the same kind is drawn once, as part of its multipolygon.
+    let mut relations: Vec<(&Relation, Area)> = Vec::new();
+    let mut in_relation: HashMap<i64, Area> = HashMap::new();
+    for rel in &raw.relations {
+        let area = rel
+            .area
+            .or_else(|| rel.outers.iter().find_map(|w| raw.way_area.get(w).copied()));
+        if let Some(a) = area {
+            relations.push((rel, a));
+            for w in &rel.outers {
+                in_relation.insert(*w, a);
+            }
+        }
+    }
     // Polygons: closed ways, and multipolygons with their inner rings as holes.
     let mut shapes: Vec<Shape> = Vec::new();
     for (id, refs, area) in &raw.areas {
+        if in_relation.get(id).is_some_and(|a| a.kind() == area.kind()) {
+            continue;
+        }
         if let Some((outer, clipped)) = cutter.ring(&proj, refs, area.kind()) {
             shapes.push(Shape {
                 osm_id: *id,
@@ -893,13 +934,16 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
             });
         }
     }
-    for rel in &raw.relations {
+    for &(rel, rel_area) in &relations {
         let ways = |ids: &[i64]| -> (Vec<Vec<i64>>, usize) {
-            let found: Vec<Vec<i64>> = ids.iter().filter_map(|w| raw.ways.get(w).cloned()).collect();
+            let found: Vec<Vec<i64>> = ids
+                .iter()
+                .filter_map(|w| raw.ways.get(w).cloned())
+                .collect();
             let lost = ids.len() - found.len();
             (found, lost)
         };
-        let kind = rel.area.kind();
+        let kind = rel_area.kind();
         let (outer_ways, lost_outer) = ways(&rel.outers);
         let (inner_ways, _) = ways(&rel.inners);
         let (rings, open) = assemble_rings(outer_ways);
@@ -951,7 +995,7 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
             shapes.push(Shape {
                 osm_id: rel.id,
                 poly: Polygon { outer, holes: mine },
-                area: rel.area,
+                area: rel_area,
                 clipped,
             });
         }
@@ -987,7 +1031,10 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
     let mut stats = OsmStats {
         geo: Some(frame),
         data_box,
-        cut: [xz(Vec2::new(cut.min.x, cut.max.y)), xz(Vec2::new(cut.max.x, cut.min.y))],
+        cut: [
+            xz(Vec2::new(cut.min.x, cut.max.y)),
+            xz(Vec2::new(cut.max.x, cut.min.y)),
+        ],
         outlines_replaced,
         tunnels: raw.tunnels,
         ..Default::default()
@@ -1088,7 +1135,14 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
                 stats.rocks += 1;
             }
             Area::Pier => {
-                push_prism(&mut soup, &s.poly, PIER_DECK_HEIGHT - 0.3, PIER_DECK_HEIGHT, ground, false);
+                push_prism(
+                    &mut soup,
+                    &s.poly,
+                    PIER_DECK_HEIGHT - 0.3,
+                    PIER_DECK_HEIGHT,
+                    ground,
+                    false,
+                );
                 stats.piers += 1;
             }
             Area::Wood => {
@@ -1179,7 +1233,9 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         match point {
             Point::Tree(h) => tree_spots.push((p, h)),
             Point::Rock => {
-                soup.push_ellipsoid(base, Vec3::new(1.0, 0.8, 1.0), 8, rock);
+                // Resting on the ground: nothing below y = 0, where the scene's bottom layer
+                // starts (a buried half would lower the whole grid).
+                soup.push_ellipsoid(base + Vec3::Y * 0.8, Vec3::new(1.0, 0.8, 1.0), 8, rock);
                 stats.rocks += 1;
             }
             Point::Bench => {
@@ -1367,12 +1423,19 @@ mod tests {
         assert_eq!(h(&[("building", "yes"), ("height", "12.5 m")]), 12.5);
         assert_eq!(h(&[("building", "yes"), ("building:levels", "4")]), 12.0);
         assert_eq!(
-            h(&[("building", "yes"), ("building:levels", "4"), ("roof:height", "2")]),
+            h(&[
+                ("building", "yes"),
+                ("building:levels", "4"),
+                ("roof:height", "2")
+            ]),
             14.0
         );
         assert_eq!(h(&[("building", "yes")]), DEFAULT_BUILDING_HEIGHT);
         assert_eq!(h(&[("building", "no")]), -1.0);
-        assert_eq!(classify(&tags(&[("natural", "water")])).0, Some(Area::Water));
+        assert_eq!(
+            classify(&tags(&[("natural", "water")])).0,
+            Some(Area::Water)
+        );
         assert_eq!(classify(&tags(&[("leisure", "park")])).0, Some(Area::Grass));
     }
 
@@ -1397,14 +1460,26 @@ mod tests {
             ("min_height", "12"),
         ]))
         .0;
-        assert_eq!(part, Some(Area::Part(Heights { min: 12.0, top: 30.0 })));
+        assert_eq!(
+            part,
+            Some(Area::Part(Heights {
+                min: 12.0,
+                top: 30.0
+            }))
+        );
         let levels = classify(&tags(&[
             ("building:part", "yes"),
             ("building:levels", "5"),
             ("building:min_level", "2"),
         ]))
         .0;
-        assert_eq!(levels, Some(Area::Part(Heights { min: 6.0, top: 15.0 })));
+        assert_eq!(
+            levels,
+            Some(Area::Part(Heights {
+                min: 6.0,
+                top: 15.0
+            }))
+        );
         let roof = classify(&tags(&[("building", "roof"), ("height", "4")])).0;
         assert_eq!(
             roof,
@@ -1417,14 +1492,26 @@ mod tests {
 
     #[test]
     fn tunnels_and_underground_features_are_below_the_surface() {
-        assert!(underground(&tags(&[("highway", "primary"), ("tunnel", "yes")])));
-        assert!(underground(&tags(&[("highway", "service"), ("layer", "-1")])));
-        assert!(underground(&tags(&[("waterway", "stream"), ("tunnel", "culvert")])));
+        assert!(underground(&tags(&[
+            ("highway", "primary"),
+            ("tunnel", "yes")
+        ])));
+        assert!(underground(&tags(&[
+            ("highway", "service"),
+            ("layer", "-1")
+        ])));
+        assert!(underground(&tags(&[
+            ("waterway", "stream"),
+            ("tunnel", "culvert")
+        ])));
         assert!(!underground(&tags(&[
             ("highway", "service"),
             ("tunnel", "building_passage")
         ])));
-        assert!(!underground(&tags(&[("highway", "primary"), ("bridge", "yes")])));
+        assert!(!underground(&tags(&[
+            ("highway", "primary"),
+            ("bridge", "yes")
+        ])));
         let deck = |layer: &str| match classify(&tags(&[
             ("highway", "primary"),
             ("bridge", "yes"),
