@@ -33,15 +33,20 @@ fn data_dir() -> PathBuf {
     PathBuf::from(String::from_utf8(out.stdout).unwrap().trim())
 }
 
+/// Tags as owned pairs.
+type TagList = Vec<(String, String)>;
+/// A way: id, node ids, tags.
+type Way = (i64, Vec<i64>, TagList);
+
 /// The file as the PBF reader gives it.
 #[derive(Default)]
 struct File {
     /// (lon, lat) by id.
     nodes: HashMap<i64, (f64, f64)>,
-    node_tags: Vec<(i64, Vec<(String, String)>)>,
-    ways: Vec<(i64, Vec<i64>, Vec<(String, String)>)>,
+    node_tags: Vec<(i64, TagList)>,
+    ways: Vec<Way>,
     /// Multipolygon relations: id, tags, outer and inner way ids.
-    relations: Vec<(i64, Vec<(String, String)>, Vec<i64>, Vec<i64>)>,
+    relations: Vec<(i64, TagList, Vec<i64>, Vec<i64>)>,
 }
 
 fn read(path: &PathBuf) -> File {
@@ -300,7 +305,7 @@ fn helsinki_water_holds_nine_tenths_of_the_water_and_sea_in_the_file() {
 
 /// Buildings of the file that the importer should draw: tagged, not underground, with a node
 /// inside the extract.
-fn file_buildings(f: &File) -> Vec<(i64, Vec<i64>, &[(String, String)])> {
+fn file_buildings(f: &File) -> Vec<&Way> {
     f.ways
         .iter()
         .filter(|(_, r, t)| {
@@ -313,7 +318,6 @@ fn file_buildings(f: &File) -> Vec<(i64, Vec<i64>, &[(String, String)])> {
                 && tag(t, "indoor").is_none()
                 && r.iter().any(|id| f.nodes.contains_key(id))
         })
-        .map(|(id, r, t)| (*id, r.clone(), t.as_slice()))
         .collect()
 }
 
@@ -339,7 +343,7 @@ fn helsinki_buildings_cut_by_the_extract_are_kept_and_their_roofs_are_solid() {
     let (f, stats, scene) = helsinki();
     let drawn = drawn_ids(f, stats);
     let all = file_buildings(f);
-    let cut: Vec<&(i64, Vec<i64>, &[(String, String)])> = all
+    let cut: Vec<&&Way> = all
         .iter()
         .filter(|(_, r, _)| r.iter().any(|id| !f.nodes.contains_key(id)))
         .collect();
@@ -582,7 +586,8 @@ fn helsinki_stones_benches_and_fountains_become_rock_seats_and_basins() {
     let frame = stats.geo.unwrap();
     let [lo, hi] = stats.cut;
     let mut shadowed = 0;
-    let mut count = |want: &dyn Fn(&[(String, String)]) -> bool, label: &str| -> (usize, usize) {
+    type Want<'a> = &'a dyn Fn(&[(String, String)]) -> bool;
+    let mut count = |want: Want, label: &str| -> (usize, usize) {
         let (mut n, mut ok) = (0, 0);
         for (id, t) in &f.node_tags {
             if !want(t) {

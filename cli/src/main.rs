@@ -320,6 +320,17 @@ struct BakeArgs {
     /// OpenStreetMap .osm.pbf extract.
     #[arg(long, group = "source")]
     osm: Option<PathBuf>,
+    /// Bake only this part of --osm: SOUTH,WEST,NORTH,EAST in degrees.
+    #[arg(long, requires = "osm", value_parser = parse_bbox)]
+    bbox: Option<[f64; 4]>,
+    /// Bake only the square of half-side RADIUS_M metres around a point of --osm:
+    /// LAT,LON,RADIUS_M.
+    #[arg(long, requires = "osm", value_parser = parse_around)]
+    around: Option<[f64; 3]>,
+    /// Scene origin for --osm: LAT,LON[,HEIGHT] (degrees; metres above the WGS84 ellipsoid,
+    /// default 0). Default: the centre of what is baked.
+    #[arg(long, requires = "osm", value_parser = parse_origin)]
+    origin: Option<[f64; 3]>,
     /// Finest voxel edge, metres.
     #[arg(long, default_value_t = 2.0)]
     min_voxel: f32,
@@ -357,6 +368,92 @@ struct BakeArgs {
     /// Machine-readable output, no progress bar.
     #[arg(long)]
     json: bool,
+}
+
+fn numbers(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("{x:?}: {e}"))
+                .and_then(|v| {
+                    if v.is_finite() {
+                        Ok(v)
+                    } else {
+                        Err(format!("{x:?} is not finite"))
+                    }
+                })
+        })
+        .collect()
+}
+
+fn parse_bbox(s: &str) -> Result<[f64; 4], String> {
+    match numbers(s)?.as_slice() {
+        &[south, west, north, east]
+            if south < north
+                && west < east
+                && south >= -90.0
+                && north <= 90.0
+                && west >= -180.0
+                && east <= 180.0 =>
+        {
+            Ok([south, west, north, east])
+        }
+        _ => Err("expected SOUTH,WEST,NORTH,EAST in degrees, south < north, west < east".into()),
+    }
+}
+
+fn parse_around(s: &str) -> Result<[f64; 3], String> {
+    match numbers(s)?.as_slice() {
+        &[lat, lon, r]
+            if (-90.0..=90.0).contains(&lat) && (-180.0..=180.0).contains(&lon) && r > 0.0 =>
+        {
+            Ok([lat, lon, r])
+        }
+        _ => Err("expected LAT,LON,RADIUS_M with a latitude, a longitude and a radius > 0".into()),
+    }
+}
+
+fn parse_origin(s: &str) -> Result<[f64; 3], String> {
+    let v = numbers(s)?;
+    let (lat, lon, h) = match *v.as_slice() {
+        [lat, lon] => (lat, lon, 0.0),
+        [lat, lon, h] => (lat, lon, h),
+        _ => return Err("expected LAT,LON or LAT,LON,HEIGHT".into()),
+    };
+    dragonpath::scene::GeoFrame::new(lat, lon, h).map_err(|e| e.to_string())?;
+    Ok([lat, lon, h])
+}
+
+/// What an OSM import drew, cut and dropped, for `bake --json`.
+fn osm_report(s: &import::osm::OsmStats) -> serde_json::Value {
+    serde_json::json!({
+        "buildings": s.buildings.len(),
+        "building_parts": s.buildings.iter().filter(|b| b.part).count(),
+        "courtyards": s.buildings.iter().map(|b| b.holes.len()).sum::<usize>(),
+        "canopies": s.buildings.iter().filter(|b| b.canopy).count(),
+        "outlines_replaced_by_parts": s.outlines_replaced.len(),
+        "trees": s.trees.len(),
+        "woods": s.woods,
+        "water_areas": s.water.len(),
+        "sea_m2": s.sea_area,
+        "streams": s.streams,
+        "lawns": s.grass.len(),
+        "roads": s.roads,
+        "bridges": s.bridges,
+        "tunnels_left_out": s.tunnels,
+        "rocks": s.rocks,
+        "benches": s.benches,
+        "fountains": s.fountains,
+        "walls_fences_hedges": s.barriers,
+        "piers": s.piers,
+        "clipped": s.clipped,
+        "dropped": s.dropped,
+        "data_box_swne_deg": s.data_box,
+        "cut_box_m": { "min_xz": s.cut[0].to_array(), "max_xz": s.cut[1].to_array() },
+        "origin": s.geo,
+        "attribution": "© OpenStreetMap contributors, ODbL",
+    })
 }
 
 fn parse_pond(s: &str) -> Result<[f32; 4], String> {
@@ -451,7 +548,7 @@ fn run(cli: Cli) -> Res<()> {
             let scene =
                 Scene::from_bytes(&bytes).map_err(|e| format!("{}: {e}", file.display()))?;
             let load_ms = t.elapsed().as_secs_f64() * 1e3;
-            print_info(&scene.info(), bytes.len(), Some(load_ms), None, json);
+            print_info(&scene.info(), bytes.len(), Some(load_ms), None, None, json);
             Ok(())
         }
         Cmd::TrainHead {
@@ -579,6 +676,7 @@ fn bake_with_bar(soup: &TriangleSoup, params: &BakeParams, quiet: bool) -> Res<S
 
 fn cmd_bake(a: BakeArgs) -> Res<()> {
     let t = Instant::now();
+    let mut osm = None;
     let mut soup = if let Some(p) = a.preset {
         procedural::generate(p, a.seed)
     } else if let Some(m) = &a.mesh {
@@ -589,19 +687,23 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
         rules.single = a.label.clone();
         import::import_mesh(m, &rules)?
     } else if let Some(o) = &a.osm {
-        let (soup, stats) = import::osm::import_osm(o)?;
+        let opts = import::osm::OsmOptions {
+            bbox: a.bbox,
+            around: a.around,
+            origin: a
+                .origin
+                .map(|[lat, lon, h]| dragonpath::scene::GeoFrame::new(lat, lon, h))
+                .transpose()?,
+        };
+        let (soup, stats) = import::osm::import_osm_with(o, &opts)?;
         if !a.json {
+            let (lat, lon) = stats.origin_lat_lon();
             eprintln!(
-                "OSM: {} buildings, {} trees ({} woods), {} water areas, {} streams, {} lawns, {} roads (© OpenStreetMap contributors, ODbL)",
-                stats.buildings.len(),
-                stats.trees.len(),
-                stats.woods,
-                stats.water.len(),
-                stats.streams,
-                stats.grass.len(),
-                stats.roads
+                "OSM: {} (© OpenStreetMap contributors, ODbL); origin {lat:.7}, {lon:.7}",
+                stats.summary()
             );
         }
+        osm = Some(osm_report(&stats));
         soup
     } else {
         return Err("give one of --preset, --mesh or --osm".into());
@@ -652,7 +754,14 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
     if !a.json {
         println!("baked {} in {bake_ms:.0} ms", a.out.display());
     }
-    print_info(&scene.info(), size, None, predicted.as_ref(), a.json);
+    print_info(
+        &scene.info(),
+        size,
+        None,
+        predicted.as_ref(),
+        osm.map(|v| ("osm", v)),
+        a.json,
+    );
     Ok(())
 }
 
@@ -661,11 +770,15 @@ fn print_info(
     file_bytes: usize,
     load_ms: Option<f64>,
     predicted: Option<&dragonpath::bake::predict::PredictStats>,
+    extra: Option<(&str, serde_json::Value)>,
     json: bool,
 ) {
     if json {
         let mut v = serde_json::to_value(info).expect("serializable");
         v["file_bytes"] = serde_json::json!(file_bytes);
+        if let Some((k, x)) = extra {
+            v[k] = x;
+        }
         if let Some(p) = predicted {
             v["predicted"] = serde_json::to_value(p).expect("serializable");
         }

@@ -487,7 +487,7 @@ mod tests {
             Vec2::new(50.0, 10.0),
             Vec2::new(40.0, 10.0),
         ];
-        let sea = sea_polygons(&open, &[island.clone()], &rect());
+        let sea = sea_polygons(&open, std::slice::from_ref(&island), &rect());
         assert_eq!(sea.len(), 1);
         assert!((sea[0].area() - (2000.0 - 50.0)).abs() < 1e-3, "{sea:?}");
         // The other way round, the sea is the north.
