@@ -744,3 +744,107 @@ fn test_extract_yields_its_buildings_woods_and_streams() {
         plain.len()
     );
 }
+
+/// A sloping plane as an elevation grid over a box: height 20 m at (lat0, lon0), rising 300 m
+/// per degree north and 150 m per degree east.
+fn plane(lat0: f64, lon0: f64) -> impl Fn(f64, f64) -> f64 {
+    move |lat, lon| 20.0 + 300.0 * (lat - lat0) + 150.0 * (lon - lon0)
+}
+
+#[test]
+fn an_elevation_grid_carries_the_ground_and_every_building_stands_on_its_lowest_ground() {
+    use dragonpath::bake::import::dem::Dem;
+    let path = data_dir().join("test.osm.pbf");
+    let (_, flat) = import_osm(&path).unwrap();
+    let b = flat.data_box;
+    let (lat0, lon0) = (b[0] - 0.01, b[1] - 0.01);
+    let h = plane(lat0, lon0);
+    let (cols, rows, cell) = (80usize, 60usize, 0.001);
+    let mut text = format!(
+        "ncols {cols}\nnrows {rows}\nxllcenter {lon0}\nyllcenter {lat0}\ncellsize {cell}\n"
+    );
+    for r in (0..rows).rev() {
+        let row: Vec<String> = (0..cols)
+            .map(|c| format!("{:.4}", h(lat0 + r as f64 * cell, lon0 + c as f64 * cell)))
+            .collect();
+        text += &row.join(" ");
+        text += "\n";
+    }
+    let dem = Dem::parse(&text, "plane").unwrap();
+    let (soup, stats) = import_osm_with(
+        &path,
+        &OsmOptions {
+            dem: Some(dem),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let frame = stats.geo.unwrap();
+    // The origin's height is the grid's lowest in the extract's box: its south-west cell, the
+    // first whose centre is at or inside the box's corner.
+    let lowest = h(b[0], b[1]);
+    assert!(
+        frame.height_m >= lowest - 1e-6 && frame.height_m < lowest + 0.5,
+        "{} vs {lowest}",
+        frame.height_m
+    );
+    let ground = |p: Vec2| -> f64 {
+        let (lat, lon, _) = frame.to_geo(DVec3::new(f64::from(p.x), 0.0, f64::from(p.y)));
+        h(lat, lon) - frame.height_m
+    };
+    let scene = bake(&soup, &BakeParams::default(), None).unwrap();
+    let cell_m = scene.octree().min_voxel();
+    // Buildings: on the lowest ground under their outline, roofs solid at base + height.
+    let (mut n, mut ok) = (0, 0);
+    for bld in stats
+        .buildings
+        .iter()
+        .filter(|b| !b.clipped && b.holes.is_empty())
+    {
+        let want = bld
+            .outline
+            .iter()
+            .map(|p| ground(*p))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (f64::from(bld.base) - want).abs() < 0.05,
+            "base {} vs {want}",
+            bld.base
+        );
+        let c = bld.outline.iter().copied().sum::<Vec2>() / bld.outline.len() as f32;
+        if area(&bld.outline) > 16.0 * cell_m * cell_m && inside(&bld.outline, c) {
+            n += 1;
+            ok += usize::from(
+                solid_label(&scene, Vec3::new(c.x, bld.base + bld.height, c.y)) == Some("building"),
+            );
+        }
+    }
+    assert!(n > 1000 && ok as f64 > 0.97 * n as f64, "{ok} of {n} roofs");
+    // The ground's surface: at every sampled spot whose top is bare ground, lawn or road, the
+    // top solid voxel holds the grid's height.
+    let (mut n, mut ok) = (0, 0);
+    for p in sample_grid(&stats, 37.0) {
+        let Some(top) = top_of(&scene, p.x, p.y) else {
+            continue;
+        };
+        let l = solid_label(&scene, Vec3::new(p.x, top - 0.1, p.y));
+        if !matches!(l, Some("ground" | "grass" | "road")) {
+            continue;
+        }
+        n += 1;
+        let d = f64::from(top) - ground(p);
+        ok += usize::from((-0.05..=f64::from(cell_m) + 0.05).contains(&d));
+    }
+    assert!(
+        n > 1000 && ok as f64 > 0.98 * n as f64,
+        "{ok} of {n} ground spots at the grid's height"
+    );
+    // The ground rises about 12 m from the south-west corner to the north-east one (z is south).
+    let [lo, hi] = stats.cut;
+    let rise = ground(Vec2::new(hi.x, lo.y)) - ground(Vec2::new(lo.x, hi.y));
+    assert!(rise > 10.0, "{rise} m");
+    // Scene heights go back to the grid's heights through the frame.
+    let p = Vec2::new(123.0, -456.0);
+    let (lat, lon, hh) = frame.to_geo(DVec3::new(123.0, ground(p), -456.0));
+    assert!((hh - h(lat, lon)).abs() < 0.01);
+}

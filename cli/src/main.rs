@@ -331,6 +331,10 @@ struct BakeArgs {
     /// default 0). Default: the centre of what is baked.
     #[arg(long, requires = "osm", value_parser = parse_origin)]
     origin: Option<[f64; 3]>,
+    /// Elevation grid for --osm (ESRI ASCII grid in WGS84 degrees, heights in metres): the
+    /// ground and everything on it follow it. Without it the ground is flat.
+    #[arg(long, requires = "osm")]
+    dem: Option<PathBuf>,
     /// Finest voxel edge, metres.
     #[arg(long, default_value_t = 2.0)]
     min_voxel: f32,
@@ -694,6 +698,7 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
                 .origin
                 .map(|[lat, lon, h]| dragonpath::scene::GeoFrame::new(lat, lon, h))
                 .transpose()?,
+            dem: a.dem.as_deref().map(import::dem::Dem::load).transpose()?,
         };
         let (soup, stats) = import::osm::import_osm_with(o, &opts)?;
         if !a.json {

@@ -1,5 +1,6 @@
 //! Importers: OBJ, glTF/GLB and OpenStreetMap `.osm.pbf`, with labels from names.
 
+pub mod dem;
 pub mod gltf;
 pub mod obj;
 pub mod osm;

@@ -29,13 +29,14 @@
 
 pub mod geom;
 
+use super::dem::Dem;
 use super::guarded;
 use crate::bake::BakeError;
 use crate::bake::TriangleSoup;
 use crate::bake::soup::MAX_TRIANGLES;
 use crate::scene::{GeoFrame, LabelId};
 use geom::{Polygon, Rect};
-use glam::{DVec2, Vec2, Vec3};
+use glam::{DVec2, DVec3, Vec2, Vec3};
 use osmpbf::{BlobDecode, BlobReader, Element, RelMemberType};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -60,17 +61,21 @@ pub const PIER_DECK_HEIGHT: f32 = 2.0;
 /// Share of a building outline its parts must cover for the outline to be left out.
 pub const PARTS_REPLACE_OUTLINE: f64 = 0.9;
 
-/// What to cut from an extract and where to put the origin.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// What to cut from an extract, where to put the origin, and the terrain.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct OsmOptions {
     /// Keep only what lies in this box: south, west, north, east latitude/longitude, degrees.
     pub bbox: Option<[f64; 4]>,
     /// Keep only what lies within a square of half-side `radius` metres around `lat, lon`
     /// (degrees): `[lat, lon, radius]`.
     pub around: Option<[f64; 3]>,
-    /// The scene origin; default: the centre of the cut box at ellipsoidal height 0 (OSM has no
-    /// elevation).
+    /// The scene origin; default: the centre of the cut box, at ellipsoidal height 0 without an
+    /// elevation grid and at the grid's lowest height in the extract's box with one.
     pub origin: Option<GeoFrame>,
+    /// An elevation grid: the ground, water, trees and every feature stand on it (buildings on
+    /// the lowest ground under their footprint). Scene y is the grid's height minus the
+    /// origin's, so the grid's vertical datum becomes the scene's. Without it the ground is flat.
+    pub dem: Option<Dem>,
 }
 
 /// A building or building part as drawn (scene x/z footprint, metres).
@@ -82,9 +87,11 @@ pub struct Building {
     pub outline: Vec<Vec2>,
     /// Courtyards, scene (x, z).
     pub holes: Vec<Vec<Vec2>>,
-    /// Where the walls start, metres above the ground.
+    /// Scene height of the ground it stands on (the lowest under its footprint), metres.
+    pub base: f32,
+    /// Where the walls start, metres above `base`.
     pub min_height: f32,
-    /// Top, metres above the ground.
+    /// Top, metres above `base`.
     pub height: f32,
     /// A `building:part`.
     pub part: bool,
@@ -846,9 +853,14 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
             data_box
         }),
     };
+    // Scene y = the grid's height − the origin's: by default the grid's lowest height in the
+    // extract's box, so the lowest ground is at y = 0.
+    let dem = opts.dem.as_ref();
+    let lowest = dem.map_or(0.0, |d| lowest_in(d, data_box));
     let frame = match opts.origin {
         Some(f) => f,
-        None => GeoFrame::new(clat, clon, 0.0).map_err(|e| BakeError::Invalid(e.to_string()))?,
+        None => GeoFrame::new(clat, clon, f64::from(lowest))
+            .map_err(|e| BakeError::Invalid(e.to_string()))?,
     };
     let en = |lon: f64, lat: f64| {
         let p = frame.to_scene(lat, lon, frame.height_m);
@@ -894,6 +906,15 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
             .collect(),
     };
     drop(raw.nodes);
+    let ground_at = Ground {
+        dem,
+        frame,
+        step: dem.map_or(f32::INFINITY, |d| {
+            let cell_m = (d.cell.1 * 111_000.0) as f32;
+            let side = (cut.max - cut.min).max_element();
+            cell_m.max(2.0).max(side / 512.0)
+        }),
+    };
     let mut cutter = Cutter {
         data,
         cut,
@@ -1056,16 +1077,15 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         cut.max,
         Vec2::new(cut.min.x, cut.max.y),
     ];
-    push_polygon(
-        &mut soup,
-        &Polygon {
-            outer: cut_ring,
-            holes: Vec::new(),
-        },
-        0.0,
-        ground,
-        true,
-    );
+    let cut_poly = Polygon {
+        outer: cut_ring,
+        holes: Vec::new(),
+    };
+    if ground_at.dem.is_some() {
+        push_terrain(&mut soup, &cut, &ground_at, ground);
+    } else {
+        push_polygon(&mut soup, &cut_poly, &|_| 0.0, ground, true, f32::INFINITY);
+    }
 
     // The sea: coastline ways joined, cut, and closed along the cut box.
     let coast_ways: Vec<Vec<i64>> = raw
@@ -1099,7 +1119,8 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         }
         for poly in geom::sea_polygons(&open, &closed, &cut) {
             stats.sea_area += poly.area();
-            push_polygon(&mut soup, &poly, 0.0, water, true);
+            let y = ground_at.lowest(&poly.outer);
+            push_polygon(&mut soup, &poly, &|_| y, water, true, f32::INFINITY);
             stats.sea.push(xz_ring(&poly.outer));
         }
     }
@@ -1109,8 +1130,18 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         match s.area {
             Area::Building(h) | Area::Part(h) | Area::Canopy(h) => {
                 let canopy = matches!(s.area, Area::Canopy(_));
-                push_prism(&mut soup, &s.poly, h.min, h.top, building, !canopy);
+                let base = ground_at.lowest(&s.poly.outer);
+                push_prism(
+                    &mut soup,
+                    &s.poly,
+                    base + h.min,
+                    base + h.top,
+                    building,
+                    !canopy,
+                    h.min > 0.0,
+                );
                 stats.buildings.push(Building {
+                    base,
                     osm_id: s.osm_id,
                     outline: xz_ring(&s.poly.outer),
                     holes: s.poly.holes.iter().map(|h| xz_ring(h)).collect(),
@@ -1122,31 +1153,56 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
                 });
             }
             Area::Water | Area::Fountain => {
-                push_polygon(&mut soup, &s.poly, 0.0, water, true);
+                // Still water is level: at the lowest ground of its shore.
+                let y = ground_at.lowest(&s.poly.outer);
+                push_polygon(&mut soup, &s.poly, &|_| y, water, true, f32::INFINITY);
                 stats.water.push(xz_ring(&s.poly.outer));
                 stats.fountains += usize::from(s.area == Area::Fountain);
             }
             Area::Grass => {
-                push_polygon(&mut soup, &s.poly, 0.0, grass, true);
+                push_polygon(
+                    &mut soup,
+                    &s.poly,
+                    &|p| ground_at.at(p),
+                    grass,
+                    true,
+                    ground_at.step,
+                );
                 stats.grass.push(xz_ring(&s.poly.outer));
             }
             Area::Rock => {
-                push_polygon(&mut soup, &s.poly, 0.0, rock, true);
+                push_polygon(
+                    &mut soup,
+                    &s.poly,
+                    &|p| ground_at.at(p),
+                    rock,
+                    true,
+                    ground_at.step,
+                );
                 stats.rocks += 1;
             }
             Area::Pier => {
+                let base = ground_at.lowest(&s.poly.outer);
                 push_prism(
                     &mut soup,
                     &s.poly,
-                    PIER_DECK_HEIGHT - 0.3,
-                    PIER_DECK_HEIGHT,
+                    base + PIER_DECK_HEIGHT - 0.3,
+                    base + PIER_DECK_HEIGHT,
                     ground,
                     false,
+                    true,
                 );
                 stats.piers += 1;
             }
             Area::Wood => {
-                push_polygon(&mut soup, &s.poly, 0.0, grass, true);
+                push_polygon(
+                    &mut soup,
+                    &s.poly,
+                    &|p| ground_at.at(p),
+                    grass,
+                    true,
+                    ground_at.step,
+                );
                 let pts = &s.poly.outer;
                 let (lo, hi) = pts
                     .iter()
@@ -1197,26 +1253,43 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
             }
             Line::Road(w, deck) => {
                 for pts in &pieces {
-                    push_strip(&mut soup, pts, w, deck.unwrap_or(0.0), road);
+                    let lift = deck.unwrap_or(0.0);
+                    push_strip(
+                        &mut soup,
+                        pts,
+                        w,
+                        &|p| ground_at.at(p) + lift,
+                        road,
+                        ground_at.step,
+                    );
                 }
                 stats.roads += 1;
                 stats.bridges += usize::from(deck.is_some());
             }
             Line::Stream(w) => {
                 for pts in &pieces {
-                    push_strip(&mut soup, pts, w, 0.0, water);
+                    push_strip(
+                        &mut soup,
+                        pts,
+                        w,
+                        &|p| ground_at.at(p),
+                        water,
+                        ground_at.step,
+                    );
                 }
                 stats.streams += 1;
             }
             Line::Pier(w) => {
                 for pts in &pieces {
-                    push_strip(&mut soup, pts, w, PIER_DECK_HEIGHT, ground);
+                    let y = ground_at.lowest(pts) + PIER_DECK_HEIGHT;
+                    push_strip(&mut soup, pts, w, &|_| y, ground, f32::INFINITY);
                 }
                 stats.piers += 1;
             }
             Line::Barrier(h, hedge) => {
                 for pts in &pieces {
-                    push_wall(&mut soup, pts, h, if hedge { tree } else { barrier });
+                    let label = if hedge { tree } else { barrier };
+                    push_wall(&mut soup, pts, h, &|p| ground_at.at(p), label);
                 }
                 stats.barriers += 1;
             }
@@ -1229,7 +1302,7 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         if !cut.contains(p) {
             continue;
         }
-        let base = Vec3::new(p.x, 0.0, -p.y);
+        let base = Vec3::new(p.x, ground_at.at(p), -p.y);
         match point {
             Point::Tree(h) => tree_spots.push((p, h)),
             Point::Rock => {
@@ -1260,7 +1333,7 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
         if !cut.contains(p) {
             continue;
         }
-        let base = Vec3::new(p.x, 0.0, -p.y);
+        let base = Vec3::new(p.x, ground_at.at(p), -p.y);
         let trunk = h * 0.4;
         soup.push_box(
             base - Vec3::new(0.3, 0.0, 0.3),
@@ -1304,8 +1377,17 @@ fn jitter(x: f32, y: f32) -> Vec2 {
     Vec2::new(u(h), u(h >> 16))
 }
 
-/// Triangulates a polygon with holes (ear clipping) at height `y`, facing up or down.
-fn push_polygon(soup: &mut TriangleSoup, poly: &Polygon, y: f32, label: LabelId, up: bool) {
+/// Triangulates a polygon with holes (ear clipping) at the heights `y` gives, facing up or
+/// down, splitting triangles until no edge is longer than `max_edge` metres (so a draped
+/// surface follows the terrain between its outline's vertices).
+fn push_polygon(
+    soup: &mut TriangleSoup,
+    poly: &Polygon,
+    y: &dyn Fn(Vec2) -> f32,
+    label: LabelId,
+    up: bool,
+    max_edge: f32,
+) {
     let mut flat: Vec<f64> = Vec::new();
     let mut hole_idx = Vec::new();
     let mut pts: Vec<Vec2> = Vec::new();
@@ -1321,26 +1403,120 @@ fn push_polygon(soup: &mut TriangleSoup, poly: &Polygon, y: f32, label: LabelId,
     let Ok(idx) = earcutr::earcut(&flat, &hole_idx, 2) else {
         return;
     };
-    let base = soup.vertices.len() as u32;
-    for p in &pts {
-        soup.vertex(Vec3::new(p.x, y, -p.y));
-    }
     for t in idx.chunks_exact(3) {
         let (a, b, c) = (pts[t[0]], pts[t[1]], pts[t[2]]);
         // Counter-clockwise in east-north is clockwise seen from above in x/z (z is south):
         // pick the order whose normal points the way asked.
         let ccw = (b - a).perp_dot(c - a) > 0.0;
-        let (i, j, k) = (base + t[0] as u32, base + t[1] as u32, base + t[2] as u32);
-        if ccw == up {
-            soup.tri(i, j, k, label);
-        } else {
-            soup.tri(i, k, j, label);
+        let tri = if ccw == up { [a, b, c] } else { [a, c, b] };
+        push_split(soup, tri, y, label, max_edge, 0);
+    }
+}
+
+/// One triangle of east-north points at heights `y`, split in four while an edge is longer than
+/// `max_edge` (at most 6 times).
+fn push_split(
+    soup: &mut TriangleSoup,
+    [a, b, c]: [Vec2; 3],
+    y: &dyn Fn(Vec2) -> f32,
+    label: LabelId,
+    max_edge: f32,
+    depth: u32,
+) {
+    let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+    if longest > max_edge && depth < 6 {
+        let (ab, bc, ca) = ((a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5);
+        for t in [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]] {
+            push_split(soup, t, y, label, max_edge, depth + 1);
+        }
+        return;
+    }
+    let v = |soup: &mut TriangleSoup, p: Vec2| soup.vertex(Vec3::new(p.x, y(p), -p.y));
+    let (i, j, k) = (v(soup, a), v(soup, b), v(soup, c));
+    soup.tri(i, j, k, label);
+}
+
+/// The ground's height under a point (scene y, metres): 0 everywhere without an elevation grid.
+struct Ground<'a> {
+    dem: Option<&'a Dem>,
+    frame: GeoFrame,
+    /// Spacing of the terrain mesh and longest edge of draped surfaces, metres.
+    step: f32,
+}
+
+impl Ground<'_> {
+    fn at(&self, p: Vec2) -> f32 {
+        match self.dem {
+            None => 0.0,
+            Some(d) => {
+                let (lat, lon, _) =
+                    self.frame
+                        .to_geo(DVec3::new(f64::from(p.x), 0.0, -f64::from(p.y)));
+                d.height(lon, lat) - self.frame.height_m as f32
+            }
+        }
+    }
+
+    /// The lowest ground under any of `pts`.
+    fn lowest(&self, pts: &[Vec2]) -> f32 {
+        if self.dem.is_none() {
+            return 0.0;
+        }
+        pts.iter()
+            .map(|p| self.at(*p))
+            .fold(f32::INFINITY, f32::min)
+    }
+}
+
+/// The lowest height of the grid's cells inside a south, west, north, east box (of all cells if
+/// none is inside).
+fn lowest_in(d: &Dem, b: [f64; 4]) -> f32 {
+    let mut low = f32::INFINITY;
+    for j in 0..d.rows {
+        let lat = d.origin.1 + d.cell.1 * j as f64;
+        if lat < b[0] || lat > b[2] {
+            continue;
+        }
+        for i in 0..d.cols {
+            let lon = d.origin.0 + d.cell.0 * i as f64;
+            if lon >= b[1] && lon <= b[3] {
+                low = low.min(d.heights[j * d.cols + i]);
+            }
+        }
+    }
+    if low.is_finite() {
+        low
+    } else {
+        d.heights.iter().copied().fold(f32::INFINITY, f32::min)
+    }
+}
+
+/// The ground as a height-field mesh over the cut box.
+fn push_terrain(soup: &mut TriangleSoup, cut: &Rect, g: &Ground, label: LabelId) {
+    let size = cut.max - cut.min;
+    let (nx, nz) = (
+        ((size.x / g.step).ceil() as usize).clamp(1, 512),
+        ((size.y / g.step).ceil() as usize).clamp(1, 512),
+    );
+    let base = soup.vertices.len() as u32;
+    for j in 0..=nz {
+        for i in 0..=nx {
+            let p = cut.min + size * Vec2::new(i as f32 / nx as f32, j as f32 / nz as f32);
+            soup.vertex(Vec3::new(p.x, g.at(p), -p.y));
+        }
+    }
+    let at = |i: usize, j: usize| base + (j * (nx + 1) + i) as u32;
+    for j in 0..nz {
+        for i in 0..nx {
+            // Counter-clockwise in east-north: facing up.
+            soup.tri(at(i, j), at(i + 1, j), at(i + 1, j + 1), label);
+            soup.tri(at(i, j), at(i + 1, j + 1), at(i, j + 1), label);
         }
     }
 }
 
-/// A solid from `min` to `top` over a polygon: a roof, a floor where it floats (`min` > 0), and
-/// with `walls` the walls round the outline and every courtyard.
+/// A solid from `min` to `top` (scene heights) over a polygon: a roof, with `floor` a floor (where
+/// it floats), and with `walls` the walls round the outline and every courtyard.
 fn push_prism(
     soup: &mut TriangleSoup,
     poly: &Polygon,
@@ -1348,10 +1524,11 @@ fn push_prism(
     top: f32,
     label: LabelId,
     walls: bool,
+    floor: bool,
 ) {
-    push_polygon(soup, poly, top, label, true);
-    if min > 0.0 {
-        push_polygon(soup, poly, min, label, false);
+    push_polygon(soup, poly, &|_| top, label, true, f32::INFINITY);
+    if floor {
+        push_polygon(soup, poly, &|_| min, label, false, f32::INFINITY);
     }
     if !walls {
         return;
@@ -1370,37 +1547,61 @@ fn push_prism(
     }
 }
 
-/// A flat strip of `width` along a polyline at height `y`.
-fn push_strip(soup: &mut TriangleSoup, pts: &[Vec2], width: f32, y: f32, label: LabelId) {
+/// A strip of `width` along a polyline at the heights `y` gives, in pieces no longer than
+/// `max_edge` metres.
+fn push_strip(
+    soup: &mut TriangleSoup,
+    pts: &[Vec2],
+    width: f32,
+    y: &dyn Fn(Vec2) -> f32,
+    label: LabelId,
+    max_edge: f32,
+) {
     for w in pts.windows(2) {
         let d = w[1] - w[0];
         if d.length() < 1e-3 {
             continue;
         }
         let n = d.perp().normalize() * (width * 0.5);
-        let (a, b) = (w[0], w[1]);
-        soup.push_quad(
-            Vec3::new(a.x - n.x, y, -(a.y - n.y)),
-            Vec3::new(b.x - n.x, y, -(b.y - n.y)),
-            Vec3::new(b.x + n.x, y, -(b.y + n.y)),
-            Vec3::new(a.x + n.x, y, -(a.y + n.y)),
-            label,
-        );
+        let k = (d.length() / max_edge).ceil().clamp(1.0, 64.0) as usize;
+        for s in 0..k {
+            let (a, b) = (
+                w[0] + d * (s as f32 / k as f32),
+                w[0] + d * ((s + 1) as f32 / k as f32),
+            );
+            // A strip's cross-section is level: the height of its centre line.
+            let (ya, yb) = (y(a), y(b));
+            let at = |p: Vec2, h: f32| Vec3::new(p.x, h, -p.y);
+            soup.push_quad(
+                at(a - n, ya),
+                at(b - n, yb),
+                at(b + n, yb),
+                at(a + n, ya),
+                label,
+            );
+        }
     }
 }
 
-/// A thin vertical wall of height `h` along a polyline.
-fn push_wall(soup: &mut TriangleSoup, pts: &[Vec2], h: f32, label: LabelId) {
+/// A thin vertical wall of height `h` along a polyline, standing on the heights `base` gives.
+fn push_wall(
+    soup: &mut TriangleSoup,
+    pts: &[Vec2],
+    h: f32,
+    base: &dyn Fn(Vec2) -> f32,
+    label: LabelId,
+) {
     for w in pts.windows(2) {
         if w[0].distance(w[1]) < 1e-3 {
             continue;
         }
         let (a, b) = (w[0], w[1]);
+        let (ya, yb) = (base(a), base(b));
         soup.push_quad(
-            Vec3::new(a.x, 0.0, -a.y),
-            Vec3::new(b.x, 0.0, -b.y),
-            Vec3::new(b.x, h, -b.y),
-            Vec3::new(a.x, h, -a.y),
+            Vec3::new(a.x, ya, -a.y),
+            Vec3::new(b.x, yb, -b.y),
+            Vec3::new(b.x, yb + h, -b.y),
+            Vec3::new(a.x, ya + h, -a.y),
             label,
         );
     }
