@@ -39,7 +39,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Voxelize a scene source into a .dpscene file.
-    Bake(BakeArgs),
+    Bake(Box<BakeArgs>),
     /// Describe a .dpscene file.
     Info {
         /// The scene file.
@@ -487,7 +487,7 @@ type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 fn run(cli: Cli) -> Res<()> {
     match cli.cmd {
-        Cmd::Bake(a) => cmd_bake(a),
+        Cmd::Bake(a) => cmd_bake(*a),
         Cmd::Plan(a) => cmd_plan(a),
         Cmd::Bench {
             model: Some(model),
