@@ -331,8 +331,8 @@ struct BakeArgs {
     /// default 0). Default: the centre of what is baked.
     #[arg(long, requires = "osm", value_parser = parse_origin)]
     origin: Option<[f64; 3]>,
-    /// Elevation grid for --osm (ESRI ASCII grid in WGS84 degrees, heights in metres): the
-    /// ground and everything on it follow it. Without it the ground is flat.
+    /// Elevation grid for --osm (GeoTIFF or ESRI ASCII grid in WGS84 degrees, heights in
+    /// metres): the ground and everything on it follow it. Without it the ground is flat.
     #[arg(long, requires = "osm")]
     dem: Option<PathBuf>,
     /// Finest voxel edge, metres.

@@ -17,21 +17,52 @@ fn scene_bytes() -> &'static [u8] {
         let mut soup = TriangleSoup::new();
         let g = soup.builtin("grass");
         let w = soup.builtin("water");
-        soup.push_quad(Vec3::new(-12.0, 0.0, -12.0), Vec3::new(-12.0, 0.0, 12.0), Vec3::new(12.0, 0.0, 12.0), Vec3::new(12.0, 0.0, -12.0), g);
-        soup.push_quad(Vec3::new(2.0, 0.1, 2.0), Vec3::new(2.0, 0.1, 6.0), Vec3::new(6.0, 0.1, 6.0), Vec3::new(6.0, 0.1, 2.0), w);
-        bake(&soup, &BakeParams { min_voxel: 1.0, max_leaf: 8.0, clearance: 0.5, ..Default::default() }, None).unwrap().to_bytes()
+        soup.push_quad(
+            Vec3::new(-12.0, 0.0, -12.0),
+            Vec3::new(-12.0, 0.0, 12.0),
+            Vec3::new(12.0, 0.0, 12.0),
+            Vec3::new(12.0, 0.0, -12.0),
+            g,
+        );
+        soup.push_quad(
+            Vec3::new(2.0, 0.1, 2.0),
+            Vec3::new(2.0, 0.1, 6.0),
+            Vec3::new(6.0, 0.1, 6.0),
+            Vec3::new(6.0, 0.1, 2.0),
+            w,
+        );
+        bake(
+            &soup,
+            &BakeParams {
+                min_voxel: 1.0,
+                max_leaf: 8.0,
+                clearance: 0.5,
+                ..Default::default()
+            },
+            None,
+        )
+        .unwrap()
+        .to_bytes()
     })
 }
 
 /// One of the handles (or tickets) made so far; `255` means none.
 fn pick<T: Copy>(v: &[T], k: u8) -> Option<T> {
-    if v.is_empty() || k == 255 { None } else { Some(v[k as usize % v.len()]) }
+    if v.is_empty() || k == 255 {
+        None
+    } else {
+        Some(v[k as usize % v.len()])
+    }
 }
 
 struct Input<'a>(&'a [u8]);
 impl Input<'_> {
     fn u8(&mut self) -> u8 {
-        let (h, t) = self.0.split_first().map(|(h, t)| (*h, t)).unwrap_or((0, &[]));
+        let (h, t) = self
+            .0
+            .split_first()
+            .map(|(h, t)| (*h, t))
+            .unwrap_or((0, &[]));
         self.0 = t;
         h
     }
@@ -40,7 +71,11 @@ impl Input<'_> {
     }
     fn f32(&mut self) -> f32 {
         // Mostly sane numbers, sometimes raw bits (NaN, inf, huge).
-        if self.u8() < 200 { (self.u8() as f32 - 128.0) * 0.25 } else { f32::from_bits(self.u32()) }
+        if self.u8() < 200 {
+            (self.u8() as f32 - 128.0) * 0.25
+        } else {
+            f32::from_bits(self.u32())
+        }
     }
     fn rest(&mut self, n: usize) -> &[u8] {
         let n = n.min(self.0.len());
@@ -99,7 +134,13 @@ fuzz_target!(|data: &[u8]| {
                         let n = (inp.u8() % 5) as usize;
                         let acts: Vec<u32> = (0..n).map(|_| inp.u32() % 7).collect();
                         let mask: Vec<u8> = (0..n).map(|_| inp.u8() & 1).collect();
-                        let pos: Vec<DpVec3> = (0..n).map(|_| DpVec3 { x: inp.f32(), y: inp.f32(), z: inp.f32() }).collect();
+                        let pos: Vec<DpVec3> = (0..n)
+                            .map(|_| DpVec3 {
+                                x: inp.f32(),
+                                y: inp.f32(),
+                                z: inp.f32(),
+                            })
+                            .collect();
                         if inp.u8() & 1 == 0 {
                             dp_planner_set_story(pl, acts.as_ptr(), n, null(), null());
                         } else {
@@ -109,10 +150,22 @@ fuzz_target!(|data: &[u8]| {
                 }
                 4 => {
                     if let Some(pl) = pick(&planners, inp.u8()) {
-                        let mut r = DpReplanRequest { struct_size: std::mem::size_of::<DpReplanRequest>() as u32, ..Default::default() };
+                        let mut r = DpReplanRequest {
+                            struct_size: std::mem::size_of::<DpReplanRequest>() as u32,
+                            ..Default::default()
+                        };
                         r.pose = DpPose {
-                            eye: DpVec3 { x: inp.f32(), y: inp.f32().abs() + 1.0, z: inp.f32() },
-                            orientation: DpQuat { x: 0.0, y: inp.f32() * 0.01, z: 0.0, w: 1.0 },
+                            eye: DpVec3 {
+                                x: inp.f32(),
+                                y: inp.f32().abs() + 1.0,
+                                z: inp.f32(),
+                            },
+                            orientation: DpQuat {
+                                x: 0.0,
+                                y: inp.f32() * 0.01,
+                                z: 0.0,
+                                w: 1.0,
+                            },
                             vfov_deg: 29.0,
                             aspect: 1.52,
                             near_m: 0.1,
@@ -131,19 +184,25 @@ fuzz_target!(|data: &[u8]| {
                     }
                 }
                 5 => {
-                    if let (Some(pl), Some(t)) = (pick(&planners, inp.u8()), pick(&tickets, inp.u8())) {
+                    if let (Some(pl), Some(t)) =
+                        (pick(&planners, inp.u8()), pick(&tickets, inp.u8()))
+                    {
                         let mut s = 0;
                         dp_planner_poll(pl, t, &mut s);
                         dp_planner_poll(pl, t, null_mut());
                     }
                 }
                 6 => {
-                    if let (Some(pl), Some(t)) = (pick(&planners, inp.u8()), pick(&tickets, inp.u8())) {
+                    if let (Some(pl), Some(t)) =
+                        (pick(&planners, inp.u8()), pick(&tickets, inp.u8()))
+                    {
                         dp_planner_cancel(pl, t);
                     }
                 }
                 7 => {
-                    if let (Some(pl), Some(t)) = (pick(&planners, inp.u8()), pick(&tickets, inp.u8())) {
+                    if let (Some(pl), Some(t)) =
+                        (pick(&planners, inp.u8()), pick(&tickets, inp.u8()))
+                    {
                         let mut s = 0;
                         dp_planner_wait(pl, t, (inp.u8() % 20) as u32, &mut s);
                         let mut r = null_mut();
@@ -157,7 +216,16 @@ fuzz_target!(|data: &[u8]| {
                         let cap = (inp.u8() % 40) as usize;
                         let mut buf = vec![DpVec3::default(); cap];
                         let mut n = 0;
-                        dp_result_control_points(r, if cap == 0 { null_mut() } else { buf.as_mut_ptr() }, cap, &mut n);
+                        dp_result_control_points(
+                            r,
+                            if cap == 0 {
+                                null_mut()
+                            } else {
+                                buf.as_mut_ptr()
+                            },
+                            cap,
+                            &mut n,
+                        );
                         let mut w = vec![DpWaypoint::default(); cap];
                         dp_result_waypoints(r, w.as_mut_ptr(), cap, &mut n);
                         let (mut p, mut d) = (DpVec3::default(), DpVec3::default());
@@ -171,16 +239,41 @@ fuzz_target!(|data: &[u8]| {
                 }
                 9 => {
                     if let Some(s) = pick(&scenes, inp.u8()) {
-                        let mut info = DpSceneInfo { struct_size: inp.u8() as u32 * 4, ..Default::default() };
+                        let mut info = DpSceneInfo {
+                            struct_size: inp.u8() as u32 * 4,
+                            ..Default::default()
+                        };
                         dp_scene_info(s, &mut info);
                         let mut z = 0.0;
-                        dp_scene_compatibility_at(s, DpVec3 { x: inp.f32(), y: inp.f32(), z: inp.f32() }, inp.u32() % 8, &mut z);
+                        dp_scene_compatibility_at(
+                            s,
+                            DpVec3 {
+                                x: inp.f32(),
+                                y: inp.f32(),
+                                z: inp.f32(),
+                            },
+                            inp.u32() % 8,
+                            &mut z,
+                        );
                         let cap = inp.u8() as usize;
                         let mut leaves = vec![DpLeafInfo::default(); cap];
                         let mut n = 0;
-                        dp_scene_export_surface_leaves(s, null(), inp.u32() % 6, leaves.as_mut_ptr(), cap, &mut n);
+                        dp_scene_export_surface_leaves(
+                            s,
+                            null(),
+                            inp.u32() % 6,
+                            leaves.as_mut_ptr(),
+                            cap,
+                            &mut n,
+                        );
                         let mut buf = [0 as std::ffi::c_char; 8];
-                        dp_scene_action_name(s, inp.u32() % 7, buf.as_mut_ptr(), (inp.u8() % 9) as usize, &mut n);
+                        dp_scene_action_name(
+                            s,
+                            inp.u32() % 7,
+                            buf.as_mut_ptr(),
+                            (inp.u8() % 9) as usize,
+                            &mut n,
+                        );
                     }
                 }
                 10 => {

@@ -5,7 +5,11 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(scene) = dragonpath::scene::Scene::from_bytes(data) {
-        assert_eq!(scene.to_bytes(), data, "a loaded scene re-saves bit-exactly");
+        assert_eq!(
+            scene.to_bytes(),
+            data,
+            "a loaded scene re-saves bit-exactly"
+        );
         let o = scene.octree();
         // Queries on whatever loaded stay in bounds.
         let (lo, hi) = o.root_bounds();

@@ -14,7 +14,11 @@ use libfuzzer_sys::fuzz_target;
 struct Input<'a>(&'a [u8]);
 impl Input<'_> {
     fn u8(&mut self) -> u8 {
-        let (h, t) = self.0.split_first().map(|(h, t)| (*h, t)).unwrap_or((0, &[]));
+        let (h, t) = self
+            .0
+            .split_first()
+            .map(|(h, t)| (*h, t))
+            .unwrap_or((0, &[]));
         self.0 = t;
         h
     }
@@ -23,7 +27,11 @@ impl Input<'_> {
     }
     /// Mostly a coordinate inside the world, sometimes raw bits (NaN, inf, huge).
     fn f32(&mut self) -> f32 {
-        if self.u8() < 230 { (self.u8() as f32 - 128.0) * 0.15 } else { f32::from_bits(self.u32()) }
+        if self.u8() < 230 {
+            (self.u8() as f32 - 128.0) * 0.15
+        } else {
+            f32::from_bits(self.u32())
+        }
     }
     fn v3(&mut self) -> Vec3 {
         Vec3::new(self.f32(), self.f32().abs() * 0.5, self.f32())
@@ -51,15 +59,32 @@ fuzz_target!(|data: &[u8]| {
                 let triangles: Vec<[u32; 3]> = (0..nt)
                     .map(|_| {
                         let m = nv.max(1) as u32 + u32::from(inp.u8() == 0);
-                        [u32::from(inp.u8()) % m, u32::from(inp.u8()) % m, u32::from(inp.u8()) % m]
+                        [
+                            u32::from(inp.u8()) % m,
+                            u32::from(inp.u8()) % m,
+                            u32::from(inp.u8()) % m,
+                        ]
                     })
                     .collect();
                 let labels: Vec<u8> = if inp.u8() & 1 == 0 {
                     Vec::new()
                 } else {
-                    (0..nt).map(|_| match inp.u8() % 10 { 9 => 255, 8 => 7, k => k % 7 }).collect()
+                    (0..nt)
+                        .map(|_| match inp.u8() % 10 {
+                            9 => 255,
+                            8 => 7,
+                            k => k % 7,
+                        })
+                        .collect()
                 };
-                let _ = w.update_chunk(id, SceneMesh { vertices, triangles, labels });
+                let _ = w.update_chunk(
+                    id,
+                    SceneMesh {
+                        vertices,
+                        triangles,
+                        labels,
+                    },
+                );
             }
             3 => {
                 let _ = w.remove_chunk(u64::from(inp.u8() % 6));
@@ -68,7 +93,10 @@ fuzz_target!(|data: &[u8]| {
                 let id = u64::from(inp.u8() % 4);
                 let (a, b, r) = (inp.v3(), inp.v3(), inp.f32());
                 let o = match inp.u8() % 3 {
-                    0 => Obstacle::Sphere { center: a, radius: r },
+                    0 => Obstacle::Sphere {
+                        center: a,
+                        radius: r,
+                    },
                     1 => Obstacle::Capsule { a, b, radius: r },
                     _ => Obstacle::Box {
                         center: a,
@@ -93,7 +121,11 @@ fuzz_target!(|data: &[u8]| {
             }
             _ => {
                 let snap = w.snapshot();
-                let pose = UserPose::looking(Vec3::new(inp.f32(), 1.6, inp.f32()), inp.f32() * 10.0, -10.0);
+                let pose = UserPose::looking(
+                    Vec3::new(inp.f32(), 1.6, inp.f32()),
+                    inp.f32() * 10.0,
+                    -10.0,
+                );
                 let mut req = PlanRequest::new(pose, vec![StoryStep::new("sit")]);
                 req.obstacles = snap.obstacles.to_vec();
                 req.params.max_iterations = 40;
@@ -102,5 +134,8 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     let s = w.scene();
-    assert!(s.scene == w.full_bake().unwrap(), "the live scene differs from a full bake");
+    assert!(
+        s.scene == w.full_bake().unwrap(),
+        "the live scene differs from a full bake"
+    );
 });

@@ -1,5 +1,5 @@
 //! The OSM importer's plane geometry (box clipping, closing rings the extract cut, the sea from
-//! coastlines) and the geo frame's round trip, on arbitrary points.
+//! coastlines), the geo frame's round trip, and the elevation-grid readers, on arbitrary bytes.
 #![no_main]
 use dragonpath::bake::import::osm::geom::{self, Rect};
 use dragonpath::scene::GeoFrame;
@@ -16,6 +16,17 @@ fn inside(p: Vec2) -> bool {
 }
 
 fuzz_target!(|data: &[u8]| {
+    // Elevation grids: an error or a grid, never a panic or an allocation the bytes do not back.
+    if let Ok(d) = dragonpath::bake::import::dem::Dem::from_geotiff(data, "fuzz") {
+        assert!(d.heights.iter().all(|h| h.is_finite()));
+    }
+    if let Ok(d) =
+        std::str::from_utf8(data).map(|t| dragonpath::bake::import::dem::Dem::parse(t, "fuzz"))
+    {
+        if let Ok(d) = d {
+            assert!(d.heights.len() == d.cols * d.rows && d.height(0.0, 0.0).is_finite());
+        }
+    }
     if data.len() < 24 {
         return;
     }
@@ -47,7 +58,10 @@ fuzz_target!(|data: &[u8]| {
     let all: Vec<Vec2> = runs.iter().flatten().copied().collect();
     if all.len() >= 3 {
         let c = geom::clip_ring(&all, &R);
-        assert!(c.iter().all(|p| inside(*p)), "clip_ring left the box: {c:?}");
+        assert!(
+            c.iter().all(|p| inside(*p)),
+            "clip_ring left the box: {c:?}"
+        );
         // A ring that winds round twice may clip to twice the box's area: only finite.
         assert!(geom::area(&c).is_finite());
     }
@@ -61,10 +75,14 @@ fuzz_target!(|data: &[u8]| {
         .collect();
     if !kept.is_empty() {
         let ring = geom::close_cut_ring(&kept, &R);
-        assert!(ring.iter().all(|p| inside(*p)), "close_cut_ring left the box");
+        assert!(
+            ring.iter().all(|p| inside(*p)),
+            "close_cut_ring left the box"
+        );
     }
-    let (closed, open): (Vec<Vec<Vec2>>, Vec<Vec<Vec2>>) =
-        kept.into_iter().partition(|r| r.len() >= 3 && r.len() % 2 == 1);
+    let (closed, open): (Vec<Vec<Vec2>>, Vec<Vec<Vec2>>) = kept
+        .into_iter()
+        .partition(|r| r.len() >= 3 && r.len() % 2 == 1);
     for w in geom::sea_polygons(&open, &closed, &R) {
         assert!(w.outer.iter().all(|p| inside(*p)), "sea outside the box");
         assert!(w.area().is_finite());

@@ -1,5 +1,5 @@
-//! Elevation grids for importers whose data has no heights (OpenStreetMap): an ESRI ASCII grid
-//! (`.asc`) in WGS84 longitude/latitude degrees, heights in metres.
+//! Elevation grids for importers whose data has no heights (OpenStreetMap): a GeoTIFF or an
+//! ESRI ASCII grid (`.asc`) in WGS84 longitude/latitude degrees, heights in metres.
 //!
 //! ```text
 //! ncols        4
@@ -42,14 +42,126 @@ fn bad(path: &str, msg: impl std::fmt::Display) -> BakeError {
 }
 
 impl Dem {
-    /// Reads an ESRI ASCII grid file.
+    /// Reads a GeoTIFF (by its magic bytes) or an ESRI ASCII grid file.
     pub fn load(path: &Path) -> Result<Dem, BakeError> {
-        let text = std::fs::read_to_string(path).map_err(|e| BakeError::Io {
+        let bytes = std::fs::read(path).map_err(|e| BakeError::Io {
             op: "reading",
             path: path.to_path_buf(),
             source: e,
         })?;
-        Dem::parse(&text, &path.display().to_string())
+        let name = path.display().to_string();
+        if bytes.starts_with(b"II*\0") || bytes.starts_with(b"MM\0*") {
+            return Dem::from_geotiff(&bytes, &name);
+        }
+        let text = std::str::from_utf8(&bytes)
+            .map_err(|_| bad(&name, "neither a GeoTIFF nor an ASCII grid (not UTF-8)"))?;
+        Dem::parse(text, &name)
+    }
+
+    /// Reads a single-band GeoTIFF in geographic WGS84 coordinates (EPSG:4326: what SRTM and
+    /// Copernicus DEM tiles are): the grid from its ModelTiepoint and ModelPixelScale tags, no
+    /// data from GDAL's `GDAL_NODATA` tag. A projected GeoTIFF is an error that says how to
+    /// reproject it.
+    pub fn from_geotiff(bytes: &[u8], name: &str) -> Result<Dem, BakeError> {
+        use tiff::decoder::{Decoder, DecodingResult};
+        use tiff::tags::Tag;
+        let e = |m: &dyn std::fmt::Display| bad(name, m);
+        let mut d = Decoder::new(std::io::Cursor::new(bytes)).map_err(|x| e(&x))?;
+        let (w, h) = d.dimensions().map_err(|x| e(&x))?;
+        let (cols, rows) = (w as usize, h as usize);
+        if cols < 2 || rows < 2 || cols * rows > MAX_CELLS {
+            return Err(e(&format!(
+                "{cols} × {rows} pixels; 2 × 2 up to {MAX_CELLS} pixels"
+            )));
+        }
+        let keys = d
+            .find_tag_unsigned_vec::<u16>(Tag::GeoKeyDirectoryTag)
+            .map_err(|x| e(&x))?
+            .ok_or_else(|| e(&"no GeoKeyDirectory: not a GeoTIFF"))?;
+        // Key entries after the 4-value header: id, location, count, value.
+        let key = |id: u16| {
+            keys.get(4..)
+                .unwrap_or(&[])
+                .chunks_exact(4)
+                .find(|k| k[0] == id && k[1] == 0)
+                .map(|k| k[3])
+        };
+        match key(1024) {
+            Some(2) => {}
+            Some(1) => {
+                return Err(e(
+                    &"a projected GeoTIFF: reproject it to WGS84 degrees first (gdalwarp -t_srs EPSG:4326 in.tif out.tif)",
+                ));
+            }
+            other => {
+                return Err(e(&format!(
+                    "GTModelType {other:?}; only geographic (2) grids are read"
+                )));
+            }
+        }
+        if let Some(gcs) = key(2048).filter(|g| *g != 4326 && *g != 32767) {
+            return Err(e(&format!(
+                "geographic CRS EPSG:{gcs}; only WGS84 (EPSG:4326) is read"
+            )));
+        }
+        let pixel_is_point = key(1025) == Some(2);
+        let scale = d
+            .get_tag_f64_vec(Tag::ModelPixelScaleTag)
+            .map_err(|x| e(&x))?;
+        let tie = d
+            .get_tag_f64_vec(Tag::ModelTiepointTag)
+            .map_err(|x| e(&x))?;
+        if scale.len() < 2 || tie.len() < 6 || !scale.iter().chain(&tie).all(|v| v.is_finite()) {
+            return Err(e(
+                &"ModelPixelScale or ModelTiepoint is missing or not finite",
+            ));
+        }
+        let (dx, dy) = (scale[0], scale[1]);
+        if !(dx > 0.0 && dy > 0.0 && dx <= 1.0 && dy <= 1.0) {
+            return Err(e(&"pixel size must be in (0, 1] degrees"));
+        }
+        // Pixel (i, j) is at (lon, lat); with PixelIsArea that is the pixel's corner.
+        let half = if pixel_is_point { 0.0 } else { 0.5 };
+        let west = tie[3] + (half - tie[0]) * dx;
+        let south = tie[4] - ((rows - 1) as f64 + half - tie[1]) * dy;
+        let nodata: Option<f64> = match d.find_tag(Tag::Unknown(42113)) {
+            Ok(Some(v)) => v
+                .into_string()
+                .ok()
+                .and_then(|s| s.trim_end_matches('\0').trim().parse().ok()),
+            _ => None,
+        };
+        let img = d.read_image().map_err(|x| e(&x))?;
+        let values: Vec<f64> = match img {
+            DecodingResult::F32(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::F64(v) => v,
+            DecodingResult::I16(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::U16(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::I32(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::U8(v) => v.into_iter().map(f64::from).collect(),
+            _ => {
+                return Err(e(
+                    &"sample format not read (use 8/16/32-bit integers or floats)",
+                ));
+            }
+        };
+        if values.len() != cols * rows {
+            return Err(e(&format!(
+                "{} samples for {cols} × {rows} pixels: one band only",
+                values.len()
+            )));
+        }
+        let mut file_rows = Vec::with_capacity(values.len());
+        for v in values {
+            file_rows.push(if Some(v) == nodata || !v.is_finite() {
+                f32::NAN
+            } else if v.abs() < 20_000.0 {
+                v as f32
+            } else {
+                return Err(e(&format!("height {v} m is not within ±20 km")));
+            });
+        }
+        Dem::from_rows(cols, rows, (west, south), (dx, dy), file_rows, name)
     }
 
     /// Parses an ESRI ASCII grid; `name` is used in errors.
@@ -122,18 +234,6 @@ impl Dem {
             x += dx * 0.5;
             y += dy * 0.5;
         }
-        let east = x + dx * (cols - 1) as f64;
-        let north = y + dy * (rows - 1) as f64;
-        if !((-180.0..=180.0).contains(&x)
-            && east <= 180.0
-            && (-90.0..=90.0).contains(&y)
-            && north <= 90.0)
-        {
-            return Err(bad(
-                name,
-                "the grid is not within longitudes −180..180 and latitudes −90..90 (it must be in WGS84 degrees)",
-            ));
-        }
         let mut file_rows: Vec<f32> = Vec::with_capacity(cols * rows);
         for w in words {
             if file_rows.len() == cols * rows {
@@ -157,6 +257,32 @@ impl Dem {
                     "{} values, the header says {cols} × {rows}",
                     file_rows.len()
                 ),
+            ));
+        }
+        Dem::from_rows(cols, rows, (x, y), (dx, dy), file_rows, name)
+    }
+
+    /// A grid from its rows, the northernmost first (NaN: no data), with the longitude and
+    /// latitude of its south-west cell's centre and its cell size (degrees).
+    fn from_rows(
+        cols: usize,
+        rows: usize,
+        (x, y): (f64, f64),
+        (dx, dy): (f64, f64),
+        file_rows: Vec<f32>,
+        name: &str,
+    ) -> Result<Dem, BakeError> {
+        debug_assert_eq!(file_rows.len(), cols * rows);
+        let east = x + dx * (cols - 1) as f64;
+        let north = y + dy * (rows - 1) as f64;
+        if !((-180.0..=180.0).contains(&x)
+            && east <= 180.0
+            && (-90.0..=90.0).contains(&y)
+            && north <= 90.0)
+        {
+            return Err(bad(
+                name,
+                "the grid is not within longitudes −180..180 and latitudes −90..90 (it must be in WGS84 degrees)",
             ));
         }
         let lowest = file_rows
@@ -230,6 +356,59 @@ mod tests {
         // Clamped outside.
         assert_eq!(d.height(0.0, 0.0), 1.0);
         assert!(d.covers(10.5, 50.5) && !d.covers(9.0, 50.5));
+    }
+
+    /// A GeoTIFF of `values` (rows north first) with its corner at (west, north), PixelIsArea.
+    fn geotiff(
+        cols: u32,
+        rows: u32,
+        west: f64,
+        north: f64,
+        cell: f64,
+        model: u16,
+        values: &[f32],
+    ) -> Vec<u8> {
+        use tiff::encoder::{TiffEncoder, colortype::Gray32Float};
+        use tiff::tags::Tag;
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut enc = TiffEncoder::new(&mut out).unwrap();
+        let mut img = enc.new_image::<Gray32Float>(cols, rows).unwrap();
+        let e = img.encoder();
+        e.write_tag(Tag::ModelPixelScaleTag, &[cell, cell, 0.0][..])
+            .unwrap();
+        e.write_tag(
+            Tag::ModelTiepointTag,
+            &[0.0, 0.0, 0.0, west, north, 0.0][..],
+        )
+        .unwrap();
+        let keys: [u16; 16] = [
+            1, 1, 0, 3, 1024, 0, 1, model, 1025, 0, 1, 1, 2048, 0, 1, 4326,
+        ];
+        e.write_tag(Tag::GeoKeyDirectoryTag, &keys[..]).unwrap();
+        e.write_tag(Tag::Unknown(42113), "-9999").unwrap();
+        img.write_data(values).unwrap();
+        out.into_inner()
+    }
+
+    #[test]
+    fn a_geotiff_reads_as_the_same_grid_as_its_ascii_twin() {
+        let vals = [4.0, 5.0, -9999.0, 1.0, 2.0, 3.0];
+        let tif = geotiff(3, 2, 10.0, 51.0, 0.5, 2, &vals);
+        let t = Dem::from_geotiff(&tif, "t").unwrap();
+        let a = Dem::parse(GRID, "a").unwrap();
+        assert_eq!(t, a);
+        for (lon, lat) in [(10.3, 50.4), (10.9, 50.6), (11.2, 50.3)] {
+            assert_eq!(t.height(lon, lat), a.height(lon, lat));
+        }
+        // A projected one says how to reproject.
+        let p = geotiff(3, 2, 500000.0, 6_000_000.0, 0.5, 1, &vals);
+        assert!(
+            Dem::from_geotiff(&p, "p")
+                .unwrap_err()
+                .to_string()
+                .contains("EPSG:4326")
+        );
+        assert!(Dem::from_geotiff(b"II*\0garbage", "g").is_err());
     }
 
     #[test]
