@@ -31,11 +31,11 @@ pub enum SceneError {
         found: [u8; 4],
     },
     /// A format version this build cannot read.
-    #[error("unsupported .dpscene version {found} (this build reads version {supported})")]
+    #[error("unsupported .dpscene version {found} (this build reads versions 1 to {supported})")]
     UnsupportedVersion {
         /// Version in the file.
         found: u32,
-        /// Version this build reads and writes.
+        /// Newest version this build reads and writes (it reads every version from 1).
         supported: u32,
     },
     /// The stored checksum does not match the data.

@@ -4,7 +4,7 @@
 //! ```text
 //! offset size
 //!  0      4  magic "DPSC"
-//!  4      4  format version (u32) = FORMAT_VERSION
+//!  4      4  format version (u32): 1, or 2 for a scene with a geo frame
 //!  8      4  header size (u32) = 64
 //! 12      4  section count (u32)
 //! 16      8  file size (u64), all bytes
@@ -14,25 +14,42 @@
 //!  …         sections, each 8-byte aligned
 //! ```
 //!
+//! Versions: a scene without a geo frame is written as version 1, byte for byte as before
+//! version 2 existed (older plugins read it, and its files re-save unchanged); a scene with one
+//! is version 2, whose only difference is a `GEOF` section right after `PROV`:
+//!
+//! ```text
+//! GEOF, 32 bytes
+//!  0  8  origin latitude (f64), degrees north, [-90, 90]
+//!  8  8  origin longitude (f64), degrees east, [-180, 180]
+//! 16  8  origin height (f64), metres above the WGS84 ellipsoid, within ±100 km
+//! 24  4  projection (u32) = 1: east-north-up on the plane tangent to WGS84 at the origin
+//! 28  4  axes (u32) = 1: scene x east, y up, z south
+//! ```
+//!
 //! Loading checks, in order: length ≥ header, magic, version, header size, file size, section
-//! table bounds, checksum, the layout (every reserved and padding byte zero, the sections in
-//! the writer's order at the writer's offsets: a file loads only if a writer could have written
-//! it), then each section's size against the counts in `META`, then the
+//! table bounds, checksum, the layout (every reserved and padding byte zero, the sections of
+//! that version in the writer's order at the writer's offsets: a file loads only if a writer
+//! could have written it), then each section's size against the counts in `META`, then the
 //! octree's invariants (exact tiling in Morton order, index bounds). Nothing is allocated from a
 //! size in the file before that size has been checked against the bytes actually present.
 
 use super::labels::{LabelSet, MAX_ACTIONS, MAX_LABELS, check_name};
 use super::morton::MAX_DEPTH;
 use super::octree::{LeafId, Octree, OctreeParts};
-use super::{Scene, SceneError, SceneMesh};
+use super::{GeoFrame, Scene, SceneError, SceneMesh};
 use glam::Vec3;
 use std::io::Write;
 use std::path::Path;
 
 /// The four magic bytes.
 pub const MAGIC: [u8; 4] = *b"DPSC";
-/// The format version this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version this build reads and writes (it reads every version from 1).
+pub const FORMAT_VERSION: u32 = 2;
+/// The version of scenes without a geo frame, written exactly as before version 2 existed.
+pub const FORMAT_VERSION_NO_GEO: u32 = 1;
+/// The version of scenes with a geo frame (a `GEOF` section).
+pub const FORMAT_VERSION_GEO: u32 = 2;
 /// Bytes of the fixed header.
 pub const HEADER_SIZE: usize = 64;
 const SECTION_ENTRY: usize = 24;
@@ -46,6 +63,7 @@ const META: Tag = *b"META";
 const LABL: Tag = *b"LABL";
 const ACTN: Tag = *b"ACTN";
 const PROV: Tag = *b"PROV";
+const GEOF: Tag = *b"GEOF";
 const KEYS: Tag = *b"KEYS";
 const FLAG: Tag = *b"FLAG";
 const LBID: Tag = *b"LBID";
@@ -55,17 +73,69 @@ const ADJN: Tag = *b"ADJN";
 const VERT: Tag = *b"VERT";
 const TRIS: Tag = *b"TRIS";
 const TLAB: Tag = *b"TLAB";
-/// The sections in the one order the writer writes them.
-const SECTION_ORDER: [Tag; 13] = [
+/// The sections of a version 1 file in the one order the writer writes them.
+const SECTION_ORDER_V1: [Tag; 13] = [
     META, LABL, ACTN, PROV, KEYS, FLAG, LBID, COMP, AOFF, ADJN, VERT, TRIS, TLAB,
 ];
+/// Version 2: version 1's with `GEOF` after `PROV`.
+const SECTION_ORDER_V2: [Tag; 14] = [
+    META, LABL, ACTN, PROV, GEOF, KEYS, FLAG, LBID, COMP, AOFF, ADJN, VERT, TRIS, TLAB,
+];
+const GEOF_SIZE: usize = 32;
+/// `GEOF` projection code: east-north-up on the plane tangent to WGS84 at the origin
+/// (`scene::geo`). Codes are never reused; a loader rejects one it does not know.
+const PROJECTION_ENU_WGS84: u32 = 1;
+/// `GEOF` axes code: scene x east, y up, z south.
+const AXES_EAST_UP_SOUTH: u32 = 1;
+
+/// The `GEOF` section of a frame.
+fn encode_geo(g: &GeoFrame) -> Vec<u8> {
+    let mut out = Vec::with_capacity(GEOF_SIZE);
+    for v in [g.lat_deg, g.lon_deg, g.height_m] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&PROJECTION_ENU_WGS84.to_le_bytes());
+    out.extend_from_slice(&AXES_EAST_UP_SOUTH.to_le_bytes());
+    debug_assert_eq!(out.len(), GEOF_SIZE);
+    out
+}
+
+/// Parses a `GEOF` section: known codes and an origin [`GeoFrame::new`] accepts, else an
+/// error naming the field.
+fn decode_geo(b: &[u8]) -> Result<GeoFrame, SceneError> {
+    if b.len() != GEOF_SIZE {
+        return Err(malformed(format!(
+            "section GEOF has {} bytes, expected {GEOF_SIZE}",
+            b.len()
+        )));
+    }
+    let f64_at = |at| f64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"));
+    let projection = u32_at(b, 24);
+    if projection != PROJECTION_ENU_WGS84 {
+        return Err(malformed(format!(
+            "GEOF projection {projection} is unknown (1: tangent-plane ENU on WGS84)"
+        )));
+    }
+    let axes = u32_at(b, 28);
+    if axes != AXES_EAST_UP_SOUTH {
+        return Err(malformed(format!(
+            "GEOF axes {axes} is unknown (1: x east, y up, z south)"
+        )));
+    }
+    GeoFrame::new(f64_at(0), f64_at(8), f64_at(16))
+        .map_err(|e| malformed(format!("GEOF origin: {e}")))
+}
 
 /// Rejects any byte of the container a writer would not write: non-zero reserved header and
 /// table bytes, sections missing, unknown or out of order, offsets other than the writer's
 /// (each section at the next 8-byte boundary), and non-zero padding. A checksummed format in
 /// which some bytes mean nothing would let corruption there pass unseen. `entries` are each
 /// table entry's (tag, offset, length), already checked to lie inside the file.
-fn check_canonical(b: &[u8], entries: &[(Tag, u64, u64)]) -> Result<(), SceneError> {
+fn check_canonical(
+    b: &[u8],
+    version: u32,
+    entries: &[(Tag, u64, u64)],
+) -> Result<(), SceneError> {
     let name = |t: &Tag| String::from_utf8_lossy(t).into_owned();
     if let Some(i) = (28..HEADER_SIZE).find(|&i| b[i] != 0) {
         return Err(malformed(format!(
@@ -83,12 +153,17 @@ fn check_canonical(b: &[u8], entries: &[(Tag, u64, u64)]) -> Result<(), SceneErr
         }
     }
     let tags: Vec<Tag> = entries.iter().map(|e| e.0).collect();
-    if tags != SECTION_ORDER {
+    let order: &[Tag] = if version == FORMAT_VERSION_GEO {
+        &SECTION_ORDER_V2
+    } else {
+        &SECTION_ORDER_V1
+    };
+    if tags != order {
         let list = |v: &[Tag]| v.iter().map(name).collect::<Vec<_>>().join(" ");
         return Err(malformed(format!(
-            "sections {} are not the format's {}",
+            "sections {} are not the format's {} (version {version})",
             list(&tags),
-            list(&SECTION_ORDER)
+            list(order)
         )));
     }
     let mut at = (HEADER_SIZE + entries.len() * SECTION_ENTRY).next_multiple_of(8) as u64;
@@ -231,7 +306,7 @@ impl Scene {
             .flatten()
             .flat_map(|x| x.to_le_bytes())
             .collect();
-        let sections: Vec<(Tag, Vec<u8>)> = vec![
+        let mut sections: Vec<(Tag, Vec<u8>)> = vec![
             (META, meta),
             (
                 LABL,
@@ -239,6 +314,17 @@ impl Scene {
             ),
             (ACTN, encode_names(&self.actions, None)),
             (PROV, self.compat_source.as_bytes().to_vec()),
+        ];
+        // Only a geo-registered scene needs version 2: the others stay readable by builds
+        // that know only version 1.
+        let version = match &self.geo {
+            Some(g) => {
+                sections.push((GEOF, encode_geo(g)));
+                FORMAT_VERSION_GEO
+            }
+            None => FORMAT_VERSION_NO_GEO,
+        };
+        sections.extend([
             (KEYS, le64(&o.keys)),
             (FLAG, o.flags.clone()),
             (LBID, o.labels.clone()),
@@ -248,7 +334,7 @@ impl Scene {
             (VERT, verts),
             (TRIS, tris),
             (TLAB, self.mesh().labels.clone()),
-        ];
+        ]);
         let table_end = HEADER_SIZE + sections.len() * SECTION_ENTRY;
         let mut offsets = Vec::with_capacity(sections.len());
         let mut at = table_end.next_multiple_of(8);
@@ -259,7 +345,7 @@ impl Scene {
         let total = at;
         let mut out = vec![0u8; total];
         out[0..4].copy_from_slice(&MAGIC);
-        out[4..8].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out[4..8].copy_from_slice(&version.to_le_bytes());
         out[8..12].copy_from_slice(&(HEADER_SIZE as u32).to_le_bytes());
         out[12..16].copy_from_slice(&(sections.len() as u32).to_le_bytes());
         out[16..24].copy_from_slice(&(total as u64).to_le_bytes());
@@ -320,7 +406,7 @@ impl Scene {
             });
         }
         let version = u32_at(b, 4);
-        if version != FORMAT_VERSION {
+        if !(FORMAT_VERSION_NO_GEO..=FORMAT_VERSION).contains(&version) {
             return Err(SceneError::UnsupportedVersion {
                 found: version,
                 supported: FORMAT_VERSION,
@@ -388,7 +474,7 @@ impl Scene {
             table.push((tag, &b[off as usize..end as usize]));
             entries.push((tag, off, len));
         }
-        check_canonical(b, &entries)?;
+        check_canonical(b, version, &entries)?;
         let section = |tag: Tag| -> Result<&[u8], SceneError> {
             table
                 .iter()
@@ -461,6 +547,11 @@ impl Scene {
         let compat_source = std::str::from_utf8(section(PROV)?)
             .map_err(|_| malformed("PROV is not UTF-8"))?
             .to_string();
+        // check_canonical made GEOF present exactly in version 2.
+        let geo = match version {
+            FORMAT_VERSION_GEO => Some(decode_geo(section(GEOF)?)?),
+            _ => None,
+        };
 
         let keys: Vec<u64> = keys_b
             .chunks_exact(8)
@@ -513,7 +604,7 @@ impl Scene {
             triangles,
             labels: tlab_b.to_vec(),
         };
-        Scene::from_parts(
+        let mut scene = Scene::from_parts(
             octree,
             labels,
             actions,
@@ -521,7 +612,9 @@ impl Scene {
             compat_source,
             mesh,
             clearance,
-        )
+        )?;
+        scene.set_geo(geo);
+        Ok(scene)
     }
 }
 
@@ -631,14 +724,157 @@ mod tests {
             Scene::from_bytes(b"PK\x03\x04"),
             Err(SceneError::BadMagic { .. })
         ));
-        let mut v = b.clone();
-        v[4..8].copy_from_slice(&2u32.to_le_bytes());
-        match Scene::from_bytes(&v) {
-            Err(SceneError::UnsupportedVersion {
-                found: 2,
-                supported: FORMAT_VERSION,
-            }) => {}
-            other => panic!("{other:?}"),
+        for bad in [0u32, FORMAT_VERSION + 1, u32::MAX] {
+            let mut v = b.clone();
+            v[4..8].copy_from_slice(&bad.to_le_bytes());
+            match Scene::from_bytes(&v) {
+                Err(SceneError::UnsupportedVersion {
+                    found,
+                    supported: FORMAT_VERSION,
+                }) if found == bad => {}
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+
+    fn helsinki() -> GeoFrame {
+        GeoFrame::new(60.171_612_345_678_9, 24.944_123_456_789, 17.25).unwrap()
+    }
+
+    fn geo_bytes() -> &'static Vec<u8> {
+        static B: OnceLock<Vec<u8>> = OnceLock::new();
+        B.get_or_init(|| bytes().0.with_geo(Some(helsinki())).to_bytes())
+    }
+
+    fn tags(b: &[u8]) -> Vec<Tag> {
+        (0..u32_at(b, 12) as usize)
+            .map(|i| b[HEADER_SIZE + i * SECTION_ENTRY..][..4].try_into().unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn a_geo_frame_round_trips_bit_exactly_as_version_2_with_geof_after_prov() {
+        let b = geo_bytes();
+        assert_eq!(u32_at(b, 4), FORMAT_VERSION_GEO);
+        assert_eq!(tags(b), SECTION_ORDER_V2);
+        let back = Scene::from_bytes(b).unwrap();
+        let g = back.geo().expect("the geo frame survives");
+        let want = helsinki();
+        // Bit for bit, not approximately: f64 is stored as it is.
+        for (a, w) in [
+            (g.lat_deg, want.lat_deg),
+            (g.lon_deg, want.lon_deg),
+            (g.height_m, want.height_m),
+        ] {
+            assert_eq!(a.to_bits(), w.to_bits());
+        }
+        assert!(back == bytes().0.with_geo(Some(want)));
+        assert_eq!(&back.to_bytes(), b);
+        let at = u64_at(b, entry(b, b"GEOF") + 8) as usize;
+        assert_eq!(u32_at(b, at + 24), PROJECTION_ENU_WGS84);
+        assert_eq!(u32_at(b, at + 28), AXES_EAST_UP_SOUTH);
+        // Clearing the frame gives back the version 1 bytes exactly.
+        assert_eq!(&back.with_geo(None).to_bytes(), bytes().1);
+    }
+
+    /// Version 2 must not change a byte of what scenes without a geo frame were written as:
+    /// older plugins read them and committed files re-save unchanged.
+    #[test]
+    fn scenes_without_a_geo_frame_are_still_written_as_version_1_byte_for_byte() {
+        let (_, b) = bytes();
+        assert_eq!(u32_at(b, 4), FORMAT_VERSION_NO_GEO);
+        assert_eq!(tags(b), SECTION_ORDER_V1);
+        // A file committed before version 2 existed (the fuzz seed of commit 936026b).
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/fuzz/corpus/dpscene/seed-tiny.dpscene"
+        );
+        let old = std::fs::read(path).unwrap();
+        assert_eq!(u32_at(&old, 4), 1);
+        let s = Scene::from_bytes(&old).unwrap();
+        assert!(s.geo().is_none());
+        assert_eq!(s.to_bytes(), old);
+    }
+
+    /// The fuzz target's seeds of both versions load and re-save bit-exactly; the geo seed is
+    /// the tiny seed with a frame (`DP_BLESS_SEEDS=1` rewrites it).
+    #[test]
+    fn committed_fuzz_seeds_of_both_versions_re_save_bit_exactly() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/dpscene/");
+        let tiny = std::fs::read(format!("{dir}seed-tiny.dpscene")).unwrap();
+        let want = Scene::from_bytes(&tiny)
+            .unwrap()
+            .with_geo(Some(helsinki()))
+            .to_bytes();
+        let geo_path = format!("{dir}seed-geo-tiny.dpscene");
+        if std::env::var_os("DP_BLESS_SEEDS").is_some() {
+            std::fs::write(&geo_path, &want).unwrap();
+        }
+        let geo = std::fs::read(&geo_path).unwrap();
+        assert_eq!(geo, want, "seed-geo-tiny.dpscene is stale (DP_BLESS_SEEDS=1)");
+        let s = Scene::from_bytes(&geo).unwrap();
+        assert_eq!(s.geo(), Some(helsinki()));
+        assert_eq!(s.to_bytes(), geo);
+    }
+
+    #[test]
+    fn a_geof_section_in_version_1_or_its_absence_in_version_2_is_malformed() {
+        let with_version = |b: &[u8], v: u32| {
+            let mut x = b.to_vec();
+            x[4..8].copy_from_slice(&v.to_le_bytes());
+            resign(&mut x);
+            Scene::from_bytes(&x).unwrap_err()
+        };
+        for (e, v) in [
+            (with_version(geo_bytes(), 1), 1),
+            (with_version(bytes().1, 2), 2),
+        ] {
+            assert!(matches!(e, SceneError::Malformed(_)), "{e:?}");
+            let m = e.to_string();
+            assert!(
+                m.contains("not the format's") && m.contains(&format!("(version {v})")),
+                "{m}"
+            );
+        }
+    }
+
+    #[test]
+    fn new_compatibility_keeps_the_geo_frame() {
+        let s = bytes().0.with_geo(Some(helsinki()));
+        let n = s.octree().leaf_count();
+        let z = s
+            .with_compatibility(vec!["perch".into()], &vec![0.5; n], "test".into())
+            .unwrap();
+        assert_eq!(z.geo(), Some(helsinki()));
+    }
+
+    #[test]
+    fn corrupt_geo_fields_are_rejected_naming_the_field() {
+        let b = geo_bytes();
+        let at = u64_at(b, entry(b, b"GEOF") + 8) as usize;
+        let with = |off: usize, v: &[u8]| {
+            let mut x = b.clone();
+            x[at + off..at + off + v.len()].copy_from_slice(v);
+            resign(&mut x);
+            match Scene::from_bytes(&x) {
+                Err(e @ SceneError::Malformed(_)) => e.to_string(),
+                other => panic!("{other:?}"),
+            }
+        };
+        let cases: [(usize, Vec<u8>, &str); 9] = [
+            (0, 90.5f64.to_le_bytes().to_vec(), "latitude"),
+            (0, f64::NAN.to_le_bytes().to_vec(), "latitude"),
+            (8, (-180.01f64).to_le_bytes().to_vec(), "longitude"),
+            (8, f64::INFINITY.to_le_bytes().to_vec(), "longitude"),
+            (16, 1e6f64.to_le_bytes().to_vec(), "height"),
+            (24, 0u32.to_le_bytes().to_vec(), "projection 0 is unknown"),
+            (24, 2u32.to_le_bytes().to_vec(), "projection 2 is unknown"),
+            (28, 0u32.to_le_bytes().to_vec(), "axes 0 is unknown"),
+            (28, 7u32.to_le_bytes().to_vec(), "axes 7 is unknown"),
+        ];
+        for (off, v, want) in cases {
+            let m = with(off, &v);
+            assert!(m.contains("GEOF") && m.contains(want), "{want}: {m}");
         }
     }
 
@@ -713,7 +949,13 @@ mod tests {
     /// values no writer writes; it loaded, and re-saving it did not give back its bytes.
     #[test]
     fn bytes_a_writer_leaves_zero_are_rejected_even_with_a_valid_checksum() {
-        let (_, b) = bytes();
+        // Both versions: version 2's GEOF must not open a gap a writer would not leave.
+        for b in [bytes().1, geo_bytes()] {
+            check_every_unwritten_byte_is_rejected(b);
+        }
+    }
+
+    fn check_every_unwritten_byte_is_rejected(b: &Vec<u8>) {
         let edited = |edit: &dyn Fn(&mut Vec<u8>)| {
             let mut x = b.clone();
             edit(&mut x);

@@ -382,8 +382,27 @@ impl Scene {
             self.clearance,
         )?;
         s.mesh = MeshStore::pieces(self.mesh.parts().to_vec());
+        // New compatibility does not move the scene on Earth.
+        s.geo = self.geo;
         s.set_compatibility(actions, values, source)?;
         Ok(s)
+    }
+
+    /// A copy of this scene with another geo frame (or none); the original, which planners
+    /// may be using, is untouched. The mesh is shared, not copied.
+    pub fn with_geo(&self, geo: Option<GeoFrame>) -> Scene {
+        Scene {
+            octree: self.octree.clone(),
+            labels: self.labels.clone(),
+            actions: self.actions.clone(),
+            compat: self.compat.clone(),
+            compat_source: self.compat_source.clone(),
+            mesh: MeshStore::pieces(self.mesh.parts().to_vec()),
+            clearance: self.clearance,
+            geo,
+            bvh: OnceLock::new(),
+            info: OnceLock::new(),
+        }
     }
 
     /// Summary counts.
