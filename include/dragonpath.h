@@ -78,6 +78,12 @@
 #define DP_LEAF_CLEAR 8
 
 /**
+ * Farthest a point converted by `dp_scene_scene_to_geo` may be from the origin, metres: the
+ * tangent plane is a local frame, and far beyond a scene the inversion stops meaning anything.
+ */
+#define DP_GEO_MAX_DISTANCE_M 1000000.0
+
+/**
  * Longest story accepted by `dp_planner_set_story`.
  */
 #define DP_MAX_STORY 64
@@ -156,6 +162,10 @@ enum DpStatus
    * found, not ONNX Runtime, or too old). The scene's semantic prior still works.
    */
   DP_STATUS_ERR_UNAVAILABLE = 15,
+  /**
+   * The scene holds no such data: a scene without a geo frame (`dp_scene_geo_frame`).
+   */
+  DP_STATUS_ERR_NOT_FOUND = 16,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -445,6 +455,47 @@ typedef struct DpLocationSample {
    */
   float vfov_deg;
 } DpLocationSample;
+
+/**
+ * A WGS84 position: the origin of a scene's geo frame (the point at scene (0, 0, 0)), or any
+ * point converted with `dp_scene_scene_to_geo`. The scene frame around the origin is x east,
+ * y up, z south on the plane tangent to the ellipsoid there; heights are ellipsoidal (GPS,
+ * ARCore), not above sea level.
+ */
+typedef struct DpGeoFrame {
+  /**
+   * Latitude, degrees north, in [−90, 90].
+   */
+  double lat_deg;
+  /**
+   * Longitude, degrees east, in [−180, 180].
+   */
+  double lon_deg;
+  /**
+   * Height above the WGS84 ellipsoid, metres (within ±100 km for an origin).
+   */
+  double height_m;
+} DpGeoFrame;
+
+/**
+ * A point in double precision, metres, scene frame (right-handed, +Y up; for a geo-registered
+ * scene x east, y up, z south). Double, because a float's 24 bits lose centimetres a few
+ * kilometres from the origin.
+ */
+typedef struct DpVec3d {
+  /**
+   * x (east), metres.
+   */
+  double x;
+  /**
+   * y (up), metres.
+   */
+  double y;
+  /**
+   * z (south), metres.
+   */
+  double z;
+} DpVec3d;
 
 /**
  * Planner parameters (`dp_planner_params_default` gives the paper's, and the compatibility
@@ -1181,6 +1232,61 @@ DpStatus dp_scene_apply_location_values(const struct DpScene *scene,
                                         const char *source,
                                         struct DpScene **out_scene);
 #endif
+
+/**
+ * The scene's geo frame: the WGS84 latitude, longitude and ellipsoidal height of scene
+ * (0, 0, 0), around which the scene frame is x east, y up, z south.
+ * `DP_STATUS_ERR_NOT_FOUND` for a scene not made from geographic data (`*out_frame` is then
+ * untouched).
+ *
+ * # Safety
+ * `scene` is a live scene; `out_frame` is valid.
+ */
+DpStatus dp_scene_geo_frame(const struct DpScene *scene, struct DpGeoFrame *out_frame);
+
+/**
+ * Scene coordinates (metres; x east, y up, z south) of a WGS84 position: latitude and
+ * longitude in degrees, height in metres above the ellipsoid. Horizontally the exact
+ * tangent-plane east and north at the origin; `y` is the height minus the origin's.
+ * `DP_STATUS_ERR_NOT_FOUND` for a scene without a geo frame; `DP_STATUS_ERR_INVALID_ARGUMENT`
+ * for a latitude outside [−90, 90], a longitude outside [−180, 180] or a height that is not
+ * finite or beyond ±100 km.
+ *
+ * # Safety
+ * `scene` is a live scene; `out_point` is valid.
+ */
+DpStatus dp_scene_geo_to_scene(const struct DpScene *scene,
+                               double lat_deg,
+                               double lon_deg,
+                               double height_m,
+                               struct DpVec3d *out_point);
+
+/**
+ * The WGS84 position (latitude, longitude in degrees; ellipsoidal height in metres) of a scene
+ * point (metres; x east, y up, z south), the inverse of `dp_scene_geo_to_scene`.
+ * `DP_STATUS_ERR_NOT_FOUND` for a scene without a geo frame; `DP_STATUS_ERR_INVALID_ARGUMENT`
+ * for a point that is not finite or farther than `DP_GEO_MAX_DISTANCE_M` from the origin.
+ *
+ * # Safety
+ * `scene` is a live scene; `out_geo` is valid.
+ */
+DpStatus dp_scene_scene_to_geo(const struct DpScene *scene,
+                               struct DpVec3d point,
+                               struct DpGeoFrame *out_geo);
+
+/**
+ * A new scene that is `scene` with the geo frame `frame` (NULL: none), e.g. for a scene baked
+ * from a mesh or a live world's snapshot whose place on Earth the app knows. `scene` itself is
+ * unchanged (planners may use it); on success `*out_scene` owns the new scene (free it with
+ * `dp_scene_free`), which shares the triangles. A frame outside the ranges of `DpGeoFrame` is
+ * `DP_STATUS_ERR_INVALID_ARGUMENT`. Saved, a scene with a frame is format version 2.
+ *
+ * # Safety
+ * `scene` is a live scene; `frame` is NULL or valid; `out_scene` is valid.
+ */
+DpStatus dp_scene_with_geo_frame(const struct DpScene *scene,
+                                 const struct DpGeoFrame *frame,
+                                 struct DpScene **out_scene);
 
 /**
  * The paper's defaults.

@@ -350,6 +350,7 @@ pub(crate) fn status_name(s: u32) -> &'static [u8] {
         13 => b"DP_STATUS_ERR_PANIC: internal error caught at the boundary\0",
         14 => b"DP_STATUS_ERR_INTERNAL: internal error\0",
         15 => b"DP_STATUS_ERR_UNAVAILABLE: a needed component (ONNX Runtime) is missing or incompatible\0",
+        16 => b"DP_STATUS_ERR_NOT_FOUND: the scene holds no such data (no geo frame)\0",
         _ => b"unknown status\0",
     }
 }

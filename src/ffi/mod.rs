@@ -5,10 +5,10 @@
 //! boundary.
 //!
 //! Laid out as rustls-ffi is, one file per C handle: `scene` (`DpScene`), `bake` (the
-//! bake half on scenes, feature `bake`), `planner` (`DpPlanner`), `result` (`DpResult`),
-//! `predictor` (`DpPredictor`, feature `onnx`); plus `library` (versions, errors, logging),
-//! `boundary` (what every body shares), `convert` (C struct ⇄ crate type conversions) and
-//! `types` (the `repr(C)` types).
+//! bake half on scenes, feature `bake`), `geo` (a scene's geo frame and WGS84 conversions),
+//! `planner` (`DpPlanner`), `result` (`DpResult`), `predictor` (`DpPredictor`, feature
+//! `onnx`); plus `library` (versions, errors, logging), `boundary` (what every body shares),
+//! `convert` (C struct ⇄ crate type conversions) and `types` (the `repr(C)` types).
 //! The header is generated from this module alone (`tests/header.rs`).
 
 mod boundary;
@@ -18,6 +18,7 @@ pub mod types;
 
 #[cfg(feature = "bake")]
 mod bake;
+mod geo;
 mod planner;
 #[cfg(feature = "onnx")]
 mod predictor;
@@ -28,6 +29,7 @@ mod world;
 
 #[cfg(feature = "bake")]
 pub use bake::*;
+pub use geo::*;
 pub use library::*;
 pub use planner::*;
 #[cfg(feature = "onnx")]

@@ -533,3 +533,134 @@ fn miri_length_nearest_checks_its_arguments() {
         dp_result_free(r);
     }
 }
+
+/// The geo calls: a scene without a frame says so and leaves outputs alone; a frame set
+/// through `dp_scene_with_geo_frame` round-trips points, survives the memory format, and
+/// leaves the original scene without one; every pointer and value is checked.
+#[test]
+fn miri_geo_frame_calls_round_trip_and_check_their_arguments() {
+    const UNTOUCHED: DpGeoFrame = DpGeoFrame {
+        lat_deg: -1.0,
+        lon_deg: -2.0,
+        height_m: -3.0,
+    };
+    // SAFETY: the tiny scene's bytes; every out-pointer valid or NULL on purpose; handles
+    // freed once.
+    unsafe {
+        let mut s = null_mut();
+        assert_eq!(
+            dp_scene_load_memory(TINY.as_ptr(), TINY.len(), &mut s),
+            DpStatus::Ok
+        );
+        let mut g = UNTOUCHED;
+        assert_eq!(dp_scene_geo_frame(s, &mut g), DpStatus::ErrNotFound);
+        assert_eq!(g, UNTOUCHED);
+        assert!(last_error_text().contains("no geo frame"));
+        let mut p = DpVec3d::default();
+        assert_eq!(
+            dp_scene_geo_to_scene(s, 60.0, 25.0, 0.0, &mut p),
+            DpStatus::ErrNotFound
+        );
+        assert_eq!(
+            dp_scene_scene_to_geo(s, DpVec3d::default(), &mut g),
+            DpStatus::ErrNotFound
+        );
+        assert_eq!(
+            dp_scene_geo_frame(null(), &mut g),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(dp_scene_geo_frame(s, null_mut()), DpStatus::ErrNullArgument);
+
+        let origin = DpGeoFrame {
+            lat_deg: 60.1716,
+            lon_deg: 24.9441,
+            height_m: 12.5,
+        };
+        let mut bad = origin;
+        bad.lat_deg = 91.0;
+        let mut geo = null_mut();
+        assert_eq!(
+            dp_scene_with_geo_frame(s, &bad, &mut geo),
+            DpStatus::ErrInvalidArgument
+        );
+        assert!(last_error_text().contains("latitude 91"));
+        assert!(geo.is_null());
+        assert_eq!(
+            dp_scene_with_geo_frame(s, &origin, null_mut()),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(
+            dp_scene_with_geo_frame(null(), &origin, &mut geo),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(dp_scene_with_geo_frame(s, &origin, &mut geo), DpStatus::Ok);
+        assert_eq!(dp_scene_geo_frame(s, &mut g), DpStatus::ErrNotFound);
+        assert_eq!(dp_scene_geo_frame(geo, &mut g), DpStatus::Ok);
+        assert_eq!(g, origin);
+
+        // 0.001° north and east of the origin, 3 m up: about 111 m north, 55 m east.
+        assert_eq!(
+            dp_scene_geo_to_scene(geo, 60.1726, 24.9451, 15.5, &mut p),
+            DpStatus::Ok
+        );
+        assert!(
+            (p.y - 3.0).abs() < 1e-9 && p.x > 50.0 && p.z < -100.0,
+            "{p:?}"
+        );
+        assert_eq!(dp_scene_scene_to_geo(geo, p, &mut g), DpStatus::Ok);
+        assert!((g.lat_deg - 60.1726).abs() < 1e-9 && (g.lon_deg - 24.9451).abs() < 1e-9);
+        assert!((g.height_m - 15.5).abs() < 1e-6);
+
+        let mut q = DpVec3d {
+            x: 7.0,
+            y: 7.0,
+            z: 7.0,
+        };
+        for (lat, lon, h) in [
+            (f64::NAN, 0.0, 0.0),
+            (0.0, 180.5, 0.0),
+            (0.0, 0.0, f64::INFINITY),
+        ] {
+            assert_eq!(
+                dp_scene_geo_to_scene(geo, lat, lon, h, &mut q),
+                DpStatus::ErrInvalidArgument
+            );
+        }
+        assert_eq!(q.x, 7.0);
+        let far = DpVec3d {
+            x: 2e6,
+            y: 0.0,
+            z: 0.0,
+        };
+        g = UNTOUCHED;
+        assert_eq!(
+            dp_scene_scene_to_geo(geo, far, &mut g),
+            DpStatus::ErrInvalidArgument
+        );
+        let nan = DpVec3d { x: f64::NAN, ..far };
+        assert_eq!(
+            dp_scene_scene_to_geo(geo, nan, &mut g),
+            DpStatus::ErrInvalidArgument
+        );
+        assert_eq!(g, UNTOUCHED);
+        assert_eq!(
+            dp_scene_geo_to_scene(geo, 0.0, 0.0, 0.0, null_mut()),
+            DpStatus::ErrNullArgument
+        );
+        assert_eq!(
+            dp_scene_scene_to_geo(geo, far, null_mut()),
+            DpStatus::ErrNullArgument
+        );
+
+        // NULL clears the frame.
+        let mut cleared = null_mut();
+        assert_eq!(
+            dp_scene_with_geo_frame(geo, null(), &mut cleared),
+            DpStatus::Ok
+        );
+        assert_eq!(dp_scene_geo_frame(cleared, &mut g), DpStatus::ErrNotFound);
+        dp_scene_free(cleared);
+        dp_scene_free(geo);
+        dp_scene_free(s);
+    }
+}

@@ -41,6 +41,8 @@ pub enum DpStatus {
     /// A component the call needs is missing or incompatible: the ONNX Runtime library (not
     /// found, not ONNX Runtime, or too old). The scene's semantic prior still works.
     ErrUnavailable = 15,
+    /// The scene holds no such data: a scene without a geo frame (`dp_scene_geo_frame`).
+    ErrNotFound = 16,
 }
 
 /// State of a replan request (`uint32_t`).
@@ -95,6 +97,35 @@ pub struct DpVec3 {
     pub y: f32,
     /// z, metres.
     pub z: f32,
+}
+
+/// A point in double precision, metres, scene frame (right-handed, +Y up; for a geo-registered
+/// scene x east, y up, z south). Double, because a float's 24 bits lose centimetres a few
+/// kilometres from the origin.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpVec3d {
+    /// x (east), metres.
+    pub x: f64,
+    /// y (up), metres.
+    pub y: f64,
+    /// z (south), metres.
+    pub z: f64,
+}
+
+/// A WGS84 position: the origin of a scene's geo frame (the point at scene (0, 0, 0)), or any
+/// point converted with `dp_scene_scene_to_geo`. The scene frame around the origin is x east,
+/// y up, z south on the plane tangent to the ellipsoid there; heights are ellipsoidal (GPS,
+/// ARCore), not above sea level.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpGeoFrame {
+    /// Latitude, degrees north, in [−90, 90].
+    pub lat_deg: f64,
+    /// Longitude, degrees east, in [−180, 180].
+    pub lon_deg: f64,
+    /// Height above the WGS84 ellipsoid, metres (within ±100 km for an origin).
+    pub height_m: f64,
 }
 
 /// A unit quaternion (x, y, z, w), scene frame.

@@ -131,11 +131,7 @@ fn decode_geo(b: &[u8]) -> Result<GeoFrame, SceneError> {
 /// (each section at the next 8-byte boundary), and non-zero padding. A checksummed format in
 /// which some bytes mean nothing would let corruption there pass unseen. `entries` are each
 /// table entry's (tag, offset, length), already checked to lie inside the file.
-fn check_canonical(
-    b: &[u8],
-    version: u32,
-    entries: &[(Tag, u64, u64)],
-) -> Result<(), SceneError> {
+fn check_canonical(b: &[u8], version: u32, entries: &[(Tag, u64, u64)]) -> Result<(), SceneError> {
     let name = |t: &Tag| String::from_utf8_lossy(t).into_owned();
     if let Some(i) = (28..HEADER_SIZE).find(|&i| b[i] != 0) {
         return Err(malformed(format!(
@@ -748,7 +744,11 @@ mod tests {
 
     fn tags(b: &[u8]) -> Vec<Tag> {
         (0..u32_at(b, 12) as usize)
-            .map(|i| b[HEADER_SIZE + i * SECTION_ENTRY..][..4].try_into().unwrap())
+            .map(|i| {
+                b[HEADER_SIZE + i * SECTION_ENTRY..][..4]
+                    .try_into()
+                    .unwrap()
+            })
             .collect()
     }
 
@@ -811,7 +811,10 @@ mod tests {
             std::fs::write(&geo_path, &want).unwrap();
         }
         let geo = std::fs::read(&geo_path).unwrap();
-        assert_eq!(geo, want, "seed-geo-tiny.dpscene is stale (DP_BLESS_SEEDS=1)");
+        assert_eq!(
+            geo, want,
+            "seed-geo-tiny.dpscene is stale (DP_BLESS_SEEDS=1)"
+        );
         let s = Scene::from_bytes(&geo).unwrap();
         assert_eq!(s.geo(), Some(helsinki()));
         assert_eq!(s.to_bytes(), geo);

@@ -38,7 +38,7 @@ static void test_version_and_status_strings(void **state) {
     (void)state;
     assert_int_equal(dp_abi_version(), DP_ABI_VERSION);
     assert_memory_equal(dp_version_string(), "dragonpath ", 11);
-    for (uint32_t s = 0; s <= DP_STATUS_ERR_INTERNAL; s++) {
+    for (uint32_t s = 0; s <= DP_STATUS_ERR_NOT_FOUND; s++) {
         assert_non_null(dp_status_string(s));
         assert_true(strncmp(dp_status_string(s), "DP_STATUS_", 10) == 0);
     }
@@ -261,6 +261,108 @@ static void test_save_load_and_corrupt_bytes(void **state) {
     assert_ptr_equal(c, (DpScene *)0x1);
     free(bytes);
     remove(path);
+}
+
+/* Metres per degree of latitude at lat_deg (the WGS84 meridian series): independent of the
+ * library's tangent-plane code. */
+static double metres_per_degree_lat(double lat_deg) {
+    double p = lat_deg * 3.14159265358979323846 / 180.0;
+    return 111132.954 - 559.822 * cos(2 * p) + 1.175 * cos(4 * p);
+}
+
+static void test_geo_frame_conversions_and_file(void **state) {
+    (void)state;
+    /* The test scene was baked from a mesh: it has no geo frame. */
+    DpGeoFrame g = {-1, -2, -3};
+    assert_int_equal(dp_scene_geo_frame(g_scene, &g), DP_STATUS_ERR_NOT_FOUND);
+    assert_true(g.lat_deg == -1 && g.lon_deg == -2 && g.height_m == -3); /* untouched */
+    char msg[256];
+    size_t n = 0;
+    assert_int_equal(dp_last_error_message(msg, sizeof msg, &n), DP_STATUS_OK);
+    assert_non_null(strstr(msg, "no geo frame"));
+    DpVec3d p = {7, 7, 7};
+    assert_int_equal(dp_scene_geo_to_scene(g_scene, 60.0, 25.0, 0.0, &p), DP_STATUS_ERR_NOT_FOUND);
+    assert_int_equal(dp_scene_scene_to_geo(g_scene, p, &g), DP_STATUS_ERR_NOT_FOUND);
+    assert_true(p.x == 7 && g.lat_deg == -1);
+    assert_string_equal(dp_status_string(DP_STATUS_ERR_NOT_FOUND),
+                        "DP_STATUS_ERR_NOT_FOUND: the scene holds no such data (no geo frame)");
+
+    /* Helsinki, 20 m above the ellipsoid. */
+    const DpGeoFrame origin = {60.1716, 24.9441, 20.0};
+    DpScene *geo = NULL;
+    DpGeoFrame bad = origin;
+    bad.lon_deg = 200.0;
+    assert_int_equal(dp_scene_with_geo_frame(g_scene, &bad, &geo), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_null(geo);
+    assert_int_equal(dp_scene_with_geo_frame(NULL, &origin, &geo), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_scene_with_geo_frame(g_scene, &origin, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_scene_with_geo_frame(g_scene, &origin, &geo), DP_STATUS_OK);
+    assert_int_equal(dp_scene_geo_frame(g_scene, &g), DP_STATUS_ERR_NOT_FOUND); /* the original is unchanged */
+    assert_int_equal(dp_scene_geo_frame(geo, &g), DP_STATUS_OK);
+    assert_true(g.lat_deg == origin.lat_deg && g.lon_deg == origin.lon_deg && g.height_m == origin.height_m);
+
+    /* Points up to ~5.5 km out in every direction round-trip within 1 cm, and north is -z by
+     * the meridian's length of a degree. */
+    const double offsets[][3] = {
+        {0, 0, 0}, {0.001, 0, 1.5}, {-0.002, 0.003, -4}, {0.05, -0.05, 30}, {-0.03, 0.09, 0}, {0.0001, 0.0001, 0.25},
+    };
+    double m_lat = metres_per_degree_lat(origin.lat_deg);
+    for (size_t i = 0; i < sizeof offsets / sizeof offsets[0]; i++) {
+        double lat = origin.lat_deg + offsets[i][0], lon = origin.lon_deg + offsets[i][1];
+        double h = origin.height_m + offsets[i][2];
+        assert_int_equal(dp_scene_geo_to_scene(geo, lat, lon, h, &p), DP_STATUS_OK);
+        assert_true(fabs(p.y - offsets[i][2]) < 1e-9);
+        if (offsets[i][1] == 0) assert_true(fabs(-p.z - offsets[i][0] * m_lat) < 0.5 && fabs(p.x) < 1e-6);
+        assert_true(offsets[i][1] * p.x >= 0 && offsets[i][0] * -p.z >= 0); /* x east, z south */
+        DpGeoFrame back = {0};
+        assert_int_equal(dp_scene_scene_to_geo(geo, p, &back), DP_STATUS_OK);
+        double north_err_m = (back.lat_deg - lat) * m_lat;
+        double east_err_m = (back.lon_deg - lon) * m_lat * cos(lat * 3.14159265358979323846 / 180.0);
+        assert_true(fabs(north_err_m) < 0.01 && fabs(east_err_m) < 0.01 && fabs(back.height_m - h) < 0.01);
+    }
+
+    /* Arguments: NULLs and values out of range, outputs untouched. */
+    p.x = 7;
+    assert_int_equal(dp_scene_geo_to_scene(geo, NAN, 0, 0, &p), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_geo_to_scene(geo, 91.0, 0, 0, &p), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_geo_to_scene(geo, 0, 0, INFINITY, &p), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_true(p.x == 7);
+    assert_int_equal(dp_scene_geo_to_scene(geo, 0, 0, 0, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_scene_geo_to_scene(NULL, 0, 0, 0, &p), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpVec3d far = {DP_GEO_MAX_DISTANCE_M * 2, 0, 0};
+    g.lat_deg = -1;
+    assert_int_equal(dp_scene_scene_to_geo(geo, far, &g), DP_STATUS_ERR_INVALID_ARGUMENT);
+    far.x = NAN;
+    assert_int_equal(dp_scene_scene_to_geo(geo, far, &g), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_true(g.lat_deg == -1);
+    assert_int_equal(dp_scene_scene_to_geo(geo, p, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_scene_scene_to_geo(NULL, p, &g), DP_STATUS_ERR_NULL_ARGUMENT);
+
+    /* Saved and loaded, the frame survives bit for bit (format version 2); a scene without one
+     * is still version 1. */
+    char path[512], name[64];
+    snprintf(name, sizeof name, "dp-c-geo-%ld.dpscene", (long)getpid());
+    dp_test_temp_path(path, sizeof path, name);
+    assert_int_equal(dp_scene_save(geo, path), DP_STATUS_OK);
+    size_t len = 0;
+    unsigned char *bytes = read_all(path, &len);
+    assert_int_equal(bytes[4], 2);
+    DpScene *loaded = NULL;
+    assert_int_equal(dp_scene_load_memory(bytes, len, &loaded), DP_STATUS_OK);
+    free(bytes);
+    assert_int_equal(dp_scene_geo_frame(loaded, &g), DP_STATUS_OK);
+    assert_memory_equal(&g, &origin, sizeof g);
+    DpScene *cleared = NULL;
+    assert_int_equal(dp_scene_with_geo_frame(loaded, NULL, &cleared), DP_STATUS_OK);
+    assert_int_equal(dp_scene_geo_frame(cleared, &g), DP_STATUS_ERR_NOT_FOUND);
+    assert_int_equal(dp_scene_save(cleared, path), DP_STATUS_OK);
+    bytes = read_all(path, &len);
+    assert_int_equal(bytes[4], 1);
+    free(bytes);
+    remove(path);
+    dp_scene_free(cleared);
+    dp_scene_free(loaded);
+    dp_scene_free(geo);
 }
 
 static void expect_loads_like_g_scene(const char *path) {
@@ -1156,6 +1258,7 @@ int main(void) {
 #endif
         cmocka_unit_test(test_save_load_and_corrupt_bytes),
         cmocka_unit_test(test_save_unicode_path_and_replace),
+        cmocka_unit_test(test_geo_frame_conversions_and_file),
         cmocka_unit_test(test_plan_and_read_every_result),
         cmocka_unit_test(test_compatibility_floor_policies),
         cmocka_unit_test(test_search_and_view_options),
