@@ -14,6 +14,7 @@
 #include "dragonpath.h"
 
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -237,6 +238,37 @@ public:
         DpSegmentHit h{};
         check(dp_scene_first_hit(h_.get(), from, to, &h));
         return h;
+    }
+    /// Where the scene is on Earth: the WGS84 latitude, longitude (degrees) and ellipsoidal
+    /// height (metres) of scene (0, 0, 0), around which the scene is x east, y up, z south;
+    /// nullopt for a scene not made from geographic data.
+    std::optional<DpGeoFrame> geo_frame() const {
+        DpGeoFrame g{};
+        DpStatus s = dp_scene_geo_frame(h_.get(), &g);
+        if (s == DP_STATUS_ERR_NOT_FOUND) return std::nullopt;
+        check(s);
+        return g;
+    }
+    /// Scene coordinates (metres, x east, y up, z south) of a WGS84 position (degrees, metres
+    /// above the ellipsoid). Throws Error with DP_STATUS_ERR_NOT_FOUND without a geo frame.
+    DpVec3d geo_to_scene(double lat_deg, double lon_deg, double height_m) const {
+        DpVec3d p{};
+        check(dp_scene_geo_to_scene(h_.get(), lat_deg, lon_deg, height_m, &p));
+        return p;
+    }
+    /// The WGS84 position of a scene point (metres, x east, y up, z south); the inverse of
+    /// geo_to_scene. Throws Error with DP_STATUS_ERR_NOT_FOUND without a geo frame.
+    DpGeoFrame scene_to_geo(DpVec3d p) const {
+        DpGeoFrame g{};
+        check(dp_scene_scene_to_geo(h_.get(), p, &g));
+        return g;
+    }
+    /// A new scene that is this one with the geo frame `frame` (nullopt: none); this scene is
+    /// unchanged.
+    Scene with_geo_frame(const std::optional<DpGeoFrame>& frame) const {
+        DpScene* s = nullptr;
+        check(dp_scene_with_geo_frame(h_.get(), frame ? &*frame : nullptr, &s));
+        return Scene(s);
     }
     DpScene* get() const noexcept { return h_.get(); }
 

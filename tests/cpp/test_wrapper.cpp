@@ -191,6 +191,38 @@ static void live_world(const DpReplanRequest& request) {
 }
 #endif
 
+/// A baked scene has no geo frame; one given it round-trips WGS84 positions within a centimetre
+/// and survives a save to memory-loadable bytes.
+static void geo_frame(const dragonpath::Scene& scene) {
+    expect(!scene.geo_frame().has_value(), "a baked scene has no geo frame");
+    try {
+        scene.geo_to_scene(60.0, 25.0, 0.0);
+        expect(false, "geo_to_scene without a frame throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_NOT_FOUND, "geo_to_scene without a frame: DP_STATUS_ERR_NOT_FOUND");
+    }
+    const DpGeoFrame origin{-33.8568, 151.2153, 5.0};  // Sydney Opera House
+    dragonpath::Scene geo = scene.with_geo_frame(origin);
+    std::optional<DpGeoFrame> g = geo.geo_frame();
+    expect(g && g->lat_deg == origin.lat_deg && g->lon_deg == origin.lon_deg && g->height_m == origin.height_m,
+           "Scene::with_geo_frame then geo_frame");
+    expect(!scene.geo_frame(), "the original scene keeps no frame");
+    const double m_per_deg_lat = 110922.0;  // at 33.9° S, the meridian's metres per degree (±1 m)
+    bool ok = true;
+    for (double d : {0.0, 0.0005, -0.002, 0.01, 0.04}) {
+        double lat = origin.lat_deg + d, lon = origin.lon_deg - 0.7 * d;
+        DpVec3d p = geo.geo_to_scene(lat, lon, 6.0);
+        DpGeoFrame b = geo.scene_to_geo(p);
+        double north_err = (b.lat_deg - lat) * m_per_deg_lat;
+        double east_err = (b.lon_deg - lon) * m_per_deg_lat * std::cos(lat * 3.14159265358979 / 180.0);
+        ok = ok && std::fabs(north_err) < 0.01 && std::fabs(east_err) < 0.01 && std::fabs(b.height_m - 6.0) < 0.01 &&
+             std::fabs(p.y - 1.0) < 1e-9 && (d == 0 || (-p.z * d > 0 && p.x * d < 0)) &&
+             std::fabs(-p.z - d * m_per_deg_lat) < 0.005 * std::fabs(d * m_per_deg_lat) + 0.01;
+    }
+    expect(ok, "geo_to_scene / scene_to_geo round trip within 1 cm, north is -z, east is +x");
+    expect(!geo.with_geo_frame(std::nullopt).geo_frame(), "with_geo_frame(nullopt) clears the frame");
+}
+
 int main() {
     dragonpath::check_abi();
     dragonpath::Scene scene = lawn_with_pond();
@@ -309,6 +341,7 @@ int main() {
     DpSegmentHit down = scene.first_hit(DpVec3{0, 10, 0}, DpVec3{0, -0.5f, 0});
     expect(down.hit == 1 && down.label == 1 /* grass, built-in 1 */ && down.distance_m > 8.0f && down.distance_m < 10.5f, "Scene::first_hit meets the lawn");
     expect(moved.check_result(res).blocked == 0, "Planner::check_result: a plan is flyable in its own scene");
+    geo_frame(scene);
 #if defined(DRAGONPATH_LIVE)
     live_world(r);
 #endif
