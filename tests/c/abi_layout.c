@@ -9,6 +9,8 @@
 
 int main(void) {
     S(DpVec3); S(DpQuat);
+    S(DpVec3d); F(DpVec3d, y); F(DpVec3d, z);
+    S(DpGeoFrame); F(DpGeoFrame, lon_deg); F(DpGeoFrame, height_m);
     S(DpPose); F(DpPose, orientation); F(DpPose, vfov_deg); F(DpPose, far_m);
     S(DpSceneInfo); F(DpSceneInfo, min_voxel_m); F(DpSceneInfo, bounds_min); F(DpSceneInfo, bytes_in_memory);
     S(DpBakeParams); F(DpBakeParams, ceiling_m);

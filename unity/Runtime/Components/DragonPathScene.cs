@@ -72,6 +72,28 @@ namespace DragonPath
             return data.QueryPoint(Registration.ToScene(worldPoint), clearanceCap);
         }
 
+        /// <summary>The Unity world position of a WGS84 position (degrees, metres above the
+        /// ellipsoid), through <see cref="Registration"/>: put the scene root where the scene's
+        /// geo frame origin is (e.g. an ARCore Geospatial anchor at <see cref="SceneData.TryGetGeoFrame"/>).
+        /// Throws if the scene is not loaded or has no geo frame.</summary>
+        public Vector3 GeoToWorld(double latDeg, double lonDeg, double heightM)
+        {
+            return Registration.FromScene(Frame.ToSingle(Loaded().GeoToScene(latDeg, lonDeg, heightM)));
+        }
+
+        /// <summary>The WGS84 position of a Unity world point; the inverse of <see cref="GeoToWorld"/>.</summary>
+        public DpGeoFrame WorldToGeo(Vector3 worldPoint)
+        {
+            return Loaded().SceneToGeo(Frame.ToDouble(Registration.ToScene(worldPoint)));
+        }
+
+        SceneData Loaded()
+        {
+            var data = Data;
+            if (data == null) throw new InvalidOperationException("DragonPath: " + fileName + " is not loaded (Status " + Status + ")");
+            return data;
+        }
+
         void OnDrawGizmosSelected()
         {
             if (Data == null || string.IsNullOrEmpty(overlayAction)) return;

@@ -32,6 +32,15 @@ namespace DragonPath
         public static DpQuat ToNative(Quaternion q) { DpQuat r; r.x = -q.x; r.y = -q.y; r.z = q.z; r.w = q.w; return r; }
         /// <summary>The inverse of <see cref="ToNative(Quaternion)"/> (the same conjugation).</summary>
         public static Quaternion FromNative(DpQuat q) { return new Quaternion(-q.x, -q.y, q.z, q.w); }
+        /// <summary>The double-precision point of a geo-registered scene (x east, y up, z south)
+        /// in Unity axes: x east, y up, z north (Cesium for Unity's and ARCore Geospatial's).</summary>
+        public static Vector3 FromNative(DpVec3d v) { return new Vector3((float)v.x, (float)v.y, (float)-v.z); }
+        /// <summary>The inverse of <see cref="FromNative(DpVec3d)"/>.</summary>
+        public static DpVec3d ToNativeDouble(Vector3 v) { DpVec3d r; r.x = v.x; r.y = v.y; r.z = -(double)v.z; return r; }
+        /// <summary>A scene-frame point in single precision (as <see cref="SceneRegistration"/> takes it).</summary>
+        public static DpVec3 ToSingle(DpVec3d v) { DpVec3 r; r.x = (float)v.x; r.y = (float)v.y; r.z = (float)v.z; return r; }
+        /// <summary>A scene-frame point in double precision.</summary>
+        public static DpVec3d ToDouble(DpVec3 v) { DpVec3d r; r.x = v.x; r.y = v.y; r.z = v.z; return r; }
     }
 
     /// <summary>Status checks, error text, ABI check.</summary>
@@ -243,6 +252,66 @@ namespace DragonPath
             r.Leaf = h.leaf;
             r.Label = h.label;
             return r;
+        }
+
+        /// <summary>Where the scene is on Earth: the WGS84 position of its origin, around which
+        /// the scene is x east, y up, z north in Unity axes. False (and a zero frame) for a scene
+        /// not made from geographic data. No managed allocation.</summary>
+        public bool TryGetGeoFrame(out DpGeoFrame frame)
+        {
+            var st = NativeMethods.dp_scene_geo_frame(Handle, out frame);
+            if (st == DpStatus.ErrNotFound) { frame = default(DpGeoFrame); return false; }
+            Dp.Check(st);
+            return true;
+        }
+
+        /// <summary>The DragonPath-frame point (double precision; x east, y up, z south) of a WGS84
+        /// position: latitude, longitude in degrees, height in metres above the ellipsoid. Throws
+        /// (ErrNotFound) for a scene without a geo frame.</summary>
+        public DpVec3d GeoToScene(double latDeg, double lonDeg, double heightM)
+        {
+            DpVec3d p;
+            Dp.Check(NativeMethods.dp_scene_geo_to_scene(Handle, latDeg, lonDeg, heightM, out p));
+            return p;
+        }
+
+        /// <summary>The WGS84 position of a DragonPath-frame point (double precision); the inverse
+        /// of <see cref="GeoToScene"/>.</summary>
+        public DpGeoFrame SceneToGeo(DpVec3d scenePoint)
+        {
+            DpGeoFrame g;
+            Dp.Check(NativeMethods.dp_scene_scene_to_geo(Handle, scenePoint, out g));
+            return g;
+        }
+
+        /// <summary>The Unity-frame position (x east, y up, z north; metres from the scene origin,
+        /// in the scene root's local space) of a WGS84 position. Throws (ErrNotFound) for a scene
+        /// without a geo frame.</summary>
+        public Vector3 GeoToUnity(double latDeg, double lonDeg, double heightM)
+        {
+            return Frame.FromNative(GeoToScene(latDeg, lonDeg, heightM));
+        }
+
+        /// <summary>The WGS84 position of a Unity-frame point (scene root's local space); the
+        /// inverse of <see cref="GeoToUnity"/>.</summary>
+        public DpGeoFrame UnityToGeo(Vector3 p)
+        {
+            return SceneToGeo(Frame.ToNativeDouble(p));
+        }
+
+        /// <summary>A new scene that is this one with the geo frame <paramref name="frame"/>
+        /// (null: none), e.g. a scene baked from a mesh whose place on Earth the app knows; this
+        /// scene is unchanged. The caller owns the new scene.</summary>
+        public SceneData WithGeoFrame(DpGeoFrame? frame)
+        {
+            SceneHandle h;
+            if (frame.HasValue)
+            {
+                var f = frame.Value;
+                Dp.Check(NativeMethods.dp_scene_with_geo_frame(Handle, ref f, out h));
+            }
+            else Dp.Check(NativeMethods.dp_scene_without_geo_frame(Handle, IntPtr.Zero, out h));
+            return new SceneData(h);
         }
 
         public void Dispose() { Handle.Dispose(); }

@@ -11,7 +11,7 @@ namespace DragonPath.Native
         Ok = 0, ErrNullArgument = 1, ErrInvalidArgument = 2, ErrBufferTooSmall = 3, ErrIo = 4,
         ErrCorruptData = 5, ErrUnsupportedVersion = 6, ErrLimit = 7, ErrUnknownTicket = 8,
         ErrNotReady = 9, ErrCancelled = 10, ErrUnreachable = 11, ErrNoCandidates = 12,
-        ErrPanic = 13, ErrInternal = 14, ErrUnavailable = 15,
+        ErrPanic = 13, ErrInternal = 14, ErrUnavailable = 15, ErrNotFound = 16,
     }
 
     public enum DpJobState : uint { Pending = 0, Running = 1, Done = 2, Failed = 3, Cancelled = 4 }
@@ -26,6 +26,17 @@ namespace DragonPath.Native
     /// <summary>Metres, DragonPath frame (right-handed, +Y up). Convert with <see cref="Frame"/>.</summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct DpVec3 { public float x, y, z; }
+
+    /// <summary>Metres in double precision, DragonPath frame (for a geo-registered scene x east,
+    /// y up, z south). Convert with <see cref="Frame"/>.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpVec3d { public double x, y, z; }
+
+    /// <summary>A WGS84 position: latitude and longitude in degrees, height in metres above the
+    /// ellipsoid (GPS / ARCore heights, not above sea level). A scene's geo frame is the position
+    /// of its origin.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpGeoFrame { public double lat_deg, lon_deg, height_m; }
 
     [StructLayout(LayoutKind.Sequential)]
     public struct DpQuat { public float x, y, z, w; }
@@ -217,6 +228,12 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_export_surface_leaves(SceneHandle scene, IntPtr pose, uint action, [Out] DpLeafInfo[] leaves, UIntPtr cap, out UIntPtr count);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_query_point(SceneHandle scene, DpVec3 p, float clearanceCapM, out DpPointInfo info);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_first_hit(SceneHandle scene, DpVec3 from, DpVec3 to, out DpSegmentHit hit);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_geo_frame(SceneHandle scene, out DpGeoFrame frame);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_geo_to_scene(SceneHandle scene, double latDeg, double lonDeg, double heightM, out DpVec3d point);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_scene_to_geo(SceneHandle scene, DpVec3d point, out DpGeoFrame geo);
+        /// <summary>The frame by reference; <see cref="dp_scene_without_geo_frame"/> passes NULL (none).</summary>
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_with_geo_frame(SceneHandle scene, ref DpGeoFrame frame, out SceneHandle result);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl, EntryPoint = "dp_scene_with_geo_frame")] public static extern DpStatus dp_scene_without_geo_frame(SceneHandle scene, IntPtr noFrame, out SceneHandle result);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_bake_params_default(out DpBakeParams p);
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_params_default(out DpPlannerParams p);
