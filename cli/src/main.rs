@@ -709,6 +709,14 @@ fn print_info(
         info.actions.join(", "),
         info.compat_source
     );
+    // 7 decimals of a degree are about a centimetre.
+    match &info.geo {
+        Some(g) => println!(
+            "geo frame     origin lat {:.7}°, lon {:.7}°, {:.3} m above the WGS84 ellipsoid; x east, y up, z south",
+            g.lat_deg, g.lon_deg, g.height_m
+        ),
+        None => println!("geo frame     none"),
+    }
 }
 
 fn cmd_plan(a: PlanArgs) -> Res<()> {

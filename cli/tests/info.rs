@@ -1,0 +1,58 @@
+//! `dragonpath info` on the committed fuzz seeds: a version 1 scene without a geo frame and a
+//! version 2 scene with one (Helsinki; `src/scene/format.rs` writes that seed).
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn seed(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../fuzz/corpus/dpscene")
+        .join(name)
+}
+
+fn info(name: &str, json: bool) -> String {
+    let p = seed(name);
+    let mut args = vec!["info", p.to_str().unwrap()];
+    if json {
+        args.push("--json");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
+        .args(&args)
+        .output()
+        .expect("dragonpath runs");
+    assert!(
+        out.status.success(),
+        "dragonpath {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn info_prints_the_geo_frame_or_none() {
+    let text = info("seed-geo-tiny.dpscene", false);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("geo frame"))
+        .unwrap_or_else(|| panic!("no geo frame line in\n{text}"));
+    assert!(
+        line.contains("lat 60.1716123°")
+            && line.contains("lon 24.9441235°")
+            && line.contains("17.250 m"),
+        "{line}"
+    );
+    assert!(info("seed-tiny.dpscene", false).contains("geo frame     none"));
+}
+
+#[test]
+fn info_json_has_the_geo_frame_as_an_object_or_null() {
+    let v: Value = serde_json::from_str(&info("seed-geo-tiny.dpscene", true)).unwrap();
+    let g = &v["geo"];
+    assert_eq!(g["lat_deg"].as_f64(), Some(60.171_612_345_678_9), "{g}");
+    assert_eq!(g["lon_deg"].as_f64(), Some(24.944_123_456_789), "{g}");
+    assert_eq!(g["height_m"].as_f64(), Some(17.25), "{g}");
+    assert_eq!(g.as_object().unwrap().len(), 3, "{g}");
+    let v: Value = serde_json::from_str(&info("seed-tiny.dpscene", true)).unwrap();
+    assert!(v["geo"].is_null() && v.get("geo").is_some(), "{}", v["geo"]);
+}
