@@ -958,9 +958,9 @@ mod tests {
         }
     }
 
-    fn check_every_unwritten_byte_is_rejected(b: &Vec<u8>) {
+    fn check_every_unwritten_byte_is_rejected(b: &[u8]) {
         let edited = |edit: &dyn Fn(&mut Vec<u8>)| {
-            let mut x = b.clone();
+            let mut x = b.to_vec();
             edit(&mut x);
             resign(&mut x);
             Scene::from_bytes(&x).unwrap_err().to_string()

@@ -179,7 +179,7 @@ mod tests {
         for lat0 in [-70.0, -33.9, 0.0, 35.7, 51.5, 60.17, 78.2] {
             let f = GeoFrame::new(lat0, 24.94, 12.0).unwrap();
             for k in 0..400 {
-                let a = k as f64 * 0.7853;
+                let a = k as f64 * 2.399_963; // the golden angle: no direction repeats
                 let r = 5000.0 * ((k % 20) as f64 / 19.0);
                 let p = DVec3::new(r * a.cos(), (k % 7) as f64 * 10.0, r * a.sin());
                 let (lat, lon, h) = f.to_geo(p);
