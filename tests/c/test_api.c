@@ -329,11 +329,11 @@ static void test_geo_frame_conversions_and_file(void **state) {
     assert_true(p.x == 7);
     assert_int_equal(dp_scene_geo_to_scene(geo, 0, 0, 0, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
     assert_int_equal(dp_scene_geo_to_scene(NULL, 0, 0, 0, &p), DP_STATUS_ERR_NULL_ARGUMENT);
-    DpVec3d far = {DP_GEO_MAX_DISTANCE_M * 2, 0, 0};
+    DpVec3d distant = {DP_GEO_MAX_DISTANCE_M * 2, 0, 0};
     g.lat_deg = -1;
-    assert_int_equal(dp_scene_scene_to_geo(geo, far, &g), DP_STATUS_ERR_INVALID_ARGUMENT);
-    far.x = NAN;
-    assert_int_equal(dp_scene_scene_to_geo(geo, far, &g), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_scene_to_geo(geo, distant, &g), DP_STATUS_ERR_INVALID_ARGUMENT);
+    distant.x = NAN;
+    assert_int_equal(dp_scene_scene_to_geo(geo, distant, &g), DP_STATUS_ERR_INVALID_ARGUMENT);
     assert_true(g.lat_deg == -1);
     assert_int_equal(dp_scene_scene_to_geo(geo, p, NULL), DP_STATUS_ERR_NULL_ARGUMENT);
     assert_int_equal(dp_scene_scene_to_geo(NULL, p, &g), DP_STATUS_ERR_NULL_ARGUMENT);
