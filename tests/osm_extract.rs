@@ -557,6 +557,8 @@ fn helsinki_origin_round_trips_every_node_within_a_centimetre() {
     let (f, stats, scene) = helsinki();
     let frame = stats.geo.unwrap();
     assert_eq!(scene.geo(), Some(frame), "the bake keeps the frame");
+    let back = Scene::from_bytes(&scene.to_bytes()).unwrap();
+    assert_eq!(back.geo(), Some(frame), "the file keeps the frame");
     // The default origin is the centre of the extract's box, whatever was imported.
     let b = stats.data_box;
     assert!((frame.lat_deg - (b[0] + b[2]) / 2.0).abs() < 1e-12);
