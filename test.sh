@@ -97,6 +97,9 @@ export LD_LIBRARY_PATH="$T/release${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 DP_STRESS_SECONDS=3 "$T/c/test_stress"
 # A live world: 10,000 chunk updates while obstacles move and two live planners plan.
 DP_LIVE_STRESS_UPDATES=10000 "$T/c/test_live_stress"
+# The one-hour soak's program (tools/soak.sh) for a few seconds, so it keeps building and running.
+gcc "${CFLAGS[@]}" tests/c/soak.c -L"$T/release" -ldragonpath -lm -o "$T/c/soak"
+DP_SOAK_SECONDS=5 DP_SOAK_SAMPLE_SECONDS=1 "$T/c/soak"
 
 step "C tests under valgrind (errors and definite/indirect leaks fail)"
 VG=(valgrind -q --suppressions=tests/c/valgrind.supp --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=definite,indirect --show-leak-kinds=definite,indirect)
