@@ -2,7 +2,7 @@
 //   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene>
 // Prints "N passed, N failed". The native log: LogTests.cs; async scene loads: SceneLoadTests.cs;
 // the live world: WorldTests.cs; the director: DirectorTests.cs; placing the scene in the world:
-// RegistrationTests.cs; the geo frame: GeoTests.cs.
+// RegistrationTests.cs; the geo frame: GeoTests.cs; the components' attributes: ConventionTests.cs.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -198,6 +198,7 @@ static class BindingTests
         DirectorTests.Run(bytes, args[1]);
         RegistrationTests.Run(bytes, args[1]);
         GeoTests.Run(bytes);
+        ConventionTests.Run();
 
         Console.WriteLine(passed + " passed, " + failed + " failed");
         Environment.Exit(failed == 0 ? 0 : 1);

@@ -109,10 +109,49 @@ namespace UnityEngine
     public class Animator { public void SetTrigger(string name) { } }
     public class Camera : Behaviour { public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f; }
     public static class Time { public static float deltaTime = 0.02f; public static float realtimeSinceStartup; public static int frameCount; }
-    [AttributeUsage(AttributeTargets.Field)] public sealed class TooltipAttribute : Attribute { public TooltipAttribute(string tooltip) { } }
-    [AttributeUsage(AttributeTargets.Class)] public sealed class DisallowMultipleComponent : Attribute { }
-    [AttributeUsage(AttributeTargets.Class)] public sealed class AddComponentMenu : Attribute { public AddComponentMenu(string menuName) { } }
-    [AttributeUsage(AttributeTargets.Class)] public sealed class HelpURLAttribute : Attribute { public HelpURLAttribute(string url) { } }
+    // The attributes with Unity's signatures (and the properties Unity reads, so the convention
+    // tests can read them too).
+    /// <summary>Unity's base of inspector attributes (a PropertyDrawer draws the fields marked
+    /// with a subclass).</summary>
+    [AttributeUsage(AttributeTargets.Field, Inherited = true, AllowMultiple = false)]
+    public abstract class PropertyAttribute : Attribute
+    {
+        public int order { get; set; }
+        protected PropertyAttribute() { }
+    }
+    [AttributeUsage(AttributeTargets.Field, Inherited = true, AllowMultiple = false)]
+    public class TooltipAttribute : PropertyAttribute
+    {
+        public readonly string tooltip;
+        public TooltipAttribute(string tooltip) { this.tooltip = tooltip; }
+    }
+    [AttributeUsage(AttributeTargets.Class, Inherited = false)] public sealed class DisallowMultipleComponent : Attribute { }
+    [AttributeUsage(AttributeTargets.Class, Inherited = false)]
+    public sealed class AddComponentMenu : Attribute
+    {
+        public AddComponentMenu(string menuName) { componentMenu = menuName; }
+        public AddComponentMenu(string menuName, int order) { componentMenu = menuName; componentOrder = order; }
+        public string componentMenu { get; private set; }
+        public int componentOrder { get; private set; }
+    }
+    [AttributeUsage(AttributeTargets.Class, AllowMultiple = false)]
+    public class HelpURLAttribute : Attribute
+    {
+        readonly string _url;
+        public HelpURLAttribute(string url) { _url = url; }
+        public virtual string URL { get { return _url; } }
+    }
+    /// <summary>Unity runs the Update of classes with a lower order first (default 0).</summary>
+    [AttributeUsage(AttributeTargets.Class)]
+    public class DefaultExecutionOrder : Attribute
+    {
+        public DefaultExecutionOrder(int order) { this.order = order; }
+        public int order { get; private set; }
+    }
+    [AttributeUsage(AttributeTargets.Field | AttributeTargets.Property, Inherited = true, AllowMultiple = false)]
+    public sealed class HideInInspector : Attribute { }
+    [AttributeUsage(AttributeTargets.Field, Inherited = true, AllowMultiple = false)]
+    public sealed class SerializeField : Attribute { }
     public static class Application
     {
         public static string streamingAssetsPath = ".";

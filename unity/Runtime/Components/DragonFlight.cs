@@ -10,6 +10,7 @@ namespace DragonPath
     /// director.</summary>
     [DisallowMultipleComponent]
     [AddComponentMenu("DragonPath/Dragon Flight")]
+    [HelpURL(DragonPathDocs.Flight)]
     public class DragonFlight : MonoBehaviour
     {
         [Tooltip("Flight speed along the curve, metres per second.")]

@@ -9,6 +9,7 @@ namespace DragonPath
     /// request, enabling replans at once.</summary>
     [DisallowMultipleComponent]
     [AddComponentMenu("DragonPath/Dragon Path Director")]
+    [HelpURL(DragonPathDocs.Director)]
     public class DragonPathDirector : MonoBehaviour
     {
         [Tooltip("The scene component whose baked .dpscene is planned on.")]

@@ -9,12 +9,17 @@ namespace DragonPath
     /// default on a worker thread: <see cref="Data"/> is null until <see cref="Status"/> is
     /// Loaded, and the components that need it wait. Selected in the Scene view, it draws the
     /// compatibility of <see cref="overlayAction"/>.</summary>
+    [DisallowMultipleComponent]
+    [AddComponentMenu("DragonPath/Dragon Path Scene")]
+    [HelpURL(DragonPathDocs.Scene)]
     public class DragonPathScene : MonoBehaviour
     {
+        [Tooltip("The baked .dpscene, relative to Assets/StreamingAssets (bake one with Window > DragonPath > Bake Scene or the dragonpath CLI).")]
         public string fileName = "campus.dpscene";
         [Tooltip("Read and load the file on a worker thread (the main thread keeps rendering; the director starts when it is loaded). Off: Awake blocks until it is loaded.")]
         public bool loadAsync = true;
         /// <summary>Action whose compatibility the Scene-view overlay shows (empty: none).</summary>
+        [Tooltip("Selected in the Scene view, this component draws how well each surface suits this action (white: not at all, red: fully). Empty: no overlay.")]
         public string overlayAction = "swim";
         [Tooltip("Where the baked scene's origin sits in the real world: put it on an ARAnchor / OpenXR spatial anchor / World Locking Tools pin. Position and rotation only (scale is ignored, with a warning). Empty: this GameObject's transform.")]
         public Transform sceneRoot;

@@ -10,6 +10,7 @@ namespace DragonPath
     /// <c>new Planner(map.World)</c>.</summary>
     [DisallowMultipleComponent]
     [AddComponentMenu("DragonPath/Dragon Path Spatial Map")]
+    [HelpURL(DragonPathDocs.SpatialMap)]
     public class DragonPathSpatialMap : MonoBehaviour
     {
         [Tooltip("Optional: the scene whose frame the world is in (its scene root places it in the real world). Empty: the world's frame is Unity world space.")]
@@ -28,7 +29,9 @@ namespace DragonPath
         public int label = DragonPathWorld.LabelGround;
         [Tooltip("People to fly around: a capsule from each Transform's position (their feet) up by personHeight.")]
         public Transform[] people = new Transform[0];
+        [Tooltip("Height of each person's capsule above their Transform's position, metres.")]
         public float personHeight = 1.8f;
+        [Tooltip("Radius of each person's capsule, metres (the creature's clearance is added by the planner).")]
         public float personRadius = 0.3f;
 
         /// <summary>The engine-independent half (null if the world could not be made).</summary>

@@ -1,6 +1,8 @@
 // P/Invoke bindings mirroring include/dragonpath.h (ABI version 3). Blittable structs only:
 // flags are uint, no bool, no managed references. Tests check sizes and offsets against the C
-// compiler's (unity/Tests/Mono).
+// compiler's (unity/Tests~/BindingTests.cs). Arrays native code writes into are [Out]: an array
+// parameter is [In] by default, and a marshaler that copies instead of pinning (non-blittable
+// elements, some IL2CPP paths) copies the array back to managed memory only when it is [Out].
 using System;
 using System.Runtime.InteropServices;
 
@@ -213,7 +215,7 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern uint dp_abi_version();
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_version_string();
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_status_string(uint status);
-        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_last_error_message(byte[] buf, UIntPtr cap, out UIntPtr len);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_last_error_message([Out] byte[] buf, UIntPtr cap, out UIntPtr len);
         /// <summary>Set and cleared only by <see cref="DragonPath.DragonPathLog"/> (it keeps the delegate alive).</summary>
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] internal static extern DpStatus dp_set_log_callback(DpLogCallback callback, IntPtr userdata);
 
@@ -222,7 +224,7 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_save(SceneHandle scene, byte[] utf8Path);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_scene_free(IntPtr scene);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_info(SceneHandle scene, ref DpSceneInfo info);
-        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_action_name(SceneHandle scene, uint index, byte[] buf, UIntPtr cap, out UIntPtr len);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_action_name(SceneHandle scene, uint index, [Out] byte[] buf, UIntPtr cap, out UIntPtr len);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_find_action(SceneHandle scene, byte[] utf8Name, out uint index);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_compatibility_at(SceneHandle scene, DpVec3 point, uint action, out float value);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_export_surface_leaves(SceneHandle scene, IntPtr pose, uint action, [Out] DpLeafInfo[] leaves, UIntPtr cap, out UIntPtr count);

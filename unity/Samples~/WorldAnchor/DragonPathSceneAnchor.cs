@@ -12,7 +12,9 @@ namespace DragonPath.Samples
     /// <see cref="DragonPathScene.sceneRoot"/>. AR Foundation moves the anchor's GameObject when
     /// the device re-localizes; everything DragonPath shows is re-expressed through that root
     /// every frame, so nothing else has to move.</summary>
+    [DisallowMultipleComponent]
     [AddComponentMenu("DragonPath/Samples/Dragon Path Scene Anchor")]
+    [HelpURL(DragonPathDocs.Page + "#placing-the-scene-in-the-world")]
     public class DragonPathSceneAnchor : MonoBehaviour
     {
         [Tooltip("The scene to place.")]
@@ -21,6 +23,7 @@ namespace DragonPath.Samples
         public DragonPathDirector director;
         [Tooltip("Where the scene's origin goes (e.g. a marker the user placed with an MRTK3 manipulator, or the point where the baked campus's origin was surveyed). Empty: place it yourself with PlaceAt.")]
         public Transform placement;
+        [Tooltip("Place the scene at the placement Transform in Start (off: call PlaceAt yourself).")]
         public bool placeOnStart = true;
         [Tooltip("An anchor pose change beyond this between two frames is a re-localization, metres.")]
         public float relocalizedMetres = 0.05f;
