@@ -5,6 +5,7 @@
 using System;
 using System.Collections.Generic;
 using System.IO;
+using System.Linq;
 using System.Reflection;
 using DragonPath;
 using DragonPath.Native;
@@ -90,6 +91,38 @@ sealed class BlockingPlanner : IBlockCheckingPlanner
 
     public DpJobState Poll(ulong t) { return _p.Poll(t); }
     public PlanResult TakeResult(ulong t) { return _p.TakeResult(t); }
+    public void Cancel(ulong t) { _p.Cancel(t); }
+}
+
+/// <summary>A <see cref="DelayedPlanner"/> whose <see cref="FailNth"/>-th finished request
+/// fails instead (its real result is taken and freed): a planner that cannot reach the story.</summary>
+sealed class FailingPlanner : IPlanner
+{
+    readonly DelayedPlanner _p;
+    public int FailNth = 2;
+    int _finished;
+    readonly HashSet<ulong> _failed = new HashSet<ulong>();
+
+    public FailingPlanner(DelayedPlanner p) { _p = p; }
+
+    public ulong Request(DpPose pose, bool hasCreature, Vector3 pos, Vector3 heading, int done) { return _p.Request(pose, hasCreature, pos, heading, done); }
+    public ulong RequestHandover(DpPose pose, PlanResult flying, float atLength, float speed, int done, float leadMs) { return _p.RequestHandover(pose, flying, atLength, speed, done, leadMs); }
+
+    public DpJobState Poll(ulong t)
+    {
+        if (_failed.Contains(t)) return DpJobState.Failed;
+        var s = _p.Poll(t);
+        if (s == DpJobState.Done && ++_finished == FailNth) { _failed.Add(t); return DpJobState.Failed; }
+        return s;
+    }
+
+    public PlanResult TakeResult(ulong t)
+    {
+        if (!_failed.Contains(t)) return _p.TakeResult(t);
+        _p.TakeResult(t).Dispose();
+        throw new DragonPathException(DpStatus.ErrUnreachable, "test: no way to the story");
+    }
+
     public void Cancel(ulong t) { _p.Cancel(t); }
 }
 
@@ -383,6 +416,71 @@ static class DirectorTests
         }
     }
 
+    /// <summary>The order of the director's events on a flight with a replan trigger every
+    /// frame and one failed request: the first event is PlanReady, a failure is reported and
+    /// recovered from, each action starts once in story order, StoryDone comes right after the
+    /// last and is the last event (the request running then is cancelled), all on this thread.</summary>
+    static void EventOrder(SceneData scene)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.25);
+            var failing = new FailingPlanner(delayed);
+            flight.Speed = 4f;
+            flight.ActionNames = scene.ActionNames;
+            var director = new StoryDirector(failing, flight, 3);
+            director.HandoverLeadMs = 300f;
+            var log = new List<string>();
+            var threads = new HashSet<int>();
+            Action<string> note = e => { log.Add(e); threads.Add(System.Threading.Thread.CurrentThread.ManagedThreadId); };
+            director.PlanReady += r => note("ready");
+            director.PlanFailed += m => note("failed " + m);
+            director.ActionStarted += (i, n) => note("action " + i + " " + n);
+            director.StoryDone += () => note("done");
+            bool busyBeforeDone = false, busyAfterDone = true;
+            int requestsAtDone = -1, eventsAtDone = -1;
+            const float dt = 0.02f;
+            double t = 0;
+            for (int frame = 0; frame < 60 * 60 && eventsAtDone < 0; frame++, t += dt)
+            {
+                delayed.Now = t;
+                var user = new Vector3(frame % 2 == 0 ? 0f : 1.1f, 2f, 0f); // a trigger every frame
+                director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward);
+                bool busy = director.Busy;
+                flight.Step(dt);
+                if (log.Count > 0 && log[log.Count - 1] == "done")
+                {
+                    busyBeforeDone = busy;
+                    busyAfterDone = director.Busy;
+                    requestsAtDone = director.Requests;
+                    eventsAtDone = log.Count;
+                }
+            }
+            // The user goes on walking after the story: nothing more happens.
+            for (int frame = 0; frame < 100; frame++, t += dt)
+            {
+                delayed.Now = t;
+                var user = new Vector3(frame % 2 == 0 ? 0f : 1.1f, 2f, 0f);
+                director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward);
+                flight.Step(dt);
+            }
+            Console.WriteLine("events: " + string.Join(" | ", log.ToArray()));
+            Expect(log.Count > 0 && log[0] == "ready", "the first event is PlanReady (" + (log.Count > 0 ? log[0] : "none") + ")");
+            var failedAt = log.FindIndex(e => e.StartsWith("failed"));
+            Expect(log.Count(e => e.StartsWith("failed")) == 1 && log[failedAt] == "failed ErrUnreachable: test: no way to the story",
+                "the failed request is reported once, with the planner's message");
+            Expect(log.FindIndex(failedAt + 1, e => e == "ready") > failedAt, "and a later trigger's plan is ready again");
+            var actions = log.Where(e => e.StartsWith("action")).ToArray();
+            Expect(string.Join(",", actions) == "action 0 sleep,action 1 sit,action 2 swim", "each action starts once, in story order: " + string.Join(",", actions));
+            Expect(eventsAtDone == log.Count && log.Count(e => e == "done") == 1, "StoryDone is raised once and is the last event (" + (log.Count - eventsAtDone) + " after it)");
+            Expect(eventsAtDone >= 2 && log[eventsAtDone - 2] == "action 2 swim", "StoryDone comes right after the last action started");
+            Expect(busyBeforeDone && !busyAfterDone, "the request running when the story was done is cancelled (busy before " + busyBeforeDone + ", after " + busyAfterDone + ")");
+            Expect(director.Requests == requestsAtDone && !director.Busy, "no request after the story is done (" + director.Requests + " vs " + requestsAtDone + ")");
+            Expect(threads.Count == 1 && threads.Contains(System.Threading.Thread.CurrentThread.ManagedThreadId), "every event on the thread that updates the director");
+        }
+    }
+
     static void Call(object o, string method)
     {
         var m = o.GetType().GetMethod(method, BindingFlags.Instance | BindingFlags.NonPublic | BindingFlags.Public);
@@ -405,6 +503,17 @@ static class DirectorTests
         var dir = new DragonPathDirector();
         dir.scene = sc;
         dir.flight = fl;
+        // Subscribed before the director has started (its Core does not exist yet).
+        var events = new List<string>();
+        dir.PlanReady += p => events.Add("cs ready");
+        dir.onPlanReady.AddListener(() => events.Add("ue ready"));
+        dir.PlanFailed += m => events.Add("cs failed");
+        dir.onPlanFailed.AddListener(m => events.Add("ue failed"));
+        dir.ActionStarted += (i, n) => events.Add("cs action " + n);
+        dir.onActionStarted.AddListener(n => events.Add("ue action " + n));
+        dir.StoryDone += () => events.Add("cs done");
+        dir.onStoryDone.AddListener(() => events.Add("ue done"));
+        fl.onAction.AddListener(n => events.Add("flight " + n));
         Camera.main = new Camera();
         Camera.main.transform.position = new Vector3(0, 2, 0);
         Call(dir, "OnEnable");
@@ -439,6 +548,18 @@ static class DirectorTests
         Debug.Logged = null;
         Expect(forwarded.Count == 0, "a normal flight forwards no native errors or warnings: " + string.Join(" | ", forwarded.ToArray()));
         Expect(string.Join(",", actions) == "sleep,sit,swim", "onAction per story action, named from the scene: " + string.Join(",", actions));
+        bool paired = true;
+        for (int i = 0; i < events.Count; i++)
+            if (events[i].StartsWith("cs ")) paired &= i + 1 < events.Count && events[i + 1] == "ue " + events[i].Substring(3);
+        Expect(paired && events.Count > 0 && events[0] == "cs ready", "each director event: the C# event, then the UnityEvent; the first is plan ready: " + string.Join(",", events.ToArray()));
+        // How many plans land depends on timing: the rest without them.
+        var rest = string.Join(",", events.Where(e => !e.EndsWith(" ready")).ToArray());
+        Expect(rest == "flight sleep,cs action sleep,ue action sleep,flight sit,cs action sit,ue action sit," +
+                       "flight swim,cs action swim,ue action swim,cs done,ue done",
+            "the flight's onAction, then the director's action started, per action; story done last: " + rest);
+        var order = (DefaultExecutionOrder)typeof(DragonPathDirector).GetCustomAttributes(typeof(DefaultExecutionOrder), false).FirstOrDefault();
+        Expect(order != null && order.order < 0 && !typeof(DragonFlight).IsDefined(typeof(DefaultExecutionOrder), false),
+            "the director updates before the flight (a plan is ready before the actions flown on it)");
         Expect(Vector3.Distance(fl.transform.position, fl.Follower.Position) < 1e-6f, "the transform follows the flight");
         Call(dir, "OnDestroy");
 
@@ -468,6 +589,7 @@ static class DirectorTests
             Deadline(scene);
             StopRestartAndLiveThresholds(scene);
             BlockedReplan(scene);
+            EventOrder(scene);
         }
         Components(scenePath);
     }

@@ -176,11 +176,25 @@ namespace UnityEngine
 
 namespace UnityEngine.Events
 {
-    public class UnityEvent<T>
+    // Unity's signatures; the listeners run in the order they were added, as in Unity.
+    public delegate void UnityAction();
+    public delegate void UnityAction<T0>(T0 arg0);
+    public abstract class UnityEventBase { }
+    [Serializable]
+    public class UnityEvent : UnityEventBase
     {
-        event Action<T> _e;
-        public void AddListener(Action<T> a) { _e += a; }
-        public void Invoke(T v) { if (_e != null) _e(v); }
+        UnityAction _e;
+        public void AddListener(UnityAction call) { _e += call; }
+        public void RemoveListener(UnityAction call) { _e -= call; }
+        public void Invoke() { if (_e != null) _e(); }
+    }
+    [Serializable]
+    public class UnityEvent<T0> : UnityEventBase
+    {
+        UnityAction<T0> _e;
+        public void AddListener(UnityAction<T0> call) { _e += call; }
+        public void RemoveListener(UnityAction<T0> call) { _e -= call; }
+        public void Invoke(T0 arg0) { if (_e != null) _e(arg0); }
     }
 }
 

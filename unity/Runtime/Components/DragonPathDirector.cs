@@ -1,12 +1,21 @@
+using System;
 using DragonPath.Native;
 using UnityEngine;
+using UnityEngine.Events;
 
 namespace DragonPath
 {
     /// <summary>Holds the story, watches the main camera and replans as the user moves (see
     /// <see cref="StoryDirector"/>: handovers without jumps, done actions kept, a request deadline,
     /// no starving supersedes). Thresholds are read every frame; disabling cancels the running
-    /// request, enabling replans at once.</summary>
+    /// request, enabling replans at once.
+    /// <para>Events (C# and inspector): plan ready, plan failed, action started, story done, on the
+    /// main thread in the order <see cref="StoryDirector"/> defines. For each occurrence the C#
+    /// event is raised first, then the UnityEvent. The director updates before the flight
+    /// (<c>[DefaultExecutionOrder(-100)]</c>), so within a frame a plan's PlanReady comes before
+    /// the actions the flight then reaches on it. Subscribe at any time: the events exist before
+    /// the scene is loaded.</para></summary>
+    [DefaultExecutionOrder(-100)]
     [DisallowMultipleComponent]
     [AddComponentMenu("DragonPath/Dragon Path Director")]
     [HelpURL(DragonPathDocs.Director)]
@@ -34,6 +43,26 @@ namespace DragonPath
         public float keepRunningAfter = 0.5f;
         [Tooltip("When the planner's world changes, check the flown curve from the creature on and replan when it is blocked (solid geometry or a moving obstacle). A baked scene never changes: this matters for planners on a live world.")]
         public bool replanWhenBlocked = true;
+
+        [Tooltip("Raised when a new plan is taken and the creature flies it (the first plan, and every replan after).")]
+        public UnityEvent onPlanReady = new UnityEvent();
+        [Tooltip("Raised when a plan request fails, with the reason; the creature keeps flying the plan it had and the next trigger requests again.")]
+        public PlanFailedEvent onPlanFailed = new PlanFailedEvent();
+        [Tooltip("Raised when the creature reaches a story action and starts it, with the action's name (each story action once, in story order).")]
+        public ActionEvent onActionStarted = new ActionEvent();
+        [Tooltip("Raised once, right after the last story action started; no event follows it.")]
+        public UnityEvent onStoryDone = new UnityEvent();
+
+        /// <summary>A new plan is flown (owned by the flight: read it, do not dispose it). Then
+        /// <see cref="onPlanReady"/>.</summary>
+        public event Action<PlanResult> PlanReady;
+        /// <summary>A request failed: the native message (also logged). Then <see cref="onPlanFailed"/>.</summary>
+        public event Action<string> PlanFailed;
+        /// <summary>The creature starts a story action: (index in <see cref="story"/>, action
+        /// name). Then <see cref="onActionStarted"/>.</summary>
+        public event Action<int, string> ActionStarted;
+        /// <summary>The last story action started. Then <see cref="onStoryDone"/>.</summary>
+        public event Action StoryDone;
 
         /// <summary>The engine-independent director (null until the scene is loaded: while it
         /// loads the director waits; if it fails to load, the director disables itself).</summary>
@@ -79,8 +108,40 @@ namespace DragonPath
             // The flight is re-expressed through the scene's root, the pose is taken through it.
             flight.Core.Follower.Registration = scene.Registration;
             Core = new StoryDirector(_planner, flight.Core, story.Length);
-            Core.PlanFailed += m => Debug.LogError("DragonPath replan failed: " + m);
+            Core.PlanReady += OnPlanReady;
+            Core.PlanFailed += OnPlanFailed;
+            Core.ActionStarted += OnActionStarted;
+            Core.StoryDone += OnStoryDone;
             return true;
+        }
+
+        void OnPlanReady(PlanResult plan)
+        {
+            var h = PlanReady;
+            if (h != null) h(plan);
+            onPlanReady.Invoke();
+        }
+
+        void OnPlanFailed(string message)
+        {
+            Debug.LogError("DragonPath replan failed: " + message);
+            var h = PlanFailed;
+            if (h != null) h(message);
+            onPlanFailed.Invoke(message);
+        }
+
+        void OnActionStarted(int storyIndex, string name)
+        {
+            var h = ActionStarted;
+            if (h != null) h(storyIndex, name);
+            onActionStarted.Invoke(name);
+        }
+
+        void OnStoryDone()
+        {
+            var h = StoryDone;
+            if (h != null) h();
+            onStoryDone.Invoke();
         }
 
         void Awake()

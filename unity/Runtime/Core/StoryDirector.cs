@@ -49,7 +49,15 @@ namespace DragonPath
     /// result; later ones let the running request finish and the newest pose is requested right
     /// after, so a user who keeps walking still gets a plan at least every
     /// (1 + KeepRunningAfter) latencies.</item>
-    /// </list></summary>
+    /// </list>
+    /// <para>Events, all raised synchronously on the thread that calls <see cref="Update"/> and
+    /// <see cref="StoryFlight.Step"/> (Unity's main thread; the planner's worker never calls
+    /// managed code), in this order: <see cref="PlanReady"/> or <see cref="PlanFailed"/> (at
+    /// most one per <see cref="Update"/>; never an action before the first PlanReady, since the
+    /// flight has nothing to fly until then), <see cref="ActionStarted"/> for each story action
+    /// as the creature reaches it, in story order, each once, and <see cref="StoryDone"/> right
+    /// after the last one. StoryDone is the last event: the request still running then is
+    /// cancelled (its result would only repeat or fail a finished story).</para></summary>
     public sealed class StoryDirector
     {
         public float ReplanMetres = 1f;
@@ -64,10 +72,17 @@ namespace DragonPath
         /// blocked (without such a planner: nothing happens).</summary>
         public bool ReplanWhenBlocked = true;
 
-        /// <summary>A plan was taken and is now flown.</summary>
+        /// <summary>A plan was taken and is now flown (owned by the flight: do not dispose).</summary>
         public event Action<PlanResult> PlanReady;
-        /// <summary>A request failed (the native message).</summary>
+        /// <summary>A request failed (the native message); the flight goes on with the plan it
+        /// had, and the next trigger requests again.</summary>
         public event Action<string> PlanFailed;
+        /// <summary>The creature reached a story action and starts it: (index in the story,
+        /// action name as the scene names it). Raised from the flight's
+        /// <see cref="StoryFlight.ActionReached"/>, after that event's earlier subscribers.</summary>
+        public event Action<int, string> ActionStarted;
+        /// <summary>The last story action was started; nothing follows.</summary>
+        public event Action StoryDone;
         /// <summary>The flown result is blocked from this arc length (metres along it) on; a
         /// replan was triggered.</summary>
         public event Action<float> Blocked;
@@ -120,6 +135,24 @@ namespace DragonPath
             _flight = flight;
             _storyLength = storyLength;
             flight.StoryLength = storyLength;
+            flight.ActionReached += OnActionReached;
+            flight.StoryDone += OnStoryDone;
+        }
+
+        void OnActionReached(int storyIndex, string name)
+        {
+            var h = ActionStarted;
+            if (h != null) h(storyIndex, name);
+        }
+
+        void OnStoryDone()
+        {
+            // Before telling anyone: a listener that inspects the director sees it idle.
+            if (_ticket != 0) _planner.Cancel(_ticket);
+            _ticket = 0;
+            _pending = false;
+            var h = StoryDone;
+            if (h != null) h();
         }
 
         /// <summary>Cancels the running request and stops requesting (OnDisable).</summary>
