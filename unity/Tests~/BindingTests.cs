@@ -2,7 +2,8 @@
 //   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene>
 // Prints "N passed, N failed". The native log: LogTests.cs; async scene loads: SceneLoadTests.cs;
 // the live world: WorldTests.cs; the director: DirectorTests.cs; placing the scene in the world:
-// RegistrationTests.cs; the geo frame: GeoTests.cs; the components' attributes: ConventionTests.cs.
+// RegistrationTests.cs; the geo frame: GeoTests.cs; the components' attributes: ConventionTests.cs; bounds and waypoints in Unity's frame:
+// UnityFrameTests.cs.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -199,6 +200,7 @@ static class BindingTests
         RegistrationTests.Run(bytes, args[1]);
         GeoTests.Run(bytes);
         ConventionTests.Run();
+        using (var scene = SceneData.FromBytes(bytes)) UnityFrameTests.Run(scene);
 
         Console.WriteLine(passed + " passed, " + failed + " failed");
         Environment.Exit(failed == 0 ? 0 : 1);

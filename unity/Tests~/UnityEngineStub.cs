@@ -66,6 +66,24 @@ namespace UnityEngine
         static Vector3 Cross(Vector3 a, Vector3 b) { return new Vector3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x); }
     }
 
+    public struct Bounds
+    {
+        Vector3 _center, _extents;
+        public Bounds(Vector3 center, Vector3 size) { _center = center; _extents = size * 0.5f; }
+        public Vector3 center { get { return _center; } set { _center = value; } }
+        public Vector3 size { get { return _extents * 2f; } set { _extents = value * 0.5f; } }
+        public Vector3 extents { get { return _extents; } set { _extents = value; } }
+        public Vector3 min { get { return _center - _extents; } }
+        public Vector3 max { get { return _center + _extents; } }
+        /// <summary>As Unity's: no reordering, so a min above max gives a negative size.</summary>
+        public void SetMinMax(Vector3 min, Vector3 max) { _extents = (max - min) * 0.5f; _center = min + _extents; }
+        public bool Contains(Vector3 p)
+        {
+            var a = min; var b = max;
+            return p.x >= a.x && p.x <= b.x && p.y >= a.y && p.y <= b.y && p.z >= a.z && p.z <= b.z;
+        }
+    }
+
     public struct Color
     {
         public float r, g, b, a;

@@ -41,6 +41,95 @@ namespace DragonPath
         public static DpVec3 ToSingle(DpVec3d v) { DpVec3 r; r.x = (float)v.x; r.y = (float)v.y; r.z = (float)v.z; return r; }
         /// <summary>A scene-frame point in double precision.</summary>
         public static DpVec3d ToDouble(DpVec3 v) { DpVec3d r; r.x = v.x; r.y = v.y; r.z = v.z; return r; }
+
+        /// <summary>The axis-aligned box between two scene-frame corners (bounds_min ≤ bounds_max
+        /// on every axis, as DpSceneInfo and DpWorldParams have them) in Unity axes. Negating z
+        /// turns the native maximum z into Unity's minimum, so the z bounds swap: Unity's min.z is
+        /// −max.z. Converting each corner alone would give a box of negative depth.</summary>
+        public static Bounds FromNative(DpVec3 boundsMin, DpVec3 boundsMax)
+        {
+            var b = new Bounds();
+            b.SetMinMax(new Vector3(boundsMin.x, boundsMin.y, -boundsMax.z), new Vector3(boundsMax.x, boundsMax.y, -boundsMin.z));
+            return b;
+        }
+
+        /// <summary>The unit direction of a native look (DpWaypoint.look_yaw_deg /
+        /// look_pitch_deg: yaw about +Y, 0 along −Z, 90 along −X, right-handed; pitch above the
+        /// horizon) in Unity axes. Native −Z is Unity +Z, so native yaw 0 looks along Unity +Z and
+        /// native yaw 90 along Unity −X: Unity's heading (Quaternion.Euler(0, yaw, 0)) is −yaw.</summary>
+        public static Vector3 LookDirection(float yawDeg, float pitchDeg)
+        {
+            double y = yawDeg * Math.PI / 180.0, p = pitchDeg * Math.PI / 180.0;
+            DpVec3 n;
+            n.x = (float)(-Math.Sin(y) * Math.Cos(p));
+            n.y = (float)Math.Sin(p);
+            n.z = (float)(-Math.Cos(y) * Math.Cos(p));
+            return FromNative(n);
+        }
+    }
+
+    /// <summary>A plan's waypoint in Unity axes (<see cref="PlanResult.UnityWaypoints"/>):
+    /// positions and directions in the scene root's local space (Unity world space when the
+    /// root is at the origin, unrotated; <see cref="InWorld"/> places it through a registration).</summary>
+    public struct Waypoint
+    {
+        /// <summary>Where the action is performed, metres.</summary>
+        public Vector3 Position;
+        /// <summary>Unit direction the user must look along, from their eye at the request, to
+        /// see the waypoint: cue them with it when <see cref="OutOfView"/>.</summary>
+        public Vector3 LookDirection;
+        /// <summary>The scene's action id (a name: <see cref="SceneData.ActionNames"/>[Action]).</summary>
+        public uint Action;
+        /// <summary>Index of its step in the story the plan covers (the story from the actions
+        /// done at the request on).</summary>
+        public int Step;
+        /// <summary>A position the story fixed (not chosen by the planner).</summary>
+        public bool Fixed;
+        /// <summary>No place met the compatibility floor; this is the best below it.</summary>
+        public bool BelowFloor;
+        /// <summary>Outside the user's view at the request (DP_WAYPOINT_OUT_OF_VIEW).</summary>
+        public bool OutOfView;
+        /// <summary>Location compatibility of the place with the action, 0–1.</summary>
+        public float Compatibility;
+        /// <summary>Visibility from the user, 0–1.</summary>
+        public float Visibility;
+        /// <summary>Arc length along the plan's curve to the waypoint, metres.</summary>
+        public float ArcLength;
+
+        /// <summary>Heading of <see cref="LookDirection"/> in Unity's convention: degrees about +Y,
+        /// 0 along +Z, 90 along +X (as Quaternion.Euler(0, yaw, 0) turns Vector3.forward).</summary>
+        public float LookYawDeg { get { return (float)(Math.Atan2(LookDirection.x, LookDirection.z) * 180.0 / Math.PI); } }
+        /// <summary>Elevation of <see cref="LookDirection"/> above the horizon, degrees (Unity's
+        /// Euler x is the negative of this).</summary>
+        public float LookPitchDeg { get { return (float)(Math.Asin(Math.Max(-1f, Math.Min(1f, LookDirection.y))) * 180.0 / Math.PI); } }
+
+        /// <summary>From the native waypoint (scene frame) and its arc length.</summary>
+        public static Waypoint FromNative(DpWaypoint w, float arcLength)
+        {
+            Waypoint r;
+            r.Position = Frame.FromNative(w.position);
+            r.LookDirection = Frame.LookDirection(w.look_yaw_deg, w.look_pitch_deg);
+            r.Action = w.action;
+            r.Step = (int)w.step;
+            r.Fixed = w.fixed_ != 0;
+            r.BelowFloor = (w.flags & 1u) != 0; // DP_WAYPOINT_BELOW_FLOOR
+            r.OutOfView = (w.flags & 2u) != 0; // DP_WAYPOINT_OUT_OF_VIEW
+            r.Compatibility = w.compatibility;
+            r.Visibility = w.visibility;
+            r.ArcLength = arcLength;
+            return r;
+        }
+
+        /// <summary>This waypoint in Unity world space through <paramref name="registration"/>
+        /// (e.g. <see cref="DragonPathScene.Registration"/>): the position placed, the look
+        /// direction rotated by the scene root.</summary>
+        public Waypoint InWorld(SceneRegistration registration)
+        {
+            var r = this;
+            r.Position = registration.FromLocalPoint(Position);
+            r.LookDirection = registration.FromLocalDirection(LookDirection);
+            return r;
+        }
     }
 
     /// <summary>Status checks, error text, ABI check.</summary>
@@ -177,6 +266,17 @@ namespace DragonPath
             return scene;
         }
 
+        /// <summary>The scene's extent (its octree's bounds), metres, in Unity axes in the scene
+        /// root's local space: <see cref="DpSceneInfo"/>'s bounds with z negated and min/max z
+        /// swapped (<see cref="Frame.FromNative(DpVec3, DpVec3)"/>). For world space, transform
+        /// the corners through <see cref="SceneRegistration.FromLocalPoint"/>.</summary>
+        public Bounds UnityBounds
+        {
+            get { var i = Info; return Frame.FromNative(i.bounds_min, i.bounds_max); }
+        }
+
+        /// <summary>Counts, resolution and the native-frame bounds (see <see cref="UnityBounds"/>
+        /// for Unity's).</summary>
         public DpSceneInfo Info
         {
             get
@@ -322,9 +422,12 @@ namespace DragonPath
     {
         readonly ResultHandle _h;
         public float Length { get; private set; }
-        /// <summary>Waypoints in story order (positions in the DragonPath frame: convert with
-        /// <see cref="Frame.FromNative(DpVec3)"/>) and their arc lengths along the curve.</summary>
+        /// <summary>Waypoints in story order as the library gives them (DragonPath frame; for Unity
+        /// axes use <see cref="UnityWaypoints"/>) and their arc lengths along the curve.</summary>
         public DpWaypoint[] Waypoints { get; private set; }
+        /// <summary><see cref="Waypoints"/> in Unity axes (the scene root's local space): positions
+        /// with z negated, look directions converted, arc lengths included. Made once per plan.</summary>
+        public Waypoint[] UnityWaypoints { get; private set; }
         /// <summary>Story steps left out for want of a compatible place (below_floor = drop),
         /// as indices into the story this plan covers; usually empty.</summary>
         public uint[] DroppedSteps { get; private set; }
@@ -348,6 +451,8 @@ namespace DragonPath
             WaypointLengths = new float[Waypoints.Length];
             for (int i = 0; i < Waypoints.Length; i++)
                 Dp.Check(NativeMethods.dp_result_length_at(h, Waypoints[i].curve_t, out WaypointLengths[i]));
+            UnityWaypoints = new Waypoint[Waypoints.Length];
+            for (int i = 0; i < Waypoints.Length; i++) UnityWaypoints[i] = Waypoint.FromNative(Waypoints[i], WaypointLengths[i]);
         }
 
         /// <summary>Arc length (metres) of the curve's point nearest to <paramref name="position"/>
