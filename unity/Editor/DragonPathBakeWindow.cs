@@ -1,5 +1,8 @@
-// Editor bake: collects MeshFilters and Terrains with a DragonPathLabel, bakes them natively with a
-// cancellable progress bar, and writes the .dpscene into StreamingAssets.
+// Editor bake: collects the MeshFilters and Terrains under each DragonPathLabel (on its object and
+// its children, down to a child with a label of its own), bakes them natively with a cancellable
+// progress bar, and writes the .dpscene into StreamingAssets. The labelled objects are found once
+// and again when the hierarchy changes, not on every repaint (FindObjectsOfType walks every
+// object of the open scenes).
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -15,8 +18,30 @@ namespace DragonPath.Editor
         string _fileName = "scene.dpscene";
         float _minVoxel = 2f, _maxLeaf = 32f, _clearance = 1f;
 
+        /// <summary>What a bake would read: each mesh or terrain with the label that applies to it.</summary>
+        struct Source
+        {
+            public DragonPathLabel label;
+            public MeshFilter mesh;
+            public Terrain terrain;
+        }
+
+        Source[] _sources; // null: find again
+        int _labelCount;
+
         [MenuItem("Window/DragonPath/Bake Scene")]
         static void Open() { GetWindow<DragonPathBakeWindow>("DragonPath Bake"); }
+
+        void OnEnable() { EditorApplication.hierarchyChanged += OnHierarchyChanged; }
+
+        void OnDisable() { EditorApplication.hierarchyChanged -= OnHierarchyChanged; }
+
+        void OnHierarchyChanged()
+        {
+            // Objects or labels added, removed, re-parented: find them again on the next repaint.
+            _sources = null;
+            Repaint();
+        }
 
         void OnGUI()
         {
@@ -24,9 +49,37 @@ namespace DragonPath.Editor
             _minVoxel = EditorGUILayout.FloatField("Min voxel (m)", _minVoxel);
             _maxLeaf = EditorGUILayout.FloatField("Max leaf (m)", _maxLeaf);
             _clearance = EditorGUILayout.FloatField("Creature clearance (m)", _clearance);
-            var labelled = FindObjectsOfType<DragonPathLabel>();
-            EditorGUILayout.LabelField("Labelled objects", labelled.Length.ToString());
-            if (GUILayout.Button("Bake")) Bake(labelled);
+            if (_sources == null) _sources = Collect(out _labelCount);
+            int terrains = 0;
+            foreach (var s in _sources) if (s.terrain != null) terrains++;
+            EditorGUILayout.LabelField("Labelled objects", _labelCount.ToString());
+            EditorGUILayout.LabelField("Meshes / terrains", (_sources.Length - terrains) + " / " + terrains);
+            if (GUILayout.Button("Bake"))
+            {
+                // Found again: a mesh edited without a hierarchy change (a new sharedMesh) counts.
+                _sources = Collect(out _labelCount);
+                Bake(_sources);
+            }
+        }
+
+        /// <summary>Each labelled object's meshes and terrains, its children's included; a child
+        /// with a label of its own is that label's (the nearest label up the hierarchy wins), so
+        /// nothing is baked twice.</summary>
+        static Source[] Collect(out int labelCount)
+        {
+            var labels = FindObjectsOfType<DragonPathLabel>();
+            labelCount = labels.Length;
+            var sources = new List<Source>();
+            foreach (var l in labels)
+            {
+                foreach (var t in l.GetComponentsInChildren<Terrain>())
+                    if (t.GetComponentInParent<DragonPathLabel>() == l) sources.Add(new Source { label = l, terrain = t });
+                foreach (var mf in l.GetComponentsInChildren<MeshFilter>())
+                    // A terrain's object is baked as the terrain (as before), not also as a mesh.
+                    if (mf.GetComponentInParent<DragonPathLabel>() == l && mf.sharedMesh != null && mf.GetComponent<Terrain>() == null)
+                        sources.Add(new Source { label = l, mesh = mf });
+            }
+            return sources.ToArray();
         }
 
         // Called by the native bake on this (the calling) thread; static and marked, as every
@@ -65,29 +118,31 @@ namespace DragonPath.Editor
                 }
         }
 
-        void Bake(DragonPathLabel[] labelled)
+        void Bake(Source[] sources)
         {
             var positions = new List<float>();
             var indices = new List<uint>();
             var triLabels = new List<uint>();
             var names = new List<string>();
-            foreach (var l in labelled)
+            foreach (var s in sources)
             {
-                var terrain = l.GetComponent<Terrain>();
-                if (terrain != null)
+                if (s.label == null) continue; // destroyed since collected
+                if (s.terrain != null)
                 {
-                    AddTerrain(terrain, l.label, positions, indices, triLabels, names);
+                    AddTerrain(s.terrain, s.label.label, positions, indices, triLabels, names);
                     continue;
                 }
-                var mf = l.GetComponent<MeshFilter>();
+                var mf = s.mesh;
                 if (mf == null || mf.sharedMesh == null) continue;
-                int li = names.IndexOf(l.label);
-                if (li < 0) { names.Add(l.label); li = names.Count - 1; }
+                int li = names.IndexOf(s.label.label);
+                if (li < 0) { names.Add(s.label.label); li = names.Count - 1; }
                 var m = mf.sharedMesh;
                 uint baseIndex = (uint)(positions.Count / 3);
+                // The mesh's own transform: a child's vertices are in its space, not the label's.
+                var t = mf.transform;
                 foreach (var v in m.vertices)
                 {
-                    var p = Frame.ToNative(l.transform.TransformPoint(v));
+                    var p = Frame.ToNative(t.TransformPoint(v));
                     positions.Add(p.x); positions.Add(p.y); positions.Add(p.z);
                 }
                 var tris = m.triangles;

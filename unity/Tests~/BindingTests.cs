@@ -3,7 +3,7 @@
 // Prints "N passed, N failed". The native log: LogTests.cs; async scene loads: SceneLoadTests.cs;
 // the live world: WorldTests.cs; the director: DirectorTests.cs; placing the scene in the world:
 // RegistrationTests.cs; the geo frame: GeoTests.cs; the components' attributes: ConventionTests.cs; bounds and waypoints in Unity's frame:
-// UnityFrameTests.cs.
+// UnityFrameTests.cs; the inspector drop-downs' choices: ChoiceTests.cs.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -201,6 +201,7 @@ static class BindingTests
         GeoTests.Run(bytes);
         ConventionTests.Run();
         using (var scene = SceneData.FromBytes(bytes)) UnityFrameTests.Run(scene);
+        using (var scene = SceneData.FromBytes(bytes)) ChoiceTests.Run(bytes, scene);
 
         Console.WriteLine(passed + " passed, " + failed + " failed");
         Environment.Exit(failed == 0 ? 0 : 1);

@@ -99,7 +99,15 @@ namespace UnityEngine
         public int GetInstanceID() { return _id; }
         public static void Destroy(Object o) { }
     }
-    public class Component : Object { public Transform transform = new Transform(); public GameObject gameObject; public T GetComponent<T>() { return default(T); } }
+    public class Component : Object
+    {
+        public Transform transform = new Transform(); public GameObject gameObject;
+        public T GetComponent<T>() { return default(T); }
+        /// <summary>Unity: this object's and its active descendants' components, depth first.</summary>
+        public T[] GetComponentsInChildren<T>() { return new T[0]; }
+        /// <summary>Unity: the first on this object or its nearest active ancestor.</summary>
+        public T GetComponentInParent<T>() { return default(T); }
+    }
     public class GameObject : Object
     {
         public Transform transform = new Transform();

@@ -26,6 +26,7 @@ namespace DragonPath
         [Tooltip("The creature's flight component.")]
         public DragonFlight flight;
         [Tooltip("Story actions in order, by the names the scene's actions have.")]
+        [DragonPathAction("scene")]
         public string[] story = { "sleep", "sit", "swim" };
         [Tooltip("Replan when the user walked this far, metres (paper 6.2: 1 m).")]
         public float replanMetres = 1f;

@@ -20,6 +20,7 @@ namespace DragonPath
         public bool loadAsync = true;
         /// <summary>Action whose compatibility the Scene-view overlay shows (empty: none).</summary>
         [Tooltip("Selected in the Scene view, this component draws how well each surface suits this action (white: not at all, red: fully). Empty: no overlay.")]
+        [DragonPathAction("", true)]
         public string overlayAction = "swim";
         [Tooltip("Where the baked scene's origin sits in the real world: put it on an ARAnchor / OpenXR spatial anchor / World Locking Tools pin. Position and rotation only (scale is ignored, with a warning). Empty: this GameObject's transform.")]
         public Transform sceneRoot;

@@ -312,6 +312,38 @@ namespace DragonPath
         }
         string[] _actionNames;
 
+        /// <summary>The scene's label names, indexed by label (<see cref="DpPointInfo.label"/>,
+        /// <see cref="DpLeafInfo.label"/>, <see cref="SegmentHit.Label"/>; 255 is none): the
+        /// built-in ones (<see cref="DragonPathLabel.BuiltInLabels"/>) first, then the bake's own.
+        /// Read once; a copy.</summary>
+        public string[] LabelNames
+        {
+            get
+            {
+                if (_labelNames == null)
+                {
+                    var n = (int)Info.label_count;
+                    var names = new string[n];
+                    var buf = new byte[256];
+                    for (int i = 0; i < n; i++)
+                    {
+                        UIntPtr len;
+                        var st = NativeMethods.dp_scene_label_name(Handle, (uint)i, buf, (UIntPtr)buf.Length, out len);
+                        if (st == DpStatus.ErrBufferTooSmall)
+                        {
+                            buf = new byte[(int)len + 1];
+                            st = NativeMethods.dp_scene_label_name(Handle, (uint)i, buf, (UIntPtr)buf.Length, out len);
+                        }
+                        Dp.Check(st);
+                        names[i] = Encoding.UTF8.GetString(buf, 0, (int)len);
+                    }
+                    _labelNames = names;
+                }
+                return (string[])_labelNames.Clone();
+            }
+        }
+        string[] _labelNames;
+
         public uint FindAction(string name)
         {
             uint a;
