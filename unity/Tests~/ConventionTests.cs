@@ -93,9 +93,34 @@ static class ConventionTests
             "heading anchors as GitHub makes them: " + string.Join(" ", a.ToArray()));
     }
 
+    static string ManifestString(string json, string key)
+    {
+        var m = Regex.Match(json, "\"" + key + "\"\\s*:\\s*\"([^\"]*)\"");
+        return m.Success ? m.Groups[1].Value : null;
+    }
+
+    /// <summary>The manifest's links point where the help buttons do, at files the package has.</summary>
+    static void Manifest()
+    {
+        const string manifest = "unity/package.json";
+        Expect(File.Exists(manifest), "the manifest is at " + manifest);
+        if (!File.Exists(manifest)) return;
+        var json = File.ReadAllText(manifest);
+        Expect(ManifestString(json, "documentationUrl") == DragonPathDocs.Page, "documentationUrl is the page the [HelpURL]s open");
+        var root = DragonPathDocs.Page.Substring(0, DragonPathDocs.Page.Length - "Documentation~/index.md".Length);
+        foreach (var key in new[] { "changelogUrl", "licensesUrl" })
+        {
+            var url = ManifestString(json, key) ?? "";
+            Expect(url.StartsWith(root) && File.Exists("unity/" + url.Substring(root.Length)), key + " names a file of the package (" + url + ")");
+        }
+        Expect(!string.IsNullOrEmpty(ManifestString(json, "license")), "the manifest has a license entry");
+        Expect(File.Exists("unity/LICENSE.md") && File.Exists("unity/Third Party Notices.md"), "LICENSE.md and Third Party Notices.md are in the package");
+    }
+
     public static void Run()
     {
         ChecksCanFail();
         Components();
+        Manifest();
     }
 }
