@@ -52,6 +52,12 @@ static class ConventionTests
         var doc = "unity/Documentation~/index.md";
         Expect(File.Exists(doc), "the documentation page is at " + doc + " (run from the repository root)");
         var anchors = File.Exists(doc) ? Anchors(File.ReadAllText(doc)) : new HashSet<string>();
+        foreach (var f in typeof(DragonPathDocs).GetFields(BindingFlags.Public | BindingFlags.Static))
+        {
+            var url = (string)f.GetValue(null);
+            int at = url.IndexOf('#');
+            Expect(at < 0 || anchors.Contains(url.Substring(at + 1)), "DragonPathDocs." + f.Name + " names a heading of the page (" + url + ")");
+        }
         foreach (var t in components)
         {
             Expect(t.IsDefined(typeof(DisallowMultipleComponent), false), t.Name + " is [DisallowMultipleComponent]");
