@@ -1034,9 +1034,17 @@ fn build(raw: Raw, opts: &OsmOptions) -> Result<(TriangleSoup, OsmStats), BakeEr
             if !matches!(s.area, Area::Building(_)) {
                 return true;
             }
+            // The bounding box first: a city has thousands of parts and outlines.
+            let (lo, hi) = s
+                .poly
+                .outer
+                .iter()
+                .fold((Vec2::MAX, Vec2::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
             let covered: f64 = part_spots
                 .iter()
-                .filter(|(p, _)| geom::inside(&s.poly.outer, *p))
+                .filter(|(p, _)| {
+                    p.cmpge(lo).all() && p.cmple(hi).all() && geom::inside(&s.poly.outer, *p)
+                })
                 .map(|(_, a)| a)
                 .sum();
             let replaced = covered >= PARTS_REPLACE_OUTLINE * s.poly.area();
