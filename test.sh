@@ -181,5 +181,5 @@ step "Miri on the C ABI's unsafe boundary (ffi driven from Rust, without the bak
 rustup +nightly component add miri rust-src >/dev/null 2>&1 || true
 cargo +nightly miri test -p dragonpath --lib --no-default-features miri_
 
-step "fuzz smoke: every target ${DP_FUZZ_SECONDS:-20} s (tools/fuzz.sh; long campaigns: tools/fuzz.sh 3600)"
+step "fuzz smoke: every target ${DP_FUZZ_SECONDS:-20} s (tools/fuzz.sh; long campaigns: tools/fuzz.sh 1800)"
 tools/fuzz.sh "${DP_FUZZ_SECONDS:-20}"

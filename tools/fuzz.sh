@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs every fuzz target for SECONDS (default 20) with its seed corpus; fails on any crash.
-# Long campaigns: tools/fuzz.sh 3600 (corpora grow in target/fuzz-corpus; crashes land in
+# Long campaigns: tools/fuzz.sh 1800 (corpora grow in target/fuzz-corpus; crashes land in
 # fuzz/artifacts/<target>/ — turn each into a regression test named after what it found).
 set -euo pipefail
 cd "$(dirname "$0")/.."
