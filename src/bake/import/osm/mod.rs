@@ -1565,6 +1565,9 @@ fn push_strip(
     label: LabelId,
     max_edge: f32,
 ) {
+    // The ground under the last point: each point's height is looked up once (with a grid,
+    // a lookup is a geodetic conversion).
+    let mut last: Option<(Vec2, f32)> = None;
     for w in pts.windows(2) {
         let d = w[1] - w[0];
         if d.length() < 1e-3 {
@@ -1572,13 +1575,17 @@ fn push_strip(
         }
         let n = d.perp().normalize() * (width * 0.5);
         let k = (d.length() / max_edge).ceil().clamp(1.0, 64.0) as usize;
+        let mut ya = match last {
+            Some((p, h)) if p == w[0] => h,
+            _ => y(w[0]),
+        };
         for s in 0..k {
             let (a, b) = (
                 w[0] + d * (s as f32 / k as f32),
                 w[0] + d * ((s + 1) as f32 / k as f32),
             );
             // A strip's cross-section is level: the height of its centre line.
-            let (ya, yb) = (y(a), y(b));
+            let yb = y(b);
             let at = |p: Vec2, h: f32| Vec3::new(p.x, h, -p.y);
             soup.push_quad(
                 at(a - n, ya),
@@ -1587,6 +1594,8 @@ fn push_strip(
                 at(a + n, ya),
                 label,
             );
+            ya = yb;
+            last = Some((b, yb));
         }
     }
 }
