@@ -31,12 +31,23 @@ pub struct Segment {
     pub expansions: u32,
 }
 
+/// One leaf's search state, kept together so an expansion touches one cache line per
+/// neighbour instead of four arrays.
+#[derive(Clone, Copy, Default)]
+struct Node {
+    /// Path cost from the start (valid when `open == now`).
+    g: f32,
+    /// The leaf it was reached from.
+    parent: LeafId,
+    /// Search number that last reached it.
+    open: u32,
+    /// Search number that expanded it.
+    closed: u32,
+}
+
 /// Reusable search arrays, sized to the scene (no allocation per search).
 pub struct SearchSpace {
-    g: Vec<f32>,
-    parent: Vec<LeafId>,
-    stamp: Vec<u32>,
-    closed: Vec<u32>,
+    nodes: Vec<Node>,
     now: u32,
     heap: BinaryHeap<Reverse<(u32, LeafId)>>,
     /// Total expansions over the life of this space.
@@ -47,10 +58,7 @@ impl SearchSpace {
     /// Arrays for a scene of `leaves` leaves.
     pub fn new(leaves: usize) -> Self {
         SearchSpace {
-            g: vec![0.0; leaves],
-            parent: vec![0; leaves],
-            stamp: vec![0; leaves],
-            closed: vec![0; leaves],
+            nodes: vec![Node::default(); leaves],
             now: 0,
             heap: BinaryHeap::new(),
             expansions: 0,
@@ -141,8 +149,7 @@ pub fn search(
     let goal_c = centers[goal as usize];
     space.now = space.now.wrapping_add(1);
     if space.now == 0 {
-        space.stamp.fill(0);
-        space.closed.fill(0);
+        space.nodes.fill(Node::default());
         space.now = 1;
     }
     let now = space.now;
@@ -155,9 +162,12 @@ pub fn search(
     } else {
         (p.lambda_g, p.lambda_h)
     };
-    space.g[start as usize] = 0.0;
-    space.parent[start as usize] = start;
-    space.stamp[start as usize] = now;
+    space.nodes[start as usize] = Node {
+        g: 0.0,
+        parent: start,
+        open: now,
+        closed: 0,
+    };
     let sc = centers[start as usize];
     let h0 = if plain {
         hd(sc)
@@ -167,23 +177,26 @@ pub fn search(
     space.heap.push(Reverse((key(wh * h0), start)));
     let mut expansions = 0u32;
     let mut nbrs: Vec<LeafId> = Vec::new();
+    let nodes = &mut space.nodes[..];
     while let Some(Reverse((_, u))) = space.heap.pop() {
-        if space.closed[u as usize] == now {
+        let nu = &mut nodes[u as usize];
+        if nu.closed == now {
             continue;
         }
-        space.closed[u as usize] = now;
+        nu.closed = now;
+        let (gu, pu) = (nu.g, nu.parent);
         if u == goal {
             let mut leaves = vec![goal];
             let mut k = goal;
             while k != start {
-                k = space.parent[k as usize];
+                k = nodes[k as usize].parent;
                 leaves.push(k);
             }
             leaves.reverse();
             space.expansions += u64::from(expansions);
             return Some(Segment {
                 leaves,
-                cost: space.g[goal as usize],
+                cost: gu,
                 expansions,
             });
         }
@@ -196,9 +209,9 @@ pub fn search(
         let from = if u == start {
             uc - heading
         } else {
-            centers[space.parent[u as usize] as usize]
+            centers[pu as usize]
         };
-        let gu = space.g[u as usize];
+        let incoming = (uc - from).normalize_or_zero();
         let list: &[LeafId] = if mode == Mode::Surface {
             surface_neighbours(o, u, &mut nbrs);
             &nbrs
@@ -206,20 +219,21 @@ pub fn search(
             o.neighbours(u)
         };
         for &v in list {
-            if space.closed[v as usize] == now
-                || !(v == goal || passable(o, v, mode) && !field.blocked.has(v))
-            {
+            let nv = nodes[v as usize];
+            if nv.closed == now || !(v == goal || passable(o, v, mode) && !field.blocked.has(v)) {
                 continue;
             }
-            let vc = centers[v as usize];
-            let step = field.step(from, u, v, plain);
+            let step = field.step_in(incoming, u, v, plain);
             let rate = step.rate;
-            let step = step.cost();
-            let gv = gu + step;
-            if space.stamp[v as usize] != now || gv < space.g[v as usize] {
-                space.stamp[v as usize] = now;
-                space.g[v as usize] = gv;
-                space.parent[v as usize] = u;
+            let gv = gu + step.cost();
+            if nv.open != now || gv < nv.g {
+                nodes[v as usize] = Node {
+                    g: gv,
+                    parent: u,
+                    open: now,
+                    closed: nv.closed,
+                };
+                let vc = centers[v as usize];
                 space
                     .heap
                     .push(Reverse((key(wg * gv + wh * hd(vc) * rate), v)));

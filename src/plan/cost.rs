@@ -132,6 +132,15 @@ impl<'a> CostField<'a> {
     /// the same steps into their terms.
     #[inline]
     pub fn step(&mut self, from: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
+        let incoming = (self.centers[u as usize] - from).normalize_or_zero();
+        self.step_in(incoming, u, v, plain)
+    }
+
+    /// [`CostField::step`] with the creature's incoming direction at `u` given as a unit
+    /// vector (`(u − from).normalize_or_zero()`), so a search normalises it once per expanded
+    /// leaf instead of once per neighbour. The same numbers as [`CostField::step`].
+    #[inline]
+    pub fn step_in(&mut self, incoming: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
         let (uc, vc) = (self.centers[u as usize], self.centers[v as usize]);
         let len = uc.distance(vc) / self.scene.octree().min_voxel();
         if plain {
@@ -143,7 +152,7 @@ impl<'a> CostField<'a> {
             };
         }
         let (turn, smoothness) = if self.params.lambda_s > 0.0 {
-            let t = turn_cost(from, uc, vc);
+            let t = turn_cost_in(incoming, (vc - uc).normalize_or_zero());
             (t, self.params.lambda_s * t)
         } else {
             (0.0, 0.0)
@@ -218,7 +227,12 @@ impl Step {
 /// `C_s = (1 − cos θ) / 2` for the turn from direction `a→b` to `b→c` (eq. 10).
 #[inline]
 pub fn turn_cost(a: Vec3, b: Vec3, c: Vec3) -> f32 {
-    let (u, v) = ((b - a).normalize_or_zero(), (c - b).normalize_or_zero());
+    turn_cost_in((b - a).normalize_or_zero(), (c - b).normalize_or_zero())
+}
+
+/// [`turn_cost`] of two directions given as unit vectors (or zero for none: no turn).
+#[inline]
+pub fn turn_cost_in(u: Vec3, v: Vec3) -> f32 {
     if u == Vec3::ZERO || v == Vec3::ZERO {
         return 0.0;
     }

@@ -7,9 +7,12 @@ use crate::plan::{
     UserPose, plan_with,
 };
 use crate::scene::Scene;
+use arc_swap::ArcSwapOption;
 use parking_lot::{Condvar, Mutex};
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{
+    AtomicBool, AtomicPtr, AtomicU8, AtomicU32, AtomicU64, AtomicUsize, Ordering,
+};
 use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -161,11 +164,54 @@ pub fn auto_lead_ms(recent: &[f32]) -> f32 {
     }
 }
 
-/// Finished outcomes kept for polling, newest last.
+/// Tickets whose outcome is kept for polling: the newest this many.
 const KEEP_RESULTS: usize = 16;
 
-struct Job {
+// A ticket's state ([`Slot::state`]).
+const PENDING: u8 = 0;
+const RUNNING: u8 = 1;
+const FINISHED: u8 = 2;
+const CANCELLED: u8 = 3;
+
+/// One ticket's outcome, shared by the request that made it, the job and the pollers.
+struct Slot {
     ticket: Ticket,
+    /// [`PENDING`] → [`RUNNING`] → [`FINISHED`] (`outcome` set) or [`CANCELLED`];
+    /// [`PENDING`] → [`CANCELLED`].
+    state: AtomicU8,
+    /// Done or Failed, set once before `state` becomes [`FINISHED`].
+    outcome: OnceLock<JobState>,
+    /// Set to stop the job (superseded, cancelled, shutting down); read between iterations.
+    cancel: AtomicBool,
+}
+
+impl Slot {
+    fn new(ticket: Ticket) -> Arc<Slot> {
+        Arc::new(Slot {
+            ticket,
+            state: AtomicU8::new(PENDING),
+            outcome: OnceLock::new(),
+            cancel: AtomicBool::new(false),
+        })
+    }
+    fn job_state(&self) -> JobState {
+        match self.state.load(Ordering::Acquire) {
+            PENDING => JobState::Pending,
+            RUNNING => JobState::Running,
+            FINISHED => self.outcome.get().cloned().unwrap_or(JobState::Cancelled),
+            _ => JobState::Cancelled,
+        }
+    }
+    /// Pending → Cancelled; `false` if the job had started (or ended) already.
+    fn cancel_pending(&self) -> bool {
+        self.state
+            .compare_exchange(PENDING, CANCELLED, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+    }
+}
+
+struct Job {
+    slot: Arc<Slot>,
     input: ReplanInput,
     /// The handover's lead, milliseconds (resolved when the request was made).
     lead_ms: f32,
@@ -173,25 +219,62 @@ struct Job {
     requested: Instant,
     story: Arc<Vec<StoryStep>>,
     params: Arc<PlanParams>,
-    cancel: Arc<AtomicBool>,
 }
 
-struct Inner {
-    next: Ticket,
-    pending: Option<Job>,
-    running: Option<(Ticket, Arc<AtomicBool>)>,
-    finished: VecDeque<(Ticket, JobState)>,
-    /// The last plan and the story index its first waypoint had, for warm starts.
-    previous: Option<(Arc<Plan>, usize)>,
-    /// Request-to-result times of the last finished plans, milliseconds, newest last.
-    latencies: VecDeque<f32>,
-    shutdown: bool,
-}
-
+/// State shared by the engine's threads and the worker. `request`, `poll` and `cancel` use
+/// atomics only: no lock the worker could hold, so their cost does not depend on what the
+/// worker is doing or on when the scheduler runs it (a lock held by a preempted worker, or a
+/// worker woken from a lock it waited on, cost the calling thread milliseconds).
 struct Shared {
-    inner: Mutex<Inner>,
-    work: Condvar,
+    /// The next ticket to issue.
+    next: AtomicU64,
+    /// The newest request not yet taken by the worker (a `Box<Job>`; null for none). Only ever
+    /// swapped, so whoever swaps a job out owns it.
+    pending: AtomicPtr<Job>,
+    /// The job being planned.
+    running: ArcSwapOption<Slot>,
+    /// Slots of the newest [`KEEP_RESULTS`] tickets, at `ticket % KEEP_RESULTS`.
+    ring: Vec<ArcSwapOption<Slot>>,
+    /// [`auto_lead_ms`] of the latest latencies, as `f32` bits (written by the worker).
+    auto_lead: AtomicU32,
+    shutdown: AtomicBool,
+    /// Threads blocked in [`ReplanService::wait`]: only then does a final state notify.
+    waiters: AtomicUsize,
+    wait_lock: Mutex<()>,
     done: Condvar,
+}
+
+impl Shared {
+    fn slot(&self, ticket: Ticket) -> Result<Arc<Slot>, TicketError> {
+        if ticket == 0 || ticket >= self.next.load(Ordering::Acquire) {
+            return Err(TicketError::Invalid);
+        }
+        match &*self.ring[(ticket % KEEP_RESULTS as u64) as usize].load() {
+            Some(s) if s.ticket == ticket => Ok(s.clone()),
+            _ => Err(TicketError::Expired),
+        }
+    }
+    /// Wakes the threads in [`ReplanService::wait`], if there are any.
+    fn notify_waiters(&self) {
+        if self.waiters.load(Ordering::SeqCst) > 0 {
+            let _g = self.wait_lock.lock();
+            self.done.notify_all();
+        }
+    }
+    /// Takes the pending job, if any.
+    fn take_pending(&self) -> Option<Box<Job>> {
+        let p = self.pending.swap(std::ptr::null_mut(), Ordering::SeqCst);
+        // SAFETY: non-null pointers in `pending` come from `Box::into_raw` in `request`, and
+        // the swap made this thread their only owner.
+        (!p.is_null()).then(|| unsafe { Box::from_raw(p) })
+    }
+}
+
+impl Drop for Shared {
+    fn drop(&mut self) {
+        // A job still pending when the last owner goes (none after `ReplanService::drop`).
+        drop(self.take_pending());
+    }
 }
 
 /// Why a ticket cannot be answered.
@@ -228,16 +311,14 @@ impl ReplanService {
         observer: Option<Observer>,
     ) -> std::io::Result<ReplanService> {
         let shared = Arc::new(Shared {
-            inner: Mutex::new(Inner {
-                next: 1,
-                pending: None,
-                running: None,
-                finished: VecDeque::new(),
-                previous: None,
-                latencies: VecDeque::new(),
-                shutdown: false,
-            }),
-            work: Condvar::new(),
+            next: AtomicU64::new(1),
+            pending: AtomicPtr::new(std::ptr::null_mut()),
+            running: ArcSwapOption::empty(),
+            ring: (0..KEEP_RESULTS).map(|_| ArcSwapOption::empty()).collect(),
+            auto_lead: AtomicU32::new(DEFAULT_LEAD_MS.to_bits()),
+            shutdown: AtomicBool::new(false),
+            waiters: AtomicUsize::new(0),
+            wait_lock: Mutex::new(()),
             done: Condvar::new(),
         });
         let s = shared.clone();
@@ -252,100 +333,89 @@ impl ReplanService {
 
     /// Queues a plan and returns at once. A newer request supersedes (cancels) any older one
     /// that has not finished. Story and parameters are shared, not copied: callers that
-    /// change them pass new `Arc`s.
+    /// change them pass new `Arc`s. Lock-free: a few atomic operations, one allocation, and a
+    /// wake-up of the worker only when it is idle.
     pub fn request(
         &self,
         input: ReplanInput,
         story: Arc<Vec<StoryStep>>,
         params: Arc<PlanParams>,
     ) -> Ticket {
-        let mut g = self.shared.inner.lock();
-        let ticket = g.next;
-        g.next += 1;
-        let superseded = g.pending.take();
-        if let Some(old) = &superseded {
-            push_finished(&mut g, old.ticket, JobState::Cancelled);
-        }
-        if let Some((_, flag)) = &g.running {
-            flag.store(true, Ordering::Relaxed);
-        }
+        let sh = &*self.shared;
         let lead_ms = input
             .handover
             .as_ref()
             .and_then(|h| h.lead_ms)
-            .unwrap_or_else(|| auto_lead_ms(g.latencies.make_contiguous()));
-        g.pending = Some(Job {
-            ticket,
+            .unwrap_or_else(|| f32::from_bits(sh.auto_lead.load(Ordering::Relaxed)));
+        let ticket = sh.next.fetch_add(1, Ordering::AcqRel);
+        let slot = Slot::new(ticket);
+        // Another thread's request for a newer ticket may have taken this place already.
+        sh.ring[(ticket % KEEP_RESULTS as u64) as usize].rcu(|old| match old {
+            Some(o) if o.ticket > ticket => Some(o.clone()),
+            _ => Some(slot.clone()),
+        });
+        let job = Box::new(Job {
+            slot,
             input,
             lead_ms,
             requested: Instant::now(),
             story,
             params,
-            cancel: Arc::new(AtomicBool::new(false)),
         });
-        drop(g);
-        self.shared.work.notify_one();
-        if superseded.is_some() {
-            // Someone may be waiting on the request that just became final.
-            self.shared.done.notify_all();
+        let old = sh.pending.swap(Box::into_raw(job), Ordering::SeqCst);
+        // The running job is superseded. (A job the worker takes after the swap above checks
+        // `pending` itself once it is `running`, so one of the two sides sees the other.)
+        if let Some(r) = &*sh.running.load() {
+            r.cancel.store(true, Ordering::SeqCst);
+        }
+        if !old.is_null() {
+            // SAFETY: from `Box::into_raw` above (an earlier call); the swap made it ours.
+            let old = unsafe { Box::from_raw(old) };
+            old.slot.cancel_pending();
+            sh.notify_waiters();
+        }
+        if let Some(w) = &self.worker {
+            // An atomic store when the worker is busy; a wake-up only when it is parked.
+            w.thread().unpark();
         }
         ticket
-    }
-
-    fn state_locked(g: &Inner, ticket: Ticket) -> Result<JobState, TicketError> {
-        if ticket == 0 || ticket >= g.next {
-            return Err(TicketError::Invalid);
-        }
-        if g.pending.as_ref().is_some_and(|j| j.ticket == ticket) {
-            return Ok(JobState::Pending);
-        }
-        if g.running.as_ref().is_some_and(|r| r.0 == ticket) {
-            return Ok(JobState::Running);
-        }
-        g.finished
-            .iter()
-            .rev()
-            .find(|(t, _)| *t == ticket)
-            .map(|(_, s)| s.clone())
-            .ok_or(TicketError::Expired)
     }
 
     /// The lead a request without its own gets now ([`auto_lead_ms`] of the latest
     /// latencies), milliseconds.
     pub fn auto_lead_ms(&self) -> f32 {
-        auto_lead_ms(self.shared.inner.lock().latencies.make_contiguous())
+        f32::from_bits(self.shared.auto_lead.load(Ordering::Relaxed))
     }
 
-    /// The state of a request; never blocks on planning (only on a short internal lock).
+    /// The state of a request; never blocks (atomic loads only).
     pub fn poll(&self, ticket: Ticket) -> Result<JobState, TicketError> {
-        Self::state_locked(&self.shared.inner.lock(), ticket)
+        Ok(self.shared.slot(ticket)?.job_state())
     }
 
     /// Blocks until the request is final or `timeout` passes; returns its state then.
     pub fn wait(&self, ticket: Ticket, timeout: Duration) -> Result<JobState, TicketError> {
+        let sh = &*self.shared;
+        let slot = sh.slot(ticket)?;
         let until = Instant::now() + timeout;
-        let mut g = self.shared.inner.lock();
-        loop {
-            let s = Self::state_locked(&g, ticket)?;
-            if s.is_final() || self.shared.done.wait_until(&mut g, until).timed_out() {
-                return Self::state_locked(&g, ticket);
+        sh.waiters.fetch_add(1, Ordering::SeqCst);
+        let mut g = sh.wait_lock.lock();
+        let state = loop {
+            let s = slot.job_state();
+            if s.is_final() || sh.done.wait_until(&mut g, until).timed_out() {
+                break slot.job_state();
             }
-        }
+        };
+        drop(g);
+        sh.waiters.fetch_sub(1, Ordering::SeqCst);
+        Ok(state)
     }
 
     /// Cancels a request if it has not finished (a finished one is left as it is).
     pub fn cancel(&self, ticket: Ticket) -> Result<(), TicketError> {
-        let mut g = self.shared.inner.lock();
-        Self::state_locked(&g, ticket)?;
-        if g.pending.as_ref().is_some_and(|j| j.ticket == ticket) {
-            g.pending = None;
-            push_finished(&mut g, ticket, JobState::Cancelled);
-            drop(g);
-            self.shared.done.notify_all();
-        } else if let Some((t, flag)) = &g.running
-            && *t == ticket
-        {
-            flag.store(true, Ordering::Relaxed);
+        let slot = self.shared.slot(ticket)?;
+        slot.cancel.store(true, Ordering::SeqCst);
+        if slot.cancel_pending() {
+            self.shared.notify_waiters();
         }
         Ok(())
     }
@@ -354,28 +424,19 @@ impl ReplanService {
 impl Drop for ReplanService {
     /// Cancels work in flight and joins the worker.
     fn drop(&mut self) {
-        {
-            let mut g = self.shared.inner.lock();
-            g.shutdown = true;
-            if let Some(j) = g.pending.take() {
-                push_finished(&mut g, j.ticket, JobState::Cancelled);
-            }
-            if let Some((_, flag)) = &g.running {
-                flag.store(true, Ordering::Relaxed);
-            }
+        let sh = &*self.shared;
+        sh.shutdown.store(true, Ordering::SeqCst);
+        if let Some(j) = sh.take_pending() {
+            j.slot.cancel_pending();
         }
-        self.shared.work.notify_all();
-        self.shared.done.notify_all();
+        if let Some(r) = &*sh.running.load() {
+            r.cancel.store(true, Ordering::SeqCst);
+        }
         if let Some(w) = self.worker.take() {
+            w.thread().unpark();
             let _ = w.join();
         }
-    }
-}
-
-fn push_finished(g: &mut Inner, ticket: Ticket, state: JobState) {
-    g.finished.push_back((ticket, state));
-    while g.finished.len() > KEEP_RESULTS {
-        g.finished.pop_front();
+        sh.notify_waiters();
     }
 }
 
@@ -437,7 +498,7 @@ fn run_job(
     }
     let mut req = job_request(job, previous)?;
     req.obstacles = obstacles.to_vec();
-    let mut plan = plan_with(scene, prepared, &req, Some(&job.cancel))?;
+    let mut plan = plan_with(scene, prepared, &req, Some(&job.slot.cancel))?;
     if let (Some(h), Some(j)) = (&job.input.handover, job_join(job)?) {
         handover::splice(&mut plan, &h.flying.curve, &j, scene, &req.viewers[0]);
     }
@@ -445,20 +506,34 @@ fn run_job(
 }
 
 fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Observer>) {
+    // The last plan and the story index its first waypoint had, for warm starts; the latest
+    // request-to-result times, milliseconds, newest last. Only this thread reads them.
+    let mut previous: Option<(Arc<Plan>, usize)> = None;
+    let mut latencies: VecDeque<f32> = VecDeque::new();
     loop {
-        let (job, previous) = {
-            let mut g = shared.inner.lock();
-            loop {
-                if g.shutdown {
-                    return;
-                }
-                if let Some(j) = g.pending.take() {
-                    g.running = Some((j.ticket, j.cancel.clone()));
-                    break (j, g.previous.clone());
-                }
-                shared.work.wait(&mut g);
-            }
+        if shared.shutdown.load(Ordering::SeqCst) {
+            return;
+        }
+        let Some(job) = shared.take_pending() else {
+            // `request` unparks after it stores a job, so a job stored after the swap above
+            // ends this park at once.
+            std::thread::park();
+            continue;
         };
+        if job
+            .slot
+            .state
+            .compare_exchange(PENDING, RUNNING, Ordering::AcqRel, Ordering::Acquire)
+            .is_err()
+        {
+            continue; // cancelled while pending
+        }
+        shared.running.store(Some(job.slot.clone()));
+        // A request that came between the take and the store above did not see this job
+        // running: it is superseded all the same.
+        if !shared.pending.load(Ordering::SeqCst).is_null() {
+            job.slot.cancel.store(true, Ordering::SeqCst);
+        }
         // No lock is held while planning.
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let snap = source.snapshot();
@@ -477,23 +552,29 @@ fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Ob
             Ok(Err(e)) => JobState::Failed(JobError::Plan(e)),
             Err(p) => JobState::Failed(JobError::Panic(panic_message(&*p))),
         };
-        {
-            let mut g = shared.inner.lock();
-            g.running = None;
-            if let JobState::Done(p) = &state {
-                g.previous = Some((p.clone(), job.input.actions_done));
-                g.latencies
-                    .push_back(job.requested.elapsed().as_secs_f32() * 1e3);
-                while g.latencies.len() > LATENCY_WINDOW {
-                    g.latencies.pop_front();
-                }
+        if let JobState::Done(p) = &state {
+            previous = Some((p.clone(), job.input.actions_done));
+            latencies.push_back(job.requested.elapsed().as_secs_f32() * 1e3);
+            while latencies.len() > LATENCY_WINDOW {
+                latencies.pop_front();
             }
-            push_finished(&mut g, job.ticket, state.clone());
+            shared.auto_lead.store(
+                auto_lead_ms(latencies.make_contiguous()).to_bits(),
+                Ordering::Relaxed,
+            );
         }
-        shared.done.notify_all();
+        if state == JobState::Cancelled {
+            job.slot.state.store(CANCELLED, Ordering::SeqCst);
+        } else {
+            let _ = job.slot.outcome.set(state.clone());
+            job.slot.state.store(FINISHED, Ordering::SeqCst);
+        }
+        shared.running.store(None);
+        shared.notify_waiters();
         if let Some(o) = &observer {
-            let _ =
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| o(job.ticket, &state)));
+            let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                o(job.slot.ticket, &state)
+            }));
         }
     }
 }
@@ -549,6 +630,89 @@ mod tests {
         ));
         assert_eq!(svc.poll(0), Err(TicketError::Invalid));
         assert_eq!(svc.poll(999), Err(TicketError::Invalid));
+    }
+
+    #[test]
+    fn the_sixteen_newest_tickets_are_kept_older_ones_expire() {
+        let (scene, pose) = setup();
+        let svc = ReplanService::new(scene, None).unwrap();
+        let story = Arc::new(["sleep", "sit"].map(StoryStep::new).to_vec());
+        let params = Arc::new(PlanParams::default());
+        let tickets: Vec<Ticket> = (0..40)
+            .map(|_| svc.request(input(pose), story.clone(), params.clone()))
+            .collect();
+        let last = *tickets.last().unwrap();
+        assert!(matches!(
+            svc.wait(last, Duration::from_secs(30)).unwrap(),
+            JobState::Done(_)
+        ));
+        for &t in &tickets {
+            let newest = last - t < KEEP_RESULTS as u64;
+            match svc.poll(t) {
+                Ok(s) => assert!(newest && s.is_final(), "ticket {t}: {s:?}"),
+                Err(e) => assert!(!newest && e == TicketError::Expired, "ticket {t}: {e:?}"),
+            }
+        }
+        assert_eq!(svc.poll(last + 1), Err(TicketError::Invalid));
+    }
+
+    #[test]
+    fn cancelling_a_pending_request_makes_it_cancelled_at_once() {
+        let (scene, pose) = setup();
+        let svc = ReplanService::new(scene, None).unwrap();
+        let story = Arc::new(["sleep", "sit", "swim", "eat"].map(StoryStep::new).to_vec());
+        let params = Arc::new(PlanParams::default());
+        // The first keeps the worker busy; the second waits behind it.
+        let busy = svc.request(input(pose), story.clone(), params.clone());
+        let t = svc.request(input(pose), story.clone(), params.clone());
+        if svc.poll(t).unwrap() == JobState::Pending {
+            svc.cancel(t).unwrap();
+            assert_eq!(svc.poll(t).unwrap(), JobState::Cancelled);
+        }
+        let s = svc.wait(t, Duration::from_secs(30)).unwrap();
+        assert!(s.is_final(), "{s:?}");
+        assert!(svc.wait(busy, Duration::from_secs(30)).unwrap().is_final());
+    }
+
+    /// Requests from several threads at once (the C ABI allows it): every ticket is distinct,
+    /// each one still kept ends final, and the newest gets a plan.
+    #[test]
+    fn requests_from_several_threads_all_end_and_the_newest_is_planned() {
+        let (scene, pose) = setup();
+        let svc = Arc::new(ReplanService::new(scene, None).unwrap());
+        let story = Arc::new(["sleep", "sit"].map(StoryStep::new).to_vec());
+        let params = Arc::new(PlanParams::default());
+        let mut all: Vec<Ticket> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (0..4)
+                .map(|_| {
+                    let (svc, story, params) = (svc.clone(), story.clone(), params.clone());
+                    sc.spawn(move || {
+                        (0..50)
+                            .map(|_| {
+                                let t = svc.request(input(pose), story.clone(), params.clone());
+                                let _ = svc.poll(t);
+                                t
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        all.sort_unstable();
+        let n = all.len();
+        all.dedup();
+        assert_eq!(all.len(), n, "tickets are unique");
+        let last = *all.last().unwrap();
+        assert!(matches!(
+            svc.wait(last, Duration::from_secs(30)).unwrap(),
+            JobState::Done(_)
+        ));
+        for &t in &all {
+            if let Ok(s) = svc.wait(t, Duration::from_secs(30)) {
+                assert!(s.is_final(), "ticket {t}: {s:?}");
+            }
+        }
     }
 
     #[test]
@@ -617,7 +781,7 @@ mod tests {
             ..pose
         };
         let job = |done: usize| Job {
-            ticket: 1,
+            slot: Slot::new(1),
             input: ReplanInput {
                 viewers: vec![moved],
                 creature: Some(creature),
@@ -628,7 +792,6 @@ mod tests {
             requested: Instant::now(),
             story: Arc::new(story.clone()),
             params: Arc::new(params.clone()),
-            cancel: Arc::new(AtomicBool::new(false)),
         };
         let cli = |previous: &Plan, done: usize| {
             replan_request(previous, done, creature, vec![moved], params.clone())
@@ -859,7 +1022,7 @@ mod tests {
                         continue;
                     }
                     let job = |handover: Option<Handover>, creature: Option<Creature>| Job {
-                        ticket: 1,
+                        slot: Slot::new(1),
                         input: ReplanInput {
                             viewers: vec![moved],
                             creature,
@@ -870,7 +1033,6 @@ mod tests {
                         requested: Instant::now(),
                         story: Arc::new(story.clone()),
                         params: Arc::new(params.clone()),
-                        cancel: Arc::new(AtomicBool::new(false)),
                     };
                     let prev = Some((first.clone(), 0));
                     let with = run_job(
