@@ -4,7 +4,6 @@ use dragonpath::bake::procedural::{Preset, generate_with_layout};
 use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::astar::{SearchSpace, search};
 use dragonpath::plan::cost::CostField;
-use dragonpath::plan::pose::EYE_HEIGHT;
 use dragonpath::plan::{
     Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
     replan_request,
@@ -12,7 +11,7 @@ use dragonpath::plan::{
 use dragonpath::scene::Scene;
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Percentile (nearest rank) of unsorted samples.
 pub fn percentile(v: &[f64], q: f64) -> f64 {
@@ -24,36 +23,110 @@ pub fn percentile(v: &[f64], q: f64) -> f64 {
     s[((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1]
 }
 
-/// User poses on open ground of the preset, seeded.
-pub fn poses(
-    scene: &Scene,
-    layout: &dragonpath::bake::procedural::Layout,
-    n: usize,
-    seed: u64,
-) -> Vec<UserPose> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let half = layout.size * 0.4;
-    let mut out = Vec::new();
-    while out.len() < n {
-        let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-        if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
-            out.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 5.0));
-        }
+/// What `dragonpath bench` plans on.
+pub enum Target {
+    /// A procedural preset, baked with the default parameters (seed 1).
+    Preset(Preset),
+    /// A scene file.
+    File(std::path::PathBuf),
+}
+
+/// How much `dragonpath bench` measures.
+pub struct Options {
+    /// Cold plans (each followed by a warm replan) through the Rust API.
+    pub runs: usize,
+    /// Frames of the simulated engine loop through the C ABI (one request and one poll each).
+    pub frames: usize,
+    /// Frame rate of that loop, Hz.
+    pub hz: f64,
+}
+
+/// Percentiles of samples for the JSON. A percentile is given only where the samples resolve
+/// it (p99 from ≥ 100 samples, p99.9 from ≥ 1,000): below that the nearest rank is the
+/// maximum, which `max` already says.
+pub fn summary(v: &[f64]) -> serde_json::Value {
+    let q = |p: f64, need: usize| (v.len() >= need).then(|| percentile(v, p));
+    serde_json::json!({
+        "p50": q(0.5, 1),
+        "p90": q(0.9, 10),
+        "p99": q(0.99, 100),
+        "p99_9": q(0.999, 1000),
+        "max": v.iter().copied().fold(f64::NAN, f64::max),
+        "mean": v.iter().sum::<f64>() / v.len().max(1) as f64,
+        "samples": v.len(),
+    })
+}
+
+/// Heap bytes in use by this process (glibc's `mallinfo2`, summed over its arenas: live
+/// allocations, mapped ones included), or 0 where that is not available. Unlike the resident
+/// set it does not hide an allocation in memory an earlier one freed.
+fn heap_bytes() -> u64 {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: mallinfo2 has no preconditions.
+        let m = unsafe { libc::mallinfo2() };
+        (m.uordblks + m.hblkhd) as u64
     }
-    out
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        0
+    }
+}
+
+/// `n` users standing where eval's users stand ([`crate::situations::stand`]), seeded.
+pub fn poses(scene: &Scene, prepared: &Prepared, n: usize, seed: u64) -> Vec<UserPose> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n * 20)
+        .filter_map(|_| crate::situations::stand(scene, prepared, &mut rng))
+        .take(n)
+        .collect()
+}
+
+/// The bench's story: sleep, sit, swim where the scene has them, else its first three actions.
+fn story_of(scene: &Scene) -> Vec<String> {
+    let names = scene.actions();
+    let want = ["sleep", "sit", "swim"];
+    if want.iter().all(|w| names.iter().any(|n| n == w)) {
+        want.map(String::from).to_vec()
+    } else {
+        names.iter().take(3).cloned().collect()
+    }
 }
 
 /// Runs the benchmark and returns the JSON report.
-pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
-    let (soup, layout) = generate_with_layout(preset, 1);
-    let scene = bake(&soup, &BakeParams::default(), None)?;
+pub fn run(
+    target: &Target,
+    opt: &Options,
+) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
+    let t = Instant::now();
+    let (scene, name) = match target {
+        Target::Preset(p) => {
+            let (soup, _) = generate_with_layout(*p, 1);
+            (
+                bake(&soup, &BakeParams::default(), None)?,
+                format!("{p:?}").to_lowercase(),
+            )
+        }
+        Target::File(f) => (
+            Scene::load(f).map_err(|e| format!("{}: {e}", f.display()))?,
+            f.display().to_string(),
+        ),
+    };
+    let bake_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
     scene.exact_mesh();
     let prepared = Prepared::new(&scene);
-    let story: Vec<StoryStep> = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
+    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let story_names = story_of(&scene);
+    let story: Vec<StoryStep> = story_names.iter().map(|n| StoryStep::new(n)).collect();
+    let all_poses = poses(&scene, &prepared, opt.runs.max(2), 7);
+    if all_poses.len() < 2 {
+        return Err(format!("{name}: found no open ground to stand the user on").into());
+    }
     let mut cold = Vec::new();
     let mut warm = Vec::new();
     let (mut exp, mut exp_ms) = (0u64, 0.0f64);
-    for (i, pose) in poses(&scene, &layout, runs, 7).into_iter().enumerate() {
+    for (i, &pose) in all_poses.iter().enumerate().take(opt.runs) {
         let mut req = PlanRequest::new(pose, story.clone());
         req.params.seed = i as u64 + 1;
         let t = Instant::now();
@@ -61,7 +134,8 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
         cold.push(t.elapsed().as_secs_f64() * 1e3);
         exp += first.expansions;
         exp_ms += f64::from(first.timings.anneal_ms);
-        // The user takes a step of 1 m sideways; the creature is 10 % along its curve.
+        // The user takes a step of 1 m sideways; the creature is 10 % along its curve. The
+        // replan plans the whole story again (no action done), as long as the cold plan.
         let side = pose.orientation * Vec3::X;
         let moved = UserPose {
             eye: pose.eye + side,
@@ -72,45 +146,74 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
             position: first.curve.eval(t_c),
             heading: first.curve.tangent(t_c),
         };
-        let done = first
-            .waypoints
-            .iter()
-            .filter(|w| w.curve_t <= t_c)
-            .count()
-            .min(story.len() - 1);
         let params = PlanParams {
             seed: i as u64 + 1,
             ..Default::default()
         };
         let t = Instant::now();
-        let req2 = replan_request(&first, done, creature, vec![moved], params)?;
+        let req2 = replan_request(&first, 0, creature, vec![moved], params)?;
         let next = plan_with(&scene, &prepared, &req2, None)?;
         warm.push(t.elapsed().as_secs_f64() * 1e3);
         exp += next.expansions;
         exp_ms += f64::from(next.timings.anneal_ms);
     }
-    // Raw search rate: modified and traditional A* between random flyable leaves.
+    let astar = astar_rates(&scene, &prepared, all_poses[0]);
+    let bytes = scene.to_bytes();
+    let first = first_request(&bytes, &story_names, all_poses[0], 3)?;
+    let engine = engine_loop(&bytes, &story_names, all_poses[1], opt)?;
+    let contention = poll_contention(&bytes, &story_names, all_poses[1], 200_000)?;
+    Ok(serde_json::json!({
+        "scene": name,
+        "leaves": scene.octree().leaf_count(),
+        "scene_file_bytes": bytes.len(),
+        "bake_or_load_s": bake_s,
+        "per_scene_setup_ms": setup_ms,
+        "story": story_names,
+        "threads": 1,
+        "cold_plan_ms": summary(&cold),
+        "warm_replan_ms": summary(&warm),
+        "astar_expansions_per_s": exp as f64 / (exp_ms / 1e3),
+        "astar": astar,
+        "first_request": first,
+        "engine_loop": engine,
+        "poll_under_contention_us": contention,
+        "notes": {
+            "warm_replan": "the whole story again (no action done) after a 1 m step, creature 10 % along the cold plan's curve, warm-started from it",
+            "percentiles": "p99 only from >= 100 samples, p99.9 from >= 1000 (else null: the nearest rank would be the maximum)",
+        },
+    }))
+}
+
+/// A* alone between random flyable leaves: expansions per second of the modified search
+/// (the paper's costs) and the traditional one, and the traditional one against the
+/// `pathfinding` crate's A* on the same graph (same leaves, passability, Euclidean costs and
+/// heuristic; its successors are an iterator over the same adjacency, no allocation).
+fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json::Value {
+    use dragonpath::plan::astar::{MAX_EXPANSIONS, passable};
     let o = scene.octree();
     let flyable: Vec<u32> = (0..o.leaf_count() as u32)
         .filter(|&l| o.is_flyable(l))
         .collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let pose = poses(&scene, &layout, 1, 11)[0];
+    let pairs: Vec<(u32, u32)> = (0..40)
+        .map(|_| {
+            (
+                flyable[rng.random_range(0..flyable.len())],
+                flyable[rng.random_range(0..flyable.len())],
+            )
+        })
+        .collect();
     let viewers = [pose];
-    let mut rate = |mode: Mode| {
+    let ours = |mode: Mode| {
         let params = PlanParams {
             mode,
             ..Default::default()
         };
-        let mut field = CostField::new(&scene, &prepared, &params, &viewers);
+        let mut field = CostField::new(scene, prepared, &params, &viewers);
         let mut space = SearchSpace::new(o.leaf_count());
+        let (mut n, mut found) = (0u64, 0usize);
         let t = Instant::now();
-        let mut n = 0u64;
-        for _ in 0..40 {
-            let (a, b) = (
-                flyable[rng.random_range(0..flyable.len())],
-                flyable[rng.random_range(0..flyable.len())],
-            );
+        for &(a, b) in &pairs {
             if let Some(s) = search(
                 &mut field,
                 &mut space,
@@ -118,59 +221,135 @@ pub fn run(preset: Preset, runs: usize) -> Result<serde_json::Value, Box<dyn std
                 b,
                 Vec3::ZERO,
                 false,
-                dragonpath::plan::astar::MAX_EXPANSIONS,
+                MAX_EXPANSIONS,
             ) {
                 n += u64::from(s.expansions);
+                found += 1;
             }
         }
-        n as f64 / t.elapsed().as_secs_f64()
+        (n, found, t.elapsed().as_secs_f64())
     };
-    let modified_rate = rate(Mode::Flying);
-    let traditional_rate = rate(Mode::Traditional);
-    let stat = |v: &[f64]| serde_json::json!({ "p50": percentile(v, 0.5), "p99": percentile(v, 0.99), "mean": v.iter().sum::<f64>() / v.len() as f64, "runs": v.len() });
-    let ffi_report = ffi(&scene, pose, runs.max(10));
-    Ok(serde_json::json!({
-        "c_abi": ffi_report,
-        "preset": format!("{preset:?}").to_lowercase(),
-        "leaves": o.leaf_count(),
-        "story": ["sleep", "sit", "swim"],
-        "cold_plan_ms": stat(&cold),
-        "warm_replan_ms": stat(&warm),
-        "astar_expansions_per_s": exp as f64 / (exp_ms / 1e3),
-        "astar_modified_search_expansions_per_s": modified_rate,
-        "astar_traditional_search_expansions_per_s": traditional_rate,
-        "threads": 1,
-    }))
+    let (mod_n, _, mod_s) = ours(Mode::Flying);
+    let (trad_n, trad_found, trad_s) = ours(Mode::Traditional);
+    let um = |a: u32, b: u32| {
+        (f64::from(prepared.centers[a as usize].distance(prepared.centers[b as usize])) * 1e6)
+            .round() as u64
+    };
+    let (mut pf_n, mut pf_found) = (0u64, 0usize);
+    let t = Instant::now();
+    for &(a, z) in &pairs {
+        let r = pathfinding::prelude::astar(
+            &a,
+            |&u| {
+                pf_n += 1;
+                o.neighbours(u)
+                    .iter()
+                    .filter(move |&&v| v == z || passable(o, v, Mode::Traditional))
+                    .map(move |&v| (v, um(u, v)))
+            },
+            |&u| um(u, z),
+            |&u| u == z,
+        );
+        pf_found += usize::from(r.is_some());
+    }
+    let pf_s = t.elapsed().as_secs_f64();
+    serde_json::json!({
+        "searches": pairs.len(),
+        "modified_expansions_per_s": mod_n as f64 / mod_s,
+        "traditional_expansions_per_s": trad_n as f64 / trad_s,
+        "astar_vs_pathfinding": {
+            "ours_traditional_ms": trad_s * 1e3,
+            "pathfinding_ms": pf_s * 1e3,
+            "speedup": pf_s / trad_s,
+            "ours_found": trad_found,
+            "pathfinding_found": pf_found,
+            "ours_expansions": trad_n,
+            "pathfinding_expansions": pf_n,
+            "note": "same 40 leaf pairs, graph, passability and Euclidean heuristic; ours in f32 cell units, pathfinding in integer micrometres; speedup = pathfinding time / ours",
+        },
+    })
 }
 
-/// Main-thread cost of the C ABI's `request_replan` and `poll`, and request → result latency
-/// against the planner's own time, on `scene` through the real exported functions.
-pub fn ffi(scene: &Scene, pose: UserPose, runs: usize) -> serde_json::Value {
-    use dragonpath::ffi::*;
-    let bytes = scene.to_bytes();
-    let mut s: *mut DpScene = std::ptr::null_mut();
-    let mut p: *mut DpPlanner = std::ptr::null_mut();
-    // SAFETY: valid pointers to locals and the byte buffer; handles freed below.
-    unsafe {
-        assert_eq!(
-            dp_scene_load_memory(bytes.as_ptr(), bytes.len(), &mut s),
-            DpStatus::Ok
-        );
-        assert_eq!(dp_planner_create(s, std::ptr::null(), &mut p), DpStatus::Ok);
-        let mut story = [0u32; 3];
-        for (k, name) in [c"sleep", c"sit", c"swim"].iter().enumerate() {
-            assert_eq!(
-                dp_scene_find_action(s, name.as_ptr(), &mut story[k]),
-                DpStatus::Ok
-            );
+/// RAII for the C handles the benchmark makes.
+struct Handles {
+    scene: *mut dragonpath::ffi::DpScene,
+    planners: Vec<*mut dragonpath::ffi::DpPlanner>,
+}
+
+impl Drop for Handles {
+    fn drop(&mut self) {
+        // SAFETY: handles created by `open`/`planner` below, each freed once.
+        unsafe {
+            for &p in &self.planners {
+                dragonpath::ffi::dp_planner_free(p);
+            }
+            dragonpath::ffi::dp_scene_free(self.scene);
         }
-        assert_eq!(
-            dp_planner_set_story(p, story.as_ptr(), 3, std::ptr::null(), std::ptr::null()),
-            DpStatus::Ok
-        );
     }
+}
+
+fn ffi_check(st: dragonpath::ffi::DpStatus, what: &str) -> Result<(), String> {
+    if st == dragonpath::ffi::DpStatus::Ok {
+        Ok(())
+    } else {
+        Err(format!("{what}: {st:?}"))
+    }
+}
+
+impl Handles {
+    /// Loads `bytes` through the C ABI.
+    fn open(bytes: &[u8]) -> Result<Handles, String> {
+        let mut s = std::ptr::null_mut();
+        // SAFETY: a valid buffer and out-pointer.
+        ffi_check(
+            unsafe { dragonpath::ffi::dp_scene_load_memory(bytes.as_ptr(), bytes.len(), &mut s) },
+            "dp_scene_load_memory",
+        )?;
+        Ok(Handles {
+            scene: s,
+            planners: Vec::new(),
+        })
+    }
+    /// A planner with `story` set.
+    fn planner(&mut self, story: &[String]) -> Result<*mut dragonpath::ffi::DpPlanner, String> {
+        use dragonpath::ffi::*;
+        let mut p = std::ptr::null_mut();
+        // SAFETY: live scene, valid out-pointer; the planner is freed by Drop.
+        unsafe {
+            ffi_check(
+                dp_planner_create(self.scene, std::ptr::null(), &mut p),
+                "dp_planner_create",
+            )?;
+            self.planners.push(p);
+            let mut ids = Vec::new();
+            for n in story {
+                let c = std::ffi::CString::new(n.as_str()).map_err(|e| e.to_string())?;
+                let mut id = 0u32;
+                ffi_check(
+                    dp_scene_find_action(self.scene, c.as_ptr(), &mut id),
+                    "dp_scene_find_action",
+                )?;
+                ids.push(id);
+            }
+            ffi_check(
+                dp_planner_set_story(
+                    p,
+                    ids.as_ptr(),
+                    ids.len(),
+                    std::ptr::null(),
+                    std::ptr::null(),
+                ),
+                "dp_planner_set_story",
+            )?;
+        }
+        Ok(p)
+    }
+}
+
+fn c_request(pose: UserPose) -> dragonpath::ffi::DpReplanRequest {
+    use dragonpath::ffi::*;
     let q = pose.orientation;
-    let mut req = DpReplanRequest {
+    DpReplanRequest {
         struct_size: std::mem::size_of::<DpReplanRequest>() as u32,
         pose: DpPose {
             eye: DpVec3 {
@@ -190,50 +369,317 @@ pub fn ffi(scene: &Scene, pose: UserPose, runs: usize) -> serde_json::Value {
             far_m: pose.far,
         },
         ..Default::default()
-    };
-    let (mut request_us, mut poll_us, mut overhead) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..runs {
-        req.pose.eye.x = pose.eye.x + (i % 5) as f32;
-        let mut t = 0u64;
-        let t0 = Instant::now();
-        // SAFETY: live planner, valid request and out-pointer.
-        let st = unsafe { dp_planner_request_replan(p, &req, &mut t) };
-        request_us.push(t0.elapsed().as_secs_f64() * 1e6);
-        assert_eq!(st, DpStatus::Ok);
-        let mut state = 0u32;
-        // Polls while it runs (their cost is what the main loop pays), a few per plan.
-        for _ in 0..8 {
-            let t1 = Instant::now();
-            // SAFETY: live planner, valid out-pointer.
-            unsafe { dp_planner_poll(p, t, &mut state) };
-            poll_us.push(t1.elapsed().as_secs_f64() * 1e6);
-        }
-        // SAFETY: live planner, valid out-pointer.
-        unsafe { dp_planner_wait(p, t, 60_000, &mut state) };
-        let e2e_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let mut r: *mut DpResult = std::ptr::null_mut();
+    }
+}
+
+/// Requests `req` and waits for its plan; returns (milliseconds from the request to the
+/// result, the planner's own plan time in ms).
+fn request_and_wait(
+    p: *mut dragonpath::ffi::DpPlanner,
+    req: &dragonpath::ffi::DpReplanRequest,
+) -> Result<(f64, f64), String> {
+    use dragonpath::ffi::*;
+    let t = Instant::now();
+    let (mut ticket, mut state) = (0u64, 0u32);
+    // SAFETY: live planner, valid request and out-pointers; the result is freed at once.
+    unsafe {
+        ffi_check(dp_planner_request_replan(p, req, &mut ticket), "request")?;
+        ffi_check(dp_planner_wait(p, ticket, 120_000, &mut state), "wait")?;
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        let mut r = std::ptr::null_mut();
+        ffi_check(dp_planner_take_result(p, ticket, &mut r), "take_result")?;
         let mut m = DpPlanMetrics::default();
-        // SAFETY: live planner; the result is freed right away.
-        unsafe {
-            if dp_planner_take_result(p, t, &mut r) == DpStatus::Ok {
-                dp_result_metrics(r, &mut m);
-                dp_result_free(r);
-                overhead.push((e2e_ms - f64::from(m.plan_ms)) / f64::from(m.plan_ms).max(1e-6));
+        dp_result_metrics(r, &mut m);
+        dp_result_free(r);
+        Ok((ms, f64::from(m.plan_ms)))
+    }
+}
+
+/// What an engine's first request costs, every per-scene setup included: `repeats` times,
+/// the scene is loaded from bytes through the C ABI, a planner made and a plan requested at
+/// once; then a second request (the user 1 m on); then a second planner on the same scene
+/// (it shares the per-scene data). Heap memory in use is sampled around each step.
+fn first_request(
+    bytes: &[u8],
+    story: &[String],
+    pose: UserPose,
+    repeats: usize,
+) -> Result<serde_json::Value, String> {
+    let (mut load, mut first, mut second, mut other) = (vec![], vec![], vec![], vec![]);
+    let (mut mem_scene, mut mem_setup, mut mem_planner) = (vec![], vec![], vec![]);
+    let mut moved = pose;
+    moved.eye += pose.orientation * Vec3::X;
+    for _ in 0..repeats {
+        let r0 = heap_bytes();
+        let t = Instant::now();
+        let mut h = Handles::open(bytes)?;
+        load.push(t.elapsed().as_secs_f64() * 1e3);
+        let r1 = heap_bytes();
+        let p = h.planner(story)?;
+        first.push(request_and_wait(p, &c_request(pose))?.0);
+        let r2 = heap_bytes();
+        second.push(request_and_wait(p, &c_request(moved))?.0);
+        let q = h.planner(story)?;
+        other.push(request_and_wait(q, &c_request(pose))?.0);
+        let r3 = heap_bytes();
+        mem_scene.push((r1.saturating_sub(r0)) as f64 / 1048576.0);
+        mem_setup.push((r2.saturating_sub(r1)) as f64 / 1048576.0);
+        mem_planner.push((r3.saturating_sub(r2)) as f64 / 1048576.0);
+    }
+    let med = |v: &[f64]| percentile(v, 0.5);
+    Ok(serde_json::json!({
+        "repeats": repeats,
+        "load_ms": med(&load),
+        "first_request_ms": med(&first),
+        "first_request_ms_all": first,
+        "second_request_ms": med(&second),
+        "second_planner_first_request_ms": med(&other),
+        "memory_mib": {
+            "scene_loaded": med(&mem_scene),
+            "per_scene_setup_and_first_planner": med(&mem_setup),
+            "second_planner": med(&mem_planner),
+        },
+        "note": "first_request_ms: request to result right after dp_scene_load_memory + dp_planner_create, so it includes the per-scene setup (occlusion mesh, candidate lists) and the worker's start; memory from deltas of the heap in use (glibc mallinfo2; medians)",
+    }))
+}
+
+/// The engine's view: a loop at `opt.hz` for `opt.frames` frames in which a user walks
+/// (1.5 m/s, turning 10°/s) and every frame calls `dp_planner_request_replan` (so the worker
+/// is always planning: each request supersedes the running one) and `dp_planner_poll` of the
+/// newest ticket, taking each result that is done. Times each call on the calling thread.
+fn engine_loop(
+    bytes: &[u8],
+    story: &[String],
+    pose: UserPose,
+    opt: &Options,
+) -> Result<serde_json::Value, String> {
+    use dragonpath::ffi::*;
+    let mut h = Handles::open(bytes)?;
+    let p = h.planner(story)?;
+    // Warm-up: the per-scene setup and a first plan, not timed.
+    request_and_wait(p, &c_request(pose))?;
+    let frame = Duration::from_secs_f64(1.0 / opt.hz.max(1.0));
+    let (mut req_us, mut poll_us, mut take_us) = (
+        Vec::with_capacity(opt.frames),
+        Vec::with_capacity(opt.frames),
+        Vec::new(),
+    );
+    let mut floor_us = Vec::with_capacity(opt.frames);
+    let (mut busy, mut results, mut newest) = (0usize, 0usize, 0u64);
+    let start = Instant::now();
+    for f in 0..opt.frames {
+        let time = f as f32 / opt.hz as f32;
+        let yaw = time * 10.0;
+        // Back and forth over 10 m of the open view it faces, turning its head.
+        let walked = (time * 1.5) % 20.0;
+        let mut user = UserPose {
+            orientation: pose.orientation
+                * glam::Quat::from_rotation_y((yaw % 60.0 - 30.0).to_radians()),
+            ..pose
+        };
+        user.eye += pose.forward() * if walked > 10.0 { 20.0 - walked } else { walked };
+        let req = c_request(user);
+        let mut state = 0u32;
+        if newest != 0 {
+            // SAFETY: live planner, valid out-pointer.
+            unsafe { dp_planner_poll(p, newest, &mut state) };
+            busy += usize::from(state == DpJobState::Running as u32);
+        }
+        // The machine's floor: the same timing around nothing. Its tail is the scheduler's and
+        // the hypervisor's, which no code on this thread can avoid.
+        let t = Instant::now();
+        std::hint::black_box(&req);
+        floor_us.push(t.elapsed().as_secs_f64() * 1e6);
+        let t = Instant::now();
+        let mut ticket = 0u64;
+        // SAFETY: live planner, valid request and out-pointer.
+        let st = unsafe { dp_planner_request_replan(p, &req, &mut ticket) };
+        req_us.push(t.elapsed().as_secs_f64() * 1e6);
+        ffi_check(st, "request")?;
+        if newest != 0 {
+            let t = Instant::now();
+            // SAFETY: as above.
+            unsafe { dp_planner_poll(p, newest, &mut state) };
+            poll_us.push(t.elapsed().as_secs_f64() * 1e6);
+            if state == DpJobState::Done as u32 {
+                let t = Instant::now();
+                let mut r = std::ptr::null_mut();
+                // SAFETY: a done ticket of this planner; the result is freed at once.
+                unsafe {
+                    if dp_planner_take_result(p, newest, &mut r) == DpStatus::Ok {
+                        dp_result_free(r);
+                        results += 1;
+                    }
+                }
+                take_us.push(t.elapsed().as_secs_f64() * 1e6);
             }
         }
+        newest = ticket;
+        let next = start + frame * (f as u32 + 1);
+        if let Some(d) = next.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
     }
-    // SAFETY: handles from above, freed once.
-    unsafe {
-        dp_planner_free(p);
-        dp_scene_free(s);
+    drop(h);
+    let wake_us = wake_floor(opt);
+    Ok(serde_json::json!({
+        "frames": opt.frames,
+        "unpark_idle_thread_us": wake_us,
+        "hz": opt.hz,
+        "request_replan_us": summary(&req_us),
+        "poll_us": summary(&poll_us),
+        "take_result_us": summary(&take_us),
+        "empty_timing_us": summary(&floor_us),
+        "frames_with_worker_running": busy,
+        "results_taken": results,
+        "note": "one request and one poll per frame while a user walks; every request supersedes the running plan, so the worker is planning nearly always",
+    }))
+}
+
+/// The machine's floor for waking a thread: the same loop as [`engine_loop`], but each frame
+/// only unparks a plain thread that then computes for 3 ms and parks again (what the planner's
+/// worker does with a short plan). No DragonPath code runs; its tail is what the scheduler and
+/// hypervisor make of a wake-up on this machine.
+fn wake_floor(opt: &Options) -> serde_json::Value {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let helper = std::thread::spawn(move || {
+        while !s.load(Ordering::Relaxed) {
+            std::thread::park();
+            let t = Instant::now();
+            while t.elapsed() < Duration::from_millis(3) {
+                std::hint::spin_loop();
+            }
+        }
+    });
+    let frame = Duration::from_secs_f64(1.0 / opt.hz.max(1.0));
+    let mut us = Vec::with_capacity(opt.frames);
+    let start = Instant::now();
+    for f in 0..opt.frames {
+        let t = Instant::now();
+        helper.thread().unpark();
+        us.push(t.elapsed().as_secs_f64() * 1e6);
+        if let Some(d) = (start + frame * (f as u32 + 1)).checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
     }
-    let stat = |v: &[f64]| serde_json::json!({ "p50": percentile(v, 0.5), "p99": percentile(v, 0.99), "samples": v.len() });
-    serde_json::json!({
-        "request_replan_us": stat(&request_us),
-        "poll_us": stat(&poll_us),
-        "end_to_end_overhead_fraction": stat(&overhead),
-        "note": "end to end = request until dp_planner_wait returns; overhead = (end to end - plan time) / plan time",
-    })
+    stop.store(true, Ordering::Relaxed);
+    helper.thread().unpark();
+    let _ = helper.join();
+    summary(&us)
+}
+
+/// `dp_planner_poll` under contention: one thread polls `n` times as fast as it can while
+/// another requests replans in a tight loop (so the worker starts, cancels and publishes all
+/// the while). Microseconds per poll on the polling thread.
+fn poll_contention(
+    bytes: &[u8],
+    story: &[String],
+    pose: UserPose,
+    n: usize,
+) -> Result<serde_json::Value, String> {
+    use dragonpath::ffi::*;
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let mut h = Handles::open(bytes)?;
+    let p = h.planner(story)?;
+    request_and_wait(p, &c_request(pose))?;
+    struct Planner(*mut DpPlanner);
+    // SAFETY: the C ABI allows a planner to be used from several threads at once.
+    unsafe impl Sync for Planner {}
+    impl Planner {
+        fn get(&self) -> *mut DpPlanner {
+            self.0
+        }
+    }
+    let planner = Planner(p);
+    let stop = AtomicBool::new(false);
+    let newest = AtomicU64::new(0);
+    let mut polls = Vec::with_capacity(n);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let mut k = 0u32;
+            while !stop.load(Ordering::Relaxed) {
+                let mut user = pose;
+                user.eye.x += (k % 7) as f32 * 0.5;
+                k += 1;
+                let mut t = 0u64;
+                // SAFETY: live planner, valid request and out-pointer.
+                if unsafe { dp_planner_request_replan(planner.get(), &c_request(user), &mut t) }
+                    == DpStatus::Ok
+                {
+                    newest.store(t, Ordering::Relaxed);
+                }
+                std::thread::sleep(Duration::from_micros(200));
+            }
+        });
+        while newest.load(Ordering::Relaxed) == 0 {
+            std::thread::yield_now();
+        }
+        for _ in 0..n {
+            let ticket = newest.load(Ordering::Relaxed);
+            let mut state = 0u32;
+            let t = Instant::now();
+            // SAFETY: live planner, valid out-pointer.
+            unsafe { dp_planner_poll(planner.get(), ticket, &mut state) };
+            polls.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        stop.store(true, Ordering::Relaxed);
+    });
+    drop(h);
+    Ok(summary(&polls))
+}
+
+/// The terminal table of [`run`]'s report.
+pub fn print(r: &serde_json::Value) {
+    let num = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.1}"));
+    let row = |name: &str, v: &serde_json::Value, unit: &str| {
+        println!(
+            "{name:<34} p50 {:>8}  p99 {:>8}  p99.9 {:>8}  max {:>8} {unit}  ({} samples)",
+            num(&v["p50"]),
+            num(&v["p99"]),
+            num(&v["p99_9"]),
+            num(&v["max"]),
+            v["samples"]
+        );
+    };
+    println!(
+        "{}: {} leaves, story {}, one worker thread",
+        r["scene"].as_str().unwrap_or("?"),
+        r["leaves"],
+        r["story"]
+    );
+    row("cold plan (Rust API)", &r["cold_plan_ms"], "ms");
+    row("warm replan, same story length", &r["warm_replan_ms"], "ms");
+    let e = &r["engine_loop"];
+    row(
+        &format!("request_replan, {} Hz loop", num(&e["hz"])),
+        &e["request_replan_us"],
+        "µs",
+    );
+    row("poll, same loop", &e["poll_us"], "µs");
+    row(
+        "poll under contention",
+        &r["poll_under_contention_us"],
+        "µs",
+    );
+    let f = &r["first_request"];
+    println!(
+        "first request incl. per-scene setup {} ms (load {} ms; second request {} ms; a second planner's first {} ms)",
+        num(&f["first_request_ms"]),
+        num(&f["load_ms"]),
+        num(&f["second_request_ms"]),
+        num(&f["second_planner_first_request_ms"])
+    );
+    let a = &r["astar"];
+    println!(
+        "A* expansions/s: modified {:.2} M, traditional {:.2} M; traditional vs the pathfinding crate: {:.2}x faster",
+        a["modified_expansions_per_s"].as_f64().unwrap_or(0.0) / 1e6,
+        a["traditional_expansions_per_s"].as_f64().unwrap_or(0.0) / 1e6,
+        a["astar_vs_pathfinding"]["speedup"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    );
 }
 
 /// Times `f` once, microseconds.

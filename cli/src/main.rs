@@ -56,9 +56,18 @@ enum Cmd {
         /// Procedural scene: small, campus or city.
         #[arg(long, default_value = "campus")]
         preset: Preset,
+        /// A scene file to bench instead of a preset.
+        #[arg(long, conflicts_with = "preset")]
+        scene: Option<PathBuf>,
         /// Plans to time (each followed by a replan), or predictor rounds.
         #[arg(long, default_value_t = 30)]
         runs: usize,
+        /// Frames of the simulated engine loop (one request_replan and one poll each).
+        #[arg(long, default_value_t = 10_000)]
+        frames: usize,
+        /// Frame rate of the simulated engine loop, Hz.
+        #[arg(long, default_value_t = 60.0)]
+        hz: f64,
         /// ONNX model to benchmark (contract a, or b with --head).
         #[arg(long)]
         model: Option<PathBuf>,
@@ -514,34 +523,31 @@ fn run(cli: Cli) -> Res<()> {
             Ok(())
         }
         Cmd::Bench {
-            preset, runs, json, ..
+            preset,
+            scene,
+            runs,
+            frames,
+            hz,
+            json,
+            ..
         } => {
-            let r = bench::run(preset, runs.max(1))?;
+            let target = match scene {
+                Some(f) => bench::Target::File(f),
+                None => bench::Target::Preset(preset),
+            };
+            if !(hz.is_finite() && hz > 0.0) {
+                return Err(format!("--hz {hz}: a frame rate > 0 is needed").into());
+            }
+            let opt = bench::Options {
+                runs: runs.max(1),
+                frames: frames.max(1),
+                hz,
+            };
+            let r = bench::run(&target, &opt)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r).expect("json"));
             } else {
-                let f = |k: &str| {
-                    format!(
-                        "p50 {:.1} ms, p99 {:.1} ms",
-                        r[k]["p50"].as_f64().unwrap_or(f64::NAN),
-                        r[k]["p99"].as_f64().unwrap_or(f64::NAN)
-                    )
-                };
-                println!("{} leaves, story sleep,sit,swim, one thread", r["leaves"]);
-                println!("cold plan     {}", f("cold_plan_ms"));
-                println!("warm replan   {}", f("warm_replan_ms"));
-                println!(
-                    "A* expansions {:.2} M/s in plans; search alone: modified {:.2} M/s, traditional {:.2} M/s",
-                    r["astar_expansions_per_s"].as_f64().unwrap_or(0.0) / 1e6,
-                    r["astar_modified_search_expansions_per_s"]
-                        .as_f64()
-                        .unwrap_or(0.0)
-                        / 1e6,
-                    r["astar_traditional_search_expansions_per_s"]
-                        .as_f64()
-                        .unwrap_or(0.0)
-                        / 1e6
-                );
+                bench::print(&r);
             }
             Ok(())
         }

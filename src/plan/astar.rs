@@ -34,7 +34,7 @@ pub struct Segment {
 /// One leaf's search state, kept together so an expansion touches one cache line per
 /// neighbour instead of four arrays.
 #[derive(Clone, Copy, Default)]
-struct Node {
+pub(crate) struct Node {
     /// Path cost from the start (valid when `open == now`).
     g: f32,
     /// The leaf it was reached from.
@@ -55,14 +55,22 @@ pub struct SearchSpace {
 }
 
 impl SearchSpace {
-    /// Arrays for a scene of `leaves` leaves.
+    /// Arrays for a scene of `leaves` leaves (reusing those of an earlier search space
+    /// dropped on this thread).
     pub fn new(leaves: usize) -> Self {
+        let (nodes, now) = super::scratch::take_nodes(leaves);
         SearchSpace {
-            nodes: vec![Node::default(); leaves],
-            now: 0,
+            nodes,
+            now,
             heap: BinaryHeap::new(),
             expansions: 0,
         }
+    }
+}
+
+impl Drop for SearchSpace {
+    fn drop(&mut self) {
+        super::scratch::give_nodes(std::mem::take(&mut self.nodes), self.now);
     }
 }
 

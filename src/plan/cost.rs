@@ -48,7 +48,7 @@ impl<'a> CostField<'a> {
             viewers,
             vis,
             centers: &prepared.centers,
-            rate: vec![f32::NAN; scene.octree().leaf_count()],
+            rate: super::scratch::take_f32(scene.octree().leaf_count(), f32::NAN),
             blocked: Default::default(),
         }
     }
@@ -178,6 +178,12 @@ impl<'a> CostField<'a> {
     /// `true` if the mode ignores the user (plain shortest paths).
     pub fn traditional(&self) -> bool {
         self.params.mode == Mode::Traditional
+    }
+}
+
+impl Drop for CostField<'_> {
+    fn drop(&mut self) {
+        super::scratch::give_f32(std::mem::take(&mut self.rate));
     }
 }
 

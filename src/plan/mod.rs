@@ -22,6 +22,7 @@ pub mod pose;
 pub mod prepared;
 pub mod replan;
 pub mod request;
+mod scratch;
 mod setup;
 pub mod visibility;
 

@@ -262,6 +262,12 @@ pub struct Visibility {
     cache: Vec<f32>,
 }
 
+impl Drop for Visibility {
+    fn drop(&mut self) {
+        super::scratch::give_f32(std::mem::take(&mut self.cache));
+    }
+}
+
 impl Visibility {
     /// Renders a depth map per viewer. Nothing per leaf is computed yet.
     pub fn new(
@@ -277,7 +283,7 @@ impl Visibility {
                 .map(|p| DepthMap::render_tiled(scene, prepared, p, width))
                 .collect(),
             combine,
-            cache: vec![f32::NAN; scene.octree().leaf_count()],
+            cache: super::scratch::take_f32(scene.octree().leaf_count(), f32::NAN),
         }
     }
     /// The depth maps, one per viewer.

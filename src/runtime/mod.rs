@@ -7,7 +7,6 @@ use crate::plan::{
     UserPose, plan_with,
 };
 use crate::scene::Scene;
-use arc_swap::ArcSwapOption;
 use parking_lot::{Condvar, Mutex};
 use std::collections::VecDeque;
 use std::sync::atomic::{
@@ -164,6 +163,14 @@ pub fn auto_lead_ms(recent: &[f32]) -> f32 {
     }
 }
 
+/// How often an idle worker looks for a request during [`IDLE_POLL_WINDOW`] after its last
+/// job. A request then needs no wake-up: measured here, unparking a thread costs the calling
+/// thread 4–5 µs at the median and milliseconds in the tail, however little it does.
+const IDLE_POLL: Duration = Duration::from_millis(1);
+/// How long after its last job (or its start) a worker keeps looking for requests before it
+/// sleeps until one wakes it. An app replans while its user moves; a still user costs nothing.
+const IDLE_POLL_WINDOW: Duration = Duration::from_secs(2);
+
 /// Tickets whose outcome is kept for polling: the newest this many.
 const KEEP_RESULTS: usize = 16;
 
@@ -231,10 +238,14 @@ struct Shared {
     /// The newest request not yet taken by the worker (a `Box<Job>`; null for none). Only ever
     /// swapped, so whoever swaps a job out owns it.
     pending: AtomicPtr<Job>,
-    /// The job being planned.
-    running: ArcSwapOption<Slot>,
-    /// Slots of the newest [`KEEP_RESULTS`] tickets, at `ticket % KEEP_RESULTS`.
-    ring: Vec<ArcSwapOption<Slot>>,
+    /// The ticket being planned (0 for none).
+    running: AtomicU64,
+    /// Slots of the newest [`KEEP_RESULTS`] tickets, at `ticket % KEEP_RESULTS`. Only the
+    /// engine's threads lock these (for a pointer copy); the worker never does.
+    ring: Vec<Mutex<Option<Arc<Slot>>>>,
+    /// The worker is parked until a request unparks it (after [`IDLE_POLL_WINDOW`] without
+    /// work); before that it looks for work every [`IDLE_POLL`] and no request wakes it.
+    sleeping: AtomicBool,
     /// [`auto_lead_ms`] of the latest latencies, as `f32` bits (written by the worker).
     auto_lead: AtomicU32,
     shutdown: AtomicBool,
@@ -245,13 +256,29 @@ struct Shared {
 }
 
 impl Shared {
-    fn slot(&self, ticket: Ticket) -> Result<Arc<Slot>, TicketError> {
+    /// `f` of the ticket's slot, read in place (no reference count is touched).
+    fn with_slot<T>(
+        &self,
+        ticket: Ticket,
+        f: impl FnOnce(&Arc<Slot>) -> T,
+    ) -> Result<T, TicketError> {
         if ticket == 0 || ticket >= self.next.load(Ordering::Acquire) {
             return Err(TicketError::Invalid);
         }
-        match &*self.ring[(ticket % KEEP_RESULTS as u64) as usize].load() {
-            Some(s) if s.ticket == ticket => Ok(s.clone()),
+        match &*self.ring[(ticket % KEEP_RESULTS as u64) as usize].lock() {
+            Some(s) if s.ticket == ticket => Ok(f(s)),
             _ => Err(TicketError::Expired),
+        }
+    }
+    fn slot(&self, ticket: Ticket) -> Result<Arc<Slot>, TicketError> {
+        self.with_slot(ticket, Arc::clone)
+    }
+    /// Raises the cancel flag of the job being planned. (Its slot is in the ring: were it
+    /// not, [`KEEP_RESULTS`] newer requests would have cancelled it already.)
+    fn cancel_running(&self) {
+        let r = self.running.load(Ordering::SeqCst);
+        if r != 0 {
+            let _ = self.with_slot(r, |s| s.cancel.store(true, Ordering::SeqCst));
         }
     }
     /// Wakes the threads in [`ReplanService::wait`], if there are any.
@@ -313,8 +340,9 @@ impl ReplanService {
         let shared = Arc::new(Shared {
             next: AtomicU64::new(1),
             pending: AtomicPtr::new(std::ptr::null_mut()),
-            running: ArcSwapOption::empty(),
-            ring: (0..KEEP_RESULTS).map(|_| ArcSwapOption::empty()).collect(),
+            running: AtomicU64::new(0),
+            ring: (0..KEEP_RESULTS).map(|_| Mutex::new(None)).collect(),
+            sleeping: AtomicBool::new(false),
             auto_lead: AtomicU32::new(DEFAULT_LEAD_MS.to_bits()),
             shutdown: AtomicBool::new(false),
             waiters: AtomicUsize::new(0),
@@ -350,10 +378,16 @@ impl ReplanService {
         let ticket = sh.next.fetch_add(1, Ordering::AcqRel);
         let slot = Slot::new(ticket);
         // Another thread's request for a newer ticket may have taken this place already.
-        sh.ring[(ticket % KEEP_RESULTS as u64) as usize].rcu(|old| match old {
-            Some(o) if o.ticket > ticket => Some(o.clone()),
-            _ => Some(slot.clone()),
-        });
+        let evicted = {
+            let mut e = sh.ring[(ticket % KEEP_RESULTS as u64) as usize].lock();
+            // Another thread's request for a newer ticket may have taken this place already.
+            if e.as_ref().is_some_and(|o| o.ticket > ticket) {
+                None
+            } else {
+                e.replace(slot.clone())
+            }
+        };
+        drop(evicted);
         let job = Box::new(Job {
             slot,
             input,
@@ -365,17 +399,18 @@ impl ReplanService {
         let old = sh.pending.swap(Box::into_raw(job), Ordering::SeqCst);
         // The running job is superseded. (A job the worker takes after the swap above checks
         // `pending` itself once it is `running`, so one of the two sides sees the other.)
-        if let Some(r) = &*sh.running.load() {
-            r.cancel.store(true, Ordering::SeqCst);
-        }
+        sh.cancel_running();
         if !old.is_null() {
             // SAFETY: from `Box::into_raw` above (an earlier call); the swap made it ours.
             let old = unsafe { Box::from_raw(old) };
             old.slot.cancel_pending();
             sh.notify_waiters();
         }
-        if let Some(w) = &self.worker {
-            // An atomic store when the worker is busy; a wake-up only when it is parked.
+        // A wake-up (a system call, whose cost is the scheduler's) only for a worker that has
+        // been idle for a while; a busy or recently busy one finds the job itself.
+        if sh.sleeping.load(Ordering::SeqCst)
+            && let Some(w) = &self.worker
+        {
             w.thread().unpark();
         }
         ticket
@@ -389,7 +424,7 @@ impl ReplanService {
 
     /// The state of a request; never blocks (atomic loads only).
     pub fn poll(&self, ticket: Ticket) -> Result<JobState, TicketError> {
-        Ok(self.shared.slot(ticket)?.job_state())
+        self.shared.with_slot(ticket, |s| s.job_state())
     }
 
     /// Blocks until the request is final or `timeout` passes; returns its state then.
@@ -429,9 +464,7 @@ impl Drop for ReplanService {
         if let Some(j) = sh.take_pending() {
             j.slot.cancel_pending();
         }
-        if let Some(r) = &*sh.running.load() {
-            r.cancel.store(true, Ordering::SeqCst);
-        }
+        sh.cancel_running();
         if let Some(w) = self.worker.take() {
             w.thread().unpark();
             let _ = w.join();
@@ -505,19 +538,74 @@ fn run_job(
     Ok(plan)
 }
 
+/// Marks the calling thread as background work: on Linux and Android `SCHED_BATCH` (its normal
+/// share of the CPU, but a wake-up of it does not preempt the running thread, so waking the
+/// worker does not take the core from the engine's thread that made the request); on Windows
+/// below-normal priority, as engines run their own background jobs. Best effort.
+fn background_thread() {
+    #[cfg(any(target_os = "linux", target_os = "android"))]
+    // SAFETY: plain system calls on the calling thread's own id.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::pid_t;
+        let param = libc::sched_param { sched_priority: 0 };
+        libc::sched_setscheduler(tid, libc::SCHED_BATCH, &param);
+    }
+    #[cfg(windows)]
+    {
+        const THREAD_PRIORITY_BELOW_NORMAL: i32 = -1;
+        unsafe extern "system" {
+            fn GetCurrentThread() -> *mut std::ffi::c_void;
+            fn SetThreadPriority(thread: *mut std::ffi::c_void, priority: i32) -> i32;
+        }
+        // SAFETY: the pseudo-handle of the calling thread, a documented priority value.
+        unsafe {
+            SetThreadPriority(GetCurrentThread(), THREAD_PRIORITY_BELOW_NORMAL);
+        }
+    }
+}
+
 fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Observer>) {
+    background_thread();
     // The last plan and the story index its first waypoint had, for warm starts; the latest
     // request-to-result times, milliseconds, newest last. Only this thread reads them.
     let mut previous: Option<(Arc<Plan>, usize)> = None;
     let mut latencies: VecDeque<f32> = VecDeque::new();
+    // The slots of the newest finished jobs, so that the last reference to a plan is dropped
+    // here and not by the `request` that evicts its slot from the ring: freeing memory another
+    // thread allocated takes that thread's allocator lock, which cost the engine's thread
+    // microseconds per request (`dragonpath bench`). A slot this deque lets go of has left the
+    // ring already: `KEEP_RESULTS` newer tickets were issued before they finished.
+    let mut kept: VecDeque<Arc<Slot>> = VecDeque::with_capacity(KEEP_RESULTS + 1);
+    // The per-scene setup (candidate lists, leaf centres, triangle tiles, the exact-occlusion
+    // mesh) is built once per scene and shared by its planners; building it now, on this
+    // thread, spares the first request that cost when it comes later. A request made at once
+    // waits for it here, as it would inside its plan.
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let snap = source.snapshot();
+        snap.scene.prepared();
+        snap.scene.scene.exact_mesh();
+    }));
+    let mut idle_since = Instant::now();
     loop {
         if shared.shutdown.load(Ordering::SeqCst) {
             return;
         }
         let Some(job) = shared.take_pending() else {
-            // `request` unparks after it stores a job, so a job stored after the swap above
-            // ends this park at once.
-            std::thread::park();
+            if idle_since.elapsed() < IDLE_POLL_WINDOW {
+                std::thread::park_timeout(IDLE_POLL);
+                continue;
+            }
+            // Long idle: sleep until a request unparks. The flag is raised before the last
+            // look at the mailbox and `request` reads it after storing its job, so one of the
+            // two sees the other.
+            shared.sleeping.store(true, Ordering::SeqCst);
+            if shared.pending.load(Ordering::SeqCst).is_null()
+                && !shared.shutdown.load(Ordering::SeqCst)
+            {
+                std::thread::park();
+            }
+            shared.sleeping.store(false, Ordering::SeqCst);
+            idle_since = Instant::now();
             continue;
         };
         if job
@@ -528,7 +616,7 @@ fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Ob
         {
             continue; // cancelled while pending
         }
-        shared.running.store(Some(job.slot.clone()));
+        shared.running.store(job.slot.ticket, Ordering::SeqCst);
         // A request that came between the take and the store above did not see this job
         // running: it is superseded all the same.
         if !shared.pending.load(Ordering::SeqCst).is_null() {
@@ -569,7 +657,12 @@ fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Ob
             let _ = job.slot.outcome.set(state.clone());
             job.slot.state.store(FINISHED, Ordering::SeqCst);
         }
-        shared.running.store(None);
+        shared.running.store(0, Ordering::SeqCst);
+        idle_since = Instant::now();
+        kept.push_back(job.slot.clone());
+        if kept.len() > KEEP_RESULTS {
+            kept.pop_front();
+        }
         shared.notify_waiters();
         if let Some(o) = &observer {
             let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
