@@ -543,14 +543,15 @@ fn run_job(
 /// worker does not take the core from the engine's thread that made the request); on Windows
 /// below-normal priority, as engines run their own background jobs. Best effort.
 fn background_thread() {
-    #[cfg(any(target_os = "linux", target_os = "android"))]
+    // (Miri has no scheduler to ask.)
+    #[cfg(all(any(target_os = "linux", target_os = "android"), not(miri)))]
     // SAFETY: plain system calls on the calling thread's own id.
     unsafe {
         let tid = libc::syscall(libc::SYS_gettid) as libc::pid_t;
         let param = libc::sched_param { sched_priority: 0 };
         libc::sched_setscheduler(tid, libc::SCHED_BATCH, &param);
     }
-    #[cfg(windows)]
+    #[cfg(all(windows, not(miri)))]
     {
         const THREAD_PRIORITY_BELOW_NORMAL: i32 = -1;
         unsafe extern "system" {
@@ -747,6 +748,31 @@ mod tests {
             }
         }
         assert_eq!(svc.poll(last + 1), Err(TicketError::Invalid));
+    }
+
+    /// Past its polling window the worker sleeps until a request wakes it: the wake-up path
+    /// (and the flag that decides it) must not lose a request.
+    #[test]
+    fn a_request_after_the_worker_fell_asleep_wakes_it() {
+        let (scene, pose) = setup();
+        let svc = ReplanService::new(scene, None).unwrap();
+        let story = Arc::new(vec![StoryStep::new("sit")]);
+        let params = Arc::new(PlanParams::default());
+        for _ in 0..2 {
+            let until = Instant::now() + IDLE_POLL_WINDOW + Duration::from_secs(5);
+            while !svc.shared.sleeping.load(Ordering::SeqCst) {
+                assert!(
+                    Instant::now() < until,
+                    "the idle worker never went to sleep"
+                );
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let t = svc.request(input(pose), story.clone(), params.clone());
+            assert!(matches!(
+                svc.wait(t, Duration::from_secs(30)).unwrap(),
+                JobState::Done(_)
+            ));
+        }
     }
 
     #[test]
