@@ -142,7 +142,9 @@ impl<'a> CostField<'a> {
     #[inline]
     pub fn step_in(&mut self, incoming: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
         let (uc, vc) = (self.centers[u as usize], self.centers[v as usize]);
-        let len = uc.distance(vc) / self.scene.octree().min_voxel();
+        let d = vc - uc;
+        let dist = d.length();
+        let len = dist / self.scene.octree().min_voxel();
         if plain {
             return Step {
                 len,
@@ -152,7 +154,9 @@ impl<'a> CostField<'a> {
             };
         }
         let (turn, smoothness) = if self.params.lambda_s > 0.0 {
-            let t = turn_cost_in(incoming, (vc - uc).normalize_or_zero());
+            // One square root per step: the direction from the length already taken.
+            let dir = if dist > 0.0 { d / dist } else { Vec3::ZERO };
+            let t = turn_cost_in(incoming, dir);
             (t, self.params.lambda_s * t)
         } else {
             (0.0, 0.0)

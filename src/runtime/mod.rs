@@ -10,7 +10,7 @@ use crate::scene::Scene;
 use parking_lot::{Condvar, Mutex};
 use std::collections::VecDeque;
 use std::sync::atomic::{
-    AtomicBool, AtomicPtr, AtomicU8, AtomicU32, AtomicU64, AtomicUsize, Ordering,
+    AtomicBool, AtomicPtr, AtomicU8, AtomicU32, AtomicU64, AtomicUsize, Ordering, fence,
 };
 use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
@@ -217,6 +217,12 @@ impl Slot {
     }
 }
 
+// `pending` hands jobs to the worker through a raw pointer, which the compiler does not check.
+const _: () = {
+    const fn send<T: Send>() {}
+    send::<Job>();
+};
+
 struct Job {
     slot: Arc<Slot>,
     input: ReplanInput,
@@ -249,6 +255,8 @@ struct Shared {
     /// [`auto_lead_ms`] of the latest latencies, as `f32` bits (written by the worker).
     auto_lead: AtomicU32,
     shutdown: AtomicBool,
+    /// Serialises `request` among engine threads (the worker never takes it).
+    request_order: Mutex<()>,
     /// Threads blocked in [`ReplanService::wait`]: only then does a final state notify.
     waiters: AtomicUsize,
     wait_lock: Mutex<()>,
@@ -282,9 +290,16 @@ impl Shared {
         }
     }
     /// Wakes the threads in [`ReplanService::wait`], if there are any.
+    /// The notifier's half of the handshake with [`ReplanService::wait`]: its state store,
+    /// this fence and the read of `waiters` against the waiter's increment, its fence and its
+    /// read of the state.
     fn notify_waiters(&self) {
+        fence(Ordering::SeqCst);
         if self.waiters.load(Ordering::SeqCst) > 0 {
-            let _g = self.wait_lock.lock();
+            // Taking the lock orders this after a waiter that checked the state under it is
+            // inside `wait`; the lock is released before notifying, so nobody waits on it
+            // while the notifier runs.
+            drop(self.wait_lock.lock());
             self.done.notify_all();
         }
     }
@@ -345,6 +360,7 @@ impl ReplanService {
             sleeping: AtomicBool::new(false),
             auto_lead: AtomicU32::new(DEFAULT_LEAD_MS.to_bits()),
             shutdown: AtomicBool::new(false),
+            request_order: Mutex::new(()),
             waiters: AtomicUsize::new(0),
             wait_lock: Mutex::new(()),
             done: Condvar::new(),
@@ -361,8 +377,9 @@ impl ReplanService {
 
     /// Queues a plan and returns at once. A newer request supersedes (cancels) any older one
     /// that has not finished. Story and parameters are shared, not copied: callers that
-    /// change them pass new `Arc`s. Lock-free: a few atomic operations, one allocation, and a
-    /// wake-up of the worker only when it is idle.
+    /// change them pass new `Arc`s. Never waits for the worker: atomic operations, two small
+    /// allocations, locks only engine threads take, and a wake-up of the worker only when it
+    /// has been idle for [`IDLE_POLL_WINDOW`].
     pub fn request(
         &self,
         input: ReplanInput,
@@ -375,31 +392,34 @@ impl ReplanService {
             .as_ref()
             .and_then(|h| h.lead_ms)
             .unwrap_or_else(|| f32::from_bits(sh.auto_lead.load(Ordering::Relaxed)));
-        let ticket = sh.next.fetch_add(1, Ordering::AcqRel);
-        let slot = Slot::new(ticket);
-        // Another thread's request for a newer ticket may have taken this place already.
-        let evicted = {
-            let mut e = sh.ring[(ticket % KEEP_RESULTS as u64) as usize].lock();
-            // Another thread's request for a newer ticket may have taken this place already.
-            if e.as_ref().is_some_and(|o| o.ticket > ticket) {
-                None
-            } else {
-                e.replace(slot.clone())
-            }
+        let requested = Instant::now();
+        // Tickets, ring places and the mailbox in one order even when several engine threads
+        // request at once (a newer ticket must never be superseded by an older one). Only
+        // engine threads take this lock.
+        let (ticket, old, evicted) = {
+            let _order = sh.request_order.lock();
+            let ticket = sh.next.load(Ordering::Relaxed);
+            let job = Box::new(Job {
+                slot: Slot::new(ticket),
+                input,
+                lead_ms,
+                requested,
+                story,
+                params,
+            });
+            let evicted = sh.ring[(ticket % KEEP_RESULTS as u64) as usize]
+                .lock()
+                .replace(job.slot.clone());
+            // Published after its slot, so a ticket below `next` is in the ring.
+            sh.next.store(ticket + 1, Ordering::Release);
+            let old = sh.pending.swap(Box::into_raw(job), Ordering::SeqCst);
+            // The running job is superseded. (A job the worker takes after the swap above
+            // checks `pending` itself once it is `running`, so one of the two sides sees the
+            // other.)
+            sh.cancel_running();
+            (ticket, old, evicted)
         };
         drop(evicted);
-        let job = Box::new(Job {
-            slot,
-            input,
-            lead_ms,
-            requested: Instant::now(),
-            story,
-            params,
-        });
-        let old = sh.pending.swap(Box::into_raw(job), Ordering::SeqCst);
-        // The running job is superseded. (A job the worker takes after the swap above checks
-        // `pending` itself once it is `running`, so one of the two sides sees the other.)
-        sh.cancel_running();
         if !old.is_null() {
             // SAFETY: from `Box::into_raw` above (an earlier call); the swap made it ours.
             let old = unsafe { Box::from_raw(old) };
@@ -422,7 +442,8 @@ impl ReplanService {
         f32::from_bits(self.shared.auto_lead.load(Ordering::Relaxed))
     }
 
-    /// The state of a request; never blocks (atomic loads only).
+    /// The state of a request. Never waits for the worker: atomic loads and a ring entry's
+    /// lock, which only engine threads take.
     pub fn poll(&self, ticket: Ticket) -> Result<JobState, TicketError> {
         self.shared.with_slot(ticket, |s| s.job_state())
     }
@@ -433,6 +454,7 @@ impl ReplanService {
         let slot = sh.slot(ticket)?;
         let until = Instant::now() + timeout;
         sh.waiters.fetch_add(1, Ordering::SeqCst);
+        fence(Ordering::SeqCst);
         let mut g = sh.wait_lock.lock();
         let state = loop {
             let s = slot.job_state();
@@ -620,7 +642,10 @@ fn worker(shared: Arc<Shared>, source: Arc<dyn SceneSource>, observer: Option<Ob
         shared.running.store(job.slot.ticket, Ordering::SeqCst);
         // A request that came between the take and the store above did not see this job
         // running: it is superseded all the same.
-        if !shared.pending.load(Ordering::SeqCst).is_null() {
+        // Likewise a `ReplanService::drop` that found neither a pending nor a running job.
+        if !shared.pending.load(Ordering::SeqCst).is_null()
+            || shared.shutdown.load(Ordering::SeqCst)
+        {
             job.slot.cancel.store(true, Ordering::SeqCst);
         }
         // No lock is held while planning.
