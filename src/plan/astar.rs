@@ -49,7 +49,9 @@ pub(crate) struct Node {
 pub struct SearchSpace {
     nodes: Vec<Node>,
     now: u32,
-    heap: BinaryHeap<Reverse<(u32, LeafId)>>,
+    /// Priority key in the high half, leaf in the low half: the order of `(key, leaf)` pairs,
+    /// compared as one integer.
+    heap: BinaryHeap<Reverse<u64>>,
     /// Total expansions over the life of this space.
     pub expansions: u64,
 }
@@ -119,6 +121,12 @@ pub fn surface_neighbours(o: &Octree, u: LeafId, out: &mut Vec<LeafId>) {
     }
 }
 
+/// A heap entry: `key` then `leaf`, in one integer.
+#[inline]
+fn entry(key: u32, leaf: LeafId) -> u64 {
+    (u64::from(key) << 32) | u64::from(leaf)
+}
+
 #[inline]
 fn key(f: f32) -> u32 {
     // Non-negative finite floats order like their bit patterns.
@@ -182,11 +190,12 @@ pub fn search(
     } else {
         hd(sc) * field.node_rate(start)
     };
-    space.heap.push(Reverse((key(wh * h0), start)));
+    space.heap.push(Reverse(entry(key(wh * h0), start)));
     let mut expansions = 0u32;
     let mut nbrs: Vec<LeafId> = Vec::new();
     let nodes = &mut space.nodes[..];
-    while let Some(Reverse((_, u))) = space.heap.pop() {
+    while let Some(Reverse(e)) = space.heap.pop() {
+        let u = e as LeafId;
         let nu = &mut nodes[u as usize];
         if nu.closed == now {
             continue;
@@ -244,7 +253,7 @@ pub fn search(
                 let vc = centers[v as usize];
                 space
                     .heap
-                    .push(Reverse((key(wg * gv + wh * hd(vc) * rate), v)));
+                    .push(Reverse(entry(key(wg * gv + wh * hd(vc) * rate), v)));
             }
         }
     }
