@@ -85,6 +85,12 @@ unsafe fn planner_on(
 /// Creates a planner on `scene` with its own worker thread. `params` may be NULL for the
 /// defaults. The planner keeps the scene alive. Free with `dp_planner_free`.
 ///
+/// The worker starts building the scene's per-scene setup (candidate lists, occlusion mesh;
+/// once per scene, shared by its planners) at once, so create planners early: a request made
+/// later does not wait for it. The worker runs as background work (Linux `SCHED_BATCH`,
+/// Windows below-normal priority) and keeps its per-leaf plan buffers (24 bytes per leaf)
+/// between plans.
+///
 /// # Safety
 /// `scene` is live; `params` NULL or valid; `out_planner` valid.
 #[unsafe(no_mangle)]
@@ -175,7 +181,8 @@ pub unsafe extern "C" fn dp_planner_check_result(
 }
 
 /// Cancels work in flight, joins the worker and frees the planner (NULL is ignored).
-/// Result handles taken from it stay valid.
+/// Result handles taken from it stay valid. A planner freed while its worker is still building
+/// the per-scene setup waits for that to finish (campus: tens of milliseconds).
 ///
 /// # Safety
 /// `planner` is NULL or a live planner, not used by other threads during or after the call.
