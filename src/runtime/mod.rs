@@ -169,7 +169,14 @@ pub fn auto_lead_ms(recent: &[f32]) -> f32 {
 const IDLE_POLL: Duration = Duration::from_millis(1);
 /// How long after its last job (or its start) a worker keeps looking for requests before it
 /// sleeps until one wakes it. An app replans while its user moves; a still user costs nothing.
-const IDLE_POLL_WINDOW: Duration = Duration::from_secs(2);
+/// None on Windows: there a timed wait lasts a timer tick (15.6 ms unless the app raised the
+/// timer resolution), which would delay every request, and a woken below-normal-priority
+/// worker does not preempt the engine's normal-priority thread anyway.
+const IDLE_POLL_WINDOW: Duration = if cfg!(windows) {
+    Duration::ZERO
+} else {
+    Duration::from_secs(2)
+};
 
 /// Tickets whose outcome is kept for polling: the newest this many.
 const KEEP_RESULTS: usize = 16;
