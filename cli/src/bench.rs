@@ -348,26 +348,9 @@ impl Handles {
 
 fn c_request(pose: UserPose) -> dragonpath::ffi::DpReplanRequest {
     use dragonpath::ffi::*;
-    let q = pose.orientation;
     DpReplanRequest {
         struct_size: std::mem::size_of::<DpReplanRequest>() as u32,
-        pose: DpPose {
-            eye: DpVec3 {
-                x: pose.eye.x,
-                y: pose.eye.y,
-                z: pose.eye.z,
-            },
-            orientation: DpQuat {
-                x: q.x,
-                y: q.y,
-                z: q.z,
-                w: q.w,
-            },
-            vfov_deg: pose.vfov_deg,
-            aspect: pose.aspect,
-            near_m: pose.near,
-            far_m: pose.far,
-        },
+        pose: pose.into(),
         ..Default::default()
     }
 }

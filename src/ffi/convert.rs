@@ -47,6 +47,27 @@ impl TryFrom<&DpPose> for UserPose {
     }
 }
 
+/// The C pose of a crate pose (the inverse of the checked conversion above; a crate pose is
+/// valid already).
+impl From<UserPose> for DpPose {
+    fn from(p: UserPose) -> DpPose {
+        let q = p.orientation;
+        DpPose {
+            eye: p.eye.into(),
+            orientation: DpQuat {
+                x: q.x,
+                y: q.y,
+                z: q.z,
+                w: q.w,
+            },
+            vfov_deg: p.vfov_deg,
+            aspect: p.aspect,
+            near_m: p.near,
+            far_m: p.far,
+        }
+    }
+}
+
 impl From<Mode> for DpMode {
     fn from(m: Mode) -> DpMode {
         match m {
@@ -295,6 +316,13 @@ impl From<&crate::bake::sampling::LocationSample> for DpLocationSample {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pose_round_trips_through_the_c_struct() {
+        let p = UserPose::looking(Vec3::new(1.5, 1.7, -3.0), 37.0, -8.0);
+        let c = DpPose::from(p);
+        assert_eq!(UserPose::try_from(&c).unwrap(), p);
+    }
 
     #[test]
     fn planner_params_round_trip_through_the_c_struct() {
