@@ -16,7 +16,11 @@
 //!
 //! Versions: a scene without a geo frame is written as version 1, byte for byte as before
 //! version 2 existed (older plugins read it, and its files re-save unchanged); a scene with one
-//! is version 2, whose only difference is a `GEOF` section right after `PROV`:
+//! is version 2, whose only difference is a `GEOF` section right after `PROV`. A scene stored
+//! by region ([`Scene::region_level`]) is version 3: `META`, `LABL`, `ACTN`, `PROV`, `GEOF`
+//! if it has a geo frame, then `RIDX` (the region index) and `RDAT` (one block per region),
+//! laid out in [`super::region`]; its header checksum covers the bytes before `RDAT`, and each
+//! block has its own in the index.
 //!
 //! ```text
 //! GEOF, 32 bytes
@@ -37,6 +41,7 @@
 use super::labels::{LabelSet, MAX_ACTIONS, MAX_LABELS, check_name};
 use super::morton::MAX_DEPTH;
 use super::octree::{LeafId, Octree, OctreeParts};
+use super::region::{self, BlockContext, RegionData, RegionEntry, RegionIndex};
 use super::{GeoFrame, Scene, SceneError, SceneMesh};
 use glam::Vec3;
 use std::io::Write;
@@ -45,11 +50,13 @@ use std::path::Path;
 /// The four magic bytes.
 pub const MAGIC: [u8; 4] = *b"DPSC";
 /// The newest format version this build reads and writes (it reads every version from 1).
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// The version of scenes without a geo frame, written exactly as before version 2 existed.
 pub const FORMAT_VERSION_NO_GEO: u32 = 1;
 /// The version of scenes with a geo frame (a `GEOF` section).
 pub const FORMAT_VERSION_GEO: u32 = 2;
+/// The version of scenes stored by region (`RIDX` and `RDAT` instead of the leaf sections).
+pub const FORMAT_VERSION_REGIONS: u32 = 3;
 /// Bytes of the fixed header.
 pub const HEADER_SIZE: usize = 64;
 const SECTION_ENTRY: usize = 24;
@@ -73,6 +80,8 @@ const ADJN: Tag = *b"ADJN";
 const VERT: Tag = *b"VERT";
 const TRIS: Tag = *b"TRIS";
 const TLAB: Tag = *b"TLAB";
+const RIDX: Tag = *b"RIDX";
+const RDAT: Tag = *b"RDAT";
 /// The sections of a version 1 file in the one order the writer writes them.
 const SECTION_ORDER_V1: [Tag; 13] = [
     META, LABL, ACTN, PROV, KEYS, FLAG, LBID, COMP, AOFF, ADJN, VERT, TRIS, TLAB,
@@ -81,6 +90,9 @@ const SECTION_ORDER_V1: [Tag; 13] = [
 const SECTION_ORDER_V2: [Tag; 14] = [
     META, LABL, ACTN, PROV, GEOF, KEYS, FLAG, LBID, COMP, AOFF, ADJN, VERT, TRIS, TLAB,
 ];
+/// Version 3 without and with a geo frame.
+const SECTION_ORDER_V3: [Tag; 6] = [META, LABL, ACTN, PROV, RIDX, RDAT];
+const SECTION_ORDER_V3_GEO: [Tag; 7] = [META, LABL, ACTN, PROV, GEOF, RIDX, RDAT];
 const GEOF_SIZE: usize = 32;
 /// `GEOF` projection code: east-north-up on the plane tangent to WGS84 at the origin
 /// (`scene::geo`). Codes are never reused; a loader rejects one it does not know.
@@ -131,7 +143,12 @@ fn decode_geo(b: &[u8]) -> Result<GeoFrame, SceneError> {
 /// (each section at the next 8-byte boundary), and non-zero padding. A checksummed format in
 /// which some bytes mean nothing would let corruption there pass unseen. `entries` are each
 /// table entry's (tag, offset, length), already checked to lie inside the file.
-fn check_canonical(b: &[u8], version: u32, entries: &[(Tag, u64, u64)]) -> Result<(), SceneError> {
+fn check_canonical(
+    b: &[u8],
+    version: u32,
+    entries: &[(Tag, u64, u64)],
+    file_len: u64,
+) -> Result<(), SceneError> {
     let name = |t: &Tag| String::from_utf8_lossy(t).into_owned();
     if let Some(i) = (28..HEADER_SIZE).find(|&i| b[i] != 0) {
         return Err(malformed(format!(
@@ -149,10 +166,11 @@ fn check_canonical(b: &[u8], version: u32, entries: &[(Tag, u64, u64)]) -> Resul
         }
     }
     let tags: Vec<Tag> = entries.iter().map(|e| e.0).collect();
-    let order: &[Tag] = if version == FORMAT_VERSION_GEO {
-        &SECTION_ORDER_V2
-    } else {
-        &SECTION_ORDER_V1
+    let order: &[Tag] = match version {
+        FORMAT_VERSION_GEO => &SECTION_ORDER_V2,
+        FORMAT_VERSION_REGIONS if tags.contains(&GEOF) => &SECTION_ORDER_V3_GEO,
+        FORMAT_VERSION_REGIONS => &SECTION_ORDER_V3,
+        _ => &SECTION_ORDER_V1,
     };
     if tags != order {
         let list = |v: &[Tag]| v.iter().map(name).collect::<Vec<_>>().join(" ");
@@ -177,10 +195,9 @@ fn check_canonical(b: &[u8], version: u32, entries: &[(Tag, u64, u64)]) -> Resul
         at = end.next_multiple_of(8);
         padding.push(end..at);
     }
-    if at != b.len() as u64 {
+    if at != file_len {
         return Err(malformed(format!(
-            "the file ends at {}, the last section's padding at {at}",
-            b.len()
+            "the file ends at {file_len}, the last section's padding at {at}"
         )));
     }
     for r in padding {
@@ -263,9 +280,313 @@ fn decode_names(
     Ok((names, prio))
 }
 
+/// A container's sections after [`parse_container`]'s checks.
+struct Container<'a> {
+    version: u32,
+    /// The sections present in the bytes given (a streaming reader's prefix stops before
+    /// `RDAT`), in file order.
+    table: Vec<(Tag, &'a [u8])>,
+    /// Version 3: `RDAT`'s offset and length in the file.
+    rdat: Option<(u64, u64)>,
+}
+
+impl<'a> Container<'a> {
+    fn section(&self, tag: Tag) -> Result<&'a [u8], SceneError> {
+        self.table
+            .iter()
+            .find(|(t, _)| *t == tag)
+            .map(|(_, s)| *s)
+            .ok_or_else(|| malformed(format!("missing section {}", String::from_utf8_lossy(&tag))))
+    }
+}
+
+/// Checks the header, the section table, the checksum and the canonical layout of a file of
+/// `file_len` bytes whose first `b.len()` bytes are `b` (all of them, or for version 3 at
+/// least everything before `RDAT`).
+fn parse_container(b: &[u8], file_len: u64) -> Result<Container<'_>, SceneError> {
+    let have = b.len() as u64;
+    if b.len() < HEADER_SIZE {
+        if b.len() >= 4 && b[0..4] != MAGIC {
+            return Err(SceneError::BadMagic {
+                found: b[0..4].try_into().expect("4"),
+            });
+        }
+        return Err(SceneError::Truncated {
+            need: HEADER_SIZE as u64,
+            have,
+        });
+    }
+    if b[0..4] != MAGIC {
+        return Err(SceneError::BadMagic {
+            found: b[0..4].try_into().expect("4"),
+        });
+    }
+    let version = u32_at(b, 4);
+    if !(FORMAT_VERSION_NO_GEO..=FORMAT_VERSION).contains(&version) {
+        return Err(SceneError::UnsupportedVersion {
+            found: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    let header_size = u32_at(b, 8) as usize;
+    if header_size != HEADER_SIZE {
+        return Err(malformed(format!(
+            "header size {header_size}, expected {HEADER_SIZE}"
+        )));
+    }
+    let file_size = u64_at(b, 16);
+    if file_size > file_len {
+        return Err(SceneError::Truncated {
+            need: file_size,
+            have: file_len,
+        });
+    }
+    if file_size < file_len {
+        return Err(malformed(format!(
+            "{} bytes after the declared end of the file",
+            file_len - file_size
+        )));
+    }
+    let count = u32_at(b, 12) as usize;
+    if count > MAX_SECTIONS {
+        return Err(malformed(format!(
+            "{count} sections, at most {MAX_SECTIONS}"
+        )));
+    }
+    let table_end = HEADER_SIZE + count * SECTION_ENTRY;
+    if table_end > b.len() {
+        return Err(SceneError::Truncated {
+            need: table_end as u64,
+            have,
+        });
+    }
+    let mut entries: Vec<(Tag, u64, u64)> = Vec::with_capacity(count);
+    for i in 0..count {
+        let e = HEADER_SIZE + i * SECTION_ENTRY;
+        let tag: Tag = b[e..e + 4].try_into().expect("4");
+        let off = u64_at(b, e + 8);
+        let len = u64_at(b, e + 16);
+        let end = off
+            .checked_add(len)
+            .filter(|&end| end <= file_len && off >= table_end as u64);
+        if end.is_none() {
+            return Err(malformed(format!(
+                "section {} at {off}+{len} lies outside the file ({file_len} bytes)",
+                String::from_utf8_lossy(&tag)
+            )));
+        }
+        if entries.iter().any(|(t, _, _)| *t == tag) {
+            return Err(malformed(format!(
+                "section {} appears twice",
+                String::from_utf8_lossy(&tag)
+            )));
+        }
+        entries.push((tag, off, len));
+    }
+    // Version 3's checksum stops at RDAT, whose blocks carry their own.
+    let rdat = entries
+        .iter()
+        .find(|e| e.0 == RDAT)
+        .map(|&(_, off, len)| (off, len));
+    let crc_end = match (version, rdat) {
+        (FORMAT_VERSION_REGIONS, Some((off, _))) => off,
+        (FORMAT_VERSION_REGIONS, None) => return Err(malformed("missing section RDAT")),
+        _ => file_len,
+    };
+    if crc_end > have {
+        return Err(SceneError::Truncated {
+            need: crc_end,
+            have,
+        });
+    }
+    let stored = u32_at(b, 24);
+    let computed = checksum(&b[..crc_end as usize]);
+    if stored != computed {
+        return Err(SceneError::Checksum { stored, computed });
+    }
+    check_canonical(b, version, &entries, file_len)?;
+    let table = entries
+        .iter()
+        .filter(|&&(_, off, len)| off + len <= have)
+        .map(|&(tag, off, len)| (tag, &b[off as usize..(off + len) as usize]))
+        .collect();
+    Ok(Container {
+        version,
+        table,
+        rdat: (version == FORMAT_VERSION_REGIONS)
+            .then_some(rdat)
+            .flatten(),
+    })
+}
+
+/// What `META`, `LABL`, `ACTN`, `PROV` and `GEOF` say: the scene-wide part of every version.
+pub(crate) struct Head {
+    origin: Vec3,
+    cell: f32,
+    depth: u32,
+    n: u64,
+    n_adj: u64,
+    n_vert: u64,
+    n_tri: u64,
+    clearance: f32,
+    labels: LabelSet,
+    actions: Vec<String>,
+    compat_source: String,
+    geo: Option<GeoFrame>,
+}
+
+impl Head {
+    fn block_context(&self) -> BlockContext {
+        BlockContext {
+            depth: self.depth,
+            leaves: self.n,
+            actions: self.actions.len(),
+            labels: self.labels.len(),
+        }
+    }
+
+    /// Root min corner, metres.
+    pub(crate) fn origin(&self) -> Vec3 {
+        self.origin
+    }
+
+    /// Finest voxel edge, metres.
+    pub(crate) fn cell(&self) -> f32 {
+        self.cell
+    }
+
+    /// Octree depth of the root.
+    pub(crate) fn depth(&self) -> u32 {
+        self.depth
+    }
+
+    /// An empty scene with this head's labels, actions, provenance, clearance and geo frame,
+    /// on `octree` with `compat` and the mesh `pieces` (checked by [`Scene::from_parts`]).
+    pub(crate) fn scene(
+        &self,
+        octree: Octree,
+        compat: Vec<u8>,
+        pieces: Vec<std::sync::Arc<SceneMesh>>,
+    ) -> Result<Scene, SceneError> {
+        let mut scene = Scene::from_parts(
+            octree,
+            self.labels.clone(),
+            self.actions.clone(),
+            compat,
+            self.compat_source.clone(),
+            SceneMesh::default(),
+            self.clearance,
+        )?;
+        scene.mesh = super::MeshStore::pieces(pieces);
+        scene.set_geo(self.geo);
+        Ok(scene)
+    }
+}
+
+fn parse_head(c: &Container<'_>) -> Result<Head, SceneError> {
+    let m = c.section(META)?;
+    if m.len() != META_SIZE {
+        return Err(malformed(format!(
+            "section META has {} bytes, expected {META_SIZE}",
+            m.len()
+        )));
+    }
+    let origin = Vec3::new(f32_at(m, 0), f32_at(m, 4), f32_at(m, 8));
+    let cell = f32_at(m, 12);
+    let depth = u32_at(m, 16);
+    let n = u32_at(m, 20) as u64;
+    let n_adj = u32_at(m, 24) as u64;
+    let n_vert = u32_at(m, 28) as u64;
+    let n_tri = u32_at(m, 32) as u64;
+    let n_labels = u32_at(m, 36) as u64;
+    let n_actions = u32_at(m, 40) as u64;
+    let clearance = f32_at(m, 44);
+    if !(origin.is_finite()
+        && cell.is_finite()
+        && cell > 0.0
+        && clearance.is_finite()
+        && clearance >= 0.0)
+    {
+        return Err(malformed(
+            "origin, voxel size or clearance is not a finite positive number",
+        ));
+    }
+    if depth > MAX_DEPTH {
+        return Err(malformed(format!(
+            "octree depth {depth}, at most {MAX_DEPTH}"
+        )));
+    }
+    if n_labels > MAX_LABELS as u64 || n_actions > MAX_ACTIONS as u64 {
+        return Err(malformed(format!(
+            "{n_labels} labels / {n_actions} actions exceed the limits"
+        )));
+    }
+    if n == 0 {
+        return Err(malformed("no leaves"));
+    }
+    let (label_names, prio) = decode_names(c.section(LABL)?, n_labels as usize, true)?;
+    let labels = LabelSet::from_parts(label_names, prio).map_err(malformed)?;
+    let (actions, _) = decode_names(c.section(ACTN)?, n_actions as usize, false)?;
+    let compat_source = std::str::from_utf8(c.section(PROV)?)
+        .map_err(|_| malformed("PROV is not UTF-8"))?
+        .to_string();
+    // check_canonical made GEOF present exactly in version 2 and optional in version 3.
+    let geo = match c.section(GEOF) {
+        Ok(g) => Some(decode_geo(g)?),
+        Err(_) => None,
+    };
+    Ok(Head {
+        origin,
+        cell,
+        depth,
+        n,
+        n_adj,
+        n_vert,
+        n_tri,
+        clearance,
+        labels,
+        actions,
+        compat_source,
+        geo,
+    })
+}
+
+/// Lays out a container: header, table, 8-aligned sections, and the checksum (version 3:
+/// over everything before `RDAT`, its last section).
+fn assemble(version: u32, sections: &[(Tag, &[u8])]) -> Vec<u8> {
+    let table_end = HEADER_SIZE + sections.len() * SECTION_ENTRY;
+    let mut offsets = Vec::with_capacity(sections.len());
+    let mut at = table_end.next_multiple_of(8);
+    for (_, data) in sections {
+        offsets.push(at);
+        at = (at + data.len()).next_multiple_of(8);
+    }
+    let total = at;
+    let mut out = vec![0u8; total];
+    out[0..4].copy_from_slice(&MAGIC);
+    out[4..8].copy_from_slice(&version.to_le_bytes());
+    out[8..12].copy_from_slice(&(HEADER_SIZE as u32).to_le_bytes());
+    out[12..16].copy_from_slice(&(sections.len() as u32).to_le_bytes());
+    out[16..24].copy_from_slice(&(total as u64).to_le_bytes());
+    for (i, ((tag, data), off)) in sections.iter().zip(&offsets).enumerate() {
+        let e = HEADER_SIZE + i * SECTION_ENTRY;
+        out[e..e + 4].copy_from_slice(tag);
+        out[e + 8..e + 16].copy_from_slice(&(*off as u64).to_le_bytes());
+        out[e + 16..e + 24].copy_from_slice(&(data.len() as u64).to_le_bytes());
+        out[*off..*off + data.len()].copy_from_slice(data);
+    }
+    let crc_end = match version {
+        FORMAT_VERSION_REGIONS => *offsets.last().expect("RDAT"),
+        _ => total,
+    };
+    let crc = checksum(&out[..crc_end]);
+    out[24..28].copy_from_slice(&crc.to_le_bytes());
+    out
+}
+
 impl Scene {
-    /// Serializes the scene to `.dpscene` bytes.
-    pub fn to_bytes(&self) -> Vec<u8> {
+    /// `META`, `LABL`, `ACTN`, `PROV` and (with a geo frame) `GEOF`, with these totals.
+    fn head_sections(&self, n_adj: usize, n_vert: usize, n_tri: usize) -> Vec<(Tag, Vec<u8>)> {
         let o = &self.octree;
         let mut meta = Vec::with_capacity(META_SIZE);
         for v in o.origin.to_array() {
@@ -275,9 +596,9 @@ impl Scene {
         for v in [
             o.depth,
             o.keys.len() as u32,
-            o.adj.len() as u32,
-            self.mesh().vertices.len() as u32,
-            self.mesh().triangles.len() as u32,
+            n_adj as u32,
+            n_vert as u32,
+            n_tri as u32,
             self.labels.len() as u32,
             self.actions.len() as u32,
         ] {
@@ -285,24 +606,7 @@ impl Scene {
         }
         meta.extend_from_slice(&self.clearance.to_le_bytes());
         debug_assert_eq!(meta.len(), META_SIZE);
-
-        let le64 = |v: &[u64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let le32 = |v: &[u32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let verts: Vec<u8> = self
-            .mesh()
-            .vertices
-            .iter()
-            .flat_map(|v| v.to_array())
-            .flat_map(f32::to_le_bytes)
-            .collect();
-        let tris: Vec<u8> = self
-            .mesh()
-            .triangles
-            .iter()
-            .flatten()
-            .flat_map(|x| x.to_le_bytes())
-            .collect();
-        let mut sections: Vec<(Tag, Vec<u8>)> = vec![
+        let mut sections = vec![
             (META, meta),
             (
                 LABL,
@@ -311,13 +615,40 @@ impl Scene {
             (ACTN, encode_names(&self.actions, None)),
             (PROV, self.compat_source.as_bytes().to_vec()),
         ];
+        if let Some(g) = &self.geo {
+            sections.push((GEOF, encode_geo(g)));
+        }
+        sections
+    }
+
+    /// Serializes the scene to `.dpscene` bytes: version 3 with its regions if it has a region
+    /// level ([`Scene::region_level`]), else version 1 (version 2 with a geo frame).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        if let Some(level) = self.region_level {
+            return self.part_bytes(level, 0, 1);
+        }
+        let o = &self.octree;
+        let le64 = |v: &[u64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let le32 = |v: &[u32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let mesh = self.mesh();
+        let verts: Vec<u8> = mesh
+            .vertices
+            .iter()
+            .flat_map(|v| v.to_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
+        let tris: Vec<u8> = mesh
+            .triangles
+            .iter()
+            .flatten()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        let mut sections =
+            self.head_sections(o.adj.len(), mesh.vertices.len(), mesh.triangles.len());
         // Only a geo-registered scene needs version 2: the others stay readable by builds
         // that know only version 1.
         let version = match &self.geo {
-            Some(g) => {
-                sections.push((GEOF, encode_geo(g)));
-                FORMAT_VERSION_GEO
-            }
+            Some(_) => FORMAT_VERSION_GEO,
             None => FORMAT_VERSION_NO_GEO,
         };
         sections.extend([
@@ -329,32 +660,56 @@ impl Scene {
             (ADJN, le32(&o.adj)),
             (VERT, verts),
             (TRIS, tris),
-            (TLAB, self.mesh().labels.clone()),
+            (TLAB, mesh.labels.clone()),
         ]);
-        let table_end = HEADER_SIZE + sections.len() * SECTION_ENTRY;
-        let mut offsets = Vec::with_capacity(sections.len());
-        let mut at = table_end.next_multiple_of(8);
-        for (_, data) in &sections {
-            offsets.push(at);
-            at = (at + data.len()).next_multiple_of(8);
+        let refs: Vec<(Tag, &[u8])> = sections.iter().map(|(t, d)| (*t, d.as_slice())).collect();
+        assemble(version, &refs)
+    }
+
+    /// Every region's entry and block at `level` (entries with offset 0).
+    fn region_blocks(&self, level: u32) -> Vec<(RegionEntry, Vec<u8>)> {
+        let o = &self.octree;
+        let mesh = self.mesh();
+        let regions = region::partition(o, level);
+        let of_tri = region::triangle_regions(o, &regions, mesh);
+        let mut tris: Vec<Vec<u32>> = vec![Vec::new(); regions.len()];
+        for (t, &r) in of_tri.iter().enumerate() {
+            tris[r as usize].push(t as u32);
         }
-        let total = at;
-        let mut out = vec![0u8; total];
-        out[0..4].copy_from_slice(&MAGIC);
-        out[4..8].copy_from_slice(&version.to_le_bytes());
-        out[8..12].copy_from_slice(&(HEADER_SIZE as u32).to_le_bytes());
-        out[12..16].copy_from_slice(&(sections.len() as u32).to_le_bytes());
-        out[16..24].copy_from_slice(&(total as u64).to_le_bytes());
-        for (i, ((tag, data), off)) in sections.iter().zip(&offsets).enumerate() {
-            let e = HEADER_SIZE + i * SECTION_ENTRY;
-            out[e..e + 4].copy_from_slice(tag);
-            out[e + 8..e + 16].copy_from_slice(&(*off as u64).to_le_bytes());
-            out[e + 16..e + 24].copy_from_slice(&(data.len() as u64).to_le_bytes());
-            out[*off..*off + data.len()].copy_from_slice(data);
-        }
-        let crc = checksum(&out);
-        out[24..28].copy_from_slice(&crc.to_le_bytes());
-        out
+        regions
+            .iter()
+            .zip(&tris)
+            .map(|(&r, t)| region::encode_block(o, &self.compat, self.actions.len(), mesh, r, t))
+            .collect()
+    }
+
+    /// Version 3 bytes holding share `part` of `parts` of the scene's regions at `level`
+    /// ([`region::share_ranges`] by leaf count); part 0 of 1 is the whole scene. Every part
+    /// carries the whole scene's `META` and names, so [`merge_parts`] can check them.
+    pub fn part_bytes(&self, level: u32, part: u32, parts: u32) -> Vec<u8> {
+        let level = level.min(self.octree.depth);
+        let parts = parts.clamp(1, region::MAX_PARTS);
+        let part = part.min(parts - 1);
+        let blocks = self.region_blocks(level);
+        let (n_adj, n_vert, n_tri) = blocks.iter().fold((0, 0, 0), |a, (e, _)| {
+            (
+                a.0 + e.adjacency as usize,
+                a.1 + e.vertices as usize,
+                a.2 + e.triangles as usize,
+            )
+        });
+        let weights: Vec<u64> = blocks
+            .iter()
+            .map(|(e, _)| region::region_weight(e.leaves))
+            .collect();
+        let share = region::share_ranges(&weights, parts)[part as usize].clone();
+        write_regions(
+            self.head_sections(n_adj, n_vert, n_tri),
+            level,
+            part,
+            parts,
+            blocks[share].iter().map(|(e, b)| (*e, b.as_slice())),
+        )
     }
 
     /// Writes the scene to `path` atomically: a temporary file in the same directory is
@@ -384,104 +739,14 @@ impl Scene {
 
     /// Parses `.dpscene` bytes (e.g. a Unity StreamingAssets file read as bytes).
     pub fn from_bytes(b: &[u8]) -> Result<Scene, SceneError> {
-        let have = b.len() as u64;
-        if b.len() < HEADER_SIZE {
-            if b.len() >= 4 && b[0..4] != MAGIC {
-                return Err(SceneError::BadMagic {
-                    found: b[0..4].try_into().expect("4"),
-                });
-            }
-            return Err(SceneError::Truncated {
-                need: HEADER_SIZE as u64,
-                have,
-            });
+        let c = parse_container(b, b.len() as u64)?;
+        let head = parse_head(&c)?;
+        if c.version == FORMAT_VERSION_REGIONS {
+            return from_regions(b, &c, &head);
         }
-        if b[0..4] != MAGIC {
-            return Err(SceneError::BadMagic {
-                found: b[0..4].try_into().expect("4"),
-            });
-        }
-        let version = u32_at(b, 4);
-        if !(FORMAT_VERSION_NO_GEO..=FORMAT_VERSION).contains(&version) {
-            return Err(SceneError::UnsupportedVersion {
-                found: version,
-                supported: FORMAT_VERSION,
-            });
-        }
-        let header_size = u32_at(b, 8) as usize;
-        if header_size != HEADER_SIZE {
-            return Err(malformed(format!(
-                "header size {header_size}, expected {HEADER_SIZE}"
-            )));
-        }
-        let file_size = u64_at(b, 16);
-        if file_size > have {
-            return Err(SceneError::Truncated {
-                need: file_size,
-                have,
-            });
-        }
-        if file_size < have {
-            return Err(malformed(format!(
-                "{} bytes after the declared end of the file",
-                have - file_size
-            )));
-        }
-        let count = u32_at(b, 12) as usize;
-        if count > MAX_SECTIONS {
-            return Err(malformed(format!(
-                "{count} sections, at most {MAX_SECTIONS}"
-            )));
-        }
-        let table_end = HEADER_SIZE + count * SECTION_ENTRY;
-        if table_end > b.len() {
-            return Err(SceneError::Truncated {
-                need: table_end as u64,
-                have,
-            });
-        }
-        let stored = u32_at(b, 24);
-        let computed = checksum(b);
-        if stored != computed {
-            return Err(SceneError::Checksum { stored, computed });
-        }
-        let mut table: Vec<(Tag, &[u8])> = Vec::with_capacity(count);
-        let mut entries: Vec<(Tag, u64, u64)> = Vec::with_capacity(count);
-        for i in 0..count {
-            let e = HEADER_SIZE + i * SECTION_ENTRY;
-            let tag: Tag = b[e..e + 4].try_into().expect("4");
-            let off = u64_at(b, e + 8);
-            let len = u64_at(b, e + 16);
-            let end = off
-                .checked_add(len)
-                .filter(|&end| end <= have && off >= table_end as u64);
-            let Some(end) = end else {
-                return Err(malformed(format!(
-                    "section {} at {off}+{len} lies outside the file ({have} bytes)",
-                    String::from_utf8_lossy(&tag)
-                )));
-            };
-            if table.iter().any(|(t, _)| *t == tag) {
-                return Err(malformed(format!(
-                    "section {} appears twice",
-                    String::from_utf8_lossy(&tag)
-                )));
-            }
-            table.push((tag, &b[off as usize..end as usize]));
-            entries.push((tag, off, len));
-        }
-        check_canonical(b, version, &entries)?;
-        let section = |tag: Tag| -> Result<&[u8], SceneError> {
-            table
-                .iter()
-                .find(|(t, _)| *t == tag)
-                .map(|(_, s)| *s)
-                .ok_or_else(|| {
-                    malformed(format!("missing section {}", String::from_utf8_lossy(&tag)))
-                })
-        };
+        let (n, n_adj, n_vert, n_tri) = (head.n, head.n_adj, head.n_vert, head.n_tri);
         let sized = |tag: Tag, elems: u64, elem: u64| -> Result<&[u8], SceneError> {
-            let s = section(tag)?;
+            let s = c.section(tag)?;
             let need = elems.saturating_mul(elem);
             if s.len() as u64 != need {
                 return Err(malformed(format!(
@@ -492,62 +757,16 @@ impl Scene {
             }
             Ok(s)
         };
-
-        let m = sized(META, 1, META_SIZE as u64)?;
-        let origin = Vec3::new(f32_at(m, 0), f32_at(m, 4), f32_at(m, 8));
-        let cell = f32_at(m, 12);
-        let depth = u32_at(m, 16);
-        let n = u32_at(m, 20) as u64;
-        let n_adj = u32_at(m, 24) as u64;
-        let n_vert = u32_at(m, 28) as u64;
-        let n_tri = u32_at(m, 32) as u64;
-        let n_labels = u32_at(m, 36) as u64;
-        let n_actions = u32_at(m, 40) as u64;
-        let clearance = f32_at(m, 44);
-        if !(origin.is_finite()
-            && cell.is_finite()
-            && cell > 0.0
-            && clearance.is_finite()
-            && clearance >= 0.0)
-        {
-            return Err(malformed(
-                "origin, voxel size or clearance is not a finite positive number",
-            ));
-        }
-        if depth > MAX_DEPTH {
-            return Err(malformed(format!(
-                "octree depth {depth}, at most {MAX_DEPTH}"
-            )));
-        }
-        if n_labels > MAX_LABELS as u64 || n_actions > MAX_ACTIONS as u64 {
-            return Err(malformed(format!(
-                "{n_labels} labels / {n_actions} actions exceed the limits"
-            )));
-        }
-        if n == 0 {
-            return Err(malformed("no leaves"));
-        }
         // Each count is checked against the bytes present before anything is allocated from it.
         let keys_b = sized(KEYS, n, 8)?;
         let flags_b = sized(FLAG, n, 1)?;
         let lbid_b = sized(LBID, n, 1)?;
-        let comp_b = sized(COMP, n, n_actions)?;
+        let comp_b = sized(COMP, n, head.actions.len() as u64)?;
         let aoff_b = sized(AOFF, n + 1, 4)?;
         let adjn_b = sized(ADJN, n_adj, 4)?;
         let vert_b = sized(VERT, n_vert, 12)?;
         let tris_b = sized(TRIS, n_tri, 12)?;
         let tlab_b = sized(TLAB, n_tri, 1)?;
-        let (label_names, prio) = decode_names(section(LABL)?, n_labels as usize, true)?;
-        let labels = LabelSet::from_parts(label_names, prio).map_err(malformed)?;
-        let (actions, _) = decode_names(section(ACTN)?, n_actions as usize, false)?;
-        let compat_source = std::str::from_utf8(section(PROV)?)
-            .map_err(|_| malformed("PROV is not UTF-8"))?
-            .to_string();
-        // check_canonical made GEOF present exactly in version 2.
-        let geo = match version {
-            FORMAT_VERSION_GEO => Some(decode_geo(section(GEOF)?)?),
-            _ => None,
-        };
 
         let keys: Vec<u64> = keys_b
             .chunks_exact(8)
@@ -578,21 +797,21 @@ impl Scene {
         if !vertices.iter().all(|v| v.is_finite()) {
             return Err(malformed("a vertex is not finite"));
         }
-        if tlab_b.iter().any(|&l| u64::from(l) >= n_labels) {
+        if tlab_b.iter().any(|&l| usize::from(l) >= head.labels.len()) {
             return Err(malformed("a triangle has an unknown label id"));
         }
         let octree = Octree::from_parts(
             OctreeParts {
-                origin,
-                cell,
-                depth,
+                origin: head.origin,
+                cell: head.cell,
+                depth: head.depth,
                 keys,
                 flags: flags_b.to_vec(),
                 labels: lbid_b.to_vec(),
                 adj_offsets,
                 adj,
             },
-            n_labels as usize,
+            head.labels.len(),
         )
         .map_err(malformed)?;
         let mesh = SceneMesh {
@@ -600,17 +819,313 @@ impl Scene {
             triangles,
             labels: tlab_b.to_vec(),
         };
-        let mut scene = Scene::from_parts(
-            octree,
-            labels,
-            actions,
-            comp_b.to_vec(),
-            compat_source,
-            mesh,
-            clearance,
-        )?;
-        scene.set_geo(geo);
-        Ok(scene)
+        head.scene(octree, comp_b.to_vec(), vec![std::sync::Arc::new(mesh)])
+    }
+}
+
+/// A version 3 file's scene: every region decoded and checked, joined in Morton order.
+fn from_regions(b: &[u8], c: &Container<'_>, head: &Head) -> Result<Scene, SceneError> {
+    let ctx = head.block_context();
+    let (rdat_off, rdat_len) = c.rdat.expect("version 3 has RDAT");
+    let index = RegionIndex::decode(c.section(RIDX)?, &ctx, rdat_len)?;
+    if index.parts != 1 {
+        return Err(SceneError::Invalid(format!(
+            "this file is part {} of {} of a scene baked by region; join the parts with `dragonpath merge`",
+            index.part + 1,
+            index.parts
+        )));
+    }
+    check_totals(&index, head)?;
+    let rdat = &b[rdat_off as usize..(rdat_off + rdat_len) as usize];
+    let (j, pieces) = region::join_blocks(&index, rdat, &ctx)?;
+    let octree = Octree::from_parts(
+        OctreeParts {
+            origin: head.origin,
+            cell: head.cell,
+            depth: head.depth,
+            keys: j.keys,
+            flags: j.flags,
+            labels: j.labels,
+            adj_offsets: j.adj_offsets,
+            adj: j.adj,
+        },
+        head.labels.len(),
+    )
+    .map_err(malformed)?;
+    let mut scene = head.scene(octree, j.compat, pieces)?;
+    scene.region_level = Some(index.level);
+    Ok(scene)
+}
+
+/// The regions' adjacency, vertex and triangle counts add up to `META`'s.
+fn check_totals(index: &RegionIndex, head: &Head) -> Result<(), SceneError> {
+    let sum =
+        |f: fn(&RegionEntry) -> u32| index.entries.iter().map(|e| u64::from(f(e))).sum::<u64>();
+    let (a, v, t) = (
+        sum(|e| e.adjacency),
+        sum(|e| e.vertices),
+        sum(|e| e.triangles),
+    );
+    if (a, v, t) != (head.n_adj, head.n_vert, head.n_tri) {
+        return Err(malformed(format!(
+            "the regions hold {a} adjacencies, {v} vertices, {t} triangles; META says {}, {}, {}",
+            head.n_adj, head.n_vert, head.n_tri
+        )));
+    }
+    Ok(())
+}
+
+/// A version 3 file from its head sections and the (entry, block) pairs it holds, in order;
+/// the entries' offsets are set here.
+fn write_regions<'b>(
+    mut sections: Vec<(Tag, Vec<u8>)>,
+    level: u32,
+    part: u32,
+    parts: u32,
+    blocks: impl Iterator<Item = (RegionEntry, &'b [u8])>,
+) -> Vec<u8> {
+    let mut index = RegionIndex {
+        level,
+        part,
+        parts,
+        entries: Vec::new(),
+    };
+    let mut rdat = Vec::new();
+    for (mut e, b) in blocks {
+        e.offset = rdat.len() as u64;
+        rdat.extend_from_slice(b);
+        index.entries.push(e);
+    }
+    sections.push((RIDX, index.encode()));
+    let refs: Vec<(Tag, &[u8])> = sections
+        .iter()
+        .map(|(t, d)| (*t, d.as_slice()))
+        .chain(std::iter::once((RDAT, rdat.as_slice())))
+        .collect();
+    assemble(FORMAT_VERSION_REGIONS, &refs)
+}
+
+/// Joins the parts of a scene baked by region (`dragonpath bake --region I/N`, each a
+/// version 3 file) into the whole scene's file: the same bytes a single bake writes. The parts
+/// must come from one bake (identical `META`, names, provenance and geo frame), be each of the
+/// `N` shares once, and together tile the scene; every block's checksum is checked. Blocks are
+/// copied, not decoded.
+pub fn merge_parts(parts: &[&[u8]]) -> Result<Vec<u8>, SceneError> {
+    let first = parts
+        .first()
+        .ok_or_else(|| SceneError::Invalid("no parts to merge".into()))?;
+    let c0 = parse_container(first, first.len() as u64)?;
+    let head = parse_head(&c0)?;
+    let ctx = head.block_context();
+    let head_tags: Vec<Tag> = c0
+        .table
+        .iter()
+        .map(|(t, _)| *t)
+        .filter(|t| *t != RIDX && *t != RDAT)
+        .collect();
+    let mut seen: Vec<Option<usize>> = Vec::new();
+    let mut level = None;
+    let mut blocks: Vec<(RegionEntry, &[u8])> = Vec::new();
+    for (k, b) in parts.iter().enumerate() {
+        let c = parse_container(b, b.len() as u64)?;
+        if c.version != FORMAT_VERSION_REGIONS {
+            return Err(SceneError::Invalid(format!(
+                "part file {} is a version {} scene, not a part of a bake by region",
+                k + 1,
+                c.version
+            )));
+        }
+        for tag in &head_tags {
+            if c.section(*tag)? != c0.section(*tag)? {
+                return Err(SceneError::Invalid(format!(
+                    "part files 1 and {} come from different bakes: their {} sections differ",
+                    k + 1,
+                    String::from_utf8_lossy(tag)
+                )));
+            }
+        }
+        let (rdat_off, rdat_len) = c.rdat.expect("version 3 has RDAT");
+        let index = RegionIndex::decode(c.section(RIDX)?, &ctx, rdat_len)?;
+        if *level.get_or_insert(index.level) != index.level {
+            return Err(SceneError::Invalid(format!(
+                "part file {} has region level {}, part file 1 {}",
+                k + 1,
+                index.level,
+                level.unwrap_or(0)
+            )));
+        }
+        if seen.is_empty() {
+            seen = vec![None; index.parts as usize];
+        }
+        if seen.len() != index.parts as usize {
+            return Err(SceneError::Invalid(format!(
+                "part file {} is one of {} parts, part file 1 one of {}",
+                k + 1,
+                index.parts,
+                seen.len()
+            )));
+        }
+        if let Some(j) = seen[index.part as usize].replace(k) {
+            return Err(SceneError::Invalid(format!(
+                "part files {} and {} are both part {} of {}",
+                j + 1,
+                k + 1,
+                index.part + 1,
+                index.parts
+            )));
+        }
+        let rdat = &b[rdat_off as usize..(rdat_off + rdat_len) as usize];
+        for e in index.entries {
+            let block = &rdat[e.offset as usize..(e.offset + e.length) as usize];
+            let mut h = crc32fast::Hasher::new();
+            h.update(block);
+            let computed = h.finalize();
+            if computed != e.crc {
+                return Err(SceneError::Checksum {
+                    stored: e.crc,
+                    computed,
+                });
+            }
+            blocks.push((e, block));
+        }
+    }
+    if let Some(p) = seen.iter().position(Option::is_none) {
+        return Err(SceneError::Invalid(format!(
+            "part {} of {} is missing",
+            p + 1,
+            seen.len()
+        )));
+    }
+    blocks.sort_by_key(|(e, _)| e.key);
+    let whole = RegionIndex {
+        level: level.unwrap_or(0),
+        part: 0,
+        parts: 1,
+        entries: blocks.iter().map(|(e, _)| *e).collect(),
+    };
+    whole.check_whole(&ctx)?;
+    check_totals(&whole, &head)?;
+    let sections: Vec<(Tag, Vec<u8>)> = head_tags
+        .iter()
+        .map(|t| Ok((*t, c0.section(*t)?.to_vec())))
+        .collect::<Result<_, SceneError>>()?;
+    Ok(write_regions(
+        sections,
+        whole.level,
+        0,
+        1,
+        blocks.into_iter(),
+    ))
+}
+
+/// A version 3 scene file opened for reading region by region: the index is read and checked
+/// at once, each region's block when asked (what a streaming scene does).
+pub struct RegionFile {
+    file: std::fs::File,
+    path: std::path::PathBuf,
+    pub(crate) head: Head,
+    index: RegionIndex,
+    rdat_offset: u64,
+}
+
+impl RegionFile {
+    /// Opens `path`: reads and checks the header, the names, the geo frame and the region
+    /// index (their checksum included), not the blocks. A version 1 or 2 file, or a part of a
+    /// split bake, is an error that says so.
+    pub fn open(path: &Path) -> Result<RegionFile, SceneError> {
+        use std::io::{Read, Seek, SeekFrom};
+        let io = |op, e| SceneError::Io {
+            op,
+            path: path.to_path_buf(),
+            source: e,
+        };
+        let mut file = std::fs::File::open(path).map_err(|e| io("opening", e))?;
+        let len = file.metadata().map_err(|e| io("reading", e))?.len();
+        if len > MAX_FILE_SIZE {
+            return Err(SceneError::Limit {
+                what: "scene file size",
+                value: len,
+                max: MAX_FILE_SIZE,
+            });
+        }
+        let mut read = |at: u64, n: u64| -> Result<Vec<u8>, SceneError> {
+            let n = n.min(len.saturating_sub(at));
+            let mut buf = vec![0u8; n as usize];
+            file.seek(SeekFrom::Start(at))
+                .map_err(|e| io("reading", e))?;
+            file.read_exact(&mut buf).map_err(|e| io("reading", e))?;
+            Ok(buf)
+        };
+        let header = read(0, HEADER_SIZE as u64)?;
+        if header.len() == HEADER_SIZE && header[0..4] == MAGIC {
+            let version = u32_at(&header, 4);
+            if version != FORMAT_VERSION_REGIONS
+                && (FORMAT_VERSION_NO_GEO..FORMAT_VERSION).contains(&version)
+            {
+                return Err(SceneError::Invalid(format!(
+                    "{} is a version {version} scene without regions; bake it with --region-size to stream it",
+                    path.display()
+                )));
+            }
+        }
+        // The table says where RDAT starts; everything before it is read and checked.
+        let count = if header.len() == HEADER_SIZE {
+            (u32_at(&header, 12) as usize).min(MAX_SECTIONS)
+        } else {
+            0
+        };
+        let table = read(0, (HEADER_SIZE + count * SECTION_ENTRY) as u64)?;
+        let rdat_at = (0..count)
+            .map(|i| HEADER_SIZE + i * SECTION_ENTRY)
+            .find(|&e| table[e..e + 4] == RDAT)
+            .map_or(len, |e| u64_at(&table, e + 8).min(len));
+        let prefix = read(0, rdat_at.max(table.len() as u64))?;
+        let c = parse_container(&prefix, len)?;
+        let head = parse_head(&c)?;
+        let (rdat_offset, rdat_len) = c.rdat.expect("version 3 has RDAT");
+        let index = RegionIndex::decode(c.section(RIDX)?, &head.block_context(), rdat_len)?;
+        if index.parts != 1 {
+            return Err(SceneError::Invalid(format!(
+                "{} is part {} of {} of a scene baked by region; join the parts with `dragonpath merge`",
+                path.display(),
+                index.part + 1,
+                index.parts
+            )));
+        }
+        check_totals(&index, &head)?;
+        Ok(RegionFile {
+            file,
+            path: path.to_path_buf(),
+            head,
+            index,
+            rdat_offset,
+        })
+    }
+
+    /// The region index.
+    pub fn index(&self) -> &RegionIndex {
+        &self.index
+    }
+
+    /// Reads, checks and decodes region `i` (an index into [`RegionIndex::entries`]).
+    pub fn read_region(&mut self, i: usize) -> Result<RegionData, SceneError> {
+        use std::io::{Read, Seek, SeekFrom};
+        let e = *self
+            .index
+            .entries
+            .get(i)
+            .ok_or_else(|| SceneError::Invalid(format!("no region {i}")))?;
+        let io = |e| SceneError::Io {
+            op: "reading",
+            path: self.path.clone(),
+            source: e,
+        };
+        let mut buf = vec![0u8; e.length as usize];
+        self.file
+            .seek(SeekFrom::Start(self.rdat_offset + e.offset))
+            .map_err(io)?;
+        self.file.read_exact(&mut buf).map_err(io)?;
+        region::decode_block(&buf, &e, &self.head.block_context())
     }
 }
 
@@ -665,8 +1180,14 @@ mod tests {
         (s, B.get_or_init(|| s.to_bytes()))
     }
 
+    /// Recomputes the header checksum (version 3: over the bytes before `RDAT`).
     fn resign(b: &mut [u8]) {
-        let c = checksum(b);
+        let end = if u32_at(b, 4) == FORMAT_VERSION_REGIONS {
+            u64_at(b, entry(b, b"RDAT") + 8) as usize
+        } else {
+            b.len()
+        };
+        let c = checksum(&b[..end]);
         b[24..28].copy_from_slice(&c.to_le_bytes());
     }
 
@@ -1034,6 +1555,275 @@ mod tests {
         assert!(with(sec(b"VERT"), &f32::NAN.to_le_bytes()).contains("not finite"));
         assert!(with(sec(b"META") + 12, &(-1.0f32).to_le_bytes()).contains("voxel size"));
         assert!(with(sec(b"LABL") + 1, &[200]).contains("truncated"));
+    }
+    /// The small test scene stored by regions of 16 m (a dozen regions or more).
+    fn regioned() -> (&'static Scene, &'static Vec<u8>) {
+        static S: OnceLock<(Scene, Vec<u8>)> = OnceLock::new();
+        let (s, b) = S.get_or_init(|| {
+            let mut s = Scene::from_bytes(bytes().1).unwrap();
+            s.set_region_size(Some(16.0));
+            let b = s.to_bytes();
+            (s, b)
+        });
+        (s, b)
+    }
+
+    fn region_index(b: &[u8]) -> RegionIndex {
+        let c = parse_container(b, b.len() as u64).unwrap();
+        let head = parse_head(&c).unwrap();
+        RegionIndex::decode(
+            c.section(RIDX).unwrap(),
+            &head.block_context(),
+            c.rdat.unwrap().1,
+        )
+        .unwrap()
+    }
+
+    /// Triangles as corner coordinates and label, sorted: the mesh up to order.
+    fn triangle_set(m: &SceneMesh) -> Vec<([u32; 9], u8)> {
+        let mut v: Vec<([u32; 9], u8)> = m
+            .triangles
+            .iter()
+            .zip(&m.labels)
+            .map(|(t, &l)| {
+                let c = t.map(|i| m.vertices[i as usize].to_array());
+                (
+                    [c[0], c[1], c[2]]
+                        .concat()
+                        .iter()
+                        .map(|x| x.to_bits())
+                        .collect::<Vec<_>>()
+                        .try_into()
+                        .unwrap(),
+                    l,
+                )
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_scene_stored_by_region_loads_as_the_same_scene_and_re_saves_bit_exactly() {
+        let (orig, _) = bytes();
+        let (_, b) = regioned();
+        assert_eq!(u32_at(b, 4), FORMAT_VERSION_REGIONS);
+        let index = region_index(b);
+        assert!(index.entries.len() >= 12, "{} regions", index.entries.len());
+        assert_eq!((index.part, index.parts), (0, 1));
+        let back = Scene::from_bytes(b).unwrap();
+        assert_eq!(back.region_level(), Some(index.level));
+        // Same octree, compatibility, names; the same triangles, grouped by region.
+        assert!(back.octree == orig.octree && back.compat == orig.compat);
+        assert_eq!(back.labels, orig.labels);
+        assert_eq!(back.actions, orig.actions);
+        assert_eq!(triangle_set(back.mesh()), triangle_set(orig.mesh()));
+        assert_eq!(&back.to_bytes(), b);
+        // Every leaf lies in the cube of its region.
+        for e in &index.entries {
+            for id in e.leaf_range() {
+                let (code, lvl) = (back.octree.leaf_code(id), back.octree.leaf_level(id));
+                assert!(
+                    code >= e.code()
+                        && code + crate::scene::morton::span(lvl)
+                            <= e.code() + crate::scene::morton::span(e.level())
+                );
+            }
+        }
+        // And it can go back to one block.
+        let mut one = back;
+        one.set_region_size(None);
+        assert_eq!(u32_at(&one.to_bytes(), 4), FORMAT_VERSION_NO_GEO);
+    }
+
+    #[test]
+    fn parts_of_a_bake_by_region_merge_into_the_whole_file_bit_for_bit() {
+        let (s, whole) = regioned();
+        let level = s.region_level().unwrap();
+        for parts in [1u32, 2, 4, 7] {
+            let files: Vec<Vec<u8>> = (0..parts).map(|k| s.part_bytes(level, k, parts)).collect();
+            // Each part holds some regions, and none loads as a scene.
+            if parts > 1 {
+                for f in &files {
+                    assert!(!region_index(f).entries.is_empty());
+                    let m = Scene::from_bytes(f).unwrap_err().to_string();
+                    assert!(m.contains("dragonpath merge"), "{m}");
+                }
+            }
+            let mut refs: Vec<&[u8]> = files.iter().map(|f| f.as_slice()).collect();
+            refs.reverse(); // any order
+            assert_eq!(&merge_parts(&refs).unwrap(), whole, "{parts} parts");
+        }
+    }
+
+    #[test]
+    fn a_merge_names_the_missing_repeated_or_foreign_part() {
+        let (s, _) = regioned();
+        let level = s.region_level().unwrap();
+        let p: Vec<Vec<u8>> = (0..3).map(|k| s.part_bytes(level, k, 3)).collect();
+        let m = merge_parts(&[&p[0], &p[2]]).unwrap_err().to_string();
+        assert!(m.contains("part 2 of 3 is missing"), "{m}");
+        let m = merge_parts(&[&p[0], &p[1], &p[1]]).unwrap_err().to_string();
+        assert!(m.contains("both part 2 of 3"), "{m}");
+        let other = s
+            .with_compatibility(
+                s.actions.clone(),
+                &vec![0.5; s.compat.len()],
+                "other".into(),
+            )
+            .unwrap();
+        let q = other.part_bytes(level, 1, 3);
+        let m = merge_parts(&[&p[0], &q, &p[2]]).unwrap_err().to_string();
+        assert!(m.contains("different bakes") && m.contains("PROV"), "{m}");
+        let m = merge_parts(&[&p[0], &s.part_bytes(level, 1, 4), &p[2]])
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("one of 4 parts"), "{m}");
+        let m = merge_parts(&[bytes().1]).unwrap_err().to_string();
+        assert!(m.contains("not a part"), "{m}");
+    }
+
+    #[test]
+    fn a_corrupt_region_block_or_index_is_caught() {
+        let (_, b) = regioned();
+        let rdat = u64_at(b, entry(b, b"RDAT") + 8) as usize;
+        // A flipped byte in a block: its own checksum.
+        let mut x = b.clone();
+        x[rdat + 3] ^= 0x10;
+        assert!(matches!(
+            Scene::from_bytes(&x),
+            Err(SceneError::Checksum { .. })
+        ));
+        // A flipped byte in the index: the header's checksum.
+        let ridx = u64_at(b, entry(b, b"RIDX") + 8) as usize;
+        let mut x = b.clone();
+        x[ridx + region::INDEX_HEAD + 9] ^= 1;
+        assert!(matches!(
+            Scene::from_bytes(&x),
+            Err(SceneError::Checksum { .. })
+        ));
+        // Index entries that lie, re-signed: each is named.
+        let edited = |at: usize, v: &[u8]| {
+            let mut x = b.clone();
+            x[ridx + at..ridx + at + v.len()].copy_from_slice(v);
+            resign(&mut x);
+            Scene::from_bytes(&x).unwrap_err().to_string()
+        };
+        let e1 = region::INDEX_HEAD + 48; // the second entry
+        for (at, v, want) in [
+            (8usize, 3u32.to_le_bytes().to_vec(), "part"),
+            (0, 40u32.to_le_bytes().to_vec(), "region level"),
+            (e1 + 12, 0u32.to_le_bytes().to_vec(), "entry 1"),
+            (e1 + 8, 1u32.to_le_bytes().to_vec(), "gap"),
+            (
+                e1 + 32,
+                8u64.to_le_bytes().to_vec(),
+                "the writer puts it at",
+            ),
+            (e1 + 40, 8u64.to_le_bytes().to_vec(), "its counts imply"),
+            (e1, (u64::MAX >> 1).to_le_bytes().to_vec(), "entry 1"),
+        ] {
+            let m = edited(at, &v);
+            assert!(m.contains(want), "{want}: {m}");
+        }
+        // A non-zero padding byte at the end of a block, with its CRC fixed: still rejected.
+        let index = region_index(b);
+        let actions = regioned().0.actions.len() as u64;
+        let unpadded = |e: &RegionEntry| {
+            let (n, m, v, t) = (
+                e.leaves as u64,
+                e.adjacency as u64,
+                e.vertices as u64,
+                e.triangles as u64,
+            );
+            8 * n + 4 * (n + 1 + m + 3 * v + 3 * t) + 2 * n + n * actions + t
+        };
+        let (k, e) = index
+            .entries
+            .iter()
+            .enumerate()
+            .find(|(_, e)| unpadded(e) < e.length)
+            .expect("a block with padding");
+        let mut x = b.clone();
+        let at = rdat + (e.offset + e.length - 1) as usize;
+        x[at] = 7;
+        let mut h = crc32fast::Hasher::new();
+        h.update(&x[rdat + e.offset as usize..rdat + (e.offset + e.length) as usize]);
+        let crc = h.finalize();
+        let ce = ridx + region::INDEX_HEAD + 48 * k + 28;
+        x[ce..ce + 4].copy_from_slice(&crc.to_le_bytes());
+        resign(&mut x);
+        let m = Scene::from_bytes(&x).unwrap_err().to_string();
+        assert!(m.contains("padding byte"), "{m}");
+    }
+
+    #[test]
+    fn version_3_rejects_every_byte_a_writer_leaves_zero() {
+        let (_, b) = regioned();
+        let edited = |edit: &dyn Fn(&mut Vec<u8>)| {
+            let mut x = b.to_vec();
+            edit(&mut x);
+            resign(&mut x);
+            Scene::from_bytes(&x).unwrap_err().to_string()
+        };
+        for i in 28..HEADER_SIZE {
+            let m = edited(&|x| x[i] = 0x5A);
+            assert!(m.contains(&format!("header byte {i}")), "{m}");
+        }
+        let n = u32_at(b, 12) as usize;
+        let mut pads = Vec::new();
+        let mut end = HEADER_SIZE + n * SECTION_ENTRY;
+        for k in 0..n {
+            let e = HEADER_SIZE + k * SECTION_ENTRY;
+            let m = edited(&|x| x[e + 5] = 1);
+            assert!(m.contains(&format!("entry {k}")), "{m}");
+            let off = u64_at(b, e + 8) as usize;
+            pads.extend(end..off);
+            end = off + u64_at(b, e + 16) as usize;
+        }
+        assert_eq!(end, b.len(), "RDAT is last and 8-aligned");
+        assert!(!pads.is_empty());
+        for &i in &pads {
+            let m = edited(&|x| x[i] = 1);
+            assert!(m.contains(&format!("padding byte {i}")), "{m}");
+        }
+        let (a, c) = (entry(b, b"LABL"), entry(b, b"ACTN"));
+        let m = edited(&|x| {
+            let (ea, ec) = (x[a..a + 24].to_vec(), x[c..c + 24].to_vec());
+            x[a..a + 24].copy_from_slice(&ec);
+            x[c..c + 24].copy_from_slice(&ea);
+        });
+        assert!(m.contains("not the format's"), "{m}");
+    }
+
+    #[test]
+    fn a_region_file_reads_each_region_as_the_whole_load_has_it() {
+        let (s, b) = regioned();
+        let dir = std::env::temp_dir().join(format!("dp-rf-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("r.dpscene");
+        std::fs::write(&p, b).unwrap();
+        let mut f = RegionFile::open(&p).unwrap();
+        let index = f.index().clone();
+        let o = &s.octree;
+        for (i, e) in index.entries.iter().enumerate() {
+            let d = f.read_region(i).unwrap();
+            let r = e.first_leaf as usize..(e.first_leaf + e.leaves) as usize;
+            assert_eq!(d.keys, o.keys[r.clone()]);
+            assert_eq!(d.flags, o.flags[r.clone()]);
+            let a = o.adj_offsets[r.start] as usize..o.adj_offsets[r.end] as usize;
+            assert_eq!(d.adj, o.adj[a]);
+        }
+        assert!(f.read_region(index.entries.len()).is_err());
+        // A version 1 file, and a part, are refused with a reason.
+        let q = dir.join("one.dpscene");
+        std::fs::write(&q, bytes().1).unwrap();
+        let m = RegionFile::open(&q).err().unwrap().to_string();
+        assert!(m.contains("--region-size"), "{m}");
+        std::fs::write(&q, s.part_bytes(s.region_level().unwrap(), 1, 2)).unwrap();
+        let m = RegionFile::open(&q).err().unwrap().to_string();
+        assert!(m.contains("dragonpath merge"), "{m}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
 

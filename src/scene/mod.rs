@@ -12,6 +12,7 @@ pub mod obstacle;
 pub mod occlusion;
 pub mod octree;
 pub mod query;
+pub mod region;
 
 pub use error::SceneError;
 pub use geo::GeoFrame;
@@ -157,6 +158,11 @@ pub struct Scene {
     /// [`Scene::info`], computed on first use (a scan of every leaf); reset by
     /// [`Scene::set_compatibility`], the only change a built scene allows.
     pub(crate) info: OnceLock<SceneInfo>,
+    /// Stored by region at this level (file version 3), or as one block (`None`).
+    pub(crate) region_level: Option<u32>,
+    /// Leaves standing for regions a streaming scene has not loaded: solid, unlabelled, with
+    /// no neighbours, so nothing plans through them (sorted; empty for a whole scene).
+    pub(crate) unknown: Vec<LeafId>,
 }
 
 impl PartialEq for Scene {
@@ -262,6 +268,8 @@ impl Scene {
             geo: None,
             bvh: OnceLock::new(),
             info: OnceLock::new(),
+            region_level: None,
+            unknown: Vec::new(),
         })
     }
 
@@ -382,8 +390,10 @@ impl Scene {
             self.clearance,
         )?;
         s.mesh = MeshStore::pieces(self.mesh.parts().to_vec());
-        // New compatibility does not move the scene on Earth.
+        // New compatibility does not move the scene on Earth, nor change how it is stored.
         s.geo = self.geo;
+        s.region_level = self.region_level;
+        s.unknown = self.unknown.clone();
         s.set_compatibility(actions, values, source)?;
         Ok(s)
     }
@@ -402,7 +412,28 @@ impl Scene {
             geo,
             bvh: OnceLock::new(),
             info: OnceLock::new(),
+            region_level: self.region_level,
+            unknown: self.unknown.clone(),
         }
+    }
+
+    /// The region level the scene is stored by (file version 3, [`region`]): regions are
+    /// cubes of `2^level` finest cells. `None`: stored as one block (versions 1 and 2).
+    pub fn region_level(&self) -> Option<u32> {
+        self.region_level
+    }
+
+    /// Stores the scene by regions of about `size_m` metres ([`region::level_for_size`]) from
+    /// now on, or as one block (`None`). What is in it does not change.
+    pub fn set_region_size(&mut self, size_m: Option<f32>) {
+        self.region_level =
+            size_m.map(|s| region::level_for_size(s, self.octree.cell, self.octree.depth));
+    }
+
+    /// Leaves that stand for regions a streaming scene has not loaded (empty for a scene
+    /// loaded whole): solid, with no neighbours, never planned through.
+    pub fn unknown_leaves(&self) -> &[LeafId] {
+        &self.unknown
     }
 
     /// Summary counts.
