@@ -295,6 +295,10 @@ impl From<&crate::plan::Plan> for DpPlanMetrics {
                 0
             } else {
                 DP_RESULT_STEPS_DROPPED
+            } | if p.unknown_nearby > 0 {
+                DP_RESULT_UNKNOWN_NEARBY
+            } else {
+                0
             },
         }
     }

@@ -491,6 +491,7 @@ fn miri_length_nearest_checks_its_arguments() {
         iterations: 0,
         pruned: 0,
         expansions: 0,
+        unknown_nearby: 0,
     };
     let r = super::boundary::new_box(DpResult {
         plan: std::sync::Arc::new(plan),

@@ -417,6 +417,9 @@ pub const DP_RESULT_DEADLINE_HIT: u32 = 1;
 /// Result flag: some story steps were left out (`DP_BELOW_FLOOR_DROP`); see
 /// `dp_result_dropped_steps`.
 pub const DP_RESULT_STEPS_DROPPED: u32 = 2;
+/// Result flag: regions within D_max of the user were not loaded when this was planned (a
+/// streaming scene, `dp_stream_*`); the plan kept out of them as unknown space.
+pub const DP_RESULT_UNKNOWN_NEARBY: u32 = 4;
 
 /// Curve metrics and planning statistics.
 #[repr(C)]

@@ -171,7 +171,26 @@ pub fn plan_with(
         iterations: outcome.iterations,
         pruned: outcome.pruned,
         expansions,
+        unknown_nearby: unknown_nearby(scene, req),
     })
+}
+
+/// Leaves standing for unloaded regions ([`Scene::unknown_leaves`]) whose box comes within
+/// D_max of the first viewer's eye.
+fn unknown_nearby(scene: &Scene, req: &PlanRequest) -> u32 {
+    let Some(eye) = req.viewers.first().map(|v| v.eye) else {
+        return 0;
+    };
+    let d2 = req.params.d_max * req.params.d_max;
+    let o = scene.octree();
+    scene
+        .unknown_leaves()
+        .iter()
+        .filter(|&&id| {
+            let (lo, hi) = o.leaf_bounds(id);
+            crate::scene::point_box_dist2(eye, lo, hi) <= d2
+        })
+        .count() as u32
 }
 
 /// A request with its dropped steps taken out.

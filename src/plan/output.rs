@@ -112,4 +112,8 @@ pub struct Plan {
     pub pruned: u32,
     /// A* expansions.
     pub expansions: u64,
+    /// Regions within D_max of the user that the scene had not loaded (a streaming scene,
+    /// [`crate::runtime::stream`]): the plan treated them as solid, unknown space. 0 for a
+    /// scene loaded whole.
+    pub unknown_nearby: u32,
 }

@@ -16,6 +16,8 @@ use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+pub mod stream;
+
 /// A scene shared by planners, with the planner's per-scene data built on first use.
 pub struct SharedScene {
     /// The immutable scene.

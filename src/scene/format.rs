@@ -460,6 +460,16 @@ impl Head {
         self.depth
     }
 
+    /// The action names.
+    pub(crate) fn actions(&self) -> &[String] {
+        &self.actions
+    }
+
+    /// The label set.
+    pub(crate) fn labels(&self) -> &LabelSet {
+        &self.labels
+    }
+
     /// An empty scene with this head's labels, actions, provenance, clearance and geo frame,
     /// on `octree` with `compat` and the mesh `pieces` (checked by [`Scene::from_parts`]).
     pub(crate) fn scene(
