@@ -40,10 +40,27 @@ struct Cli {
 enum Cmd {
     /// Voxelize a scene source into a .dpscene file.
     Bake(Box<BakeArgs>),
-    /// Describe a .dpscene file.
+    /// Describe a .dpscene file (or a part of a bake split by region).
     Info {
         /// The scene file.
         file: PathBuf,
+        /// List every region of a scene stored by region: its cube, leaves, triangles, block
+        /// bytes and checksum.
+        #[arg(long)]
+        regions: bool,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Join the parts of a bake split by region (`bake --region I/N`) into the scene a single
+    /// bake makes, bit for bit.
+    Merge {
+        /// The part files, in any order: each of the N parts once.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output .dpscene file.
+        #[arg(long)]
+        out: PathBuf,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -375,12 +392,39 @@ struct BakeArgs {
     /// Side of the built-in renderer's location images, pixels (0: the model's input, ≤ 64).
     #[arg(long, default_value_t = 0, requires = "model")]
     render_side: u32,
+    /// Store the scene by regions of about this edge, metres (rounded up to a power of two
+    /// voxels; file version 3): what a streaming scene loads piece by piece, and what a bake
+    /// split by region shares out.
+    #[arg(long)]
+    region_size: Option<f32>,
+    /// Bake share I of N (1-based) of the regions only, for `dragonpath merge`: with --model,
+    /// only that share's locations are predicted. Regions of --region-size (default 64 m).
+    #[arg(long, value_parser = parse_share)]
+    region: Option<(u32, u32)>,
     /// Output .dpscene file.
     #[arg(long)]
     out: PathBuf,
     /// Machine-readable output, no progress bar.
     #[arg(long)]
     json: bool,
+}
+
+/// `I/N` with 1 ≤ I ≤ N ≤ 65,536.
+fn parse_share(s: &str) -> Result<(u32, u32), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("{s:?}: expected I/N, e.g. 2/4"))?;
+    let num = |x: &str| {
+        x.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("{s:?}: {x:?}: {e}"))
+    };
+    let (i, n) = (num(i)?, num(n)?);
+    let max = dragonpath::scene::region::MAX_PARTS;
+    if !(1..=max).contains(&n) || !(1..=n).contains(&i) {
+        return Err(format!("{s:?}: need 1 ≤ I ≤ N ≤ {max}"));
+    }
+    Ok((i, n))
 }
 
 fn numbers(s: &str) -> Result<Vec<f64>, String> {
@@ -551,14 +595,65 @@ fn run(cli: Cli) -> Res<()> {
             }
             Ok(())
         }
-        Cmd::Info { file, json } => {
+        Cmd::Info {
+            file,
+            regions,
+            json,
+        } => {
             let bytes =
                 std::fs::read(&file).map_err(|e| format!("reading {}: {e}", file.display()))?;
+            let named = |e: dragonpath::scene::SceneError| format!("{}: {e}", file.display());
+            let index = dragonpath::scene::format::read_index(&bytes).map_err(named)?;
+            let region_json = index.as_ref().map(|i| regions_json(i, regions));
+            if let Some((i, _, _)) = index.as_ref().filter(|(i, _, _)| i.parts > 1) {
+                // A part does not load as a scene: describe what it holds.
+                print_part(i, bytes.len(), region_json.expect("some"), json);
+                return Ok(());
+            }
             let t = Instant::now();
-            let scene =
-                Scene::from_bytes(&bytes).map_err(|e| format!("{}: {e}", file.display()))?;
+            let scene = Scene::from_bytes(&bytes).map_err(named)?;
             let load_ms = t.elapsed().as_secs_f64() * 1e3;
-            print_info(&scene.info(), bytes.len(), Some(load_ms), None, None, json);
+            print_info(
+                &scene.info(),
+                bytes.len(),
+                Some(load_ms),
+                None,
+                region_json.clone().map(|v| ("regions", v)),
+                json,
+            );
+            if let (Some(v), false) = (region_json, json) {
+                print_regions(&v);
+            }
+            Ok(())
+        }
+        Cmd::Merge { parts, out, json } => {
+            let t = Instant::now();
+            let files: Vec<Vec<u8>> = parts
+                .iter()
+                .map(|p| std::fs::read(p).map_err(|e| format!("reading {}: {e}", p.display())))
+                .collect::<Result<_, _>>()?;
+            let refs: Vec<&[u8]> = files.iter().map(|f| f.as_slice()).collect();
+            let whole = dragonpath::scene::format::merge_parts(&refs)?;
+            dragonpath::scene::format::write_atomic(&out, &whole)?;
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let (index, _, _) = dragonpath::scene::format::read_index(&whole)?.expect("version 3");
+            if json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "out": out, "parts": parts.len(), "regions": index.entries.len(),
+                        "file_bytes": whole.len(), "merge_ms": ms,
+                    })
+                );
+            } else {
+                println!(
+                    "merged {} parts ({} regions, {} bytes) into {} in {ms:.0} ms",
+                    parts.len(),
+                    index.entries.len(),
+                    whole.len(),
+                    out.display()
+                );
+            }
             Ok(())
         }
         Cmd::TrainHead {
@@ -733,6 +828,21 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
         ..Default::default()
     };
     let mut scene = bake_with_bar(&soup, &params, a.json)?;
+    let region_size = match (a.region_size, a.region) {
+        (Some(r), _) if !(r.is_finite() && r > 0.0) => {
+            return Err(
+                format!("--region-size must be a positive number of metres, got {r}").into(),
+            );
+        }
+        (None, Some(_)) => Some(dragonpath::scene::region::DEFAULT_REGION_SIZE),
+        (r, _) => r,
+    };
+    scene.set_region_size(region_size);
+    // A share of a split bake: its regions' leaves, the only ones whose locations it predicts.
+    let share = a.region.map(|(i, n)| {
+        let level = scene.region_level().expect("set above");
+        (level, i - 1, n, scene.share_leaf_range(level, i - 1, n))
+    });
     let predicted = match &a.model {
         Some(m) => Some(predict::predict_into(
             &mut scene,
@@ -744,12 +854,19 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
                 batch: a.batch,
                 render_side: a.render_side,
             },
+            share.as_ref().map(|s| s.3.clone()),
             a.json,
         )?),
         None => None,
     };
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;
-    scene.save(&a.out)?;
+    match &share {
+        Some((level, part, parts, _)) => dragonpath::scene::format::write_atomic(
+            &a.out,
+            &scene.part_bytes(*level, *part, *parts),
+        )?,
+        None => scene.save(&a.out)?,
+    }
     if let (Some(p), false) = (&predicted, a.json) {
         println!(
             "predicted {} location images in {:.2} s ({:.0} images/s; model {:.2} s)",
@@ -774,6 +891,101 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
         a.json,
     );
     Ok(())
+}
+
+/// A region index as JSON: level, edge, part, counts, block size percentiles, and with `all`
+/// every entry with its cube in metres.
+fn regions_json(
+    (index, origin, cell): &(dragonpath::scene::region::RegionIndex, Vec3, f32),
+    all: bool,
+) -> serde_json::Value {
+    let mut bytes: Vec<u64> = index.entries.iter().map(|e| e.length).collect();
+    bytes.sort_unstable();
+    let pct = |q: f64| {
+        bytes
+            .get(((bytes.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(0)
+    };
+    let mut v = serde_json::json!({
+        "level": index.level,
+        "size_m": (1u64 << index.level) as f32 * cell,
+        "part": index.part + 1,
+        "parts": index.parts,
+        "count": index.entries.len(),
+        "leaves": index.entries.iter().map(|e| u64::from(e.leaves)).sum::<u64>(),
+        "block_bytes_p50": pct(0.5),
+        "block_bytes_max": pct(1.0),
+    });
+    if all {
+        v["entries"] = index
+            .entries
+            .iter()
+            .map(|e| {
+                let (lo, hi) = e.bounds(*origin, *cell);
+                serde_json::json!({
+                    "min": lo.to_array(), "max": hi.to_array(),
+                    "first_leaf": e.first_leaf, "leaves": e.leaves,
+                    "triangles": e.triangles, "bytes": e.length,
+                    "crc": format!("{:08x}", e.crc),
+                })
+            })
+            .collect();
+    }
+    v
+}
+
+fn print_regions(v: &serde_json::Value) {
+    println!(
+        "regions       {} of {} m (level {}), part {} of {}; block bytes p50 {}, max {}",
+        v["count"],
+        v["size_m"],
+        v["level"],
+        v["part"],
+        v["parts"],
+        v["block_bytes_p50"],
+        v["block_bytes_max"]
+    );
+    if let Some(es) = v["entries"].as_array() {
+        println!(
+            "  #      min (m)                      max (m)                     leaves  triangles    bytes  crc"
+        );
+        for (k, e) in es.iter().enumerate() {
+            let p = |a: &serde_json::Value| {
+                let f = |i: usize| a[i].as_f64().unwrap_or(0.0);
+                format!("({:8.1}, {:7.1}, {:8.1})", f(0), f(1), f(2))
+            };
+            println!(
+                "  {k:<6} {} {} {:>7} {:>10} {:>8}  {}",
+                p(&e["min"]),
+                p(&e["max"]),
+                e["leaves"],
+                e["triangles"],
+                e["bytes"],
+                e["crc"].as_str().unwrap_or("")
+            );
+        }
+    }
+}
+
+fn print_part(
+    index: &dragonpath::scene::region::RegionIndex,
+    file_bytes: usize,
+    mut v: serde_json::Value,
+    json: bool,
+) {
+    if json {
+        v["file_bytes"] = serde_json::json!(file_bytes);
+        println!("{}", serde_json::json!({ "regions": v }));
+        return;
+    }
+    println!(
+        "part {} of {} of a scene baked by region ({} bytes): join all parts with `dragonpath merge`",
+        index.part + 1,
+        index.parts,
+        file_bytes
+    );
+    print_regions(&v);
 }
 
 fn print_info(

@@ -3,7 +3,7 @@
 use super::Res;
 use dragonpath::bake::head::{Head, TrainParams, TrainReport};
 use dragonpath::bake::predict::{
-    Model, PredictParams, PredictStats, Predictor, predict_scene, preprocess_batch,
+    Model, PredictParams, PredictStats, Predictor, predict_scene_in, preprocess_batch,
 };
 use dragonpath::scene::Scene;
 use dragonpath::scene::labels::DEFAULT_ACTIONS;
@@ -34,6 +34,7 @@ pub fn predict_into(
     head: Option<&Path>,
     ort_lib: Option<&Path>,
     params: &PredictParams,
+    leaves: Option<std::ops::Range<u32>>,
     quiet: bool,
 ) -> Res<PredictStats> {
     let mut p = Predictor::load(model, head, ort_lib, scene.actions())?;
@@ -44,7 +45,8 @@ pub fn predict_into(
         }
         true
     };
-    let stats = predict_scene(scene, &mut p, params, Some(&mut cb))?;
+    let all = 0..scene.octree().leaf_count() as u32;
+    let stats = predict_scene_in(scene, &mut p, params, leaves.unwrap_or(all), Some(&mut cb))?;
     if let Some(b) = b {
         b.finish_and_clear();
     }

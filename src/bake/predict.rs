@@ -417,8 +417,25 @@ pub fn predict_scene(
     params: &PredictParams,
     progress: Option<&mut dyn FnMut(f32) -> bool>,
 ) -> Result<PredictStats, BakeError> {
+    let all = 0..scene.octree().leaf_count() as LeafId;
+    predict_scene_in(scene, predictor, params, all, progress)
+}
+
+/// [`predict_scene`] for the leaves `leaves` only (a share of a bake split by region,
+/// [`Scene::share_leaf_range`]); the other leaves get 0. Each location is the one a whole
+/// bake samples and is predicted alone, so the share's values are the whole bake's.
+pub fn predict_scene_in(
+    scene: &mut Scene,
+    predictor: &mut Predictor,
+    params: &PredictParams,
+    leaves: std::ops::Range<LeafId>,
+    progress: Option<&mut dyn FnMut(f32) -> bool>,
+) -> Result<PredictStats, BakeError> {
     let t0 = std::time::Instant::now();
-    let samples = sample_locations(scene, params.images_per_voxel)?;
+    let mut samples = sample_locations(scene, params.images_per_voxel)?;
+    // Sampled over the whole scene (a location's camera heading follows its index among all
+    // locations), then cut to the share.
+    samples.retain(|s| leaves.contains(&s.leaf));
     let (values, model_seconds) = predict_samples(scene, predictor, &samples, params, progress)?;
     let actions = predictor.actions().to_vec();
     let leaf_of: Vec<LeafId> = samples.iter().map(|s| s.leaf).collect();

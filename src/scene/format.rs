@@ -1028,6 +1028,20 @@ pub fn merge_parts(parts: &[&[u8]]) -> Result<Vec<u8>, SceneError> {
     ))
 }
 
+/// The region index of `.dpscene` bytes with the root's min corner (metres) and finest voxel
+/// edge (metres), or `None` for a version 1 or 2 file. Reads a part of a split bake too (the
+/// index says which), which [`Scene::from_bytes`] refuses.
+pub fn read_index(b: &[u8]) -> Result<Option<(RegionIndex, Vec3, f32)>, SceneError> {
+    let c = parse_container(b, b.len() as u64)?;
+    if c.version != FORMAT_VERSION_REGIONS {
+        return Ok(None);
+    }
+    let head = parse_head(&c)?;
+    let (_, rdat_len) = c.rdat.expect("version 3 has RDAT");
+    let index = RegionIndex::decode(c.section(RIDX)?, &head.block_context(), rdat_len)?;
+    Ok(Some((index, head.origin, head.cell)))
+}
+
 /// A version 3 scene file opened for reading region by region: the index is read and checked
 /// at once, each region's block when asked (what a streaming scene does).
 pub struct RegionFile {

@@ -576,6 +576,24 @@ pub(crate) fn region_weight(leaves: u32) -> u64 {
     u64::from(leaves) + 1
 }
 
+impl super::Scene {
+    /// The leaves of share `part` of `parts` of the scene's regions at `level` (the share
+    /// [`super::Scene::part_bytes`] writes): one run, since shares are runs of regions in
+    /// Morton order.
+    pub fn share_leaf_range(&self, level: u32, part: u32, parts: u32) -> Range<LeafId> {
+        let regions = partition(&self.octree, level.min(self.octree.depth));
+        let weights: Vec<u64> = regions.iter().map(|r| region_weight(r.2)).collect();
+        let parts = parts.clamp(1, MAX_PARTS);
+        let s = share_ranges(&weights, parts)[part.min(parts - 1) as usize].clone();
+        let first = |i: usize| {
+            regions
+                .get(i)
+                .map_or(self.octree.leaf_count() as u32, |r| r.1)
+        };
+        first(s.start)..first(s.end)
+    }
+}
+
 /// Encodes region `(key, first, count)` of a scene's arrays, with `tris` (indices into
 /// `mesh`, in order) as its triangles. Returns the entry (offset 0) and the block.
 pub(crate) fn encode_block(
