@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 secs="${1:-20}"
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 cargo +nightly fuzz build -O
-for t in dpscene obj gltf osm osm_geom c_abi live; do
+for t in dpscene regions obj gltf osm osm_geom c_abi live; do
     mkdir -p "target/fuzz-corpus/$t"
     log="target/fuzz-corpus/$t.log"
     if ! cargo +nightly fuzz run -O "$t" "target/fuzz-corpus/$t" "fuzz/corpus/$t" -- \

@@ -1366,6 +1366,33 @@ mod tests {
     }
 
     #[test]
+    fn committed_fuzz_seeds_of_version_3_re_save_bit_exactly() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/dpscene/");
+        let tiny =
+            Scene::from_bytes(&std::fs::read(format!("{dir}seed-tiny.dpscene")).unwrap()).unwrap();
+        // The tiny scene by regions of one voxel: as many regions as it has leaves' cubes.
+        let cell = tiny.octree().min_voxel();
+        for (name, geo) in [
+            ("seed-regions-tiny.dpscene", None),
+            ("seed-regions-geo-tiny.dpscene", Some(helsinki())),
+        ] {
+            let mut s = tiny.with_geo(geo);
+            s.set_region_size(Some(cell * 2.0));
+            let want = s.to_bytes();
+            let path = format!("{dir}{name}");
+            if std::env::var_os("DP_BLESS_SEEDS").is_some() {
+                std::fs::write(&path, &want).unwrap();
+            }
+            let got = std::fs::read(&path).unwrap();
+            assert_eq!(got, want, "{name} is stale (DP_BLESS_SEEDS=1)");
+            let back = Scene::from_bytes(&got).unwrap();
+            assert_eq!(back.geo(), geo);
+            assert!(region_index(&got).entries.len() > 2);
+            assert_eq!(back.to_bytes(), got);
+        }
+    }
+
+    #[test]
     fn a_geof_section_in_version_1_or_its_absence_in_version_2_is_malformed() {
         let with_version = |b: &[u8], v: u32| {
             let mut x = b.to_vec();
