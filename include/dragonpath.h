@@ -56,6 +56,12 @@
 #define DP_RESULT_STEPS_DROPPED 2
 
 /**
+ * Result flag: regions within D_max of the user were not loaded when this was planned (a
+ * streaming scene, `dp_stream_*`); the plan kept out of them as unknown space.
+ */
+#define DP_RESULT_UNKNOWN_NEARBY 4
+
+/**
  * `DpLeafInfo::flags` bit: the leaf is a finest cell that intersects scene geometry.
  */
 #define DP_LEAF_SOLID 1
@@ -325,6 +331,11 @@ typedef struct DpResult DpResult;
  * freed before them.
  */
 typedef struct DpScene DpScene;
+
+/**
+ * A streaming scene. Thread-safe; planners keep it alive.
+ */
+typedef struct DpStream DpStream;
 
 #if defined(DRAGONPATH_LIVE)
 /**
@@ -1011,6 +1022,86 @@ typedef struct DpLeafInfo {
 } DpLeafInfo;
 
 /**
+ * How a streaming scene chooses what to keep in memory (`dp_stream_open`).
+ */
+typedef struct DpStreamParams {
+  /**
+   * `sizeof(DpStreamParams)`, set by the caller (`dp_stream_params_default` does).
+   */
+  uint32_t struct_size;
+  /**
+   * Regions whose cube comes within this distance of the focus are loaded, metres (≥ 0).
+   */
+  float radius_m;
+  /**
+   * A loaded region is dropped once farther than `radius_m` plus this, metres (≥ 0).
+   */
+  float unload_margin_m;
+  /**
+   * Most bytes of region data in memory; past it the nearest regions are kept.
+   */
+  uint64_t budget_bytes;
+} DpStreamParams;
+
+/**
+ * What a streaming scene holds and has done (`dp_stream_stats`).
+ */
+typedef struct DpStreamStats {
+  /**
+   * `sizeof(DpStreamStats)`, set by the caller.
+   */
+  uint32_t struct_size;
+  /**
+   * Regions in the file.
+   */
+  uint32_t regions;
+  /**
+   * Regions in memory.
+   */
+  uint32_t resident;
+  /**
+   * Regions within the radius left out for the budget.
+   */
+  uint32_t over_budget;
+  /**
+   * Regions within the radius still waiting to be loaded.
+   */
+  uint32_t pending;
+  /**
+   * Bytes of region data in memory.
+   */
+  uint64_t resident_bytes;
+  /**
+   * Region loads since the start.
+   */
+  uint64_t loaded_total;
+  /**
+   * Regions dropped since the start.
+   */
+  uint64_t dropped_total;
+  /**
+   * Snapshots published (1: the first, with nothing loaded).
+   */
+  uint64_t version;
+  /**
+   * Median time of the newest (up to 4,096) region loads, milliseconds.
+   */
+  float load_ms_p50;
+  /**
+   * 95th percentile of the same, milliseconds.
+   */
+  float load_ms_p95;
+  /**
+   * Longest of the same, milliseconds.
+   */
+  float load_ms_max;
+  /**
+   * 1 if a region failed its checks (it stays unknown; the log says which), else 0.
+   */
+  uint32_t load_errors;
+} DpStreamStats;
+
+/**
  * Parameters of a live world (`dp_world_params_default`).
  */
 typedef struct DpWorldParams {
@@ -1326,6 +1417,19 @@ DpStatus dp_planner_create_live(const struct DpWorld *world,
                                 const struct DpPlannerParams *params,
                                 struct DpPlanner **out_planner);
 #endif
+
+/**
+ * A planner on a streaming scene (`dp_stream_open`): each request is planned on the regions
+ * loaded when it starts; regions not loaded are unknown space it keeps out of, and results
+ * planned with such regions within D_max carry `DP_RESULT_UNKNOWN_NEARBY`. The planner keeps
+ * the stream alive.
+ *
+ * # Safety
+ * `stream` is live; `params` NULL or valid; `out_planner` valid.
+ */
+DpStatus dp_planner_create_streaming(const struct DpStream *stream,
+                                     const struct DpPlannerParams *params,
+                                     struct DpPlanner **out_planner);
 
 /**
  * Checks a result's curve against the planner's scene now (for a live planner, the world's
@@ -1780,6 +1884,75 @@ DpStatus dp_scene_export_surface_leaves(const struct DpScene *scene,
                                         struct DpLeafInfo *out,
                                         size_t cap,
                                         size_t *out_count);
+
+/**
+ * Stream defaults: regions within 314 m of the focus (the planner's default D_max, 250 m, plus
+ * 64 m), dropped beyond 346 m, at most 256 MiB of region data.
+ *
+ * # Safety
+ * `out_params` is valid.
+ */
+DpStatus dp_stream_params_default(struct DpStreamParams *out_params);
+
+/**
+ * Opens `path` (a scene stored by region) for streaming with `params` (NULL: the defaults)
+ * and starts its loading thread. The region index is read and checked now; regions load
+ * after the first `dp_stream_set_focus`. A scene file without regions is
+ * `DP_STATUS_ERR_INVALID_ARGUMENT` (bake it with `--region-size`); a corrupt index
+ * `DP_STATUS_ERR_CORRUPT_DATA`.
+ *
+ * # Safety
+ * `path` is a NUL-terminated string; `params` NULL or valid; `out_stream` valid.
+ */
+DpStatus dp_stream_open(const char *path,
+                        const struct DpStreamParams *params,
+                        struct DpStream **out_stream);
+
+/**
+ * Frees a stream (NULL is fine). Its loading thread stops once no planner holds it.
+ *
+ * # Safety
+ * `stream` is NULL or live, and not used after.
+ */
+void dp_stream_free(struct DpStream *stream);
+
+/**
+ * Moves the focus: the user's position, metres, scene frame. Cheap and non-blocking (a
+ * short uncontended lock): call it every frame.
+ *
+ * # Safety
+ * `stream` is live.
+ */
+DpStatus dp_stream_set_focus(const struct DpStream *stream, struct DpVec3 position);
+
+/**
+ * What the stream holds now (see `DpStreamStats`); the caller sets `out_stats->struct_size`.
+ *
+ * # Safety
+ * `stream` is live; `out_stats` valid.
+ */
+DpStatus dp_stream_stats(const struct DpStream *stream, struct DpStreamStats *out_stats);
+
+/**
+ * Waits up to `timeout_ms` until every region within the radius of the last focus is
+ * loaded (or left out for the budget) and published; `*out_settled` says whether it got
+ * there. For tests and tools: blocks the calling thread, which an engine never needs.
+ *
+ * # Safety
+ * `stream` is live; `out_settled` valid.
+ */
+DpStatus dp_stream_wait_settled(const struct DpStream *stream,
+                                uint32_t timeout_ms,
+                                bool *out_settled);
+
+/**
+ * The loaded part of the scene now, as a scene handle (an immutable snapshot: regions not
+ * loaded are solid leaves). Free it with `dp_scene_free`.
+ *
+ * # Safety
+ * `stream` is live; `out_scene` valid.
+ */
+DpStatus dp_stream_scene(const struct DpStream *stream, struct DpScene **out_scene);
 
 #if defined(DRAGONPATH_LIVE)
 /**

@@ -24,6 +24,7 @@ mod planner;
 mod predictor;
 mod result;
 mod scene;
+mod stream;
 #[cfg(feature = "live")]
 mod world;
 
@@ -36,6 +37,7 @@ pub use planner::*;
 pub use predictor::*;
 pub use result::*;
 pub use scene::*;
+pub use stream::*;
 pub use types::*;
 #[cfg(feature = "live")]
 pub use world::*;

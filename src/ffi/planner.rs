@@ -135,6 +135,31 @@ pub unsafe extern "C" fn dp_planner_create_live(
     })
 }
 
+/// A planner on a streaming scene (`dp_stream_open`): each request is planned on the regions
+/// loaded when it starts; regions not loaded are unknown space it keeps out of, and results
+/// planned with such regions within D_max carry `DP_RESULT_UNKNOWN_NEARBY`. The planner keeps
+/// the stream alive.
+///
+/// # Safety
+/// `stream` is live; `params` NULL or valid; `out_planner` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_planner_create_streaming(
+    stream: *const super::stream::DpStream,
+    params: *const DpPlannerParams,
+    out_planner: *mut *mut DpPlanner,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(stream, "stream");
+        out!(out_planner, "out_planner");
+        let source = super::stream::source(s)?;
+        // SAFETY: forwarded contract.
+        let p = unsafe { planner_on(source, params) }?;
+        // SAFETY: checked non-NULL.
+        unsafe { *out_planner = new_box(p) };
+        Ok(())
+    })
+}
+
 /// Checks a result's curve against the planner's scene now (for a live planner, the world's
 /// current geometry and obstacles): from arc length `from_length_m` on (clamped to the
 /// curve), every 0.25 m, is a point inside solid geometry or closer than the clearance to an

@@ -622,3 +622,49 @@ pub struct DpBlockCheck {
     /// Arc length of the first such point, metres (0 when not blocked).
     pub at_length_m: f32,
 }
+
+/// How a streaming scene chooses what to keep in memory (`dp_stream_open`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpStreamParams {
+    /// `sizeof(DpStreamParams)`, set by the caller (`dp_stream_params_default` does).
+    pub struct_size: u32,
+    /// Regions whose cube comes within this distance of the focus are loaded, metres (≥ 0).
+    pub radius_m: f32,
+    /// A loaded region is dropped once farther than `radius_m` plus this, metres (≥ 0).
+    pub unload_margin_m: f32,
+    /// Most bytes of region data in memory; past it the nearest regions are kept.
+    pub budget_bytes: u64,
+}
+
+/// What a streaming scene holds and has done (`dp_stream_stats`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DpStreamStats {
+    /// `sizeof(DpStreamStats)`, set by the caller.
+    pub struct_size: u32,
+    /// Regions in the file.
+    pub regions: u32,
+    /// Regions in memory.
+    pub resident: u32,
+    /// Regions within the radius left out for the budget.
+    pub over_budget: u32,
+    /// Regions within the radius still waiting to be loaded.
+    pub pending: u32,
+    /// Bytes of region data in memory.
+    pub resident_bytes: u64,
+    /// Region loads since the start.
+    pub loaded_total: u64,
+    /// Regions dropped since the start.
+    pub dropped_total: u64,
+    /// Snapshots published (1: the first, with nothing loaded).
+    pub version: u64,
+    /// Median time of the newest (up to 4,096) region loads, milliseconds.
+    pub load_ms_p50: f32,
+    /// 95th percentile of the same, milliseconds.
+    pub load_ms_p95: f32,
+    /// Longest of the same, milliseconds.
+    pub load_ms_max: f32,
+    /// 1 if a region failed its checks (it stays unknown; the log says which), else 0.
+    pub load_errors: u32,
+}
