@@ -1807,6 +1807,16 @@ DpStatus dp_scene_load_memory(const uint8_t *data, size_t len, struct DpScene **
 DpStatus dp_scene_save(const struct DpScene *scene, const char *path);
 
 /**
+ * Saves a scene stored by regions of about `region_size_m` metres (rounded up to a power of
+ * two voxels; file version 3), atomically: the file `dp_stream_open` streams. Other builds of
+ * this plugin load it whole with `dp_scene_load_file`.
+ *
+ * # Safety
+ * `scene` is a live scene; `path` is a NUL-terminated UTF-8 string.
+ */
+DpStatus dp_scene_save_regions(const struct DpScene *scene, const char *path, float region_size_m);
+
+/**
  * Frees a scene handle (NULL is ignored). Planners created from it keep the scene alive.
  *
  * # Safety
@@ -1935,15 +1945,15 @@ DpStatus dp_stream_stats(const struct DpStream *stream, struct DpStreamStats *ou
 
 /**
  * Waits up to `timeout_ms` until every region within the radius of the last focus is
- * loaded (or left out for the budget) and published; `*out_settled` says whether it got
- * there. For tests and tools: blocks the calling thread, which an engine never needs.
+ * loaded (or left out for the budget) and published; `*out_settled` is 1 if it got there,
+ * else 0. For tests and tools: blocks the calling thread, which an engine never needs.
  *
  * # Safety
  * `stream` is live; `out_settled` valid.
  */
 DpStatus dp_stream_wait_settled(const struct DpStream *stream,
                                 uint32_t timeout_ms,
-                                bool *out_settled);
+                                uint32_t *out_settled);
 
 /**
  * The loaded part of the scene now, as a scene handle (an immutable snapshot: regions not

@@ -186,6 +186,36 @@ pub unsafe extern "C" fn dp_scene_save(scene: *const DpScene, path: *const c_cha
     })
 }
 
+/// Saves a scene stored by regions of about `region_size_m` metres (rounded up to a power of
+/// two voxels; file version 3), atomically: the file `dp_stream_open` streams. Other builds of
+/// this plugin load it whole with `dp_scene_load_file`.
+///
+/// # Safety
+/// `scene` is a live scene; `path` is a NUL-terminated UTF-8 string.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_scene_save_regions(
+    scene: *const DpScene,
+    path: *const c_char,
+    region_size_m: f32,
+) -> DpStatus {
+    boundary(|| {
+        let s = arg!(scene, "scene");
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path") }?;
+        if !(region_size_m.is_finite() && region_size_m > 0.0) {
+            return Err(fail(
+                DpStatus::ErrInvalidArgument,
+                format!("region_size_m must be a positive number of metres, got {region_size_m}"),
+            ));
+        }
+        let sc = &s.inner.scene;
+        let o = sc.octree();
+        let level = crate::scene::region::level_for_size(region_size_m, o.min_voxel(), o.depth());
+        crate::scene::format::write_atomic(&path, &sc.part_bytes(level, 0, 1))
+            .map_err(|e| scene_fail(&e))
+    })
+}
+
 /// Frees a scene handle (NULL is ignored). Planners created from it keep the scene alive.
 ///
 /// # Safety

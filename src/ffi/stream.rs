@@ -161,8 +161,8 @@ pub unsafe extern "C" fn dp_stream_stats(
 }
 
 /// Waits up to `timeout_ms` until every region within the radius of the last focus is
-/// loaded (or left out for the budget) and published; `*out_settled` says whether it got
-/// there. For tests and tools: blocks the calling thread, which an engine never needs.
+/// loaded (or left out for the budget) and published; `*out_settled` is 1 if it got there,
+/// else 0. For tests and tools: blocks the calling thread, which an engine never needs.
 ///
 /// # Safety
 /// `stream` is live; `out_settled` valid.
@@ -170,7 +170,7 @@ pub unsafe extern "C" fn dp_stream_stats(
 pub unsafe extern "C" fn dp_stream_wait_settled(
     stream: *const DpStream,
     timeout_ms: u32,
-    out_settled: *mut bool,
+    out_settled: *mut u32,
 ) -> DpStatus {
     boundary(|| {
         let s = arg!(stream, "stream");
@@ -179,7 +179,7 @@ pub unsafe extern "C" fn dp_stream_wait_settled(
             .inner
             .wait_settled(std::time::Duration::from_millis(u64::from(timeout_ms)));
         // SAFETY: checked non-NULL.
-        unsafe { *out_settled = done };
+        unsafe { *out_settled = u32::from(done) };
         Ok(())
     })
 }

@@ -1246,6 +1246,101 @@ static void test_live_planner_sees_the_world_and_reports_a_blocked_curve(void **
 }
 #endif
 
+/* A scene stored by region streams around the focus: only the regions near it load, a planner
+ * on it plans in them and flags the unknown regions within D_max. */
+static void test_stream_loads_around_the_focus_and_plans_in_what_is_loaded(void **state) {
+    (void)state;
+    char path[512], one[512], name[64];
+    snprintf(name, sizeof name, "dp-c-stream-%ld.dpscene", (long)getpid());
+    dp_test_temp_path(path, sizeof path, name);
+    snprintf(name, sizeof name, "dp-c-stream1-%ld.dpscene", (long)getpid());
+    dp_test_temp_path(one, sizeof one, name);
+    assert_int_equal(dp_scene_save_regions(g_scene, path, 16.0f), DP_STATUS_OK);
+    assert_int_equal(dp_scene_save_regions(g_scene, path, 0.0f), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_scene_save_regions(NULL, path, 16.0f), DP_STATUS_ERR_NULL_ARGUMENT);
+    /* The file loads whole too, with the same leaves. */
+    DpScene *whole = NULL;
+    assert_int_equal(dp_scene_load_file(path, &whole), DP_STATUS_OK);
+    DpSceneInfo iw = {.struct_size = sizeof iw}, ig = {.struct_size = sizeof ig};
+    assert_int_equal(dp_scene_info(whole, &iw), DP_STATUS_OK);
+    assert_int_equal(dp_scene_info(g_scene, &ig), DP_STATUS_OK);
+    assert_int_equal(iw.leaf_count, ig.leaf_count);
+    dp_scene_free(whole);
+
+    DpStreamParams sp;
+    assert_int_equal(dp_stream_params_default(&sp), DP_STATUS_OK);
+    assert_true(sp.radius_m > 250.0f && sp.budget_bytes == 256u << 20);
+    sp.radius_m = 30.0f;
+    DpStream *st = (DpStream *)0x1;
+    /* A scene file without regions, a missing file, bad parameters: errors, *out untouched. */
+    assert_int_equal(dp_scene_save(g_scene, one), DP_STATUS_OK);
+    assert_int_equal(dp_stream_open(one, &sp, &st), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_stream_open("/nonexistent.dpscene", &sp, &st), DP_STATUS_ERR_IO);
+    assert_int_equal(dp_stream_open(NULL, &sp, &st), DP_STATUS_ERR_NULL_ARGUMENT);
+    DpStreamParams bad = sp;
+    bad.radius_m = NAN;
+    assert_int_equal(dp_stream_open(path, &bad, &st), DP_STATUS_ERR_INVALID_ARGUMENT);
+    bad = sp;
+    bad.struct_size = 4;
+    assert_int_equal(dp_stream_open(path, &bad, &st), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_ptr_equal(st, (DpStream *)0x1);
+    assert_int_equal(dp_stream_open(path, &sp, &st), DP_STATUS_OK);
+
+    DpStreamStats s0 = {.struct_size = sizeof s0};
+    assert_int_equal(dp_stream_stats(st, &s0), DP_STATUS_OK);
+    assert_true(s0.regions > 8);
+    assert_int_equal(s0.resident, 0);
+    assert_int_equal(dp_stream_set_focus(st, (DpVec3){NAN, 0, 0}), DP_STATUS_ERR_INVALID_ARGUMENT);
+    assert_int_equal(dp_stream_set_focus(st, (DpVec3){0, 1.7f, 0}), DP_STATUS_OK);
+    uint32_t settled = 0;
+    assert_int_equal(dp_stream_wait_settled(st, 60000, &settled), DP_STATUS_OK);
+    assert_true(settled);
+    DpStreamStats s1 = {.struct_size = sizeof s1};
+    assert_int_equal(dp_stream_stats(st, &s1), DP_STATUS_OK);
+    assert_true(s1.resident > 0 && s1.resident < s1.regions);
+    assert_true(s1.resident_bytes > 0 && s1.version >= 2 && s1.load_errors == 0);
+    assert_true(s1.load_ms_p50 <= s1.load_ms_p95 && s1.load_ms_p95 <= s1.load_ms_max);
+    DpStreamStats small = {.struct_size = 8};
+    assert_int_equal(dp_stream_stats(st, &small), DP_STATUS_ERR_INVALID_ARGUMENT);
+    /* The snapshot has every leaf of a loaded region and one per region not loaded. */
+    DpScene *snap = NULL;
+    assert_int_equal(dp_stream_scene(st, &snap), DP_STATUS_OK);
+    DpSceneInfo is = {.struct_size = sizeof is};
+    assert_int_equal(dp_scene_info(snap, &is), DP_STATUS_OK);
+    assert_true(is.leaf_count < ig.leaf_count);
+
+    DpPlanner *pl = NULL;
+    assert_int_equal(dp_planner_create_streaming(NULL, NULL, &pl), DP_STATUS_ERR_NULL_ARGUMENT);
+    assert_int_equal(dp_planner_create_streaming(st, NULL, &pl), DP_STATUS_OK);
+    dp_stream_free(st); /* the planner keeps it alive */
+    uint32_t sit = 99;
+    assert_int_equal(dp_scene_find_action(snap, "sit", &sit), DP_STATUS_OK);
+    assert_int_equal(dp_planner_set_story(pl, &sit, 1, NULL, NULL), DP_STATUS_OK);
+    DpReplanRequest r = dp_test_request();
+    uint64_t t = 0;
+    uint32_t js = 0;
+    assert_int_equal(dp_planner_request_replan(pl, &r, &t), DP_STATUS_OK);
+    assert_int_equal(dp_planner_wait(pl, t, 60000, &js), DP_STATUS_OK);
+    assert_int_equal(js, DP_JOB_STATE_DONE);
+    DpResult *res = NULL;
+    assert_int_equal(dp_planner_take_result(pl, t, &res), DP_STATUS_OK);
+    DpPlanMetrics m;
+    assert_int_equal(dp_result_metrics(res, &m), DP_STATUS_OK);
+    /* 30 m loaded, D_max 250 m: regions within D_max are unknown, and the result says so. */
+    assert_true(m.flags & DP_RESULT_UNKNOWN_NEARBY);
+    DpWaypoint wp;
+    size_t got = 0;
+    assert_int_equal(dp_result_waypoints(res, &wp, 1, &got), DP_STATUS_OK);
+    float d = sqrtf(wp.position.x * wp.position.x + wp.position.z * wp.position.z);
+    assert_true(d < 30.0f + 16.0f * 1.8f); /* inside a loaded region */
+    dp_result_free(res);
+    dp_scene_free(snap);
+    dp_planner_free(pl);
+    dp_stream_free(NULL);
+    remove(path);
+    remove(one);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_version_and_status_strings),
@@ -1258,6 +1353,7 @@ int main(void) {
 #endif
         cmocka_unit_test(test_save_load_and_corrupt_bytes),
         cmocka_unit_test(test_save_unicode_path_and_replace),
+        cmocka_unit_test(test_stream_loads_around_the_focus_and_plans_in_what_is_loaded),
         cmocka_unit_test(test_geo_frame_conversions_and_file),
         cmocka_unit_test(test_plan_and_read_every_result),
         cmocka_unit_test(test_compatibility_floor_policies),
