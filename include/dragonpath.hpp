@@ -187,6 +187,11 @@ public:
     }
 #endif
     void save(const std::string& path) const { check(dp_scene_save(h_.get(), path.c_str())); }
+    /// Saves the scene stored by regions of about `region_size_m` metres (file version 3): the
+    /// file a Stream streams.
+    void save_regions(const std::string& path, float region_size_m = 64.0f) const {
+        check(dp_scene_save_regions(h_.get(), path.c_str(), region_size_m));
+    }
     DpSceneInfo info() const {
         DpSceneInfo i{};
         i.struct_size = sizeof i;
@@ -277,7 +282,58 @@ private:
     friend class World;
 #endif
     explicit Scene(DpScene* s) : h_(s) {}
+    friend class Stream;
     detail::Handle<DpScene, dp_scene_free> h_;
+};
+
+/// A scene stored by region streamed around the user: only the regions within a radius of the
+/// focus are in memory, loaded on a background thread.
+class Stream {
+public:
+    /// The stream defaults (dp_stream_params_default), to change before opening.
+    static DpStreamParams params_default() {
+        DpStreamParams p{};
+        check(dp_stream_params_default(&p));
+        return p;
+    }
+    /// Opens `path` (saved with Scene::save_regions or `dragonpath bake --region-size`) with
+    /// `params`, or the defaults if null (struct_size is set by the wrapper).
+    explicit Stream(const std::string& path, const DpStreamParams* params = nullptr) {
+        DpStreamParams p{};
+        if (params) {
+            p = *params;
+            p.struct_size = sizeof p;
+        }
+        DpStream* h = nullptr;
+        check(dp_stream_open(path.c_str(), params ? &p : nullptr, &h));
+        h_ = detail::Handle<DpStream, dp_stream_free>(h);
+    }
+    Stream(const std::string& path, const DpStreamParams& params) : Stream(path, &params) {}
+    /// Moves the focus (the user's position, metres): cheap, call it every frame.
+    void set_focus(DpVec3 p) { check(dp_stream_set_focus(h_.get(), p)); }
+    /// What the stream holds now.
+    DpStreamStats stats() const {
+        DpStreamStats s{};
+        s.struct_size = sizeof s;
+        check(dp_stream_stats(h_.get(), &s));
+        return s;
+    }
+    /// Blocks until the regions around the last focus are loaded (tests and tools only).
+    bool wait_settled(uint32_t timeout_ms) const {
+        uint32_t done = 0;
+        check(dp_stream_wait_settled(h_.get(), timeout_ms, &done));
+        return done != 0;
+    }
+    /// The loaded part of the scene now (regions not loaded are solid leaves).
+    Scene scene() const {
+        DpScene* s = nullptr;
+        check(dp_stream_scene(h_.get(), &s));
+        return Scene(s);
+    }
+    DpStream* get() const noexcept { return h_.get(); }
+
+private:
+    detail::Handle<DpStream, dp_stream_free> h_;
 };
 
 #if defined(DRAGONPATH_LIVE)
@@ -435,6 +491,19 @@ public:
     /// A planner on a live world with `params`.
     Planner(const World& world, const DpPlannerParams& params) : Planner(world, &params) {}
 #endif
+    /// A planner on a streaming scene: each request plans on the regions loaded when it starts
+    /// (DP_RESULT_UNKNOWN_NEARBY in the metrics' flags when some within D_max were not). The
+    /// planner keeps the stream alive.
+    explicit Planner(const Stream& stream, const DpPlannerParams* params = nullptr) {
+        DpPlannerParams p{};
+        if (params) {
+            p = *params;
+            p.struct_size = sizeof p;
+        }
+        DpPlanner* h = nullptr;
+        check(dp_planner_create_streaming(stream.get(), params ? &p : nullptr, &h));
+        h_ = detail::Handle<DpPlanner, dp_planner_free>(h);
+    }
     void set_story(const std::vector<uint32_t>& actions) {
         check(dp_planner_set_story(h_.get(), actions.data(), actions.size(), nullptr, nullptr));
     }

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <string>
@@ -223,6 +224,36 @@ static void geo_frame(const dragonpath::Scene& scene) {
     expect(!geo.with_geo_frame(std::nullopt).geo_frame(), "with_geo_frame(nullopt) clears the frame");
 }
 
+/// The scene saved by regions and streamed: regions near the focus only, a planner in them.
+static void streamed(const dragonpath::Scene& scene, const DpReplanRequest& r) {
+    const std::string path = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/dp-cpp-stream.dpscene";
+    scene.save_regions(path, 16.0f);
+    DpStreamParams sp = dragonpath::Stream::params_default();
+    sp.radius_m = 40.0f;
+    sp.struct_size = 0;  // the wrapper sets it
+    dragonpath::Stream stream(path, sp);
+    stream.set_focus(r.pose.eye);
+    expect(stream.wait_settled(60000), "stream settles");
+    DpStreamStats st = stream.stats();
+    expect(st.resident > 0 && st.resident < st.regions && st.load_errors == 0, "only the regions near the focus load");
+    expect(stream.scene().info().leaf_count < scene.info().leaf_count, "the snapshot holds less than the scene");
+    dragonpath::Planner planner(stream);
+    planner.set_story(std::vector<uint32_t>{scene.find_action("sit")});
+    uint64_t t = planner.request(r);
+    expect(planner.wait(t, 60000) == DP_JOB_STATE_DONE, "streamed plan finishes");
+    expect((planner.take_result(t).metrics().flags & DP_RESULT_UNKNOWN_NEARBY) != 0, "unknown regions within D_max are flagged");
+    try {
+        DpStreamParams bad = sp;
+        bad.radius_m = -1.0f;
+        dragonpath::Stream none(path, bad);
+        expect(false, "a negative radius throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT && std::string(e.what()).find("radius_m") != std::string::npos,
+               "a negative radius throws naming the field");
+    }
+    std::remove(path.c_str());
+}
+
 int main() {
     dragonpath::check_abi();
     dragonpath::Scene scene = lawn_with_pond();
@@ -261,6 +292,7 @@ int main() {
     r.pose.far_m = 500;
     uint64_t t = planner.request(r);
     expect(planner.wait(t, 60000) == DP_JOB_STATE_DONE, "plan finishes");
+    streamed(scene, r);
     dragonpath::Result res = planner.take_result(t);
     std::vector<DpWaypoint> wps = res.waypoints();
     expect(wps.size() == 2 && wps[1].action == swim && wps[1].compatibility > 0.9f, "swims in the pond");
