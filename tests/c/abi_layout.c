@@ -27,5 +27,7 @@ int main(void) {
     S(DpWorldParams); F(DpWorldParams, bounds_min); F(DpWorldParams, bounds_max); F(DpWorldParams, min_voxel_m); F(DpWorldParams, max_leaf_m); F(DpWorldParams, clearance_m); F(DpWorldParams, ceiling_y_m); F(DpWorldParams, default_label);
     S(DpUpdateInfo); F(DpUpdateInfo, nodes_rebuilt); F(DpUpdateInfo, leaves_removed); F(DpUpdateInfo, leaves_inserted); F(DpUpdateInfo, update_ms);
     S(DpObstacle); F(DpObstacle, kind); F(DpObstacle, a); F(DpObstacle, b); F(DpObstacle, radius_m); F(DpObstacle, rotation);
+    S(DpStreamParams); F(DpStreamParams, radius_m); F(DpStreamParams, unload_margin_m); F(DpStreamParams, budget_bytes);
+    S(DpStreamStats); F(DpStreamStats, pending); F(DpStreamStats, resident_bytes); F(DpStreamStats, version); F(DpStreamStats, load_ms_p50); F(DpStreamStats, load_errors);
     return 0;
 }

@@ -196,6 +196,7 @@ static class BindingTests
         using (var scene = SceneData.FromBytes(bytes)) LogTests.Run(scene);
         SceneLoadTests.Run(bytes, args[1]);
         WorldTests.Run();
+        StreamTests.Run(bytes);
         DirectorTests.Run(bytes, args[1]);
         RegistrationTests.Run(bytes, args[1]);
         GeoTests.Run(bytes);

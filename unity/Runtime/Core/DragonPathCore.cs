@@ -573,6 +573,23 @@ namespace DragonPath
             _world = world;
         }
 
+        /// <summary>A planner on a streaming scene: each request plans on the regions loaded when
+        /// it starts. The planner keeps the stream alive.</summary>
+        public Planner(DragonPathStream stream) : this(stream, DefaultPlannerParams()) { }
+
+        public Planner(DragonPathStream stream, DpPlannerParams p)
+        {
+            Dp.Check(NativeMethods.dp_planner_create_streaming(stream.Handle, ref p, out _h));
+            _request.struct_size = (uint)System.Runtime.InteropServices.Marshal.SizeOf(typeof(DpReplanRequest));
+        }
+
+        static DpPlannerParams DefaultPlannerParams()
+        {
+            DpPlannerParams p;
+            Dp.Check(NativeMethods.dp_planner_params_default(out p));
+            return p;
+        }
+
         public void SetStory(uint[] actions)
         {
             Dp.Check(NativeMethods.dp_planner_set_story(_h, actions, (UIntPtr)actions.Length, null, null));

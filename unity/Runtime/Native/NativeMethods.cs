@@ -187,6 +187,25 @@ namespace DragonPath.Native
         public float update_ms;
     }
 
+    /// <summary>How a streaming scene chooses what to keep in memory (metres; bytes).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpStreamParams
+    {
+        public uint struct_size;
+        public float radius_m, unload_margin_m;
+        public ulong budget_bytes;
+    }
+
+    /// <summary>What a streaming scene holds and has done.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpStreamStats
+    {
+        public uint struct_size, regions, resident, over_budget, pending;
+        public ulong resident_bytes, loaded_total, dropped_total, version;
+        public float load_ms_p50, load_ms_p95, load_ms_max;
+        public uint load_errors;
+    }
+
     /// <summary>Sphere: centre a, radius. Capsule: a–b, radius. Box: centre a, half extents b, rotation.</summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct DpObstacle
@@ -264,6 +283,15 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_nearest(ResultHandle result, DpVec3 point, out float length, out float distance);
 
         // Live worlds (cargo feature `live`, in every default and headset build).
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_save_regions(SceneHandle scene, byte[] pathUtf8, float regionSizeM);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_params_default(out DpStreamParams p);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_open(byte[] pathUtf8, ref DpStreamParams p, out StreamHandle stream);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_stream_free(IntPtr stream);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_set_focus(StreamHandle stream, DpVec3 position);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_stats(StreamHandle stream, ref DpStreamStats stats);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_wait_settled(StreamHandle stream, uint timeoutMs, out uint settled);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_scene(StreamHandle stream, out SceneHandle scene);
+        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create_streaming(StreamHandle stream, ref DpPlannerParams p, out PlannerHandle planner);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_params_default(out DpWorldParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_create(ref DpWorldParams p, out WorldHandle world);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_world_free(IntPtr world);
@@ -301,6 +329,14 @@ namespace DragonPath.Native
         public WorldHandle() : base(IntPtr.Zero, true) { }
         public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
         protected override bool ReleaseHandle() { NativeMethods.dp_world_free(handle); return true; }
+    }
+
+    /// <summary>Owns a DpStream*; planners created on it keep the stream alive.</summary>
+    public sealed class StreamHandle : SafeHandle
+    {
+        public StreamHandle() : base(IntPtr.Zero, true) { }
+        public override bool IsInvalid { get { return handle == IntPtr.Zero; } }
+        protected override bool ReleaseHandle() { NativeMethods.dp_stream_free(handle); return true; }
     }
 
     /// <summary>Owns a DpResult*.</summary>
