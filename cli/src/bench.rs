@@ -60,7 +60,7 @@ pub fn summary(v: &[f64]) -> serde_json::Value {
 /// Heap bytes in use by this process (glibc's `mallinfo2`, summed over its arenas: live
 /// allocations, mapped ones included), or 0 where that is not available. Unlike the resident
 /// set it does not hide an allocation in memory an earlier one freed.
-fn heap_bytes() -> u64 {
+pub fn heap_bytes() -> u64 {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         // SAFETY: mallinfo2 has no preconditions.

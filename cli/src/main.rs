@@ -12,6 +12,7 @@ mod live;
 mod predict;
 mod report;
 mod situations;
+mod stream_bench;
 
 use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
@@ -101,6 +102,19 @@ enum Cmd {
         /// noisy re-sends) and obstacle changes.
         #[arg(long, conflicts_with = "model")]
         live: bool,
+        /// Stream the --preset scene stored by region along a walk instead: memory, region
+        /// loads, snapshots and replans every second of the walk.
+        #[arg(long, conflicts_with_all = ["model", "live", "scene"])]
+        stream: bool,
+        /// --stream: walk length, metres.
+        #[arg(long, default_value_t = 2000.0)]
+        walk_m: f32,
+        /// --stream: walk seconds per real second (the user walks at 1.5 m/s).
+        #[arg(long, default_value_t = 8.0)]
+        speedup: f32,
+        /// --stream: region edge, metres.
+        #[arg(long, default_value_t = 64.0)]
+        region_size: f32,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -563,6 +577,36 @@ fn run(cli: Cli) -> Res<()> {
                 println!("{}", serde_json::to_string_pretty(&r).expect("json"));
             } else {
                 bench::print_live(&r);
+            }
+            Ok(())
+        }
+        Cmd::Bench {
+            stream: true,
+            preset,
+            walk_m,
+            speedup,
+            region_size,
+            hz,
+            json,
+            ..
+        } => {
+            if !(walk_m > 0.0 && speedup > 0.0 && region_size > 0.0 && hz > 0.0) {
+                return Err("--walk-m, --speedup, --region-size and --hz must be > 0".into());
+            }
+            let r = stream_bench::run(
+                preset,
+                &stream_bench::WalkOptions {
+                    walk_m,
+                    speed_mps: 1.5,
+                    speedup,
+                    region_m: region_size,
+                    hz: hz as f32,
+                },
+            )?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).expect("json"));
+            } else {
+                stream_bench::print(&r);
             }
             Ok(())
         }
