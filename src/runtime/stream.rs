@@ -443,11 +443,17 @@ fn loader(
                 Ok(scene) => {
                     version += 1;
                     let leaves = scene.scene.octree().leaf_count();
-                    *shared.current.write() = Snapshot {
-                        scene,
-                        obstacles: Arc::new(Vec::new()),
-                        version: (version, 1),
-                    };
+                    let old = std::mem::replace(
+                        &mut *shared.current.write(),
+                        Snapshot {
+                            scene,
+                            obstacles: Arc::new(Vec::new()),
+                            version: (version, 1),
+                        },
+                    );
+                    // Freed after the lock is released: the last reference to an old snapshot
+                    // frees tens of megabytes, which a planner taking a snapshot must not wait for.
+                    drop(old);
                     let mut st = shared.stats.lock();
                     st.snapshot_leaves = leaves;
                     st.version = version;
