@@ -177,6 +177,19 @@ mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/EditorChec
 mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/SampleCheck.dll" \
     $(find unity/Runtime unity/Samples~ -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/ARFoundationStub.cs
 
+step "city scale: a bake split by region on a local Ray cluster of 2 workers, merged, equal to a single bake byte for byte"
+# Ray (tools/requirements-ray.txt, pinned with its dependencies; no numpy) in its own venv.
+RAY_VENV="$T/ray-venv"
+if [ ! -x "$RAY_VENV/bin/python" ]; then
+    python3 -m venv "$RAY_VENV"
+fi
+PYTHONNOUSERSITE=1 "$RAY_VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r tools/requirements-ray.txt
+mkdir -p "$T/ray"
+RAY_USAGE_STATS_ENABLED=0 PYTHONNOUSERSITE=1 "$RAY_VENV/bin/python" tools/ray_bake.py \
+    --dragonpath "$T/release/dragonpath" --parts 4 --workers 2 --out "$T/ray/small.dpscene" --compare -- \
+    --preset small --model tests/fixtures/predictor.onnx --images-per-voxel 1 --region-size 32 > "$T/ray/report.json"
+python3 -c 'import json, sys; r = json.load(open(sys.argv[1])); assert r["bit_exact"] and r["parts"] == 4 and r["regions"] >= 4, r; print("ray bake: %d parts, %d regions, bit-exact, speed-up %.2f on this machine" % (r["parts"], r["regions"], r["speed_up"]))' "$T/ray/report.json"
+
 step "Miri on the C ABI's unsafe boundary (ffi driven from Rust, without the bake half)"
 rustup +nightly component add miri rust-src >/dev/null 2>&1 || true
 cargo +nightly miri test -p dragonpath --lib --no-default-features miri_

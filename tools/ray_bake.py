@@ -42,7 +42,9 @@ def _bake_part(binary: bytes, files: dict, args: list, part: int, parts: int):
         os.chmod(exe, 0o755)
         local = {}
         for k, (name, data) in files.items():
-            p = os.path.join(d, f"{k}-{name}")
+            # Under its own name (a model's name is part of the scene's provenance).
+            os.makedirs(os.path.join(d, str(k)))
+            p = os.path.join(d, str(k), name)
             with open(p, "wb") as f:
                 f.write(data)
             local[k] = p
