@@ -79,15 +79,18 @@ def main() -> int:
     bake_args = a.bake_args[1:] if a.bake_args[:1] == ["--"] else a.bake_args
     if not (1 <= a.parts <= 65536):
         ap.error("--parts must be 1..65536")
-    if any(x in ("--out", "--region") for x in bake_args):
+    flag = lambda x: x.split("=", 1)[0]  # noqa: E731  (--name=value and --name value alike)
+    if any(flag(x) in ("--out", "--region") for x in bake_args):
         ap.error("give --out to this script, and no --region: the parts are its job")
-    if "--region-size" not in bake_args:
+    if not any(flag(x) == "--region-size" for x in bake_args):
         # The parts' default; the single bake of --compare must store by the same regions.
         bake_args += ["--region-size", "64"]
     binary_path = os.path.realpath(a.dragonpath)
     with open(binary_path, "rb") as f:
         binary = f.read()
-    # Every argument that names an existing file is shipped to the workers.
+    # Every argument that names an existing file is shipped to the workers; `--name=FILE` is
+    # split into `--name FILE` first.
+    bake_args = [y for x in bake_args for y in (x.split("=", 1) if x.startswith("--") and "=" in x else [x])]
     files = {
         i: (os.path.basename(x), open(x, "rb").read())
         for i, x in enumerate(bake_args)

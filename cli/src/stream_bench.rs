@@ -61,6 +61,8 @@ pub fn run(
     drop(scene);
     drop(soup);
     let heap0 = heap_bytes();
+    // The resident set from here on: the bake's freed memory handed back, the peak reset.
+    let rss0_mb = reset_peak_rss();
 
     let stream = Arc::new(StreamingScene::open(&path, StreamParams::default())?);
     let regions = stream.regions().len();
@@ -138,6 +140,7 @@ pub fn run(
         }
     }
     let walk_s = start.elapsed().as_secs_f64();
+    let rss_peak_mb = proc_status_mb("VmHWM:");
     let st = stream.stats();
     drop(service);
     let load: Vec<f64> = st.load_ms.iter().map(|&x| f64::from(x)).collect();
@@ -155,6 +158,8 @@ pub fn run(
         "walk": {"m": o.walk_m, "speed_mps": o.speed_mps, "speedup": o.speedup, "frames": frames, "real_s": walk_s},
         "first_load_ms": first_load_ms,
         "heap_mb_max": heap_max as f64 / 1048576.0,
+        "rss_mb_before_stream": rss0_mb,
+        "rss_mb_peak_during_walk": rss_peak_mb,
         "region_data_mb_max": resident_max as f64 / 1048576.0,
         "heap_curve": heap_curve,
         "region_load_ms": summary(&load),
@@ -182,9 +187,11 @@ pub fn print(r: &serde_json::Value) {
         r["whole_scene"]["bytes_in_memory"].as_f64().unwrap_or(0.0) / 1048576.0
     );
     println!(
-        "heap max {:.1} MB (region data {:.1} MB); first load {:.0} ms",
+        "heap max {:.1} MiB (region data {:.1} MiB), resident set {:.0} MiB before the stream, peak {:.0} MiB during the walk; first load {:.0} ms",
         r["heap_mb_max"].as_f64().unwrap_or(0.0),
         r["region_data_mb_max"].as_f64().unwrap_or(0.0),
+        r["rss_mb_before_stream"].as_f64().unwrap_or(f64::NAN),
+        r["rss_mb_peak_during_walk"].as_f64().unwrap_or(f64::NAN),
         r["first_load_ms"].as_f64().unwrap_or(0.0)
     );
     let s = |v: &serde_json::Value| {
@@ -205,4 +212,30 @@ pub fn print(r: &serde_json::Value) {
         r["plans"]["with_unknown_nearby"],
         s(&r["plans"]["plan_ms"])
     );
+}
+
+/// A `/proc/self/status` line's value in MiB (`None` off Linux).
+fn proc_status_mb(key: &str) -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = s
+        .lines()
+        .find(|l| l.starts_with(key))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Hands freed heap back to the system and resets the peak resident set (`VmHWM`), so that
+/// the peak read later is the walk's, not the bake's; returns the resident set now, MiB.
+fn reset_peak_rss() -> Option<f64> {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: malloc_trim has no preconditions.
+        unsafe { libc::malloc_trim(0) };
+        // Linux ≥ 4.0: writing 5 resets the peak resident set size.
+        let _ = std::fs::write("/proc/self/clear_refs", "5");
+    }
+    proc_status_mb("VmRSS:")
 }

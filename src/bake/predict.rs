@@ -421,9 +421,14 @@ pub fn predict_scene(
     predict_scene_in(scene, predictor, params, all, progress)
 }
 
+/// Most images per model run.
+const MAX_BATCH: usize = 4096;
+
 /// [`predict_scene`] for the leaves `leaves` only (a share of a bake split by region,
 /// [`Scene::share_leaf_range`]); the other leaves get 0. Each location is the one a whole
-/// bake samples and is predicted alone, so the share's values are the whole bake's.
+/// bake samples, predicted in the very batch a whole bake puts it in (the whole batches
+/// around the share are run, at most two batches more than the share), so the share's
+/// values are the whole bake's bit for bit however the runtime computes a batch.
 pub fn predict_scene_in(
     scene: &mut Scene,
     predictor: &mut Predictor,
@@ -432,12 +437,19 @@ pub fn predict_scene_in(
     progress: Option<&mut dyn FnMut(f32) -> bool>,
 ) -> Result<PredictStats, BakeError> {
     let t0 = std::time::Instant::now();
-    let mut samples = sample_locations(scene, params.images_per_voxel)?;
     // Sampled over the whole scene (a location's camera heading follows its index among all
-    // locations), then cut to the share.
-    samples.retain(|s| leaves.contains(&s.leaf));
-    let (values, model_seconds) = predict_samples(scene, predictor, &samples, params, progress)?;
+    // locations), in leaf order, then cut to the share's run.
+    let all = sample_locations(scene, params.images_per_voxel)?;
+    let lo = all.partition_point(|s| s.leaf < leaves.start);
+    let hi = all.partition_point(|s| s.leaf < leaves.end);
+    let b = params.batch.clamp(1, MAX_BATCH);
+    let (run_lo, run_hi) = ((lo / b) * b, hi.div_ceil(b).saturating_mul(b).min(all.len()));
+    let (run_values, model_seconds) =
+        predict_samples(scene, predictor, &all[run_lo..run_hi], params, progress)?;
     let actions = predictor.actions().to_vec();
+    let a = actions.len();
+    let values = run_values[(lo - run_lo) * a..(hi - run_lo) * a].to_vec();
+    let samples = &all[lo..hi];
     let leaf_of: Vec<LeafId> = samples.iter().map(|s| s.leaf).collect();
     let z = average_per_leaf(
         scene.octree().leaf_count(),
@@ -473,7 +485,7 @@ pub fn predict_samples(
         r => r as usize,
     };
     let render = (side(input_size.0), side(input_size.1));
-    let batch = params.batch.clamp(1, 4096);
+    let batch = params.batch.clamp(1, MAX_BATCH);
     let mut values = Vec::with_capacity(samples.len() * predictor.actions().len());
     let mut model_seconds = 0.0;
     let produce = |chunk: &[LocationSample]| -> Result<Vec<f32>, BakeError> {

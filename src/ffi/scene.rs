@@ -209,6 +209,7 @@ pub unsafe extern "C" fn dp_scene_save_regions(
             ));
         }
         let sc = &s.inner.scene;
+        sc.check_savable().map_err(|e| scene_fail(&e))?;
         let o = sc.octree();
         let level = crate::scene::region::level_for_size(region_size_m, o.min_voxel(), o.depth());
         crate::scene::format::write_atomic(&path, &sc.part_bytes(level, 0, 1))

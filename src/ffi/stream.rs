@@ -152,7 +152,7 @@ pub unsafe extern "C" fn dp_stream_stats(
             load_ms_p50: q(0.5),
             load_ms_p95: q(0.95),
             load_ms_max: q(1.0),
-            load_errors: u32::from(st.last_error.is_some()),
+            load_errors: st.load_errors as u32,
         };
         // SAFETY: checked non-NULL and large enough.
         unsafe { *out_stats = stats };

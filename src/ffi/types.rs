@@ -665,6 +665,6 @@ pub struct DpStreamStats {
     pub load_ms_p95: f32,
     /// Longest of the same, milliseconds.
     pub load_ms_max: f32,
-    /// 1 if a region failed its checks (it stays unknown; the log says which), else 0.
+    /// Regions whose bytes failed their checks: they stay unknown and are not read again.
     pub load_errors: u32,
 }

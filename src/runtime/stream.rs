@@ -36,7 +36,9 @@ pub struct StreamParams {
     /// (default 32 m): a user pacing at a boundary does not load and drop it over and over.
     pub unload_margin_m: f32,
     /// Most bytes of region data kept in memory (default 256 MiB); past it, the nearest regions
-    /// are kept and the rest stay unknown (reported in [`StreamStats::over_budget`]).
+    /// are kept and the rest stay unknown (reported in [`StreamStats::over_budget`]). The
+    /// published snapshot holds a copy of the loaded leaves plus its per-scene setup, and a
+    /// running plan may still hold the previous one: the process holds a few times this.
     pub budget_bytes: u64,
 }
 
@@ -96,7 +98,9 @@ pub struct StreamStats {
     /// Milliseconds each of the newest (up to 256) snapshots took to build: joining the
     /// regions and the per-scene setup.
     pub publish_ms: Vec<f32>,
-    /// The last load error (a region whose bytes failed their checks stays unknown).
+    /// Regions whose bytes failed their checks (they stay unknown and are not read again).
+    pub load_errors: usize,
+    /// The last load error's message.
     pub last_error: Option<String>,
 }
 
@@ -227,13 +231,15 @@ impl StreamingScene {
     /// or `timeout` passes; `true` if it got there. For tests and tools: an engine never needs
     /// to wait.
     pub fn wait_settled(&self, timeout: Duration) -> bool {
-        let end = Instant::now() + timeout;
+        let end = Instant::now().checked_add(timeout);
+        // The focus as it is now: later moves (an engine thread setting it every frame) do
+        // not move the goal.
+        let want = self.shared.focus_seq.load(Ordering::SeqCst);
         loop {
-            let want = self.shared.focus_seq.load(Ordering::SeqCst);
             if want > 0 && self.shared.settled.load(Ordering::SeqCst) >= want {
                 return true;
             }
-            if Instant::now() >= end {
+            if end.is_some_and(|end| Instant::now() >= end) {
                 return false;
             }
             self.shared.wake.notify_one();
@@ -355,11 +361,12 @@ fn loader(
     mut resident: Vec<Option<Arc<RegionData>>>,
     params: StreamParams,
 ) {
+    let n = resident.len();
     let mut bytes: u64 = 0;
     let mut version = 1u64;
-    let keep2 = (params.radius_m + params.unload_margin_m).powi(2);
-    let want2 = params.radius_m * params.radius_m;
-    let dist2 = |r: usize, p: Vec3| point_box_dist2(p, layout.bounds[r].0, layout.bounds[r].1);
+    // Regions whose bytes failed their checks: the file does not change under a stream, so
+    // they are not read again (a corrupt region would otherwise be re-read every pass).
+    let mut failed = vec![false; n];
     loop {
         let seq = shared.focus_seq.load(Ordering::SeqCst);
         let focus = {
@@ -375,107 +382,168 @@ fn loader(
         if shared.stop.load(Ordering::SeqCst) {
             return;
         }
-        let Some(mut p) = focus else { continue };
-        let mut changed = false;
-        // Drop what is beyond the margin.
-        for (r, slot) in resident.iter_mut().enumerate() {
-            if slot.is_some() && dist2(r, p) > keep2 {
-                let d = slot.take().expect("some");
-                bytes -= d.bytes_in_memory() as u64;
-                changed = true;
-                shared.stats.lock().dropped_total += 1;
+        let Some(p) = focus else { continue };
+        let pass = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pass(
+                &shared,
+                &layout,
+                &mut file,
+                &mut resident,
+                &mut failed,
+                &mut bytes,
+                &mut version,
+                &params,
+                p,
+            )
+        }));
+        match pass {
+            Ok(true) => shared.settled.fetch_max(seq, Ordering::SeqCst),
+            Ok(false) => return, // stopped
+            Err(e) => {
+                // A bug, not the file: say so and keep the last good snapshot.
+                let msg = e
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                shared.stats.lock().last_error = Some(format!("the loading thread panicked: {msg}"));
+                shared.settled.fetch_max(seq, Ordering::SeqCst)
             }
-        }
-        // Load what is within the radius, nearest first, looking at the focus again now and
-        // then so the order follows a moving user.
-        let mut over_budget = 0;
-        loop {
-            let mut want: Vec<(f32, usize)> = (0..resident.len())
-                .filter(|&r| resident[r].is_none())
-                .map(|r| (dist2(r, p), r))
-                .filter(|&(d, _)| d <= want2)
-                .collect();
-            want.sort_by(|a, b| a.0.total_cmp(&b.0));
-            {
-                let mut st = shared.stats.lock();
-                st.pending = want.len();
-            }
-            if want.is_empty() {
-                break;
-            }
-            let mut loaded_any = false;
-            for &(_, r) in want.iter().take(LOADS_PER_LOOK) {
-                if shared.stop.load(Ordering::SeqCst) {
-                    return;
-                }
-                // A block's size is known before it is read.
-                let need = layout.entries[r].length;
-                if bytes + need > params.budget_bytes {
-                    over_budget += 1;
-                    continue;
-                }
-                let t = Instant::now();
-                match file.read_region(r) {
-                    Ok(d) => {
-                        bytes += d.bytes_in_memory() as u64;
-                        resident[r] = Some(Arc::new(d));
-                        changed = true;
-                        loaded_any = true;
-                        let mut st = shared.stats.lock();
-                        st.loaded_total += 1;
-                        push_capped(&mut st.load_ms, ms(t), KEEP_TIMES);
-                    }
-                    Err(e) => shared.stats.lock().last_error = Some(e.to_string()),
-                }
-            }
-            if !loaded_any {
-                // Everything left is over budget or unreadable: stays unknown.
-                over_budget = over_budget.max(want.len());
-                break;
-            }
-            if let Some(q) = *shared.focus.lock() {
-                p = q;
-            }
-        }
-        if changed {
-            let t = Instant::now();
-            match compose(&file, &layout, &resident) {
-                Ok(scene) => {
-                    version += 1;
-                    let leaves = scene.scene.octree().leaf_count();
-                    let old = std::mem::replace(
-                        &mut *shared.current.write(),
-                        Snapshot {
-                            scene,
-                            obstacles: Arc::new(Vec::new()),
-                            version: (version, 1),
-                        },
-                    );
-                    // Freed after the lock is released: the last reference to an old snapshot
-                    // frees tens of megabytes, which a planner taking a snapshot must not wait for.
-                    drop(old);
-                    let mut st = shared.stats.lock();
-                    st.snapshot_leaves = leaves;
-                    st.version = version;
-                    push_capped(&mut st.publish_ms, ms(t), KEEP_PUBLISH_TIMES);
-                }
-                Err(e) => shared.stats.lock().last_error = Some(e.to_string()),
-            }
-        }
-        {
-            let mut st = shared.stats.lock();
-            st.resident = resident.iter().filter(|r| r.is_some()).count();
-            st.resident_bytes = bytes;
-            st.over_budget = over_budget;
-            st.pending = 0;
-        }
-        shared.settled.fetch_max(seq, Ordering::SeqCst);
+        };
         // Until the focus moves: a short nap, then a new pass (cheap when nothing changed).
         let mut f = shared.focus.lock();
         if !shared.stop.load(Ordering::SeqCst) {
             shared.wake.wait_for(&mut f, FOCUS_POLL);
         }
     }
+}
+
+/// One pass around focus `p`: drop, load, publish. `false` if the stream is stopping.
+#[allow(clippy::too_many_arguments)]
+fn pass(
+    shared: &Shared,
+    layout: &Layout,
+    file: &mut RegionFile,
+    resident: &mut [Option<Arc<RegionData>>],
+    failed: &mut [bool],
+    bytes: &mut u64,
+    version: &mut u64,
+    params: &StreamParams,
+    mut p: Vec3,
+) -> bool {
+    let keep2 = (params.radius_m + params.unload_margin_m).powi(2);
+    let want2 = params.radius_m * params.radius_m;
+    let dist2 = |r: usize, p: Vec3| point_box_dist2(p, layout.bounds[r].0, layout.bounds[r].1);
+    let mut changed = false;
+    let evict = |r: usize, resident: &mut [Option<Arc<RegionData>>], bytes: &mut u64| {
+        if let Some(d) = resident[r].take() {
+            *bytes -= d.bytes_in_memory() as u64;
+            shared.stats.lock().dropped_total += 1;
+        }
+    };
+    // Drop what is beyond the margin.
+    for r in 0..resident.len() {
+        if resident[r].is_some() && dist2(r, p) > keep2 {
+            evict(r, resident, bytes);
+            changed = true;
+        }
+    }
+    // Load what is within the radius, nearest first, looking at the focus again every few
+    // loads so the order follows a moving user. Past the budget, a region is loaded in place
+    // of farther ones (farthest first), or left out for this pass.
+    let mut skipped = vec![false; resident.len()];
+    loop {
+        let mut want: Vec<(f32, usize)> = (0..resident.len())
+            .filter(|&r| resident[r].is_none() && !failed[r] && !skipped[r])
+            .map(|r| (dist2(r, p), r))
+            .filter(|&(d, _)| d <= want2)
+            .collect();
+        want.sort_by(|a, b| a.0.total_cmp(&b.0));
+        shared.stats.lock().pending = want.len();
+        if want.is_empty() {
+            break;
+        }
+        for &(d, r) in want.iter().take(LOADS_PER_LOOK) {
+            if shared.stop.load(Ordering::SeqCst) {
+                return false;
+            }
+            // A block's size (about its size in memory) is known before it is read.
+            let need = layout.entries[r].length;
+            if *bytes + need > params.budget_bytes {
+                let mut farther: Vec<(f32, usize)> = (0..resident.len())
+                    .filter(|&q| resident[q].is_some())
+                    .map(|q| (dist2(q, p), q))
+                    .filter(|&(dq, _)| dq > d)
+                    .collect();
+                farther.sort_by(|a, b| b.0.total_cmp(&a.0));
+                for (_, q) in farther {
+                    if *bytes + need <= params.budget_bytes {
+                        break;
+                    }
+                    evict(q, resident, bytes);
+                    changed = true;
+                }
+                if *bytes + need > params.budget_bytes {
+                    skipped[r] = true;
+                    continue;
+                }
+            }
+            let t = Instant::now();
+            match file.read_region(r) {
+                Ok(d) => {
+                    *bytes += d.bytes_in_memory() as u64;
+                    resident[r] = Some(Arc::new(d));
+                    changed = true;
+                    let mut st = shared.stats.lock();
+                    st.loaded_total += 1;
+                    push_capped(&mut st.load_ms, ms(t), KEEP_TIMES);
+                }
+                Err(e) => {
+                    failed[r] = true;
+                    let mut st = shared.stats.lock();
+                    st.load_errors += 1;
+                    st.last_error = Some(e.to_string());
+                }
+            }
+        }
+        if let Some(q) = *shared.focus.lock() {
+            p = q;
+        }
+    }
+    if changed {
+        let t = Instant::now();
+        match compose(file, layout, resident) {
+            Ok(scene) => {
+                *version += 1;
+                let leaves = scene.scene.octree().leaf_count();
+                let old = std::mem::replace(
+                    &mut *shared.current.write(),
+                    Snapshot {
+                        scene,
+                        obstacles: Arc::new(Vec::new()),
+                        version: (*version, 1),
+                    },
+                );
+                // Freed after the lock is released: the last reference to an old snapshot
+                // frees tens of megabytes, which a planner taking a snapshot must not wait for.
+                drop(old);
+                let mut st = shared.stats.lock();
+                st.snapshot_leaves = leaves;
+                st.version = *version;
+                push_capped(&mut st.publish_ms, ms(t), KEEP_PUBLISH_TIMES);
+            }
+            Err(e) => shared.stats.lock().last_error = Some(e.to_string()),
+        }
+    }
+    let over_budget = (0..resident.len())
+        .filter(|&r| skipped[r] && resident[r].is_none())
+        .count();
+    let mut st = shared.stats.lock();
+    st.resident = resident.iter().filter(|r| r.is_some()).count();
+    st.resident_bytes = *bytes;
+    st.over_budget = over_budget;
+    st.pending = 0;
+    true
 }
 
 #[cfg(all(test, feature = "bake"))]
@@ -720,7 +788,63 @@ mod tests {
             "{stats:?}"
         );
         assert_eq!(stats.resident, st.regions().len() - 1);
+        assert_eq!(stats.load_errors, 1);
         assert_eq!(snap.scene.scene.unknown_leaves().len(), 1);
+        // Not read again on later passes.
+        st.set_focus(Vec3::new(1.0, 0.0, 0.0));
+        assert!(st.wait_settled(Duration::from_secs(60)));
+        assert_eq!(st.stats().load_errors, 1);
+        assert_eq!(st.stats().loaded_total, stats.loaded_total);
+    }
+
+    #[test]
+    fn past_its_budget_a_stream_loads_the_region_under_the_user_in_place_of_farther_ones() {
+        let (whole, p) = file("evict");
+        let (lo, hi) = whole.octree().root_bounds();
+        let y = lo.y + 6.0;
+        let a = Vec3::new(lo.x + 20.0, y, (lo.z + hi.z) / 2.0);
+        // A budget that holds what lies within the radius of `a`, no more.
+        let params = StreamParams {
+            radius_m: 40.0,
+            unload_margin_m: 1e4,
+            budget_bytes: u64::MAX,
+        };
+        let probe = StreamingScene::open(&p, params).unwrap();
+        settle(&probe, a);
+        let budget = probe.stats().resident_bytes;
+        drop(probe);
+        let st = StreamingScene::open(&p, StreamParams { budget_bytes: budget, ..params }).unwrap();
+        settle(&st, a);
+        // 30 m on, well inside the unload margin: nothing is dropped for distance, so the regions
+        // ahead load only in place of those farthest behind.
+        let b = a + Vec3::new(30.0, 0.0, 0.0);
+        let snap = settle(&st, b);
+        let stats = st.stats();
+        assert!(stats.resident_bytes <= budget && stats.dropped_total > 0, "{stats:?}");
+        let s = &snap.scene.scene;
+        let o = s.octree();
+        let here = o.locate(b).unwrap();
+        assert!(s.unknown_leaves().binary_search(&here).is_err(), "the region under the user is loaded");
+        // Every region within 16 m of the user is loaded (what the budget held around `a` holds
+        // far more than that).
+        let cell = whole.octree().min_voxel();
+        let d = |e: &RegionEntry| {
+            let (x, y) = e.bounds(lo, cell);
+            point_box_dist2(b, x, y)
+        };
+        let loaded = |e: &RegionEntry| s.unknown_leaves().binary_search(&o.locate_code(e.code())).is_err();
+        let near: Vec<&RegionEntry> = st.regions().iter().filter(|e| d(e) <= 256.0).collect();
+        assert!(near.len() > 1 && near.iter().all(|e| loaded(e)), "{} near", near.len());
+        check_against_whole(whole, &st, &snap);
+    }
+
+    #[test]
+    fn a_streaming_snapshot_is_not_saved_as_if_it_were_the_scene() {
+        let (_, p) = file("save");
+        let st = StreamingScene::open(&p, StreamParams { radius_m: 10.0, ..Default::default() }).unwrap();
+        let snap = settle(&st, Vec3::ZERO);
+        let m = snap.scene.scene.save(&p.with_file_name("copy.dpscene")).unwrap_err().to_string();
+        assert!(m.contains("not loaded"), "{m}");
     }
 
     #[test]

@@ -438,6 +438,8 @@ pub(crate) struct Head {
 impl Head {
     fn block_context(&self) -> BlockContext {
         BlockContext {
+            origin: self.origin,
+            cell: self.cell,
             depth: self.depth,
             leaves: self.n,
             actions: self.actions.len(),
@@ -724,8 +726,24 @@ impl Scene {
 
     /// Writes the scene to `path` atomically: a temporary file in the same directory is
     /// written, flushed to disk and renamed over `path`, so a crash leaves the old file intact.
+    ///
+    /// A streaming scene's snapshot (with [`Scene::unknown_leaves`]) is refused: its regions
+    /// not loaded would be written as solid geometry.
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        self.check_savable()?;
         write_atomic(path, &self.to_bytes())
+    }
+
+    /// An error for a streaming scene's snapshot, whose unloaded regions are placeholders.
+    pub(crate) fn check_savable(&self) -> Result<(), SceneError> {
+        if self.unknown.is_empty() {
+            Ok(())
+        } else {
+            Err(SceneError::Invalid(format!(
+                "this is a streaming scene's snapshot: {} regions of it are not loaded; save the scene file it streams instead",
+                self.unknown.len()
+            )))
+        }
     }
 
     /// Loads a scene file.
@@ -945,6 +963,18 @@ pub fn merge_parts(parts: &[&[u8]]) -> Result<Vec<u8>, SceneError> {
                 c.version
             )));
         }
+        let tags: Vec<Tag> = c
+            .table
+            .iter()
+            .map(|(t, _)| *t)
+            .filter(|t| *t != RIDX && *t != RDAT)
+            .collect();
+        if tags != head_tags {
+            return Err(SceneError::Invalid(format!(
+                "part files 1 and {} come from different bakes: one has a geo frame, the other not",
+                k + 1
+            )));
+        }
         for tag in &head_tags {
             if c.section(*tag)? != c0.section(*tag)? {
                 return Err(SceneError::Invalid(format!(
@@ -1099,8 +1129,11 @@ impl RegionFile {
             0
         };
         let table = read(0, (HEADER_SIZE + count * SECTION_ENTRY) as u64)?;
+        // A file shorter than its table has fewer entries than it claims: parse_container
+        // below names the truncation.
         let rdat_at = (0..count)
             .map(|i| HEADER_SIZE + i * SECTION_ENTRY)
+            .filter(|&e| e + SECTION_ENTRY <= table.len())
             .find(|&e| table[e..e + 4] == RDAT)
             .map_or(len, |e| u64_at(&table, e + 8).min(len));
         let prefix = read(0, rdat_at.max(table.len() as u64))?;
@@ -1806,6 +1839,50 @@ mod tests {
         resign(&mut x);
         let m = Scene::from_bytes(&x).unwrap_err().to_string();
         assert!(m.contains("padding byte"), "{m}");
+    }
+
+    #[test]
+    fn a_block_numbering_its_vertices_out_of_first_use_order_is_rejected_though_its_checksums_match() {
+        let (s, b) = regioned();
+        let index = region_index(b);
+        let a = s.actions.len();
+        let (k, e) = index
+            .entries
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.vertices >= 2)
+            .expect("a region with triangles");
+        let rdat = u64_at(b, entry(b, b"RDAT") + 8) as usize;
+        let (n, m, v, t) = (e.leaves as usize, e.adjacency as usize, e.vertices as usize, e.triangles as usize);
+        let at = rdat + e.offset as usize;
+        let verts = at + 8 * n + 4 * (n + 1) + 4 * m;
+        let tris = verts + 12 * v;
+        let mut x = b.clone();
+        // The same geometry with vertices 0 and 1 swapped and the triangles renumbered.
+        for i in 0..12 {
+            x.swap(verts + i, verts + 12 + i);
+        }
+        for j in 0..3 * t {
+            let p = tris + 4 * j;
+            let id = u32_at(&x, p);
+            let id = match id {
+                0 => 1,
+                1 => 0,
+                other => other,
+            };
+            x[p..p + 4].copy_from_slice(&id.to_le_bytes());
+        }
+        let end = at + e.length as usize;
+        let mut h = crc32fast::Hasher::new();
+        h.update(&x[at..end]);
+        let crc = h.finalize();
+        let ridx = u64_at(b, entry(b, b"RIDX") + 8) as usize;
+        let ce = ridx + region::INDEX_HEAD + 48 * k + 28;
+        x[ce..ce + 4].copy_from_slice(&crc.to_le_bytes());
+        resign(&mut x);
+        let _ = a;
+        let m = Scene::from_bytes(&x).unwrap_err().to_string();
+        assert!(m.contains("order of first use"), "{m}");
     }
 
     #[test]

@@ -171,6 +171,9 @@ pub struct RegionIndex {
 /// The scene-wide facts a region's block is checked against.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct BlockContext {
+    /// Root min corner, metres, and finest voxel edge, metres: where a triangle's centroid is.
+    pub origin: Vec3,
+    pub cell: f32,
     pub depth: u32,
     pub leaves: u64,
     pub actions: usize,
@@ -253,10 +256,7 @@ impl RegionIndex {
                     "entry {i} overlaps or precedes the one before"
                 )));
             }
-            if e.leaves == 0
-                || u64::from(e.first_leaf) + u64::from(e.leaves) > ctx.leaves
-                || u64::from(e.adjacency) > u64::from(u32::MAX)
-            {
+            if e.leaves == 0 || u64::from(e.first_leaf) + u64::from(e.leaves) > ctx.leaves {
                 return Err(bad(format!(
                     "entry {i}: leaves {}..+{} of {}",
                     e.first_leaf, e.leaves, ctx.leaves
@@ -379,11 +379,13 @@ pub(crate) fn decode_block(
             e.level()
         ))
     };
-    if b.len() as u64 != e.length {
+    // The index checked this already; checked again so that no caller can get it wrong.
+    if b.len() as u64 != e.length || e.block_len(ctx.actions as u64) != Some(e.length) {
         return Err(bad(format!(
-            "{} bytes, the index says {}",
+            "{} bytes, the index says {} and its counts {:?}",
             b.len(),
-            e.length
+            e.length,
+            e.block_len(ctx.actions as u64)
         )));
     }
     let computed = crc(b);
@@ -473,10 +475,31 @@ pub(crate) fn decode_block(
         return Err(bad("a vertex is not finite".into()));
     }
     let triangles: Vec<[u32; 3]> = tris.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    if triangles.iter().flatten().any(|&i| i as usize >= v) {
-        return Err(bad(
-            "a triangle refers to a vertex that does not exist".into()
-        ));
+    // The writer numbers a block's vertices in order of first use and keeps only used ones,
+    // and puts a triangle in the region of its centroid: anything else would load but not
+    // re-save to the same bytes.
+    let mut next = 0u32;
+    for &i in triangles.iter().flatten() {
+        if i > next || i as usize >= v {
+            return Err(bad(format!(
+                "triangle vertex {i}: vertices must be numbered in order of first use (next new one {next})"
+            )));
+        }
+        next += u32::from(i == next);
+    }
+    if next as usize != v {
+        return Err(bad(format!(
+            "{} of its {v} vertices are used by no triangle",
+            v - next as usize
+        )));
+    }
+    let side = 1u32 << ctx.depth;
+    let span = morton::span(e.level());
+    for (k, t) in triangles.iter().enumerate() {
+        let code = centroid_code(t.map(|i| vertices[i as usize]), ctx.origin, ctx.cell, side);
+        if !(e.code()..e.code() + span).contains(&code) {
+            return Err(bad(format!("triangle {k}'s centroid lies in another region")));
+        }
     }
     if tlab.iter().any(|&l| usize::from(l) >= ctx.labels) {
         return Err(bad("a triangle has an unknown label id".into()));
@@ -539,14 +562,20 @@ pub(crate) fn triangle_regions(
     mesh.triangles
         .iter()
         .map(|t| {
-            let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-            let centroid = (a + b + c) / 3.0;
-            let f = (centroid - o.origin) / o.cell;
-            let cl = |x: f32| (x.floor().max(0.0) as u32).min(n - 1);
-            let code = morton::encode(cl(f.x), cl(f.y), cl(f.z));
+            let code = centroid_code(t.map(|i| mesh.vertices[i as usize]), o.origin, o.cell, n);
             (codes.partition_point(|&c| c <= code) - 1) as u32
         })
         .collect()
+}
+
+/// Morton code of the finest cell holding a triangle's centroid, clamped into a root of `n`
+/// cells per side at `origin` with cells of `cell` metres: the one rule the writer and the
+/// loader share.
+fn centroid_code([a, b, c]: [Vec3; 3], origin: Vec3, cell: f32, n: u32) -> u64 {
+    let f = ((a + b + c) / 3.0 - origin) / cell;
+    // NaN and negatives clamp to 0 (`as` saturates; vertices are finite, a far centroid may overflow).
+    let cl = |x: f32| (x.floor().max(0.0) as u32).min(n - 1);
+    morton::encode(cl(f.x), cl(f.y), cl(f.z))
 }
 
 /// Contiguous shares of `weights` (one per region) for `parts` machines, each near an equal

@@ -22,6 +22,7 @@ namespace DragonPath
         /// <summary>The native defaults: regions within 314 m of the focus, at most 256 MiB.</summary>
         public static DpStreamParams DefaultParams()
         {
+            Dp.EnsureAbi();
             DpStreamParams p;
             Dp.Check(NativeMethods.dp_stream_params_default(out p));
             return p;
