@@ -1072,10 +1072,14 @@ pub fn read_index(b: &[u8]) -> Result<Option<(RegionIndex, Vec3, f32)>, SceneErr
     Ok(Some((index, head.origin, head.cell)))
 }
 
+/// What a [`RegionFile`] reads from: a file, or bytes in memory.
+trait ReadSeek: std::io::Read + std::io::Seek + Send {}
+impl<T: std::io::Read + std::io::Seek + Send> ReadSeek for T {}
+
 /// A version 3 scene file opened for reading region by region: the index is read and checked
 /// at once, each region's block when asked (what a streaming scene does).
 pub struct RegionFile {
-    file: std::fs::File,
+    file: Box<dyn ReadSeek>,
     path: std::path::PathBuf,
     pub(crate) head: Head,
     index: RegionIndex,
@@ -1087,14 +1091,37 @@ impl RegionFile {
     /// index (their checksum included), not the blocks. A version 1 or 2 file, or a part of a
     /// split bake, is an error that says so.
     pub fn open(path: &Path) -> Result<RegionFile, SceneError> {
-        use std::io::{Read, Seek, SeekFrom};
         let io = |op, e| SceneError::Io {
             op,
             path: path.to_path_buf(),
             source: e,
         };
-        let mut file = std::fs::File::open(path).map_err(|e| io("opening", e))?;
+        let file = std::fs::File::open(path).map_err(|e| io("opening", e))?;
         let len = file.metadata().map_err(|e| io("reading", e))?.len();
+        Self::from_reader(Box::new(file), len, path)
+    }
+
+    /// [`RegionFile::open`] on bytes in memory (the same checks; for tests and fuzzing).
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<RegionFile, SceneError> {
+        let len = bytes.len() as u64;
+        Self::from_reader(
+            Box::new(std::io::Cursor::new(bytes)),
+            len,
+            Path::new("<memory>"),
+        )
+    }
+
+    fn from_reader(
+        mut file: Box<dyn ReadSeek>,
+        len: u64,
+        path: &Path,
+    ) -> Result<RegionFile, SceneError> {
+        use std::io::SeekFrom;
+        let io = |op, e| SceneError::Io {
+            op,
+            path: path.to_path_buf(),
+            source: e,
+        };
         if len > MAX_FILE_SIZE {
             return Err(SceneError::Limit {
                 what: "scene file size",
@@ -1166,7 +1193,7 @@ impl RegionFile {
 
     /// Reads, checks and decodes region `i` (an index into [`RegionIndex::entries`]).
     pub fn read_region(&mut self, i: usize) -> Result<RegionData, SceneError> {
-        use std::io::{Read, Seek, SeekFrom};
+        use std::io::SeekFrom;
         let e = *self
             .index
             .entries
