@@ -443,7 +443,10 @@ pub fn predict_scene_in(
     let lo = all.partition_point(|s| s.leaf < leaves.start);
     let hi = all.partition_point(|s| s.leaf < leaves.end);
     let b = params.batch.clamp(1, MAX_BATCH);
-    let (run_lo, run_hi) = ((lo / b) * b, hi.div_ceil(b).saturating_mul(b).min(all.len()));
+    let (run_lo, run_hi) = (
+        (lo / b) * b,
+        hi.div_ceil(b).saturating_mul(b).min(all.len()),
+    );
     let (run_values, model_seconds) =
         predict_samples(scene, predictor, &all[run_lo..run_hi], params, progress)?;
     let actions = predictor.actions().to_vec();

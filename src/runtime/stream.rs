@@ -406,7 +406,8 @@ fn loader(
                     .cloned()
                     .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
                     .unwrap_or_default();
-                shared.stats.lock().last_error = Some(format!("the loading thread panicked: {msg}"));
+                shared.stats.lock().last_error =
+                    Some(format!("the loading thread panicked: {msg}"));
                 shared.settled.fetch_max(seq, Ordering::SeqCst)
             }
         };
@@ -813,18 +814,31 @@ mod tests {
         settle(&probe, a);
         let budget = probe.stats().resident_bytes;
         drop(probe);
-        let st = StreamingScene::open(&p, StreamParams { budget_bytes: budget, ..params }).unwrap();
+        let st = StreamingScene::open(
+            &p,
+            StreamParams {
+                budget_bytes: budget,
+                ..params
+            },
+        )
+        .unwrap();
         settle(&st, a);
         // 30 m on, well inside the unload margin: nothing is dropped for distance, so the regions
         // ahead load only in place of those farthest behind.
         let b = a + Vec3::new(30.0, 0.0, 0.0);
         let snap = settle(&st, b);
         let stats = st.stats();
-        assert!(stats.resident_bytes <= budget && stats.dropped_total > 0, "{stats:?}");
+        assert!(
+            stats.resident_bytes <= budget && stats.dropped_total > 0,
+            "{stats:?}"
+        );
         let s = &snap.scene.scene;
         let o = s.octree();
         let here = o.locate(b).unwrap();
-        assert!(s.unknown_leaves().binary_search(&here).is_err(), "the region under the user is loaded");
+        assert!(
+            s.unknown_leaves().binary_search(&here).is_err(),
+            "the region under the user is loaded"
+        );
         // Every region within 16 m of the user is loaded (what the budget held around `a` holds
         // far more than that).
         let cell = whole.octree().min_voxel();
@@ -832,18 +846,38 @@ mod tests {
             let (x, y) = e.bounds(lo, cell);
             point_box_dist2(b, x, y)
         };
-        let loaded = |e: &RegionEntry| s.unknown_leaves().binary_search(&o.locate_code(e.code())).is_err();
+        let loaded = |e: &RegionEntry| {
+            s.unknown_leaves()
+                .binary_search(&o.locate_code(e.code()))
+                .is_err()
+        };
         let near: Vec<&RegionEntry> = st.regions().iter().filter(|e| d(e) <= 256.0).collect();
-        assert!(near.len() > 1 && near.iter().all(|e| loaded(e)), "{} near", near.len());
+        assert!(
+            near.len() > 1 && near.iter().all(|e| loaded(e)),
+            "{} near",
+            near.len()
+        );
         check_against_whole(whole, &st, &snap);
     }
 
     #[test]
     fn a_streaming_snapshot_is_not_saved_as_if_it_were_the_scene() {
         let (_, p) = file("save");
-        let st = StreamingScene::open(&p, StreamParams { radius_m: 10.0, ..Default::default() }).unwrap();
+        let st = StreamingScene::open(
+            &p,
+            StreamParams {
+                radius_m: 10.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let snap = settle(&st, Vec3::ZERO);
-        let m = snap.scene.scene.save(&p.with_file_name("copy.dpscene")).unwrap_err().to_string();
+        let m = snap
+            .scene
+            .scene
+            .save(&p.with_file_name("copy.dpscene"))
+            .unwrap_err()
+            .to_string();
         assert!(m.contains("not loaded"), "{m}");
     }
 

@@ -1869,7 +1869,8 @@ mod tests {
     }
 
     #[test]
-    fn a_block_numbering_its_vertices_out_of_first_use_order_is_rejected_though_its_checksums_match() {
+    fn a_block_numbering_its_vertices_out_of_first_use_order_is_rejected_though_its_checksums_match()
+     {
         let (s, b) = regioned();
         let index = region_index(b);
         let a = s.actions.len();
@@ -1880,7 +1881,12 @@ mod tests {
             .find(|(_, e)| e.vertices >= 2)
             .expect("a region with triangles");
         let rdat = u64_at(b, entry(b, b"RDAT") + 8) as usize;
-        let (n, m, v, t) = (e.leaves as usize, e.adjacency as usize, e.vertices as usize, e.triangles as usize);
+        let (n, m, v, t) = (
+            e.leaves as usize,
+            e.adjacency as usize,
+            e.vertices as usize,
+            e.triangles as usize,
+        );
         let at = rdat + e.offset as usize;
         let verts = at + 8 * n + 4 * (n + 1) + 4 * m;
         let tris = verts + 12 * v;
@@ -1910,6 +1916,24 @@ mod tests {
         let _ = a;
         let m = Scene::from_bytes(&x).unwrap_err().to_string();
         assert!(m.contains("order of first use"), "{m}");
+    }
+
+    #[test]
+    fn a_region_file_shorter_than_its_table_is_an_error_not_a_panic() {
+        let (_, b) = regioned();
+        // The header alone, and cut anywhere in the table or before RDAT.
+        let rdat = u64_at(b, entry(b, b"RDAT") + 8) as usize;
+        for len in [64usize, 70, 88, 100, 200, rdat - 8, rdat, rdat + 8] {
+            let e = RegionFile::from_bytes(b[..len].to_vec())
+                .err()
+                .expect("short file refused");
+            assert!(
+                matches!(e, SceneError::Truncated { .. } | SceneError::Malformed(_)),
+                "{len}: {e}"
+            );
+        }
+        // The whole file opens.
+        assert!(RegionFile::from_bytes(b.clone()).is_ok());
     }
 
     #[test]

@@ -498,7 +498,9 @@ pub(crate) fn decode_block(
     for (k, t) in triangles.iter().enumerate() {
         let code = centroid_code(t.map(|i| vertices[i as usize]), ctx.origin, ctx.cell, side);
         if !(e.code()..e.code() + span).contains(&code) {
-            return Err(bad(format!("triangle {k}'s centroid lies in another region")));
+            return Err(bad(format!(
+                "triangle {k}'s centroid lies in another region"
+            )));
         }
     }
     if tlab.iter().any(|&l| usize::from(l) >= ctx.labels) {
