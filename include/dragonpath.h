@@ -1096,7 +1096,7 @@ typedef struct DpStreamStats {
    */
   float load_ms_max;
   /**
-   * 1 if a region failed its checks (it stays unknown; the log says which), else 0.
+   * Regions whose bytes failed their checks: they stay unknown and are not read again.
    */
   uint32_t load_errors;
 } DpStreamStats;
