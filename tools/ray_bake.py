@@ -103,24 +103,28 @@ def main() -> int:
     else:
         ray.init(num_cpus=a.workers, include_dashboard=False, logging_level="ERROR")
     init_s = time.monotonic() - t_init
+    d = tempfile.mkdtemp(prefix="dp-ray-merge-")
     try:
         task = ray.remote(num_cpus=a.cpus_per_part, max_retries=1)(_bake_part)
         t = time.monotonic()
         binary_ref, files_ref = ray.put(binary), ray.put(files)
-        refs = [task.remote(binary_ref, files_ref, bake_args, i, a.parts) for i in range(1, a.parts + 1)]
-        results = ray.get(refs)
-        fan_out_s = time.monotonic() - t
-    finally:
-        ray.shutdown()
-
-    d = tempfile.mkdtemp(prefix="dp-ray-merge-")
-    try:
-        paths = []
-        for i, (data, _, _) in enumerate(results, 1):
+        part_of = {task.remote(binary_ref, files_ref, bake_args, i, a.parts): i for i in range(1, a.parts + 1)}
+        # Drained as parts finish (ray.wait), each written out at once: the driver never holds
+        # all parts in memory.
+        pending, results, paths = list(part_of), {}, []
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            data, stats, secs = ray.get(done[0])
+            i = part_of[done[0]]
             p = os.path.join(d, f"part-{i}.dpscene")
             with open(p, "wb") as f:
                 f.write(data)
             paths.append(p)
+            results[i] = (stats, secs)
+            del data
+        fan_out_s = time.monotonic() - t
+        ray.shutdown()
+        results = [(None, *results[i]) for i in range(1, a.parts + 1)]
         t = time.monotonic()
         m = subprocess.run([binary_path, "merge", *paths, "--out", a.out, "--json"], capture_output=True, text=True)
         if m.returncode != 0:
@@ -164,6 +168,7 @@ def main() -> int:
         print(json.dumps(report, indent=2))
         return 0 if report.get("bit_exact", True) else 1
     finally:
+        ray.shutdown()  # a no-op when already down
         shutil.rmtree(d, ignore_errors=True)
 
 
