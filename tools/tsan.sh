@@ -4,8 +4,9 @@
 #   1. the C stress tests (tests/c/test_stress.c: 4 threads on one planner and scene;
 #      tests/c/test_live_stress.c: updates, obstacles and two live planners at once) against the
 #      library built with the sanitizer, linked into clang -fsanitize=thread programs, and
-#   2. the replan service's tests (worker threads, supersede, cancel, handover) and the live
-#      world's threaded test (updates while four threads plan).
+#   2. the replan service's tests (worker threads, supersede, cancel, handover), the streaming
+#      scene's (its loading thread, snapshots taken while it publishes, planners on it; all under
+#      `runtime::`) and the live world's threaded test (updates while four threads plan).
 # Any data race fails with a "WARNING: ThreadSanitizer" report; logs in target/tsan*.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -84,7 +84,9 @@ pub unsafe extern "C" fn dp_stream_open(
     })
 }
 
-/// Frees a stream (NULL is fine). Its loading thread stops once no planner holds it.
+/// Frees a stream (NULL is fine). Its loading thread stops once no planner holds it; the last
+/// release joins it, which waits for the pass under way (at most one snapshot build: about
+/// 0.1 s on a 4-million-leaf city).
 ///
 /// # Safety
 /// `stream` is NULL or live, and not used after.
