@@ -151,7 +151,7 @@ pub unsafe extern "C" fn dp_planner_create_streaming(
     boundary(|| {
         let s = arg!(stream, "stream");
         out!(out_planner, "out_planner");
-        let source = super::stream::source(s)?;
+        let source: Arc<dyn SceneSource> = s.inner.clone();
         // SAFETY: forwarded contract.
         let p = unsafe { planner_on(source, params) }?;
         // SAFETY: checked non-NULL.

@@ -4,9 +4,7 @@
 //! `dp_planner_create_streaming` plan each request on the regions loaded when it starts; a
 //! region not loaded is unknown space they keep out of (`DP_RESULT_UNKNOWN_NEARBY`).
 
-use super::boundary::{
-    Fallible, arg, boundary, fail, free_box, new_box, out, path_arg, scene_status, sized,
-};
+use super::boundary::{arg, boundary, fail, free_box, new_box, out, path_arg, scene_status, sized};
 use super::scene::{DpScene, new_shared};
 use super::types::*;
 use crate::runtime::SceneSource;
@@ -203,9 +201,4 @@ pub unsafe extern "C" fn dp_stream_scene(
         unsafe { *out_scene = new_shared(s.inner.snapshot().scene) };
         Ok(())
     })
-}
-
-/// Used by `dp_planner_create_streaming`.
-pub(crate) fn source(s: &DpStream) -> Fallible<Arc<dyn SceneSource>> {
-    Ok(s.inner.clone())
 }

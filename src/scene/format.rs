@@ -1586,11 +1586,13 @@ mod tests {
     fn bytes_a_writer_leaves_zero_are_rejected_even_with_a_valid_checksum() {
         // Both versions: version 2's GEOF must not open a gap a writer would not leave.
         for b in [bytes().1, geo_bytes()] {
-            check_every_unwritten_byte_is_rejected(b);
+            check_every_unwritten_byte_is_rejected(b, [b"KEYS", b"FLAG"], b"TLAB");
         }
     }
 
-    fn check_every_unwritten_byte_is_rejected(b: &[u8]) {
+    /// Every reserved and padding byte of `b` set, `swap`'s two table entries exchanged and the
+    /// last section, `last`, moved off its offset: each re-signed and rejected, naming why.
+    fn check_every_unwritten_byte_is_rejected(b: &[u8], swap: [&[u8; 4]; 2], last: &[u8; 4]) {
         let edited = |edit: &dyn Fn(&mut Vec<u8>)| {
             let mut x = b.to_vec();
             edit(&mut x);
@@ -1627,7 +1629,7 @@ mod tests {
             assert!(m.contains(&format!("padding byte {i}")), "{m}");
         }
         // Two sections swapped in the table (each still pointing at its own bytes).
-        let (a, c) = (entry(b, b"KEYS"), entry(b, b"FLAG"));
+        let (a, c) = (entry(b, swap[0]), entry(b, swap[1]));
         let m = edited(&|x| {
             let (ea, ec) = (x[a..a + 24].to_vec(), x[c..c + 24].to_vec());
             x[a..a + 24].copy_from_slice(&ec);
@@ -1636,7 +1638,7 @@ mod tests {
         assert!(m.contains("not the format's"), "{m}");
         // A section moved off the writer's offset (into the padding before it is not possible
         // without overlap, so the last one, with the file grown to keep it inside).
-        let t = entry(b, b"TLAB");
+        let t = entry(b, last);
         let m = edited(&|x| {
             let off = u64_at(x, t + 8);
             x[t + 8..t + 16].copy_from_slice(&(off + 8).to_le_bytes());
@@ -1939,40 +1941,9 @@ mod tests {
     #[test]
     fn version_3_rejects_every_byte_a_writer_leaves_zero() {
         let (_, b) = regioned();
-        let edited = |edit: &dyn Fn(&mut Vec<u8>)| {
-            let mut x = b.to_vec();
-            edit(&mut x);
-            resign(&mut x);
-            Scene::from_bytes(&x).unwrap_err().to_string()
-        };
-        for i in 28..HEADER_SIZE {
-            let m = edited(&|x| x[i] = 0x5A);
-            assert!(m.contains(&format!("header byte {i}")), "{m}");
-        }
-        let n = u32_at(b, 12) as usize;
-        let mut pads = Vec::new();
-        let mut end = HEADER_SIZE + n * SECTION_ENTRY;
-        for k in 0..n {
-            let e = HEADER_SIZE + k * SECTION_ENTRY;
-            let m = edited(&|x| x[e + 5] = 1);
-            assert!(m.contains(&format!("entry {k}")), "{m}");
-            let off = u64_at(b, e + 8) as usize;
-            pads.extend(end..off);
-            end = off + u64_at(b, e + 16) as usize;
-        }
-        assert_eq!(end, b.len(), "RDAT is last and 8-aligned");
-        assert!(!pads.is_empty());
-        for &i in &pads {
-            let m = edited(&|x| x[i] = 1);
-            assert!(m.contains(&format!("padding byte {i}")), "{m}");
-        }
-        let (a, c) = (entry(b, b"LABL"), entry(b, b"ACTN"));
-        let m = edited(&|x| {
-            let (ea, ec) = (x[a..a + 24].to_vec(), x[c..c + 24].to_vec());
-            x[a..a + 24].copy_from_slice(&ec);
-            x[c..c + 24].copy_from_slice(&ea);
-        });
-        assert!(m.contains("not the format's"), "{m}");
+        let last = HEADER_SIZE + (u32_at(b, 12) as usize - 1) * SECTION_ENTRY;
+        assert_eq!(&b[last..last + 4], b"RDAT", "RDAT is the last section");
+        check_every_unwritten_byte_is_rejected(b, [b"LABL", b"ACTN"], b"RDAT");
     }
 
     #[test]
