@@ -1590,6 +1590,39 @@ DpStatus dp_predictor_info(const struct DpPredictor *predictor,
 
 #if defined(DRAGONPATH_ONNX)
 /**
+ * Copies the name of output column `index` (below `dp_predictor_info`'s action count) like
+ * `dp_last_error_message` does: the names `dp_scene_predict` gives the scene's actions, for
+ * an engine that predicts in batches itself and applies the values with
+ * `dp_scene_apply_location_values`.
+ *
+ * # Safety
+ * `predictor` live; `buf` NULL or valid for `cap` bytes; `out_len` valid.
+ */
+DpStatus dp_predictor_action_name(const struct DpPredictor *predictor,
+                                  uint32_t index,
+                                  char *buf,
+                                  size_t cap,
+                                  size_t *out_len);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
+ * Copies the predictor's provenance (model file name and checksum, and the head's) like
+ * `dp_last_error_message` does: what `dp_scene_predict` records in the scene. Pass it as
+ * `source` to `dp_scene_apply_location_values` when the engine ran this predictor in batches
+ * itself; the scene then records it behind `engine:`.
+ *
+ * # Safety
+ * `predictor` live; `buf` NULL or valid for `cap` bytes; `out_len` valid.
+ */
+DpStatus dp_predictor_source(const struct DpPredictor *predictor,
+                             char *buf,
+                             size_t cap,
+                             size_t *out_len);
+#endif
+
+#if defined(DRAGONPATH_ONNX)
+/**
  * Runs the predictor on `image_count` RGB8 images of `width × height` (one after another,
  * rows top to bottom; resized to the model's input in the library) and writes
  * `image_count × action_count` values in [0, 1] to `out_values`. A NULL `out_values` is the

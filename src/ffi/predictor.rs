@@ -4,7 +4,7 @@
 use super::bake::{samples_from_c, scene_from_location_values};
 use super::boundary::{
     Fallible, arg, bake_fail, boundary, fail, free_box, new_box, opt_str_arg, out, path_arg, room,
-    slice_arg,
+    slice_arg, write_str,
 };
 use super::scene::DpScene;
 use super::types::*;
@@ -95,6 +95,58 @@ pub unsafe extern "C" fn dp_predictor_info(
             *out_action_count = g.actions().len() as u32;
         }
         Ok(())
+    })
+}
+
+/// Copies the name of output column `index` (below `dp_predictor_info`'s action count) like
+/// `dp_last_error_message` does: the names `dp_scene_predict` gives the scene's actions, for
+/// an engine that predicts in batches itself and applies the values with
+/// `dp_scene_apply_location_values`.
+///
+/// # Safety
+/// `predictor` live; `buf` NULL or valid for `cap` bytes; `out_len` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_predictor_action_name(
+    predictor: *const DpPredictor,
+    index: u32,
+    buf: *mut c_char,
+    cap: usize,
+    out_len: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let p = arg!(predictor, "predictor");
+        let g = p.inner.lock();
+        let n = g.actions().len();
+        let name = g.actions().get(index as usize).ok_or_else(|| {
+            fail(
+                DpStatus::ErrInvalidArgument,
+                format!("action {index}: the predictor has {n}"),
+            )
+        })?;
+        // SAFETY: forwarded contract.
+        unsafe { write_str(name, buf, cap, out_len) }
+    })
+}
+
+/// Copies the predictor's provenance (model file name and checksum, and the head's) like
+/// `dp_last_error_message` does: what `dp_scene_predict` records in the scene. Pass it as
+/// `source` to `dp_scene_apply_location_values` when the engine ran this predictor in batches
+/// itself; the scene then records it behind `engine:`.
+///
+/// # Safety
+/// `predictor` live; `buf` NULL or valid for `cap` bytes; `out_len` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn dp_predictor_source(
+    predictor: *const DpPredictor,
+    buf: *mut c_char,
+    cap: usize,
+    out_len: *mut usize,
+) -> DpStatus {
+    boundary(|| {
+        let p = arg!(predictor, "predictor");
+        let g = p.inner.lock();
+        // SAFETY: forwarded contract.
+        unsafe { write_str(&g.source, buf, cap, out_len) }
     })
 }
 

@@ -936,6 +936,50 @@ static void test_predictor_on_engine_images(void **state) {
     }
     assert_true(checked > 5);
 
+    /* An engine that predicts in batches itself (a bounded image buffer, not all of them at once)
+     * and applies the values with the predictor's names and provenance gets the compatibility
+     * dp_scene_predict gives, leaf for leaf and action for action. */
+    char name[64];
+    size_t name_len = 0;
+    assert_int_equal(dp_predictor_action_name(p, 0, name, 2, &name_len), DP_STATUS_ERR_BUFFER_TOO_SMALL);
+    assert_int_equal(name_len, strlen("drink"));
+    assert_int_equal(dp_predictor_action_name(p, 5, name, sizeof name, &name_len), DP_STATUS_ERR_INVALID_ARGUMENT);
+    char names5[5][64];
+    const char *pnames[5];
+    for (uint32_t k = 0; k < 5; k++) {
+        assert_int_equal(dp_predictor_action_name(p, k, names5[k], sizeof names5[k], &name_len), DP_STATUS_OK);
+        uint32_t idx = 99;
+        assert_int_equal(dp_scene_find_action(predicted, names5[k], &idx), DP_STATUS_OK);
+        assert_int_equal(idx, k); /* the predicted scene's actions, in column order */
+        pnames[k] = names5[k];
+    }
+    char source[256];
+    assert_int_equal(dp_predictor_source(p, source, sizeof source, &name_len), DP_STATUS_OK);
+    assert_int_equal(strncmp(source, "model:predictor.onnx#", 21), 0);
+    assert_int_equal(dp_predictor_source(NULL, source, sizeof source, &name_len), DP_STATUS_ERR_NULL_ARGUMENT);
+    float *batched = malloc(n * 5 * sizeof *batched);
+    const size_t per = 7; /* batches of 7 images: not the library's batch size */
+    for (size_t i = 0; i < n; i += per) {
+        size_t m = n - i < per ? n - i : per;
+        assert_int_equal(dp_predictor_predict(p, rgb + i * img, iw, ih, m, batched + i * 5, (n - i) * 5, &zn), DP_STATUS_OK);
+        assert_int_equal(zn, m * 5);
+    }
+    DpScene *applied = NULL;
+    assert_int_equal(dp_scene_apply_location_values(g_scene, smp, n, batched, 5, pnames, source, &applied), DP_STATUS_OK);
+    size_t leaves = 0, leaves2 = 0;
+    dp_scene_export_surface_leaves(predicted, NULL, 0, NULL, 0, &leaves);
+    DpLeafInfo *la = calloc(leaves, sizeof *la), *lb = calloc(leaves, sizeof *lb);
+    for (uint32_t k = 0; k < 5; k++) {
+        assert_int_equal(dp_scene_export_surface_leaves(predicted, NULL, k, la, leaves, &leaves2), DP_STATUS_OK);
+        assert_int_equal(dp_scene_export_surface_leaves(applied, NULL, k, lb, leaves, &leaves2), DP_STATUS_OK);
+        assert_int_equal(leaves2, leaves);
+        assert_int_equal(memcmp(la, lb, leaves * sizeof *la), 0);
+    }
+    free(la);
+    free(lb);
+    dp_scene_free(applied);
+    free(batched);
+
     /* Values from the engine's own model, averaged the same way: one action, 0.25 everywhere. */
     float *vals = malloc(n * sizeof *vals);
     for (size_t i = 0; i < n; i++) vals[i] = 0.25f;
