@@ -168,8 +168,13 @@ mkdir -p "$T/mono"
 gcc -std=c11 -Wall -Wextra -Wpedantic -Werror -Iinclude tests/c/abi_layout.c -o "$T/c/abi_layout"
 "$T/c/abi_layout" > "$T/mono/layout.txt"
 cargo run -p dragonpath-cli --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 --out "$T/mono/small.dpscene" --json > /dev/null
-mcs -langversion:7 -nologo -warnaserror -out:"$T/mono/BindingTests.exe" $(find unity/Runtime -name "*.cs") unity/Tests~/*.cs
-mono "$T/mono/BindingTests.exe" "$T/mono/layout.txt" "$T/mono/small.dpscene"
+# The same scene with the fixture model's compatibility: the Editor's flow must give the same.
+cargo run -p dragonpath-cli --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 \
+    --model tests/fixtures/predictor.onnx --images-per-voxel 1 --out "$T/mono/small-predicted.dpscene" --json > /dev/null
+# With the Editor's engine-independent compatibility flow (no UnityEditor in those two files).
+mcs -langversion:7 -nologo -warnaserror -out:"$T/mono/BindingTests.exe" $(find unity/Runtime -name "*.cs") \
+    unity/Editor/LocationCompatibility.cs unity/Editor/CompatibilityNative.cs unity/Tests~/*.cs
+mono "$T/mono/BindingTests.exe" "$T/mono/layout.txt" "$T/mono/small.dpscene" "$T/mono/small-predicted.dpscene"
 # The editor sources only type-check (UnityEditor cannot run here).
 mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/EditorCheck.dll" \
     $(find unity/Runtime unity/Editor -name "*.cs") unity/Tests~/UnityEngineStub.cs unity/Tests~/UnityEditorStub.cs

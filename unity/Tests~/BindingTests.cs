@@ -1,9 +1,10 @@
 // Tests of the C# layer under Mono against the real libdragonpath.so:
-//   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene>
+//   mono BindingTests.exe <layout.txt from tests/c/abi_layout.c> <scene.dpscene> <the same scene baked with --model>
 // Prints "N passed, N failed". The native log: LogTests.cs; async scene loads: SceneLoadTests.cs;
 // the live world: WorldTests.cs; the director: DirectorTests.cs; placing the scene in the world:
 // RegistrationTests.cs; the geo frame: GeoTests.cs; the components' attributes: ConventionTests.cs; bounds and waypoints in Unity's frame:
-// UnityFrameTests.cs; the inspector drop-downs' choices: ChoiceTests.cs.
+// UnityFrameTests.cs; the inspector drop-downs' choices: ChoiceTests.cs; compatibility from the
+// engine's photographs and models: CompatibilityTests.cs.
 using System;
 using System.Collections.Generic;
 using System.IO;
@@ -203,6 +204,7 @@ static class BindingTests
         ConventionTests.Run();
         using (var scene = SceneData.FromBytes(bytes)) UnityFrameTests.Run(scene);
         using (var scene = SceneData.FromBytes(bytes)) ChoiceTests.Run(bytes, scene);
+        CompatibilityTests.Run(bytes, args[2]);
 
         Console.WriteLine(passed + " passed, " + failed + " failed");
         Environment.Exit(failed == 0 ? 0 : 1);

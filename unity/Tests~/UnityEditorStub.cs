@@ -15,12 +15,7 @@ namespace UnityEngine
     public class Terrain : Component { public TerrainData terrainData = new TerrainData(); }
     public class ScriptableObject : Object { public static T[] FindObjectsOfType<T>() { return new T[0]; } }
     public static class GUILayout { public static bool Button(string text) { return false; } }
-    public struct Rect
-    {
-        public float x, y, width, height;
-        public Rect(float x, float y, float width, float height) { this.x = x; this.y = y; this.width = width; this.height = height; }
-        public float xMax { get { return x + width; } }
-    }
+    // Rect: UnityEngineStub.cs (Texture2D.ReadPixels takes one).
     public class GUIContent
     {
         public string text, tooltip;
@@ -51,7 +46,12 @@ namespace UnityEditor
         public static string TextField(string label, string v) { return v; }
         public static float FloatField(string label, float v) { return v; }
         public static void LabelField(string label, string v) { }
+        public static int IntField(string label, int v) { return v; }
+        public static bool Toggle(string label, bool v) { return v; }
+        public static UnityEngine.Object ObjectField(string label, UnityEngine.Object obj, Type objType, bool allowSceneObjects) { return obj; }
+        public static void HelpBox(string message, MessageType type) { }
     }
+    public enum MessageType { None = 0, Info = 1, Warning = 2, Error = 3 }
     public static class EditorGUIUtility { public static float singleLineHeight { get { return 18f; } } }
     public enum SerializedPropertyType { Generic = -1, Integer = 0, Boolean = 1, Float = 2, String = 3, ObjectReference = 5 }
     public class SerializedObject

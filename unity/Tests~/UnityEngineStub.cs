@@ -98,6 +98,7 @@ namespace UnityEngine
         readonly int _id = System.Threading.Interlocked.Increment(ref s_next);
         public int GetInstanceID() { return _id; }
         public static void Destroy(Object o) { }
+        public static void DestroyImmediate(Object o) { }
     }
     public class Component : Object
     {
@@ -133,7 +134,35 @@ namespace UnityEngine
     }
     public class MeshFilter : Component { public Mesh sharedMesh; }
     public class Animator { public void SetTrigger(string name) { } }
-    public class Camera : Behaviour { public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f; }
+    public class Camera : Behaviour
+    {
+        public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f;
+        public float fieldOfView = 60f, aspect = 1f; public RenderTexture targetTexture;
+        public void Render() { }
+    }
+    public struct Rect
+    {
+        public float x, y, width, height;
+        public Rect(float x, float y, float width, float height) { this.x = x; this.y = y; this.width = width; this.height = height; }
+        public float xMax { get { return x + width; } }
+    }
+    public enum RenderTextureFormat { ARGB32 = 0 }
+    public enum RenderTextureReadWrite { Default = 0, Linear = 1, sRGB = 2 }
+    public enum TextureFormat { RGB24 = 3 }
+    public class Texture : Object { public int width, height; }
+    public class RenderTexture : Texture
+    {
+        public static RenderTexture active;
+        public RenderTexture(int width, int height, int depth, RenderTextureFormat format, RenderTextureReadWrite readWrite) { this.width = width; this.height = height; }
+        public void Release() { }
+    }
+    public class Texture2D : Texture
+    {
+        public Texture2D(int width, int height, TextureFormat format, bool mipChain) { this.width = width; this.height = height; }
+        public void ReadPixels(Rect source, int destX, int destY) { }
+        public void Apply(bool updateMipmaps) { }
+        public byte[] GetRawTextureData() { return new byte[width * height * 3]; }
+    }
     public static class Time { public static float deltaTime = 0.02f; public static float realtimeSinceStartup; public static int frameCount; }
     // The attributes with Unity's signatures (and the properties Unity reads, so the convention
     // tests can read them too).

@@ -60,6 +60,18 @@ namespace DragonPath.Native
         public ulong bytes_in_memory;
     }
 
+    /// <summary>A sampled location for the compatibility predictor and the camera that
+    /// photographs it (paper section 4), DragonPath frame: render from <c>eye</c> along
+    /// <c>forward</c> (up is +Y) with vertical field of view <c>vfov_deg</c>. Made by the Editor's
+    /// <c>CompatibilityBake.Sample</c> (<c>LocationSample</c> converts it to Unity's frame).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct DpLocationSample
+    {
+        public uint leaf;
+        public DpVec3 point, eye, forward;
+        public float vfov_deg;
+    }
+
     [StructLayout(LayoutKind.Sequential)]
     public struct DpBakeParams
     {
