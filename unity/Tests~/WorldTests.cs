@@ -224,10 +224,70 @@ static class WorldTests
         }
     }
 
+    /// <summary>The components on a live world: a DragonPathDirector with a spatial map (no
+    /// scene) plans on the map's world with the world's action names, and a ball put on the
+    /// flown curve ahead raises PathBlocked, then onPathBlocked, with where, once.</summary>
+    static void DirectorComponentOnSpatialMap()
+    {
+        var map = new DragonPathSpatialMap();
+        map.regionCenter = V(0, 19.5f, 8);
+        map.regionSize = V(128, 41, 144);
+        map.minVoxel = 1f;
+        map.maxLeaf = 16f;
+        Call(map, "Awake");
+        Feed(map.World);
+        var fl = new DragonFlight();
+        fl.speed = 3f;
+        Call(fl, "Awake");
+        var dir = new DragonPathDirector();
+        dir.spatialMap = map;
+        dir.flight = fl;
+        dir.story = new[] { "sit", "swim" };
+        var events = new List<string>();
+        int landed = 0;
+        dir.PlanReady += r => landed++;
+        dir.PathBlocked += s => events.Add("cs " + s);
+        dir.onPathBlocked.AddListener(s => events.Add("ue " + s));
+        Camera.main = new Camera();
+        Camera.main.transform.position = V(0, 1.7f, 0);
+        Camera.main.transform.rotation = Quaternion.AngleAxisY(180f); // away from the pond: a long flight
+        Call(dir, "OnEnable");
+        var clock = System.Diagnostics.Stopwatch.StartNew();
+        Action frame = () =>
+        {
+            Time.realtimeSinceStartup = (float)clock.Elapsed.TotalSeconds;
+            Time.frameCount++;
+            Call(dir, "Update");
+            Call(map, "Update");
+        };
+        for (int i = 0; i < 6000 && landed == 0; i++) { frame(); if (landed == 0) System.Threading.Thread.Sleep(10); }
+        Expect(landed == 1 && dir.Core != null && fl.Plan != null, "a director with a spatial map and no scene plans on the map's world");
+        Expect(fl.Core.ActionNames != null && string.Join(",", fl.Core.ActionNames).Contains("swim"), "with the world's action names");
+        fl.Core.Step(1f / 3f); // a metre along
+        float d = fl.Follower.Distance, len = fl.Plan.Length;
+        Expect(len - d > 8f, "a curve long enough to block ahead (" + d + " of " + len + " m)");
+        float sb = d + 0.5f * (len - d);
+        Vector3 ball, tan;
+        fl.Plan.EvaluateAtLength(sb, out ball, out tan);
+        map.World.SetSphere(1, ball, 0.2f);
+        frame();
+        Expect(events.Count == 2 && events[0].StartsWith("cs ") && events[1] == "ue " + events[0].Substring(3),
+            "a ball on the flown curve: PathBlocked, then onPathBlocked, with the same arc length (" + string.Join(",", events.ToArray()) + ")");
+        float at = events.Count > 0 ? float.Parse(events[0].Substring(3)) : -1f;
+        Expect(at > sb - 0.96f && at <= sb, "blocked just before the ball (" + at + " m, ball at " + sb + " m)");
+        Expect(dir.Core.BlockedReplans == 1 && dir.Core.Busy, "and a replan is running");
+        for (int i = 0; i < 6000 && landed == 1; i++) { frame(); if (landed == 1) System.Threading.Thread.Sleep(10); }
+        Expect(landed == 2 && events.Count == 2, "the replan lands; the event came once");
+        Call(dir, "OnDestroy");
+        Call(fl, "OnDestroy");
+        Call(map, "OnDestroy");
+    }
+
     public static void Run()
     {
         SpatialMap();
         DirectorReplansWhenBlocked();
+        DirectorComponentOnSpatialMap();
         var d = DragonPathWorld.DefaultParams();
         Expect(d.min_voxel_m == 0.25f && d.bounds_min.x == -32f && d.bounds_max.y == 28f, "world defaults");
         var c = DragonPathWorld.DefaultParams(V(1, 2, 3), V(-4, 5, -6));

@@ -11,4 +11,9 @@ namespace DragonPath
     /// <summary>An inspector event with why a plan request failed (the native message).</summary>
     [Serializable]
     public class PlanFailedEvent : UnityEvent<string> { }
+
+    /// <summary>An inspector event with the arc length along the flown curve, metres, from which
+    /// the path is blocked.</summary>
+    [Serializable]
+    public class PathBlockedEvent : UnityEvent<float> { }
 }

@@ -9,8 +9,11 @@ namespace DragonPath
     /// <see cref="StoryDirector"/>: handovers without jumps, done actions kept, a request deadline,
     /// no starving supersedes). Thresholds are read every frame; disabling cancels the running
     /// request, enabling replans at once.
-    /// <para>Events (C# and inspector): plan ready, plan failed, action started, story done, on the
-    /// main thread in the order <see cref="StoryDirector"/> defines. For each occurrence the C#
+    /// <para>Plans on <see cref="scene"/>'s baked .dpscene, or with <see cref="spatialMap"/> on
+    /// that live world (the headset's spatial mesh and the people around), where a flown path
+    /// that becomes blocked is replanned (<see cref="replanWhenBlocked"/>).</para>
+    /// <para>Events (C# and inspector): plan ready, plan failed, action started, story done, path
+    /// blocked, on the main thread in the order <see cref="StoryDirector"/> defines. For each occurrence the C#
     /// event is raised first, then the UnityEvent. The director updates before the flight
     /// (<c>[DefaultExecutionOrder(-100)]</c>), so within a frame a plan's PlanReady comes before
     /// the actions the flight then reaches on it. Subscribe at any time: the events exist before
@@ -21,8 +24,10 @@ namespace DragonPath
     [HelpURL(DragonPathDocs.Director)]
     public class DragonPathDirector : MonoBehaviour
     {
-        [Tooltip("The scene component whose baked .dpscene is planned on.")]
+        [Tooltip("The scene component whose baked .dpscene is planned on (not needed with a spatial map).")]
         public DragonPathScene scene;
+        [Tooltip("Optional: plan on this spatial map's live world (the headset's mesh and the people around) instead of the scene's .dpscene; the map's registration places the user.")]
+        public DragonPathSpatialMap spatialMap;
         [Tooltip("The creature's flight component.")]
         public DragonFlight flight;
         [Tooltip("Story actions in order, by the names the scene's actions have.")]
@@ -53,6 +58,8 @@ namespace DragonPath
         public ActionEvent onActionStarted = new ActionEvent();
         [Tooltip("Raised once, right after the last story action started; no event follows it.")]
         public UnityEvent onStoryDone = new UnityEvent();
+        [Tooltip("Raised when the live world changed so that the flown path is blocked ahead of the creature (a person stepped in, the spatial map grew a wall), with the arc length along the flown curve where, metres; a replan from the creature is already requested.")]
+        public PathBlockedEvent onPathBlocked = new PathBlockedEvent();
 
         /// <summary>A new plan is flown (owned by the flight: read it, do not dispose it). Then
         /// <see cref="onPlanReady"/>.</summary>
@@ -64,37 +71,64 @@ namespace DragonPath
         public event Action<int, string> ActionStarted;
         /// <summary>The last story action started. Then <see cref="onStoryDone"/>.</summary>
         public event Action StoryDone;
+        /// <summary>The flown path is blocked from this arc length on (metres along the flown
+        /// curve); a replan was requested. Then <see cref="onPathBlocked"/>. Only a live world
+        /// (<see cref="spatialMap"/>) changes, so only there.</summary>
+        public event Action<float> PathBlocked;
 
         /// <summary>The engine-independent director (null until the scene is loaded: while it
         /// loads the director waits; if it fails to load, the director disables itself).</summary>
         public StoryDirector Core { get; private set; }
         Planner _planner;
 
+        /// <summary>Where the scene (or the spatial map's world) is in Unity world space.</summary>
+        SceneRegistration Registration { get { return spatialMap != null ? spatialMap.Registration : scene.Registration; } }
+
         bool EnsureStarted()
         {
             if (Core != null) return true;
-            if (scene == null || flight == null || flight.Core == null) return false;
-            var data = scene.Data;
-            if (data == null)
+            if (flight == null || flight.Core == null) return false;
+            SceneData data = null, snapshot = null;
+            DragonPathWorld world = null;
+            if (spatialMap != null)
             {
-                // Still loading (on a worker thread): wait. It will not load: say so once, stop.
-                var status = scene.Status;
-                if (status == SceneLoadStatus.Failed || status == SceneLoadStatus.Cancelled)
+                world = spatialMap.World;
+                if (world == null)
                 {
-                    Debug.LogError("DragonPath: the director has no scene: " + scene.fileName + " did not load");
+                    Debug.LogError("DragonPath: the director's spatial map has no world (see its error)");
                     enabled = false;
+                    return false;
                 }
-                return false;
+                // The world's actions, as of now (a live world keeps the actions it was made with).
+                snapshot = world.Snapshot();
+                data = snapshot;
+            }
+            else
+            {
+                if (scene == null) return false;
+                data = scene.Data;
+                if (data == null)
+                {
+                    // Still loading (on a worker thread): wait. It will not load: say so once, stop.
+                    var status = scene.Status;
+                    if (status == SceneLoadStatus.Failed || status == SceneLoadStatus.Cancelled)
+                    {
+                        Debug.LogError("DragonPath: the director has no scene: " + scene.fileName + " did not load");
+                        enabled = false;
+                    }
+                    return false;
+                }
             }
             try
             {
                 DpPlannerParams p;
                 Dp.Check(NativeMethods.dp_planner_params_default(out p));
                 p.deadline_ms = deadlineMs;
-                _planner = new Planner(data, p);
+                _planner = world != null ? new Planner(world, p) : new Planner(data, p);
                 var ids = new uint[story.Length];
                 for (int i = 0; i < story.Length; i++) ids[i] = data.FindAction(story[i]);
                 _planner.SetStory(ids);
+                flight.Core.ActionNames = data.ActionNames;
             }
             catch (DragonPathException e)
             {
@@ -105,14 +139,18 @@ namespace DragonPath
                 enabled = false;
                 return false;
             }
-            flight.Core.ActionNames = data.ActionNames;
+            finally
+            {
+                if (snapshot != null) snapshot.Dispose();
+            }
             // The flight is re-expressed through the scene's root, the pose is taken through it.
-            flight.Core.Follower.Registration = scene.Registration;
+            flight.Core.Follower.Registration = Registration;
             Core = new StoryDirector(_planner, flight.Core, story.Length);
             Core.PlanReady += OnPlanReady;
             Core.PlanFailed += OnPlanFailed;
             Core.ActionStarted += OnActionStarted;
             Core.StoryDone += OnStoryDone;
+            Core.Blocked += OnPathBlocked;
             return true;
         }
 
@@ -145,6 +183,13 @@ namespace DragonPath
             onStoryDone.Invoke();
         }
 
+        void OnPathBlocked(float atLengthM)
+        {
+            var h = PathBlocked;
+            if (h != null) h(atLengthM);
+            onPathBlocked.Invoke(atLengthM);
+        }
+
         void Awake()
         {
             DragonPathLog.ComponentAwake();
@@ -171,7 +216,7 @@ namespace DragonPath
             Core.KeepRunningAfter = keepRunningAfter;
             Core.ReplanWhenBlocked = replanWhenBlocked;
             var t = cam.transform;
-            var reg = scene.Registration;
+            var reg = Registration;
             var pose = reg.ToScenePose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
             Core.Update(Time.realtimeSinceStartup, pose, reg.ToLocalPoint(t.position), reg.ToLocalDirection(t.forward));
         }
