@@ -158,10 +158,11 @@ rustup target add x86_64-pc-windows-gnu >/dev/null 2>&1 || true
 tools/windows_tests.sh "$T"
 # ---- end Windows ----
 
-step "Unity package: .meta files complete and stable; each MonoBehaviour/ScriptableObject in a file of its name"
+step "Unity package: .meta files complete and stable; each MonoBehaviour/ScriptableObject in a file of its name; the sample scene consistent"
 python3 tools/unity_meta.py --check
 python3 tools/unity_script_names.py --self-test
 python3 tools/unity_script_names.py
+python3 tools/unity_scene_check.py --self-test
 
 step "C# bindings and components under Mono against the real library"
 mkdir -p "$T/mono"
