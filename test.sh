@@ -172,9 +172,10 @@ cargo run -p dragonpath-cli --release --quiet -- bake --preset small --min-voxel
 # The same scene with the fixture model's compatibility: the Editor's flow must give the same.
 cargo run -p dragonpath-cli --release --quiet -- bake --preset small --min-voxel 1 --clearance 0.5 \
     --model tests/fixtures/predictor.onnx --images-per-voxel 1 --out "$T/mono/small-predicted.dpscene" --json > /dev/null
-# With the Editor's engine-independent compatibility flow (no UnityEditor in those two files).
+# With the Editor's compatibility flow (no UnityEditor in those files; the camera renderer's
+# row flip runs, its rendering only against stubs).
 mcs -langversion:7 -nologo -warnaserror -out:"$T/mono/BindingTests.exe" $(find unity/Runtime -name "*.cs") \
-    unity/Editor/LocationCompatibility.cs unity/Editor/CompatibilityNative.cs unity/Tests~/*.cs
+    unity/Editor/LocationCompatibility.cs unity/Editor/CompatibilityNative.cs unity/Editor/CameraSampleRenderer.cs unity/Tests~/*.cs
 mono "$T/mono/BindingTests.exe" "$T/mono/layout.txt" "$T/mono/small.dpscene" "$T/mono/small-predicted.dpscene"
 # The editor sources only type-check (UnityEditor cannot run here).
 mcs -langversion:7 -nologo -warnaserror -target:library -out:"$T/mono/EditorCheck.dll" \

@@ -14,13 +14,14 @@ namespace DragonPath.Editor
 {
     public class DragonPathCompatibilityWindow : EditorWindow
     {
-        string _sceneFile = "scene.dpscene", _outFile = "scene.predicted.dpscene";
-        string _modelPath = "", _headPath = "", _ortLibrary = "";
-        Camera _camera;
-        DragonPathScene _placement;
-        MonoBehaviour _ownModel;
-        bool _builtInRenderer;
-        int _imagesPerVoxel = 2, _width = 224, _height = 224;
+        // Serialized: the settings survive script reloads and entering Play mode.
+        [SerializeField] string _sceneFile = "scene.dpscene", _outFile = "scene.predicted.dpscene";
+        [SerializeField] string _modelPath = "", _headPath = "", _ortLibrary = "";
+        [SerializeField] Camera _camera;
+        [SerializeField] DragonPathScene _placement;
+        [SerializeField] MonoBehaviour _ownModel;
+        [SerializeField] bool _builtInRenderer;
+        [SerializeField] int _imagesPerVoxel = 2, _width = 224, _height = 224;
 
         [MenuItem("Window/DragonPath/Predict Compatibility")]
         static void Open() { GetWindow<DragonPathCompatibilityWindow>("DragonPath Compatibility"); }
@@ -47,9 +48,15 @@ namespace DragonPath.Editor
             }
             else if (!(_ownModel is ILocationModel))
             {
-                EditorGUILayout.HelpBox(_ownModel.GetType().Name + " does not implement DragonPath.Editor.ILocationModel.", MessageType.Error);
+                EditorGUILayout.HelpBox(_ownModel.GetType().Name + " does not implement DragonPath.ILocationModel.", MessageType.Error);
             }
-            if (GUILayout.Button("Predict and save")) Run();
+            if (GUILayout.Button("Predict and save"))
+            {
+                Run();
+                // The run showed progress bars and refreshed assets inside this OnGUI: end the
+                // GUI pass here rather than finish a layout that no longer matches.
+                GUIUtility.ExitGUI();
+            }
         }
 
         void Run()
@@ -94,6 +101,11 @@ namespace DragonPath.Editor
             catch (Exception e) when (e is DragonPathException || e is ArgumentException || e is IOException)
             {
                 Debug.LogError("DragonPath compatibility failed: " + e.Message);
+            }
+            catch (Exception e) when (e is EntryPointNotFoundException || e is DllNotFoundException)
+            {
+                Debug.LogError("DragonPath compatibility failed: the native plugin is missing or older than this package (" +
+                    e.Message + "); rebuild it (see the package documentation) and restart the Editor");
             }
             finally
             {

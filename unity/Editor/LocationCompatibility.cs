@@ -40,22 +40,6 @@ namespace DragonPath.Editor
         void Render(LocationSample sample, int width, int height, byte[] rgb, int offset);
     }
 
-    /// <summary>A model that scores photographs of locations for actions: the native ONNX
-    /// <see cref="Predictor"/>, or the engine's own (e.g. a Unity Sentis worker on the same
-    /// model).</summary>
-    public interface ILocationModel
-    {
-        /// <summary>The actions the model scores, in output column order (they become the new
-        /// scene's actions).</summary>
-        string[] ActionNames { get; }
-        /// <summary>What the values came from (model name and version), recorded in the scene.</summary>
-        string Source { get; }
-        /// <summary>Scores <paramref name="count"/> images of <c>width × height</c> (RGB8, one after
-        /// another, rows top to bottom): writes <c>count × ActionNames.Length</c> values in [0, 1],
-        /// image by image, into <paramref name="values"/> from <paramref name="offset"/>.</summary>
-        void Predict(byte[] rgb, int width, int height, int count, float[] values, int offset);
-    }
-
     /// <summary>The library's CPU renderer (label colours, simple shading): for tools and tests,
     /// and engines without a render of the scene. A model trained on photographs does better on a
     /// Unity camera's render (<see cref="CameraSampleRenderer"/>).</summary>
@@ -133,7 +117,8 @@ namespace DragonPath.Editor
             PredictorHandle h;
             Dp.Check(CompatibilityNative.dp_predictor_load(Dp.Utf8Z(modelPath), headPath == null ? null : Dp.Utf8Z(headPath),
                 ortLibrary == null ? null : Dp.Utf8Z(ortLibrary), out h));
-            return new Predictor(h);
+            try { return new Predictor(h); }
+            catch { h.Dispose(); throw; }
         }
 
         public void Predict(byte[] rgb, int width, int height, int count, float[] values, int offset)
@@ -182,6 +167,9 @@ namespace DragonPath.Editor
     {
         /// <summary>Images photographed and scored at once by <see cref="Predict"/> unless told.</summary>
         public const int DefaultBatch = 32;
+        /// <summary>Most bytes of images <see cref="Predict"/> holds at once: larger images make
+        /// smaller batches (down to one image).</summary>
+        public const long MaxBatchBytes = 256L << 20;
 
         /// <summary>The scene's sampled surface locations, <paramref name="imagesPerVoxel"/>
         /// (1–64) per finest-voxel footprint of every open surface leaf, each with its camera.
@@ -242,7 +230,7 @@ namespace DragonPath.Editor
 
         /// <summary>Photographs every sample with <paramref name="renderer"/> at
         /// <c>width × height</c>, scores the photographs with <paramref name="model"/>
-        /// <paramref name="batch"/> at a time and returns the scene <see cref="Apply"/> makes of
+        /// <paramref name="batch"/> at a time (fewer if they would pass <see cref="MaxBatchBytes"/>) and returns the scene <see cref="Apply"/> makes of
         /// the values (the model's actions and source). <paramref name="progress"/> (may be null)
         /// gets the fraction done after each batch; returning false cancels with
         /// <see cref="OperationCanceledException"/>. <paramref name="scene"/> is unchanged.</summary>
@@ -266,8 +254,9 @@ namespace DragonPath.Editor
             int actions = model.ActionNames.Length;
             if (actions == 0) throw new ArgumentException("the model scores no actions", "model");
             int img = width * height * 3;
-            int per = Math.Min(batch, Math.Max(1, samples.Length));
-            var rgb = new byte[per * img];
+            // At most MaxBatchBytes of images at once (a 4096² image is 48 MiB), at least one.
+            int per = (int)Math.Max(1, Math.Min(Math.Min(batch, Math.Max(1, samples.Length)), MaxBatchBytes / img));
+            var rgb = new byte[(long)per * img];
             var values = new float[(long)samples.Length * actions];
             for (int start = 0; start < samples.Length; start += per)
             {

@@ -121,7 +121,8 @@ static class CompatibilityTests
             Throws<ArgumentException>(() => renderer.Render(samples[0], w, h, two, img + 1), e => e.Message.Contains("need " + img + " bytes"), "a buffer too small for the image is refused before native code");
             Throws<ArgumentOutOfRangeException>(() => renderer.Render(samples[0], 0, h, two, 0), e => e.Message.Contains("1 to 4096"), "a zero-width image");
 
-            // The native predictor: found, described, explained when it cannot load.
+            // The native predictor: found, described, explained when it cannot load (the missing
+            // ONNX Runtime first: a process keeps the first one it loads).
             Expect(Predictor.Available, "this build has the predictor");
             Throws<DragonPathException>(() => Predictor.Load("tests/fixtures/missing.onnx"), e => e.Status == DpStatus.ErrIo && e.Message.Contains("missing.onnx"), "a missing model names its path");
             Throws<DragonPathException>(() => Predictor.Load("tests/fixtures/predictor.onnx", null, "/nonexistent/libonnxruntime.so"), e => e.Status == DpStatus.ErrUnavailable && e.Message.Contains("/nonexistent/libonnxruntime.so"), "a missing ONNX Runtime names its path");
@@ -145,7 +146,7 @@ static class CompatibilityTests
                 }
                 bool rising = fractions.Count == (samples.Length + 6) / 7;
                 for (int i = 1; i < fractions.Count; i++) if (!(fractions[i] > fractions[i - 1])) rising = false;
-                Expect(rising && fractions[fractions.Count - 1] == 1f, "progress once per batch, rising to 1 (" + fractions.Count + " calls)");
+                Expect(rising && fractions.Count > 0 && fractions[fractions.Count - 1] == 1f, "progress once per batch, rising to 1 (" + fractions.Count + " calls)");
 
                 var values = new float[5];
                 Throws<ArgumentException>(() => predictor.Predict(two, w, h, 1, values, 1), e => e.Message.Contains("need 5 values"), "too few values for the images");
@@ -155,13 +156,19 @@ static class CompatibilityTests
             // location carries that location's value.
             var model = new PixelModel();
             var one = CompatibilityBake.PredictValues(samples, renderer, model, 6, 6, 1);
+            model.Batches.Clear();
             var batched = CompatibilityBake.PredictValues(samples, renderer, model, 6, 6, 50);
             bool sameValues = one.Length == samples.Length * 2 && batched.Length == one.Length;
             for (int i = 0; sameValues && i < one.Length; i++) if (one[i] != batched[i]) sameValues = false;
-            int full = 0, last = 0;
-            foreach (var b in model.Batches) { if (b == 50) full++; else if (b != 1) last = b; }
+            int full = 0, last = 0, others = 0;
+            for (int i = 0; i < model.Batches.Count; i++)
+            {
+                if (model.Batches[i] == 50) full++;
+                else if (i == model.Batches.Count - 1) last = model.Batches[i];
+                else others++;
+            }
             Expect(sameValues, "values in batches of 50 equal values one image at a time");
-            Expect(full == samples.Length / 50 && last == samples.Length % 50, "batches of 50 and a last of " + last);
+            Expect(full == samples.Length / 50 && last == samples.Length % 50 && others == 0, "batches of 50 and a last of " + last);
             using (var own = CompatibilityBake.Predict(scene, samples, renderer, model, 6, 6, 50))
             {
                 Expect(string.Join(",", own.ActionNames) == "bright,blue", "the own model's actions name the scene's: " + string.Join(",", own.ActionNames));
@@ -193,6 +200,14 @@ static class CompatibilityTests
                 }
                 Expect(found == leaves && match == found, "each leaf holds the mean of its locations' values: " + match + " of " + found + " leaves read (" + leaves + " sampled)");
             }
+
+            // Unity's read-back rows run bottom to top; the library's top to bottom.
+            var bottomUp = new byte[] { 1, 1, 1, 2, 2, 2, 3, 3, 3, 4, 4, 4, 5, 5, 5, 6, 6, 6 }; // 2 × 3, rows (1 2) (3 4) (5 6)
+            var topDown = new byte[20];
+            CameraSampleRenderer.FlipRows(bottomUp, 2, 3, topDown, 2);
+            Expect(topDown[2] == 5 && topDown[5] == 6 && topDown[8] == 3 && topDown[11] == 4 && topDown[14] == 1 && topDown[19] == 2 && topDown[0] == 0,
+                "the camera's read-back comes out top row first, at the offset: " + string.Join(",", topDown));
+            Throws<ArgumentException>(() => CameraSampleRenderer.FlipRows(new byte[17], 2, 3, topDown, 0), e => e.Message.Contains("17 bytes"), "a short read-back is refused");
 
             // Cancelling, and values the library refuses.
             int calls = 0;

@@ -15,6 +15,7 @@ namespace UnityEngine
     public class Terrain : Component { public TerrainData terrainData = new TerrainData(); }
     public class ScriptableObject : Object { public static T[] FindObjectsOfType<T>() { return new T[0]; } }
     public static class GUILayout { public static bool Button(string text) { return false; } }
+    public static class GUIUtility { public static void ExitGUI() { } }
     // Rect: UnityEngineStub.cs (Texture2D.ReadPixels takes one).
     public class GUIContent
     {

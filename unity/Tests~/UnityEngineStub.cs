@@ -92,8 +92,10 @@ namespace UnityEngine
         public static Color blue { get { return new Color(0, 0, 1, 1); } }
     }
 
+    [Flags] public enum HideFlags { None = 0, HideInHierarchy = 1, HideInInspector = 2, DontSaveInEditor = 4, NotEditable = 8, DontSaveInBuild = 16, DontUnloadUnusedAsset = 32, DontSave = 52, HideAndDontSave = 61 }
     public class Object
     {
+        public HideFlags hideFlags;
         static int s_next;
         readonly int _id = System.Threading.Interlocked.Increment(ref s_next);
         public int GetInstanceID() { return _id; }
@@ -138,7 +140,9 @@ namespace UnityEngine
     {
         public static Camera main; public float nearClipPlane = 0.1f, farClipPlane = 500f;
         public float fieldOfView = 60f, aspect = 1f; public RenderTexture targetTexture;
+        public bool usePhysicalProperties, orthographic; public Rect rect = new Rect(0, 0, 1, 1);
         public void Render() { }
+        public void CopyFrom(Camera other) { }
     }
     public struct Rect
     {

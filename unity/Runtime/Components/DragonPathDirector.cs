@@ -82,7 +82,15 @@ namespace DragonPath
         Planner _planner;
 
         /// <summary>Where the scene (or the spatial map's world) is in Unity world space.</summary>
-        SceneRegistration Registration { get { return spatialMap != null ? spatialMap.Registration : scene.Registration; } }
+        SceneRegistration Registration
+        {
+            get
+            {
+                if (spatialMap != null) return spatialMap.Registration;
+                return scene != null ? scene.Registration : _identity;
+            }
+        }
+        readonly SceneRegistration _identity = new SceneRegistration();
 
         bool EnsureStarted()
         {
@@ -95,13 +103,14 @@ namespace DragonPath
                 world = spatialMap.World;
                 if (world == null)
                 {
-                    Debug.LogError("DragonPath: the director's spatial map has no world (see its error)");
-                    enabled = false;
+                    // Not awake yet (its GameObject inactive): wait. Awake and failed: say so once, stop.
+                    if (!spatialMap.enabled)
+                    {
+                        Debug.LogError("DragonPath: the director's spatial map has no world (it logged why)");
+                        enabled = false;
+                    }
                     return false;
                 }
-                // The world's actions, as of now (a live world keeps the actions it was made with).
-                snapshot = world.Snapshot();
-                data = snapshot;
             }
             else
             {
@@ -121,6 +130,12 @@ namespace DragonPath
             }
             try
             {
+                if (world != null)
+                {
+                    // The world's actions, as of now (a live world keeps the actions it was made with).
+                    snapshot = world.Snapshot();
+                    data = snapshot;
+                }
                 DpPlannerParams p;
                 Dp.Check(NativeMethods.dp_planner_params_default(out p));
                 p.deadline_ms = deadlineMs;
