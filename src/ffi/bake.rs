@@ -3,7 +3,7 @@
 //! location values.
 
 use super::boundary::{
-    Fallible, arg, bake_fail, boundary, fail, opt_str_arg, out, sized, slice_arg, str_arg,
+    Fallible, arg, bake_fail, boundary, fail, opt_str_arg, out, room, sized, slice_arg, str_arg,
     write_items,
 };
 use super::scene::{DpScene, new_scene};
@@ -186,6 +186,17 @@ pub unsafe extern "C" fn dp_scene_sample_locations(
 ) -> DpStatus {
     boundary(|| {
         let s = arg!(scene, "scene");
+        out!(out_count, "out_count");
+        use crate::bake::sampling::{MAX_PER_VOXEL, MAX_SAMPLES, sample_count};
+        if (1..=MAX_PER_VOXEL).contains(&images_per_voxel) {
+            let n = sample_count(&s.inner.scene, images_per_voxel);
+            if n <= MAX_SAMPLES {
+                // A probe (or too small a buffer) is answered from the count, without placing
+                // every location and its camera (ray casts) only to throw them away.
+                // SAFETY: out_count checked non-NULL.
+                unsafe { room(out.is_null(), cap, n, out_count) }?;
+            }
+        }
         let v = crate::bake::sampling::sample_locations(&s.inner.scene, images_per_voxel)
             .map_err(|e| bake_fail(&e))?;
         let items: Vec<DpLocationSample> = v.iter().map(DpLocationSample::from).collect();
