@@ -653,9 +653,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
 
     /// Zero-temperature descent from the best chain's end (a cold plan's chains stop where
     /// their short cooling leaves them, often a move short of the basin's floor): each free
-    /// slot in turn tries its shortlist and [`POLISH_NEAR`] places near its current one, moving
-    /// to each that lowers the exact total as it is found; passes repeat while one improves, at
-    /// most [`POLISH_PASSES`]. A move whose waypoint cost alone (with the untouched segments)
+    /// slot in turn takes the best of its shortlist and of [`POLISH_NEAR`] places near its
+    /// current one when that lowers the exact total; passes repeat while one improves, at most
+    /// [`POLISH_PASSES`]. A move whose waypoint cost alone (with the untouched segments)
     /// already reaches the total is not priced.
     fn polish(
         &mut self,
