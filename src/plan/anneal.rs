@@ -43,12 +43,6 @@ const EXACT_STARTS: usize = 6;
 const JUMP_SHARE: f32 = 0.1;
 /// Seed offset between chains.
 const CHAIN_SEED_STEP: u64 = 0x9E37_79B9_7F4A_7C15;
-/// Seed offset of the descent's random stream.
-const POLISH_SEED: u64 = 0xD1B5_4A32_D192_ED03;
-/// Most passes of the descent that polishes a cold plan's best chain.
-const POLISH_PASSES: usize = 3;
-/// Places near its current one the descent tries per free slot and pass.
-const POLISH_NEAR: usize = 8;
 
 /// Candidate leaves of one placement kind for one plan.
 pub struct Candidates<'p> {
@@ -651,73 +645,6 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         Ok((best, best_cost))
     }
 
-    /// Zero-temperature descent from the best chain's end (a cold plan's chains stop where
-    /// their short cooling leaves them, often a move short of the basin's floor): each free
-    /// slot in turn takes the best of its shortlist and of [`POLISH_NEAR`] places near its
-    /// current one when that lowers the exact total; passes repeat while one improves, at most
-    /// [`POLISH_PASSES`]. A move whose waypoint cost alone (with the untouched segments)
-    /// already reaches the total is not priced.
-    fn polish(
-        &mut self,
-        mut leaves: Vec<LeafId>,
-        mut cost: f32,
-        stop: &Stop,
-        stats: &mut Stats,
-    ) -> (Vec<LeafId>, f32) {
-        let p = self.field.params.clone();
-        let free: Vec<usize> = (0..self.slots.len())
-            .filter(|&k| self.slots[k].fixed.is_none())
-            .collect();
-        let (_, mut path, _) = self.total(&leaves);
-        for _ in 0..POLISH_PASSES {
-            let mut improved = false;
-            for &k in &free {
-                if stop.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-                    || stop.deadline.is_some_and(|d| Instant::now() >= d)
-                {
-                    return (leaves, cost);
-                }
-                let ci = self.slots[k].candidates;
-                let mut options = self.shortlist(k);
-                let here = self.field.scene.octree().leaf_center(leaves[k]);
-                let range = p.move_range * p.min_move_range_fraction;
-                for _ in 0..POLISH_NEAR {
-                    if let Some(c) = self.cands[ci].near(self.field, &mut self.rng, here, range) {
-                        options.push(c);
-                    }
-                }
-                options.sort_unstable();
-                options.dedup();
-                let segs: Vec<usize> = self.segs_of(k).into_iter().flatten().collect();
-                for c in options {
-                    if c == leaves[k] || !self.cands[ci].admits(self.field, c) {
-                        continue;
-                    }
-                    let mut next = leaves.clone();
-                    next[k] = c;
-                    let way_next = self.way_cost(&next);
-                    let old: f32 = segs.iter().map(|&s| self.seg_cost(&leaves, s)).sum();
-                    if self.objective(way_next, path - old) >= cost {
-                        stats.pruned += 1;
-                        continue;
-                    }
-                    let new: f32 = segs.iter().map(|&s| self.seg_cost(&next, s)).sum();
-                    let c2 = self.objective(way_next, path - old + new);
-                    if c2.is_finite() && c2 < cost {
-                        leaves = next;
-                        path = path - old + new;
-                        cost = c2;
-                        improved = true;
-                    }
-                }
-            }
-            if !improved {
-                break;
-            }
-        }
-        (leaves, cost)
-    }
-
     /// The exact total cost of `leaves` (infinite if a segment cannot be flown).
     fn exact(&mut self, leaves: &[LeafId]) -> f32 {
         let (w, path, _) = self.total(leaves);
@@ -829,12 +756,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 best = Some((l, c));
             }
         }
-        let (mut best, best_cost) = best.expect("at least one start");
-        if !warm_all && !stats.deadline_hit {
-            // Its own stream: the places the descent tries do not depend on how many chains ran.
-            self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
-            best = self.polish(best, best_cost, &stop, &mut stats).0;
-        }
+        let (mut best, _) = best.expect("at least one start");
         if warm_all && p.replan_hysteresis > 0.0 {
             self.budget = MAX_EXPANSIONS;
             best = self.keep_warm(best, warm, p.replan_hysteresis).0;

@@ -1035,15 +1035,12 @@ fn a_wider_view_margin_sees_what_the_narrow_view_does_not() {
 }
 
 #[test]
-fn more_chains_never_find_a_clearly_costlier_plan() {
-    // The descent after the chains polishes the best chain's end, so four chains can end a
-    // hair above one chain polished from a worse place; they must never end clearly above it,
-    // and must be cheaper over all the plans.
+fn more_chains_never_find_a_costlier_plan() {
     let f = crate::testutil::small(2);
     let prep = Prepared::new(&f.scene);
     let c = f.layout.lake_center;
-    let (mut better, mut worse, mut n) = (0, 0, 0);
-    let (mut sum_one, mut sum_four) = (0.0f64, 0.0f64);
+    let mut better = 0;
+    let mut n = 0;
     for (k, yaw) in [0.0f32, 72.0, 144.0, 216.0, 288.0].into_iter().enumerate() {
         let eye = f
             .layout
@@ -1057,22 +1054,16 @@ fn more_chains_never_find_a_clearly_costlier_plan() {
             let one = plan_with(&f.scene, &prep, &req, None).unwrap().costs.total;
             req.params.chains = 4;
             let four = plan_with(&f.scene, &prep, &req, None).unwrap().costs.total;
+            // The first of four chains is the one chain: same start, same random stream.
             assert!(
-                four <= one * 1.01 + 1e-3,
-                "pose {k} seed {seed}: 4 chains {four} > 1 chain {one} by more than 1 %"
+                four <= one + 1e-3,
+                "pose {k} seed {seed}: 4 chains {four} > 1 chain {one}"
             );
             better += usize::from(four < one - 1e-3);
-            worse += usize::from(four > one + 1e-3);
-            sum_one += one as f64;
-            sum_four += four as f64;
             n += 1;
         }
     }
-    println!("4 chains cheaper than 1 in {better} of {n} plans, costlier in {worse}");
-    assert!(
-        sum_four <= sum_one,
-        "4 chains cost {sum_four} in all against {sum_one} for 1"
-    );
+    println!("4 chains cheaper than 1 in {better} of {n} plans");
 }
 
 #[test]
