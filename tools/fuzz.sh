@@ -12,7 +12,12 @@ command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 cargo +nightly fuzz build -O
 # The targets run from the binaries built once here (not through `cargo fuzz run`, which would
 # rebuild each from the sources as they are when its turn comes).
-bin="fuzz/target/$(rustc -vV | sed -n 's/^host: //p')/release"
+# cargo fuzz builds under CARGO_TARGET_DIR when it is set, else under fuzz/target.
+host="$(rustc -vV | sed -n 's/^host: //p')"
+bin="fuzz/target/$host/release"
+for d in "${CARGO_TARGET_DIR:-}" "fuzz/${CARGO_TARGET_DIR:-}"; do
+    if [ -n "${CARGO_TARGET_DIR:-}" ] && [ -x "$d/$host/release/dpscene" ]; then bin="$d/$host/release"; break; fi
+done
 
 run_target() {
     local t="$1" log="target/fuzz-corpus/$1.log"
