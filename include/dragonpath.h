@@ -622,6 +622,13 @@ typedef struct DpPlannerParams {
    * `DP_WAYPOINT_OUT_OF_VIEW` then refer to the widened view. Default 0 (the paper).
    */
   float view_margin_deg;
+  /**
+   * Least distance between the places of two consecutive story steps when one of them is
+   * free, metres, in [0, 50]: a place that suits two actions does not take both, so the
+   * creature flies between them. Dropped for a plan that cannot keep it; two fixed steps
+   * may share a place. 0 = off (the paper). Default 2.
+   */
+  float min_step_separation_m;
 } DpPlannerParams;
 
 /**

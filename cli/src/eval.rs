@@ -26,6 +26,9 @@ use std::path::Path;
 
 /// A story action needs a place at least this compatible within [`STORY_RADIUS`].
 const COMPATIBLE: f32 = 0.5;
+/// Two consecutive places closer than this, metres, count as a step done in place (the
+/// creature barely flies), whatever the planner's own separation setting.
+const IN_PLACE_M: f32 = 1.0;
 /// Radius in which a story's actions must have a compatible place, metres.
 const STORY_RADIUS: f32 = 150.0;
 /// Independent chains of the reference optimum, and their iteration multiplier.
@@ -273,6 +276,7 @@ fn case(
             below_with_alternative += bad as usize;
             json!({
                 "action": w.action,
+                "position": w.position.to_array(),
                 "compatibility": w.compatibility,
                 "percentile": below as f32 / vals.len().max(1) as f32,
                 "below_floor_with_alternative": bad,
@@ -288,6 +292,12 @@ fn case(
     let (in_view_part, looks_ok, out_of_view) = in_view_part(scene, &pose, &plan, &feasible);
     let walk = walk(scene, prep, pose, story, &params, &plan);
     let (mean_d, min_d) = distances(&plan, pose.eye);
+    // A story whose creature does the next action without flying there.
+    let steps_in_place = plan
+        .waypoints
+        .windows(2)
+        .filter(|w| w[0].position.distance(w[1].position) < IN_PLACE_M)
+        .count();
     let mut j = json!({
         "story": story,
         "eye": pose.eye.to_array(),
@@ -296,6 +306,7 @@ fn case(
         "feasible_in_view": all_feasible,
         "waypoints": waypoints,
         "below_floor_with_alternative": below_with_alternative,
+        "steps_in_place": steps_in_place,
         "mean_distance_m": mean_d,
         "min_distance_m": min_d,
         "max_turn_deg": plan.metrics.max_turn_deg,
@@ -429,6 +440,10 @@ pub fn summarize(scenes: &[Value]) -> Value {
         .iter()
         .filter_map(|c| c["below_floor_with_alternative"].as_u64())
         .sum();
+    let in_place: u64 = cases
+        .iter()
+        .filter_map(|c| c["steps_in_place"].as_u64())
+        .sum();
     let ratios: Vec<f64> = cases
         .iter()
         .filter_map(|c| c["cost_over_reference"].as_f64())
@@ -476,6 +491,7 @@ pub fn summarize(scenes: &[Value]) -> Value {
         "walk_displacement_p90_m": (!moved.is_empty()).then(|| quantile(&moved, 0.9)),
         "waypoints": waypoints,
         "waypoints_below_floor_with_alternative_share": below as f64 / waypoints.max(1) as f64,
+        "steps_in_place": in_place,
         "cost_within_5pct_of_reference_share": (!ratios.is_empty())
             .then(|| ratios.iter().filter(|&&r| r <= 1.05).count() as f64 / ratios.len() as f64),
         "seed_spread_median": (!spreads.is_empty()).then(|| median(&spreads)),
@@ -529,7 +545,7 @@ pub fn visible_bins(scenes: &[Value]) -> [[u32; 2]; 10] {
 }
 
 /// The summary's rows as `dragonpath eval` prints them (and the report shows them): (key, label).
-pub const SUMMARY_ROWS: [(&str, &str); 18] = [
+pub const SUMMARY_ROWS: [(&str, &str); 19] = [
     ("cases", "cases planned"),
     ("failed_plans", "plans that failed"),
     ("visible_median", "visible fraction, median"),
@@ -567,6 +583,10 @@ pub const SUMMARY_ROWS: [(&str, &str); 18] = [
     (
         "waypoints_below_floor_with_alternative_share",
         "waypoints < 0.5 with a ≥ 0.5 place in reach (goal 0)",
+    ),
+    (
+        "steps_in_place",
+        "consecutive places < 1 m apart, count (goal 0)",
     ),
     (
         "cost_within_5pct_of_reference_share",

@@ -180,13 +180,24 @@ fn the_planner_meets_the_story_goals_on_a_small_eval() {
     assert!(g("seed_spread_le_1_10_share") >= 0.9);
     assert!(g("seed_spread_median") <= 1.10);
     assert!(g("walk_displacement_median_m") <= 2.0);
-    // Checked from the cases, not the summary: no out-of-view waypoint lacks its direction.
+    // Checked from the cases, not the summary: no out-of-view waypoint lacks its direction,
+    // and the creature flies between consecutive steps (the planner keeps them 2 m apart).
     for sc in r["scenes"].as_array().unwrap() {
         for c in sc["cases"].as_array().unwrap() {
             assert_eq!(
                 c["out_of_view_waypoints"], c["out_of_view_with_look_direction"],
                 "{c}"
             );
+            let at: Vec<Vec3> = c["waypoints"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|w| vec3(&w["position"]))
+                .collect();
+            for w in at.windows(2) {
+                assert!(w[0].distance(w[1]) >= 2.0 - 1e-3, "steps in place: {c}");
+            }
         }
     }
+    assert_eq!(g("steps_in_place"), 0.0);
 }

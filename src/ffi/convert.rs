@@ -117,6 +117,7 @@ impl From<&PlanParams> for DpPlannerParams {
             replan_hysteresis: p.replan_hysteresis,
             keep_in_view: u32::from(p.keep_in_view),
             view_margin_deg: p.view_margin_deg,
+            min_step_separation_m: p.min_step_separation,
         }
     }
 }
@@ -189,6 +190,7 @@ impl TryFrom<&DpPlannerParams> for PlanParams {
             replan_hysteresis: p.replan_hysteresis,
             keep_in_view,
             view_margin_deg: p.view_margin_deg,
+            min_step_separation: p.min_step_separation_m,
             ..PlanParams::default()
         };
         out.validate()

@@ -293,6 +293,11 @@ pub struct DpPlannerParams {
     /// apps that cue the user to turn their head, in [0, 60]; waypoint visibility and
     /// `DP_WAYPOINT_OUT_OF_VIEW` then refer to the widened view. Default 0 (the paper).
     pub view_margin_deg: f32,
+    /// Least distance between the places of two consecutive story steps when one of them is
+    /// free, metres, in [0, 50]: a place that suits two actions does not take both, so the
+    /// creature flies between them. Dropped for a plan that cannot keep it; two fixed steps
+    /// may share a place. 0 = off (the paper). Default 2.
+    pub min_step_separation_m: f32,
 }
 
 /// One replan request: the user now and, if flying, the creature now.

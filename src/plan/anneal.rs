@@ -43,6 +43,12 @@ const EXACT_STARTS: usize = 6;
 const JUMP_SHARE: f32 = 0.1;
 /// Seed offset between chains.
 const CHAIN_SEED_STEP: u64 = 0x9E37_79B9_7F4A_7C15;
+/// Seed offset of the descent's random stream.
+const POLISH_SEED: u64 = 0xD1B5_4A32_D192_ED03;
+/// Most passes of the descent that polishes a cold plan's best chain.
+const POLISH_PASSES: usize = 3;
+/// Places near its current one the descent tries per free slot and pass.
+const POLISH_NEAR: usize = 8;
 
 /// Candidate leaves of one placement kind for one plan.
 pub struct Candidates<'p> {
@@ -236,6 +242,11 @@ pub struct Annealer<'f, 'a, 'p> {
     rng: ChaCha8Rng,
     /// Expansion budget of the searches being run now.
     budget: u32,
+    /// Least distance between consecutive places, metres ([`PlanParams::min_step_separation`];
+    /// 0 once [`Annealer::run`] found no plan that keeps it).
+    ///
+    /// [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
+    separation: f32,
 }
 
 impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
@@ -248,6 +259,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         seed: u64,
     ) -> Self {
         let n = field.scene.octree().leaf_count();
+        let separation = field.params.min_step_separation;
         Annealer {
             field,
             space: SearchSpace::new(n),
@@ -257,6 +269,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             cands,
             rng: ChaCha8Rng::seed_from_u64(seed),
             budget: MAX_EXPANSIONS,
+            separation,
         }
     }
 
@@ -290,27 +303,41 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
 
     /// Segment `i`'s endpoints: `i = 0` is start → slot 0 when there is a start.
     fn seg_cost(&mut self, leaves: &[LeafId], i: usize) -> f32 {
-        let plain_mode = self.field.traditional();
-        let (from, to, heading, plain) = match (self.start, i) {
-            (Some((s, h)), 0) => (s, leaves[0], h, plain_mode),
+        // `pair`: the segment joins two story steps (not the creature's start), and whether
+        // both are fixed.
+        let (from, to, heading, pair) = match (self.start, i) {
+            (Some((s, h)), 0) => (s, leaves[0], h, None),
             (Some(_), k) => (
                 leaves[k - 1],
                 leaves[k],
                 Vec3::ZERO,
-                plain_mode || self.both_fixed(k - 1, k),
+                Some(self.both_fixed(k - 1, k)),
             ),
             (None, k) => (
                 leaves[k],
                 leaves[k + 1],
                 Vec3::ZERO,
-                plain_mode || self.both_fixed(k, k + 1),
+                Some(self.both_fixed(k, k + 1)),
             ),
         };
+        if pair.is_some_and(|fixed| self.too_close(from, to, fixed)) {
+            return f32::INFINITY;
+        }
         if from == to {
             return 0.0;
         }
+        let plain = self.field.traditional() || pair == Some(true);
         self.segment(from, to, heading, plain)
             .map_or(f32::INFINITY, |s| s.cost)
+    }
+
+    /// Are the places `a` and `b` of two consecutive steps closer than the separation? Never
+    /// for two fixed places (`both_fixed`).
+    fn too_close(&self, a: LeafId, b: LeafId, both_fixed: bool) -> bool {
+        !both_fixed
+            && self.separation > 0.0
+            && self.field.centers[a as usize].distance(self.field.centers[b as usize])
+                < self.separation
     }
 
     fn both_fixed(&self, a: usize, b: usize) -> bool {
@@ -434,7 +461,11 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             let mut next: Vec<(f32, Vec<LeafId>)> = Vec::with_capacity(beam.len() * options.len());
             for (c, prefix) in &beam {
                 let prev = prefix.last().copied().or(self.start.map(|s| s.0));
+                let fixed_pair = k > 0 && self.both_fixed(k - 1, k);
                 for (&o, &w) in options.iter().zip(&way) {
+                    if k > 0 && self.too_close(prefix[k - 1], o, fixed_pair) {
+                        continue;
+                    }
                     let path = prev.map_or(0.0, |q| self.path_estimate(q, o));
                     let mut leaves = prefix.clone();
                     leaves.push(o);
@@ -645,6 +676,73 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         Ok((best, best_cost))
     }
 
+    /// Zero-temperature descent from the best chain's end (a cold plan's chains stop where
+    /// their short cooling leaves them, often a move short of the basin's floor): each free
+    /// slot in turn tries its shortlist and [`POLISH_NEAR`] places near its current one, moving
+    /// to each that lowers the exact total as it is found; passes repeat while one improves, at
+    /// most [`POLISH_PASSES`]. A move whose waypoint cost alone (with the untouched segments)
+    /// already reaches the total is not priced.
+    fn polish(
+        &mut self,
+        mut leaves: Vec<LeafId>,
+        mut cost: f32,
+        stop: &Stop,
+        stats: &mut Stats,
+    ) -> (Vec<LeafId>, f32) {
+        let p = self.field.params.clone();
+        let free: Vec<usize> = (0..self.slots.len())
+            .filter(|&k| self.slots[k].fixed.is_none())
+            .collect();
+        let (_, mut path, _) = self.total(&leaves);
+        for _ in 0..POLISH_PASSES {
+            let mut improved = false;
+            for &k in &free {
+                if stop.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+                    || stop.deadline.is_some_and(|d| Instant::now() >= d)
+                {
+                    return (leaves, cost);
+                }
+                let ci = self.slots[k].candidates;
+                let mut options = self.shortlist(k);
+                let here = self.field.scene.octree().leaf_center(leaves[k]);
+                let range = p.move_range * p.min_move_range_fraction;
+                for _ in 0..POLISH_NEAR {
+                    if let Some(c) = self.cands[ci].near(self.field, &mut self.rng, here, range) {
+                        options.push(c);
+                    }
+                }
+                options.sort_unstable();
+                options.dedup();
+                let segs: Vec<usize> = self.segs_of(k).into_iter().flatten().collect();
+                for c in options {
+                    if c == leaves[k] || !self.cands[ci].admits(self.field, c) {
+                        continue;
+                    }
+                    let mut next = leaves.clone();
+                    next[k] = c;
+                    let way_next = self.way_cost(&next);
+                    let old: f32 = segs.iter().map(|&s| self.seg_cost(&leaves, s)).sum();
+                    if self.objective(way_next, path - old) >= cost {
+                        stats.pruned += 1;
+                        continue;
+                    }
+                    let new: f32 = segs.iter().map(|&s| self.seg_cost(&next, s)).sum();
+                    let c2 = self.objective(way_next, path - old + new);
+                    if c2.is_finite() && c2 < cost {
+                        leaves = next;
+                        path = path - old + new;
+                        cost = c2;
+                        improved = true;
+                    }
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+        (leaves, cost)
+    }
+
     /// The exact total cost of `leaves` (infinite if a segment cannot be flown).
     fn exact(&mut self, leaves: &[LeafId]) -> f32 {
         let (w, path, _) = self.total(leaves);
@@ -727,7 +825,19 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
         }
         if starts.is_empty() {
-            let g = self.initial(warm)?;
+            let mut g = self.initial(warm);
+            if self.separation > 0.0
+                && match &g {
+                    Ok(g) => !self.exact(g).is_finite(),
+                    Err(e) => *e != AnnealError::Cancelled,
+                }
+            {
+                // No plan keeps the steps apart (one place suits two actions and nothing else
+                // is in reach): they may share it.
+                self.separation = 0.0;
+                g = self.initial(warm);
+            }
+            let g = g?;
             let c = self.exact(&g);
             if !c.is_finite() {
                 return Err(AnnealError::Unreachable {
@@ -756,7 +866,12 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 best = Some((l, c));
             }
         }
-        let (mut best, _) = best.expect("at least one start");
+        let (mut best, best_cost) = best.expect("at least one start");
+        if !warm_all && !stats.deadline_hit {
+            // Its own stream: the places the descent tries do not depend on how many chains ran.
+            self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
+            best = self.polish(best, best_cost, &stop, &mut stats).0;
+        }
         if warm_all && p.replan_hysteresis > 0.0 {
             self.budget = MAX_EXPANSIONS;
             best = self.keep_warm(best, warm, p.replan_hysteresis).0;

@@ -97,6 +97,12 @@ pub struct PlanParams {
     /// visibility (and so the out-of-view flag) is then that of the widened view; the curve's
     /// metrics stay on the user's own view. In [0, 60]. Default 0 (the paper).
     pub view_margin_deg: f32,
+    /// Beyond the paper: the least distance, metres, between the places of two consecutive
+    /// story steps when at least one of them is free (two fixed places are the designer's
+    /// choice). Without it a leaf that suits two actions takes both and the creature does
+    /// the second without flying: the cost rewards a path of length zero. When no plan keeps
+    /// it, it is dropped for that plan. 0 turns it off (the paper). Default 2.
+    pub min_step_separation: f32,
     /// Path-search budget of one annealing proposal, in leaf expansions: a proposal whose
     /// paths take more is rejected as hopeless (the first plan's searches are not limited).
     /// Bounds replan time; 0 means no limit. Default 40 000.
@@ -155,6 +161,7 @@ impl Default for PlanParams {
             replan_hysteresis: 0.05,
             keep_in_view: true,
             view_margin_deg: 0.0,
+            min_step_separation: 2.0,
             move_expansion_budget: 40_000,
             mode: Mode::Flying,
             seed: 1,
@@ -284,6 +291,15 @@ impl PlanParams {
                 "view_margin_deg",
                 self.view_margin_deg,
                 "must be in [0, 60] degrees",
+            );
+        }
+        if !(self.min_step_separation.is_finite()
+            && (0.0..=50.0).contains(&self.min_step_separation))
+        {
+            return err(
+                "min_step_separation",
+                self.min_step_separation,
+                "must be in [0, 50] metres",
             );
         }
         if let Some((a, b)) = self.comfort_band

@@ -1035,12 +1035,15 @@ fn a_wider_view_margin_sees_what_the_narrow_view_does_not() {
 }
 
 #[test]
-fn more_chains_never_find_a_costlier_plan() {
+fn more_chains_never_find_a_clearly_costlier_plan() {
+    // The descent after the chains polishes the best chain's end, so four chains can end a
+    // hair above one chain polished from a worse place; they must never end clearly above it,
+    // and must be cheaper over all the plans.
     let f = crate::testutil::small(2);
     let prep = Prepared::new(&f.scene);
     let c = f.layout.lake_center;
-    let mut better = 0;
-    let mut n = 0;
+    let (mut better, mut worse, mut n) = (0, 0, 0);
+    let (mut sum_one, mut sum_four) = (0.0f64, 0.0f64);
     for (k, yaw) in [0.0f32, 72.0, 144.0, 216.0, 288.0].into_iter().enumerate() {
         let eye = f
             .layout
@@ -1054,16 +1057,22 @@ fn more_chains_never_find_a_costlier_plan() {
             let one = plan_with(&f.scene, &prep, &req, None).unwrap().costs.total;
             req.params.chains = 4;
             let four = plan_with(&f.scene, &prep, &req, None).unwrap().costs.total;
-            // The first of four chains is the one chain: same start, same random stream.
             assert!(
-                four <= one + 1e-3,
-                "pose {k} seed {seed}: 4 chains {four} > 1 chain {one}"
+                four <= one * 1.01 + 1e-3,
+                "pose {k} seed {seed}: 4 chains {four} > 1 chain {one} by more than 1 %"
             );
             better += usize::from(four < one - 1e-3);
+            worse += usize::from(four > one + 1e-3);
+            sum_one += one as f64;
+            sum_four += four as f64;
             n += 1;
         }
     }
-    println!("4 chains cheaper than 1 in {better} of {n} plans");
+    println!("4 chains cheaper than 1 in {better} of {n} plans, costlier in {worse}");
+    assert!(
+        sum_four <= sum_one,
+        "4 chains cost {sum_four} in all against {sum_one} for 1"
+    );
 }
 
 #[test]
@@ -1241,4 +1250,72 @@ fn replans_with_obstacles_on_the_curve_keep_the_clearance_from_them() {
         kept, cases,
         "{kept} of {cases} replans keep the clearance ({samples} samples)"
     );
+}
+
+/// Consecutive steps never share a place (nor stand closer than the separation), over
+/// campuses, poses, seeds and stories that repeat an action, where sharing is what the cost
+/// alone would pick: a path of length zero costs nothing.
+#[test]
+fn consecutive_steps_are_kept_apart_even_when_one_place_suits_both() {
+    use rand::{RngExt, SeedableRng};
+    let (mut plans, mut pairs) = (0, 0);
+    for seed in 1..=3u64 {
+        let f = crate::testutil::small(seed);
+        let (scene, layout) = (&f.scene, &f.layout);
+        let prep = Prepared::new(scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 100);
+        let half = layout.size * 0.4;
+        let mut poses = Vec::new();
+        while poses.len() < 4 {
+            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
+            if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
+                poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
+            }
+        }
+        let actions = scene.actions().to_vec();
+        for pose in poses {
+            // An action twice in a row, then another: its best place would take both.
+            let a = &actions[rng.random_range(0..actions.len())];
+            let b = &actions[rng.random_range(0..actions.len())];
+            let mut req = PlanRequest::new(
+                pose,
+                vec![StoryStep::new(a), StoryStep::new(a), StoryStep::new(b)],
+            );
+            req.params.seed = seed;
+            let p = plan_with(scene, &prep, &req, None).unwrap();
+            plans += 1;
+            for w in p.waypoints.windows(2) {
+                pairs += 1;
+                let d = w[0].position.distance(w[1].position);
+                assert!(
+                    w[0].leaf != w[1].leaf && d >= req.params.min_step_separation,
+                    "seed {seed}: {} and {} {d} m apart",
+                    w[0].action,
+                    w[1].action
+                );
+            }
+        }
+    }
+    assert_eq!((plans, pairs), (12, 24));
+}
+
+/// A separation no plan can keep (the only places at the floor are closer together) is
+/// dropped for that plan rather than failing it; fixed steps may share a place.
+#[test]
+fn a_separation_no_plan_can_keep_is_dropped_and_fixed_steps_may_share_a_place() {
+    // *sit* reaches the floor only within 6 m of SIT: two sits cannot be 20 m apart.
+    let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit"), StoryStep::new("sit")]);
+    req.params.min_step_separation = 20.0;
+    let p = plan(wall_scene(), &req, None).unwrap();
+    assert_eq!(p.waypoints.len(), 2);
+    assert!(p.waypoints.iter().all(|w| w.compatibility >= 0.5));
+    // Kept at 2 m, the same story puts the sits apart.
+    req.params.min_step_separation = 2.0;
+    let p = plan(wall_scene(), &req, None).unwrap();
+    assert!(p.waypoints[0].position.distance(p.waypoints[1].position) >= 2.0);
+    // Two fixed steps at one place are the designer's choice.
+    let at = SIT + Vec3::new(0.0, 3.0, 0.0);
+    req.story = vec![StoryStep::fixed("sit", at), StoryStep::fixed("sit", at)];
+    let p = plan(wall_scene(), &req, None).unwrap();
+    assert_eq!(p.waypoints[0].leaf, p.waypoints[1].leaf);
 }

@@ -16,7 +16,7 @@ int main(void) {
     S(DpBakeParams); F(DpBakeParams, ceiling_m);
     S(DpBakeMesh); F(DpBakeMesh, positions); F(DpBakeMesh, indices); F(DpBakeMesh, triangle_labels); F(DpBakeMesh, label_names); F(DpBakeMesh, label_count);
     S(DpLocationSample); F(DpLocationSample, leaf); F(DpLocationSample, point); F(DpLocationSample, eye); F(DpLocationSample, forward); F(DpLocationSample, vfov_deg);
-    S(DpPlannerParams); F(DpPlannerParams, mode); F(DpPlannerParams, seed); F(DpPlannerParams, deadline_ms); F(DpPlannerParams, viewer_combine); F(DpPlannerParams, min_compatibility); F(DpPlannerParams, below_floor); F(DpPlannerParams, chains); F(DpPlannerParams, replan_hysteresis); F(DpPlannerParams, keep_in_view); F(DpPlannerParams, view_margin_deg);
+    S(DpPlannerParams); F(DpPlannerParams, mode); F(DpPlannerParams, seed); F(DpPlannerParams, deadline_ms); F(DpPlannerParams, viewer_combine); F(DpPlannerParams, min_compatibility); F(DpPlannerParams, below_floor); F(DpPlannerParams, chains); F(DpPlannerParams, replan_hysteresis); F(DpPlannerParams, keep_in_view); F(DpPlannerParams, view_margin_deg); F(DpPlannerParams, min_step_separation_m);
     S(DpReplanRequest); F(DpReplanRequest, pose); F(DpReplanRequest, has_creature); F(DpReplanRequest, creature_position); F(DpReplanRequest, creature_heading); F(DpReplanRequest, actions_done); F(DpReplanRequest, creature_curve); F(DpReplanRequest, creature_curve_length_m); F(DpReplanRequest, creature_speed_mps); F(DpReplanRequest, handover_lead_ms);
     S(DpWaypoint); F(DpWaypoint, action); F(DpWaypoint, fixed); F(DpWaypoint, curve_t); F(DpWaypoint, visibility); F(DpWaypoint, flags); F(DpWaypoint, look_pitch_deg); F(DpWaypoint, step);
     S(DpCostBreakdown); F(DpCostBreakdown, total);

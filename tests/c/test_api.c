@@ -609,16 +609,19 @@ static void test_search_and_view_options(void **state) {
     assert_int_equal(dp_planner_params_default(&p), DP_STATUS_OK);
     assert_int_equal(p.chains, 4);
     assert_true(p.replan_hysteresis == 0.05f && p.keep_in_view == 1 && p.view_margin_deg == 0.0f);
+    assert_true(p.min_step_separation_m == 2.0f);
     const struct {
         uint32_t chains, keep;
-        float hysteresis, margin;
+        float hysteresis, margin, separation;
         const char *name;
     } bad[] = {
-        {0, 1, 0.05f, 0.0f, "chains"},
-        {17, 1, 0.05f, 0.0f, "chains"},
-        {4, 2, 0.05f, 0.0f, "keep_in_view"},
-        {4, 1, -0.1f, 0.0f, "replan_hysteresis"},
-        {4, 1, 0.05f, 61.0f, "view_margin_deg"},
+        {0, 1, 0.05f, 0.0f, 2.0f, "chains"},
+        {17, 1, 0.05f, 0.0f, 2.0f, "chains"},
+        {4, 2, 0.05f, 0.0f, 2.0f, "keep_in_view"},
+        {4, 1, -0.1f, 0.0f, 2.0f, "replan_hysteresis"},
+        {4, 1, 0.05f, 61.0f, 2.0f, "view_margin_deg"},
+        {4, 1, 0.05f, 0.0f, -1.0f, "min_step_separation"},
+        {4, 1, 0.05f, 0.0f, NAN, "min_step_separation"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         DpPlannerParams q = p;
@@ -626,6 +629,7 @@ static void test_search_and_view_options(void **state) {
         q.keep_in_view = bad[i].keep;
         q.replan_hysteresis = bad[i].hysteresis;
         q.view_margin_deg = bad[i].margin;
+        q.min_step_separation_m = bad[i].separation;
         assert_int_equal(dp_planner_create(g_scene, &q, &pl), DP_STATUS_ERR_INVALID_ARGUMENT);
         assert_null(pl);
         char m[512];

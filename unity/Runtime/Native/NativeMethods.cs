@@ -108,6 +108,7 @@ namespace DragonPath.Native
         public float replan_hysteresis;
         public uint keep_in_view;
         public float view_margin_deg;
+        public float min_step_separation_m;
     }
 
     [StructLayout(LayoutKind.Sequential)]
