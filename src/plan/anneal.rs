@@ -7,11 +7,14 @@
 //! spatially spread list of its best places, ranked by waypoint cost plus a straight-line
 //! path estimate, then priced exactly with A*), [`PlanParams::chains`] chains run from the
 //! best distinct starts, and a share of the local moves jump to any candidate so a chain can
-//! leave a basin (a pond among lawns). A replan runs its warm chain, then
-//! keeps each previous waypoint unless moving it lowers the cost by more than
-//! [`PlanParams::replan_hysteresis`].
+//! leave a basin (a pond among lawns). A cold plan's best chain end is then polished by a
+//! descent at zero temperature. Consecutive steps are kept
+//! [`PlanParams::min_step_separation`] apart: a pair closer than that is priced as a segment
+//! that cannot be flown. A replan runs its warm chain, then keeps each previous waypoint
+//! unless moving it lowers the cost by more than [`PlanParams::replan_hysteresis`].
 //!
 //! [`PlanParams::chains`]: super::PlanParams::chains
+//! [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
 //! [`PlanParams::replan_hysteresis`]: super::PlanParams::replan_hysteresis
 
 use super::astar::{MAX_EXPANSIONS, SearchSpace, Segment, search};
@@ -211,7 +214,7 @@ pub struct Outcome {
     pub path_cost: f32,
     /// Iterations run.
     pub iterations: u32,
-    /// Proposals rejected by the cost bound before any path search.
+    /// Proposals rejected by a cost bound before all of their path searches ran.
     pub pruned: u32,
     /// The deadline cut the search short.
     pub deadline_hit: bool,
@@ -647,10 +650,22 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             if bound - cost > threshold {
                 stats.pruned += 1;
             } else {
-                let new_segs: f32 = segs.iter().map(|&s| self.seg_cost(&next, s)).sum();
+                // One segment at a time: once the part priced fails the test, the rest need no
+                // search (costs are ≥ 0, sums in the same order: the same decisions).
+                let mut new_segs = 0.0f32;
+                let mut lost = false;
+                for &s in &segs {
+                    new_segs += self.seg_cost(&next, s);
+                    if self.objective(way_next, path - old_segs + new_segs) - cost > threshold {
+                        lost = true;
+                        break;
+                    }
+                }
                 let path_next = path - old_segs + new_segs;
                 let c = self.objective(way_next, path_next);
-                if c.is_finite() && c - cost <= threshold {
+                if lost {
+                    stats.pruned += 1;
+                } else if c.is_finite() && c - cost <= threshold {
                     cur = next;
                     path = path_next;
                     cost = c;
@@ -726,7 +741,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                         stats.pruned += 1;
                         continue;
                     }
-                    let new: f32 = segs.iter().map(|&s| self.seg_cost(&next, s)).sum();
+                    // One segment at a time: once the part priced loses, the rest need no
+                    // search (costs are ≥ 0, sums in the same order: the same decisions).
+                    let mut new = 0.0f32;
+                    let mut lost = false;
+                    for &s in &segs {
+                        new += self.seg_cost(&next, s);
+                        if self.objective(way_next, path - old + new) >= cost {
+                            lost = true;
+                            break;
+                        }
+                    }
+                    if lost {
+                        stats.pruned += 1;
+                        continue;
+                    }
                     let c2 = self.objective(way_next, path - old + new);
                     if c2.is_finite() && c2 < cost {
                         leaves = next;

@@ -108,7 +108,7 @@ pub struct Plan {
     pub deadline_hit: bool,
     /// Annealing iterations.
     pub iterations: u32,
-    /// Proposals rejected by the cost bound without a path search.
+    /// Proposals rejected by a cost bound before all of their path searches ran.
     pub pruned: u32,
     /// A* expansions.
     pub expansions: u64,
