@@ -300,6 +300,7 @@ fn case(
         .count();
     let mut j = json!({
         "story": story,
+        "annealer_seed": seed,
         "eye": pose.eye.to_array(),
         "forward": pose.forward().to_array(),
         "visible_fraction": plan.metrics.visible_fraction,

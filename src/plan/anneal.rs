@@ -764,12 +764,56 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                         improved = true;
                     }
                 }
+                if let Some((l, c)) = self.make_room(&leaves, k, cost) {
+                    leaves = l;
+                    cost = c;
+                    path = self.total(&leaves).1;
+                    improved = true;
+                }
             }
             if !improved {
                 break;
             }
         }
         (leaves, cost)
+    }
+
+    /// The descent's pair move. Two steps that suit one place cannot both take it (the
+    /// separation), and a single move cannot hand it over: the step that holds it must first
+    /// step aside, which alone costs more. If free slot `k` prices its free neighbour's place
+    /// better than its own, this tries `k` there and the neighbour at [`POLISH_NEAR`] places
+    /// beside it; the first assignment cheaper than `cost` is returned with its cost.
+    fn make_room(&mut self, leaves: &[LeafId], k: usize, cost: f32) -> Option<(Vec<LeafId>, f32)> {
+        let action = self.slots[k].action;
+        let ci = self.slots[k].candidates;
+        let here = self.field.waypoint_cost(leaves[k], action);
+        let beside = (3.0 * self.separation).max(SHORTLIST_SPACING);
+        for n in [k.wrapping_sub(1), k + 1] {
+            let Some(&target) = leaves.get(n) else {
+                continue;
+            };
+            if self.slots[n].fixed.is_some()
+                || self.field.waypoint_cost(target, action) >= here
+                || !self.cands[ci].admits(self.field, target)
+            {
+                continue;
+            }
+            let cn = self.slots[n].candidates;
+            let at = self.field.scene.octree().leaf_center(target);
+            for _ in 0..POLISH_NEAR {
+                let Some(d) = self.cands[cn].near(self.field, &mut self.rng, at, beside) else {
+                    continue;
+                };
+                let mut next = leaves.to_vec();
+                next[k] = target;
+                next[n] = d;
+                let c = self.exact(&next);
+                if c.is_finite() && c < cost {
+                    return Some((next, c));
+                }
+            }
+        }
+        None
     }
 
     /// The exact total cost of `leaves` (infinite if a segment cannot be flown).
