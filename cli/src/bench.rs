@@ -125,6 +125,7 @@ pub fn run(
     }
     let mut cold = Vec::new();
     let mut warm = Vec::new();
+    let mut warm_done = Vec::new();
     let (mut exp, mut exp_ms) = (0u64, 0.0f64);
     for (i, &pose) in all_poses.iter().enumerate().take(opt.runs) {
         let mut req = PlanRequest::new(pose, story.clone());
@@ -151,11 +152,22 @@ pub fn run(
             ..Default::default()
         };
         let t = Instant::now();
-        let req2 = replan_request(&first, 0, creature, vec![moved], params)?;
+        let req2 = replan_request(&first, 0, creature, vec![moved], params.clone())?;
         let next = plan_with(&scene, &prepared, &req2, None)?;
         warm.push(t.elapsed().as_secs_f64() * 1e3);
         exp += next.expansions;
         exp_ms += f64::from(next.timings.anneal_ms);
+        // The replan an engine makes most: the first action done, the creature at its place.
+        if let Some(w) = first.waypoints.first().filter(|_| story.len() > 1) {
+            let at = Creature {
+                position: w.position,
+                heading: first.curve.tangent(w.curve_t),
+            };
+            let t = Instant::now();
+            let req3 = replan_request(&first, 1, at, vec![moved], params)?;
+            plan_with(&scene, &prepared, &req3, None)?;
+            warm_done.push(t.elapsed().as_secs_f64() * 1e3);
+        }
     }
     let astar = astar_rates(&scene, &prepared, all_poses[0]);
     let bytes = scene.to_bytes();
@@ -172,6 +184,7 @@ pub fn run(
         "threads": 1,
         "cold_plan_ms": summary(&cold),
         "warm_replan_ms": summary(&warm),
+        "warm_replan_one_done_ms": summary(&warm_done),
         "astar_expansions_per_s": exp as f64 / (exp_ms / 1e3),
         "astar": astar,
         "first_request": first,
@@ -179,6 +192,7 @@ pub fn run(
         "poll_under_contention_us": contention,
         "notes": {
             "warm_replan": "the whole story again (no action done) after a 1 m step, creature 10 % along the cold plan's curve, warm-started from it",
+            "warm_replan_one_done": "the same step, the first action done: the rest of the story from the creature at its place, warm-started (the replan an engine makes as the story goes on)",
             "percentiles": "p99 only from >= 100 samples, p99.9 from >= 1000 (else null: the nearest rank would be the maximum)",
         },
     }))
@@ -634,6 +648,11 @@ pub fn print(r: &serde_json::Value) {
     );
     row("cold plan (Rust API)", &r["cold_plan_ms"], "ms");
     row("warm replan, same story length", &r["warm_replan_ms"], "ms");
+    row(
+        "warm replan, first action done",
+        &r["warm_replan_one_done_ms"],
+        "ms",
+    );
     let e = &r["engine_loop"];
     row(
         &format!("request_replan, {} Hz loop", num(&e["hz"])),
