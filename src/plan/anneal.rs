@@ -709,15 +709,6 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
         let (_, mut path, _) = self.total(&leaves);
-        // Per slot its shortlist (drawn once), and its neighbourhood when it was last tried:
-        // a slot whose neighbourhood has not changed since has nothing new to find but its
-        // random near places, not worth their searches.
-        let mut shortlists: Vec<Option<Vec<LeafId>>> = vec![None; self.slots.len()];
-        type Around = (Option<LeafId>, LeafId, Option<LeafId>);
-        let mut tried: Vec<Option<Around>> = vec![None; self.slots.len()];
-        let around = |l: &[LeafId], k: usize| -> Around {
-            (k.checked_sub(1).map(|j| l[j]), l[k], l.get(k + 1).copied())
-        };
         for _ in 0..POLISH_PASSES {
             let mut improved = false;
             for &k in &free {
@@ -726,18 +717,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 {
                     return (leaves, cost);
                 }
-                if tried[k] == Some(around(&leaves, k)) {
-                    continue;
-                }
                 let ci = self.slots[k].candidates;
-                let mut options = match &shortlists[k] {
-                    Some(l) => l.clone(),
-                    None => {
-                        let l = self.shortlist(k);
-                        shortlists[k] = Some(l.clone());
-                        l
-                    }
-                };
+                let mut options = self.shortlist(k);
                 let here = self.field.scene.octree().leaf_center(leaves[k]);
                 let range = p.move_range * p.min_move_range_fraction;
                 for _ in 0..POLISH_NEAR {
@@ -789,7 +770,6 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     path = self.total(&leaves).1;
                     improved = true;
                 }
-                tried[k] = Some(around(&leaves, k));
             }
             if !improved {
                 break;
