@@ -30,7 +30,7 @@
 /**
  * Version of the C ABI: bumped whenever a signature or struct layout changes.
  */
-#define DP_ABI_VERSION 3
+#define DP_ABI_VERSION 4
 
 /**
  * Waypoint flag: no place within D_max reached the compatibility floor, so the action is at
@@ -625,8 +625,9 @@ typedef struct DpPlannerParams {
   /**
    * Least distance between the places of two consecutive story steps when one of them is
    * free, metres, in [0, 50]: a place that suits two actions does not take both, so the
-   * creature flies between them. Dropped for a plan that cannot keep it; two fixed steps
-   * may share a place. 0 = off (the paper). Default 2.
+   * creature flies between them. Dropped for the whole plan when the planner finds no start
+   * that keeps it; two fixed steps may share a place; not applied between the creature and
+   * the first step. 0 = off (the paper). Default 2.
    */
   float min_step_separation_m;
 } DpPlannerParams;

@@ -43,7 +43,7 @@ pub use types::*;
 pub use world::*;
 
 /// Version of the C ABI: bumped whenever a signature or struct layout changes.
-pub const DP_ABI_VERSION: u32 = 3;
+pub const DP_ABI_VERSION: u32 = 4;
 
 #[cfg(test)]
 mod tests;

@@ -295,8 +295,9 @@ pub struct DpPlannerParams {
     pub view_margin_deg: f32,
     /// Least distance between the places of two consecutive story steps when one of them is
     /// free, metres, in [0, 50]: a place that suits two actions does not take both, so the
-    /// creature flies between them. Dropped for a plan that cannot keep it; two fixed steps
-    /// may share a place. 0 = off (the paper). Default 2.
+    /// creature flies between them. Dropped for the whole plan when the planner finds no start
+    /// that keeps it; two fixed steps may share a place; not applied between the creature and
+    /// the first step. 0 = off (the paper). Default 2.
     pub min_step_separation_m: f32,
 }
 

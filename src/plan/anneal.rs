@@ -246,7 +246,7 @@ pub struct Annealer<'f, 'a, 'p> {
     /// Expansion budget of the searches being run now.
     budget: u32,
     /// Least distance between consecutive places, metres ([`PlanParams::min_step_separation`];
-    /// 0 once [`Annealer::run`] found no plan that keeps it).
+    /// 0 once [`Annealer::run`] found no start that keeps it).
     ///
     /// [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
     separation: f32,
@@ -542,6 +542,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     }
                     _ => true,
                 };
+                // A fixed next place is known already: keep apart from it too.
+                let apart = self
+                    .slots
+                    .get(k + 1)
+                    .and_then(|n| n.fixed)
+                    .is_none_or(|f| !self.too_close(o, f, self.slots[k].fixed.is_some()));
+                let reach = reach && apart;
                 leaves.pop();
                 if reach {
                     chosen = Some(o);
@@ -654,9 +661,11 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 // search (costs are ≥ 0, sums in the same order: the same decisions).
                 let mut new_segs = 0.0f32;
                 let mut lost = false;
-                for &s in &segs {
+                for (j, &s) in segs.iter().enumerate() {
                     new_segs += self.seg_cost(&next, s);
-                    if self.objective(way_next, path - old_segs + new_segs) - cost > threshold {
+                    if j + 1 < segs.len()
+                        && self.objective(way_next, path - old_segs + new_segs) - cost > threshold
+                    {
                         lost = true;
                         break;
                     }
@@ -703,7 +712,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         mut cost: f32,
         stop: &Stop,
         stats: &mut Stats,
-    ) -> (Vec<LeafId>, f32) {
+    ) -> Result<(Vec<LeafId>, f32), AnnealError> {
         let p = self.field.params.clone();
         let free: Vec<usize> = (0..self.slots.len())
             .filter(|&k| self.slots[k].fixed.is_none())
@@ -712,10 +721,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         for _ in 0..POLISH_PASSES {
             let mut improved = false;
             for &k in &free {
-                if stop.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-                    || stop.deadline.is_some_and(|d| Instant::now() >= d)
-                {
-                    return (leaves, cost);
+                if stop.reached(stats)? {
+                    return Ok((leaves, cost));
                 }
                 let ci = self.slots[k].candidates;
                 let mut options = self.shortlist(k);
@@ -730,6 +737,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 options.dedup();
                 let segs: Vec<usize> = self.segs_of(k).into_iter().flatten().collect();
                 for c in options {
+                    if stop.reached(stats)? {
+                        return Ok((leaves, cost));
+                    }
                     if c == leaves[k] || !self.cands[ci].admits(self.field, c) {
                         continue;
                     }
@@ -745,9 +755,10 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     // search (costs are ≥ 0, sums in the same order: the same decisions).
                     let mut new = 0.0f32;
                     let mut lost = false;
-                    for &s in &segs {
+                    for (j, &s) in segs.iter().enumerate() {
                         new += self.seg_cost(&next, s);
-                        if self.objective(way_next, path - old + new) >= cost {
+                        if j + 1 < segs.len() && self.objective(way_next, path - old + new) >= cost
+                        {
                             lost = true;
                             break;
                         }
@@ -764,7 +775,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                         improved = true;
                     }
                 }
-                if let Some((l, c)) = self.make_room(&leaves, k, cost) {
+                if let Some((l, c)) = self.make_room(&leaves, k, cost, stop, stats)? {
                     leaves = l;
                     cost = c;
                     path = self.total(&leaves).1;
@@ -775,7 +786,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 break;
             }
         }
-        (leaves, cost)
+        Ok((leaves, cost))
     }
 
     /// The descent's pair move. Two steps that suit one place cannot both take it (the
@@ -783,7 +794,14 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     /// step aside, which alone costs more. If free slot `k` prices its free neighbour's place
     /// better than its own, this tries `k` there and the neighbour at [`POLISH_NEAR`] places
     /// beside it; the first assignment cheaper than `cost` is returned with its cost.
-    fn make_room(&mut self, leaves: &[LeafId], k: usize, cost: f32) -> Option<(Vec<LeafId>, f32)> {
+    fn make_room(
+        &mut self,
+        leaves: &[LeafId],
+        k: usize,
+        cost: f32,
+        stop: &Stop,
+        stats: &mut Stats,
+    ) -> Result<Option<(Vec<LeafId>, f32)>, AnnealError> {
         let action = self.slots[k].action;
         let ci = self.slots[k].candidates;
         let here = self.field.waypoint_cost(leaves[k], action);
@@ -801,6 +819,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             let cn = self.slots[n].candidates;
             let at = self.field.scene.octree().leaf_center(target);
             for _ in 0..POLISH_NEAR {
+                if stop.reached(stats)? {
+                    return Ok(None);
+                }
                 let Some(d) = self.cands[cn].near(self.field, &mut self.rng, at, beside) else {
                     continue;
                 };
@@ -809,11 +830,11 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 next[n] = d;
                 let c = self.exact(&next);
                 if c.is_finite() && c < cost {
-                    return Some((next, c));
+                    return Ok(Some((next, c)));
                 }
             }
         }
-        None
+        Ok(None)
     }
 
     /// The exact total cost of `leaves` (infinite if a segment cannot be flown).
@@ -850,22 +871,17 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         (leaves, cost)
     }
 
-    /// Runs the annealing. `warm` gives a previous leaf per slot (replan).
-    pub fn run(
+    /// The chains' starts, best first, all with finite cost, and whether the previous plan
+    /// places every free slot (a replan then resumes its warm chain alone): a replan's warm
+    /// assignment; a cold plan's best `chains` distinct beam starts; the greedy start if none
+    /// of them can be flown. `Unreachable` if not even that can.
+    #[allow(clippy::type_complexity)]
+    fn starts(
         &mut self,
         warm: &[Option<LeafId>],
-        cancel: Option<&AtomicBool>,
-        deadline: Option<Instant>,
-    ) -> Result<Outcome, AnnealError> {
-        let p = self.field.params.clone();
-        self.budget = MAX_EXPANSIONS;
-        let stop = Stop { cancel, deadline };
-        let mut stats = Stats::default();
-        let free: Vec<usize> = (0..self.slots.len())
-            .filter(|&k| self.slots[k].fixed.is_none())
-            .collect();
-        // Starts, best first: a replan's warm assignment alone; a cold plan's
-        // best distinct beam starts; the greedy start if none of them can be flown.
+        free: &[usize],
+        chains: usize,
+    ) -> Result<(Vec<(f32, Vec<LeafId>, bool)>, bool), AnnealError> {
         let greedy = if warm.iter().any(Option::is_some) {
             self.initial(warm).ok()
         } else {
@@ -886,7 +902,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         }
         // A replan resumes its warm chain alone: a fresh chain would triple its time (measured
         // with `dragonpath bench`), and the hysteresis keeps the warm places anyway.
-        let n_fresh = if warm_all { 0 } else { p.chains as usize };
+        let n_fresh = if warm_all { 0 } else { chains };
         let fresh = if n_fresh > 0 {
             self.beam_starts(n_fresh)
         } else {
@@ -898,19 +914,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
         }
         if starts.is_empty() {
-            let mut g = self.initial(warm);
-            if self.separation > 0.0
-                && match &g {
-                    Ok(g) => !self.exact(g).is_finite(),
-                    Err(e) => *e != AnnealError::Cancelled,
-                }
-            {
-                // No plan keeps the steps apart (one place suits two actions and nothing else
-                // is in reach): they may share it.
-                self.separation = 0.0;
-                g = self.initial(warm);
-            }
-            let g = g?;
+            let g = self.initial(warm)?;
             let c = self.exact(&g);
             if !c.is_finite() {
                 return Err(AnnealError::Unreachable {
@@ -919,6 +923,32 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
             starts.push((c, g, false));
         }
+        Ok((starts, warm_all))
+    }
+
+    /// Runs the annealing. `warm` gives a previous leaf per slot (replan).
+    pub fn run(
+        &mut self,
+        warm: &[Option<LeafId>],
+        cancel: Option<&AtomicBool>,
+        deadline: Option<Instant>,
+    ) -> Result<Outcome, AnnealError> {
+        let p = self.field.params.clone();
+        self.budget = MAX_EXPANSIONS;
+        let stop = Stop { cancel, deadline };
+        let mut stats = Stats::default();
+        let free: Vec<usize> = (0..self.slots.len())
+            .filter(|&k| self.slots[k].fixed.is_none())
+            .collect();
+        let (starts, warm_all) = match self.starts(warm, &free, p.chains as usize) {
+            // No plan keeps the steps apart (one place suits two actions and nothing else is
+            // in reach): they may share it, and every start is looked for again.
+            Err(AnnealError::Unreachable { .. }) if self.separation > 0.0 => {
+                self.separation = 0.0;
+                self.starts(warm, &free, p.chains as usize)?
+            }
+            r => r?,
+        };
         self.budget = if p.move_expansion_budget == 0 {
             MAX_EXPANSIONS
         } else {
@@ -943,7 +973,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         if !warm_all && !stats.deadline_hit {
             // Its own stream: the places the descent tries do not depend on how many chains ran.
             self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
-            best = self.polish(best, best_cost, &stop, &mut stats).0;
+            best = self.polish(best, best_cost, &stop, &mut stats)?.0;
         }
         if warm_all && p.replan_hysteresis > 0.0 {
             self.budget = MAX_EXPANSIONS;
@@ -997,6 +1027,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
 struct Stop<'c> {
     cancel: Option<&'c AtomicBool>,
     deadline: Option<Instant>,
+}
+
+impl Stop<'_> {
+    /// `Err(Cancelled)` once the cancel flag is up; `Ok(true)` (and the deadline flagged in
+    /// `stats`) once the deadline has passed: stop and return the best so far.
+    fn reached(&self, stats: &mut Stats) -> Result<bool, AnnealError> {
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(AnnealError::Cancelled);
+        }
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            stats.deadline_hit = true;
+            return Ok(true);
+        }
+        Ok(false)
+    }
 }
 
 /// Counters summed over chains.

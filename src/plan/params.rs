@@ -100,8 +100,10 @@ pub struct PlanParams {
     /// Beyond the paper: the least distance, metres, between the places of two consecutive
     /// story steps when at least one of them is free (two fixed places are the designer's
     /// choice). Without it a leaf that suits two actions takes both and the creature does
-    /// the second without flying: the cost rewards a path of length zero. When no plan keeps
-    /// it, it is dropped for that plan. 0 turns it off (the paper). Default 2.
+    /// the second without flying: the cost rewards a path of length zero. When the planner
+    /// finds no start that keeps it (the places some step may take are all too close to its
+    /// neighbour's), it is dropped for every pair of that plan. It does not apply between
+    /// the creature and the first step. 0 turns it off (the paper). Default 2.
     pub min_step_separation: f32,
     /// Path-search budget of one annealing proposal, in leaf expansions: a proposal whose
     /// paths take more is rejected as hopeless (the first plan's searches are not limited).

@@ -1,4 +1,4 @@
-// P/Invoke bindings mirroring include/dragonpath.h (ABI version 3). Blittable structs only:
+// P/Invoke bindings mirroring include/dragonpath.h (ABI version 4). Blittable structs only:
 // flags are uint, no bool, no managed references. Tests check sizes and offsets against the C
 // compiler's (unity/Tests~/BindingTests.cs). Arrays native code writes into are [Out]: an array
 // parameter is [In] by default, and a marshaler that copies instead of pinning (non-blittable
@@ -242,7 +242,7 @@ namespace DragonPath.Native
     {
         public const string Lib = "dragonpath";
         /// <summary>The ABI these bindings were written against (DP_ABI_VERSION).</summary>
-        public const uint AbiVersion = 3;
+        public const uint AbiVersion = 4;
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern uint dp_abi_version();
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern IntPtr dp_version_string();
