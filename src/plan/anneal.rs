@@ -250,6 +250,9 @@ pub struct Annealer<'f, 'a, 'p> {
     ///
     /// [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
     separation: f32,
+    /// The place of the step done before the first slot, which a free first slot keeps the
+    /// separation from ([`PlanRequest::previous_place`](super::PlanRequest::previous_place)).
+    pub previous_place: Option<Vec3>,
 }
 
 impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
@@ -273,6 +276,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             budget: MAX_EXPANSIONS,
             separation,
+            previous_place: None,
         }
     }
 
@@ -323,7 +327,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 Some(self.both_fixed(k, k + 1)),
             ),
         };
-        if pair.is_some_and(|fixed| self.too_close(from, to, fixed)) {
+        if pair.is_some_and(|fixed| self.too_close(from, to, fixed))
+            || (pair.is_none() && self.too_close_to_previous(to))
+        {
             return f32::INFINITY;
         }
         if from == to {
@@ -341,6 +347,16 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             && self.separation > 0.0
             && self.field.centers[a as usize].distance(self.field.centers[b as usize])
                 < self.separation
+    }
+
+    /// Is `leaf`, as the first slot's place, closer than the separation to the place of the
+    /// step done before it? Never for a fixed first slot.
+    fn too_close_to_previous(&self, leaf: LeafId) -> bool {
+        self.previous_place.is_some_and(|p| {
+            self.slots.first().is_some_and(|s| s.fixed.is_none())
+                && self.separation > 0.0
+                && self.field.centers[leaf as usize].distance(p) < self.separation
+        })
     }
 
     fn both_fixed(&self, a: usize, b: usize) -> bool {
@@ -466,7 +482,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 let prev = prefix.last().copied().or(self.start.map(|s| s.0));
                 let fixed_pair = k > 0 && self.both_fixed(k - 1, k);
                 for (&o, &w) in options.iter().zip(&way) {
-                    if k > 0 && self.too_close(prefix[k - 1], o, fixed_pair) {
+                    if k > 0 && self.too_close(prefix[k - 1], o, fixed_pair)
+                        || k == 0 && self.too_close_to_previous(o)
+                    {
                         continue;
                     }
                     let path = prev.map_or(0.0, |q| self.path_estimate(q, o));

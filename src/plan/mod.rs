@@ -270,6 +270,7 @@ fn anneal_steps(
     deadline: Option<Instant>,
 ) -> Result<(Outcome, u64), PlanError> {
     let mut ann = Annealer::new(field, start, slots, candidates, req.params.seed);
+    ann.previous_place = req.previous_place;
     let outcome = ann.run(warm, cancel, deadline).map_err(|e| match e {
         AnnealError::Cancelled => PlanError::Cancelled,
         AnnealError::Unreachable { slot } => PlanError::Unreachable {

@@ -102,8 +102,10 @@ pub struct PlanParams {
     /// choice). Without it a leaf that suits two actions takes both and the creature does
     /// the second without flying: the cost rewards a path of length zero. When the planner
     /// finds no start that keeps it (the places some step may take are all too close to its
-    /// neighbour's), it is dropped for every pair of that plan. It does not apply between
-    /// the creature and the first step. 0 turns it off (the paper). Default 2.
+    /// neighbour's), it is dropped for every pair of that plan. A replan keeps the first
+    /// step this far from the place of the step done before it
+    /// ([`PlanRequest::previous_place`](super::PlanRequest::previous_place)), not from the
+    /// creature. 0 turns it off (the paper). Default 2.
     pub min_step_separation: f32,
     /// Path-search budget of one annealing proposal, in leaf expansions: a proposal whose
     /// paths take more is rejected as hopeless (the first plan's searches are not limited).

@@ -55,6 +55,15 @@ impl PlanRequest {
                 (prev.plan.story.get(k) == Some(&story[abs])).then_some(w.position)
             })
             .collect();
+        // The place of the step done last, where the previous plan put it.
+        let previous_place = previous.and_then(|prev| {
+            let last = done.checked_sub(1)?;
+            prev.plan
+                .waypoints
+                .iter()
+                .find(|w| prev.first_step + w.step == last)
+                .map(|w| w.position)
+        });
         Ok(PlanRequest {
             viewers,
             story: story[done..].to_vec(),
@@ -62,6 +71,7 @@ impl PlanRequest {
             warm_start,
             params,
             obstacles: Vec::new(),
+            previous_place,
         })
     }
 }

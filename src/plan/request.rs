@@ -81,6 +81,10 @@ pub struct PlanRequest {
     /// Moving obstacles now (scene frame): leaves within the clearance of one are not flown
     /// through, landed on or chosen as places.
     pub obstacles: Vec<crate::scene::obstacle::Obstacle>,
+    /// Where the story step done just before this request's first step happened (a replan
+    /// after an action; [`PlanRequest::replan`] sets it), metres: a free first step keeps
+    /// [`PlanParams::min_step_separation`] from it, as from any previous step.
+    pub previous_place: Option<Vec3>,
 }
 
 impl PlanRequest {
@@ -93,6 +97,7 @@ impl PlanRequest {
             warm_start: Vec::new(),
             params: PlanParams::default(),
             obstacles: Vec::new(),
+            previous_place: None,
         }
     }
 }

@@ -1294,9 +1294,35 @@ fn consecutive_steps_are_kept_apart_even_when_one_place_suits_both() {
                     w[1].action
                 );
             }
+            // The first action done, the creature resting at its place, the user a step
+            // aside: the next place keeps apart from the done one, warm or not.
+            let moved = UserPose {
+                eye: pose.eye + Vec3::X,
+                ..pose
+            };
+            let at = Creature {
+                position: p.waypoints[0].position,
+                heading: Vec3::ZERO,
+            };
+            for warm in [true, false] {
+                let mut r =
+                    replan::replan_request(&p, 1, at, vec![moved], req.params.clone()).unwrap();
+                if !warm {
+                    r.warm_start.clear();
+                }
+                let q = plan_with(scene, &prep, &r, None).unwrap();
+                pairs += 1;
+                let d = q.waypoints[0].position.distance(p.waypoints[0].position);
+                assert!(
+                    d >= req.params.min_step_separation,
+                    "seed {seed}: replanned {} {d} m from the done {}",
+                    q.waypoints[0].action,
+                    p.waypoints[0].action
+                );
+            }
         }
     }
-    assert_eq!((plans, pairs), (12, 24));
+    assert_eq!((plans, pairs), (12, 48));
 }
 
 /// A separation no plan can keep (the only places at the floor are closer together) is
