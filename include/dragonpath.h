@@ -626,8 +626,8 @@ typedef struct DpPlannerParams {
    * Least distance between the places of two consecutive story steps when one of them is
    * free, metres, in [0, 50]: a place that suits two actions does not take both, so the
    * creature flies between them. Dropped for the whole plan when the planner finds no start
-   * that keeps it; two fixed steps may share a place; not applied between the creature and
-   * the first step. 0 = off (the paper). Default 2.
+   * that keeps it; two fixed steps may share a place; a replan keeps the next step this far
+   * from the place of the action done last. 0 = off (the paper). Default 2.
    */
   float min_step_separation_m;
 } DpPlannerParams;
