@@ -7,8 +7,8 @@
 //! spatially spread list of its best places, ranked by waypoint cost plus a straight-line
 //! path estimate, then priced exactly with A*), [`PlanParams::chains`] chains run from the
 //! best distinct starts, and a share of the local moves jump to any candidate so a chain can
-//! leave a basin (a pond among lawns). A cold plan's best chain end is then polished by a
-//! descent at zero temperature. Consecutive steps are kept
+//! leave a basin (a pond among lawns). The best chain end is then polished by a descent at
+//! zero temperature, unless the plan resumed a replan's warm chain. Consecutive steps are kept
 //! [`PlanParams::min_step_separation`] apart: a pair closer than that is priced as a segment
 //! that cannot be flown. A replan runs its warm chain, then keeps each previous waypoint
 //! unless moving it lowers the cost by more than [`PlanParams::replan_hysteresis`].
