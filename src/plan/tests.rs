@@ -1345,3 +1345,42 @@ fn a_separation_no_plan_can_keep_is_dropped_and_fixed_steps_may_share_a_place() 
     let p = plan(wall_scene(), &req, None).unwrap();
     assert_eq!(p.waypoints[0].leaf, p.waypoints[1].leaf);
 }
+
+/// Regression (eval case small-3 #16, story *sit, sleep*): sit's only good place is one that
+/// sleep also likes, and with the separation one of them must step aside. The chains ended
+/// with sleep holding it and sit on a roof, 9 % above the optimum, because no single move can
+/// hand the place over; the descent's pair move does. The plan must come within 1 % of the
+/// best of 16 long runs, and see its path as well as that optimum does.
+#[test]
+fn the_descent_hands_a_shared_place_to_the_step_that_needs_it() {
+    let f = crate::testutil::small(3);
+    let prep = Prepared::new(&f.scene);
+    let eye = Vec3::new(10.614378, 0.746_536_4, -41.00016);
+    let pose = UserPose::looking(eye, (-0.983_084_3f32).atan2(0.183_153_8).to_degrees(), 0.0);
+    let story = vec![StoryStep::new("sit"), StoryStep::new("sleep")];
+    let seed: u64 = 5_750_019_910_122_562_004;
+    let mut req = PlanRequest::new(pose, story.clone());
+    req.params.seed = seed;
+    let ours = plan_with(&f.scene, &prep, &req, None).unwrap();
+    let reference = (101..117u64)
+        .map(|k| {
+            let mut r = PlanRequest::new(pose, story.clone());
+            r.params.seed = seed.wrapping_mul(1000).wrapping_add(k);
+            r.params.max_iterations *= 4;
+            r.params.window *= 4;
+            plan_with(&f.scene, &prep, &r, None).unwrap()
+        })
+        .min_by(|a, b| a.costs.total.total_cmp(&b.costs.total))
+        .unwrap();
+    assert!(
+        ours.costs.total <= reference.costs.total * 1.01,
+        "ours {} vs the reference {}",
+        ours.costs.total,
+        reference.costs.total
+    );
+    assert!(ours.metrics.visible_fraction >= reference.metrics.visible_fraction - 0.05);
+    let d = ours.waypoints[0]
+        .position
+        .distance(ours.waypoints[1].position);
+    assert!(d >= req.params.min_step_separation, "{d} m apart");
+}
