@@ -736,6 +736,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
         let (_, mut path, _) = self.total(&leaves);
+        // Each slot's shortlist is drawn once: a later pass re-tries it where a neighbour moved
+        // (new searches only for the segments that changed) and adds new near places.
+        let mut shortlists: Vec<Option<Vec<LeafId>>> = vec![None; self.slots.len()];
         for _ in 0..POLISH_PASSES {
             let mut improved = false;
             for &k in &free {
@@ -743,7 +746,14 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     return Ok((leaves, cost));
                 }
                 let ci = self.slots[k].candidates;
-                let mut options = self.shortlist(k);
+                let mut options = match &shortlists[k] {
+                    Some(l) => l.clone(),
+                    None => {
+                        let l = self.shortlist(k);
+                        shortlists[k] = Some(l.clone());
+                        l
+                    }
+                };
                 let here = self.field.scene.octree().leaf_center(leaves[k]);
                 let range = p.move_range * p.min_move_range_fraction;
                 for _ in 0..POLISH_NEAR {
