@@ -146,10 +146,10 @@ fn demo_properties_hold_at_their_pass_rates_over_seeds_1_to_20() {
     // distance and smoothness terms less to show at these scenarios' weights: the paper's
     // claims for them hold on its own wall scene (`src/plan/tests.rs`, figure_8_*), here only
     // as a tendency. With the descent after the chains and consecutive steps kept 2 m apart:
-    // 0.88, 0.84, 1.00, 0.90, 0.30, 0.60, 0.75, 0.65, 1.00, 0.75, 0.85. "Without visibility"
+    // 0.86, 0.84, 1.00, 0.90, 0.40, 0.60, 0.75, 0.60, 1.00, 0.75, 0.85. "Without visibility"
     // fell from 19/20 to 18/20: seed 12's most compatible places are all in view, so the
     // ablation sees everything too (1.00 vs 1.00, as before), and seed 7's ablation, polished
-    // to a lower cost of its own, is 0.68 visible against 0.72 (0.55 vs 0.67 before); over the
+    // to a lower cost of its own, is 0.67 visible against 0.71 (0.55 vs 0.67 before); over the
     // 20 seeds it is less visible by far more than 0.3 (asserted below).
     let mut visible = Rate::new("scenario visible ≥ 0.9", 0.85);
     let mut percentile = Rate::new("waypoint strict percentile ≥ 0.9", 0.78);

@@ -153,7 +153,7 @@ fn eval_is_deterministic_its_users_stand_on_open_ground_and_its_summary_adds_up(
 /// README. The cost share guard is 0.75: the prior's distances became straight lines (for live
 /// worlds), which changed these scenes and made it 19 of 24, while the 140-case eval stayed
 /// where it was (0.886, from 0.88) — over 24 cases a guard, not the goal. With the descent
-/// and the step separation: 8 of 9 and 20 of 24 here, 0.953 and 0.929 on the 140 cases.
+/// and the step separation: 8 of 9 and 20 of 24 here, 0.953 and 0.921 on the 140 cases.
 #[test]
 fn the_planner_meets_the_story_goals_on_a_small_eval() {
     let dir = std::env::temp_dir().join(format!("dp-eval-goals-{}", std::process::id()));
