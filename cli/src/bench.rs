@@ -157,7 +157,7 @@ pub fn run(
         warm.push(t.elapsed().as_secs_f64() * 1e3);
         exp += next.expansions;
         exp_ms += f64::from(next.timings.anneal_ms);
-        // The replan an engine makes most: the first action done, the creature at its place.
+        // The replan after an action: the first one done, the creature resting at its place.
         if let Some(w) = first.waypoints.first().filter(|_| story.len() > 1) {
             let at = Creature {
                 position: w.position,
