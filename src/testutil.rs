@@ -48,3 +48,34 @@ pub(crate) fn small(seed: u64) -> &'static Fixture {
     let d = BakeParams::default();
     fixture(Preset::Small, seed, d.min_voxel, d.max_leaf)
 }
+
+impl Fixture {
+    /// `n` users standing on the layout's ground within `spread` × its size of the centre
+    /// (x and z each in ±`spread · size`), eyes at [`EYE_HEIGHT`](crate::plan::pose::EYE_HEIGHT),
+    /// each looking level at a random yaw; drawn from `rng`, so a test's later draws continue
+    /// the same stream.
+    pub(crate) fn standing_poses(
+        &self,
+        rng: &mut rand_chacha::ChaCha8Rng,
+        n: usize,
+        spread: f32,
+    ) -> Vec<crate::plan::UserPose> {
+        use rand::RngExt;
+        let half = self.layout.size * spread;
+        let mut poses = Vec::with_capacity(n);
+        while poses.len() < n {
+            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
+            if let Some(eye) =
+                self.layout
+                    .standing_eye(&self.scene, x, z, crate::plan::pose::EYE_HEIGHT)
+            {
+                poses.push(crate::plan::UserPose::looking(
+                    eye,
+                    rng.random_range(0.0..360.0),
+                    0.0,
+                ));
+            }
+        }
+        poses
+    }
+}

@@ -808,17 +808,10 @@ fn no_waypoint_below_the_floor_while_a_place_at_it_is_in_reach() {
     let (mut plans, mut waypoints, mut flagged) = (0, 0, 0);
     for seed in 1..=4u64 {
         let f = crate::testutil::small(seed);
-        let (scene, layout) = (&f.scene, &f.layout);
+        let scene = &f.scene;
         let prep = Prepared::new(scene);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let half = layout.size * 0.4;
-        let mut poses = Vec::new();
-        while poses.len() < 4 {
-            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-            if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
-                poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
-            }
-        }
+        let poses = f.standing_poses(&mut rng, 4, 0.4);
         for pose in poses {
             let mut actions = scene.actions().to_vec();
             for i in (1..actions.len()).rev() {
@@ -1176,22 +1169,15 @@ fn a_waypoint_in_the_creatures_own_leaf_is_still_on_the_curve() {
 #[test]
 fn replans_with_obstacles_on_the_curve_keep_the_clearance_from_them() {
     use crate::scene::obstacle::Obstacle;
-    use rand::{RngExt, SeedableRng};
+    use rand::SeedableRng;
     let (mut cases, mut kept, mut samples) = (0, 0, 0);
     for seed in 1..=3u64 {
         let f = crate::testutil::small(seed);
-        let (scene, layout) = (&f.scene, &f.layout);
+        let scene = &f.scene;
         let prep = Prepared::new(scene);
         let o = scene.octree();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 40);
-        let half = layout.size * 0.4;
-        let mut poses = Vec::new();
-        while poses.len() < 4 {
-            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-            if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
-                poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
-            }
-        }
+        let poses = f.standing_poses(&mut rng, 4, 0.4);
         for pose in poses {
             let mut req =
                 PlanRequest::new(pose, vec![StoryStep::new("sit"), StoryStep::new("eat")]);
@@ -1261,17 +1247,10 @@ fn consecutive_steps_are_kept_apart_even_when_one_place_suits_both() {
     let (mut plans, mut pairs) = (0, 0);
     for seed in 1..=3u64 {
         let f = crate::testutil::small(seed);
-        let (scene, layout) = (&f.scene, &f.layout);
+        let scene = &f.scene;
         let prep = Prepared::new(scene);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 100);
-        let half = layout.size * 0.4;
-        let mut poses = Vec::new();
-        while poses.len() < 4 {
-            let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-            if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
-                poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
-            }
-        }
+        let poses = f.standing_poses(&mut rng, 4, 0.4);
         let actions = scene.actions().to_vec();
         for pose in poses {
             // An action twice in a row, then another: its best place would take both.

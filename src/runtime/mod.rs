@@ -1123,8 +1123,7 @@ mod tests {
     /// of the curves apart from the code under test; the join itself must be G1 (≤ 2°).
     #[test]
     fn handover_at_250_ms_latency_has_no_visible_jump() {
-        use crate::plan::pose::EYE_HEIGHT;
-        use rand::{RngExt, SeedableRng};
+        use rand::SeedableRng;
         const SPEED: f32 = 3.0;
         const LATENCY_S: f32 = 0.25;
         let (mut pos, mut ang, mut kink) = (Vec::new(), Vec::new(), Vec::new());
@@ -1136,17 +1135,10 @@ mod tests {
             .to_vec();
         for seed in [2u64, 3, 5] {
             let f = crate::testutil::small(seed);
-            let (scene, layout) = (&f.scene, &f.layout);
+            let scene = &f.scene;
             let prep = Prepared::new(scene);
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let half = layout.size * 0.35;
-            let mut poses = Vec::new();
-            while poses.len() < 6 {
-                let (x, z) = (rng.random_range(-half..half), rng.random_range(-half..half));
-                if let Some(eye) = layout.standing_eye(scene, x, z, EYE_HEIGHT) {
-                    poses.push(UserPose::looking(eye, rng.random_range(0.0..360.0), 0.0));
-                }
-            }
+            let poses = f.standing_poses(&mut rng, 6, 0.35);
             for (k, pose) in poses.into_iter().enumerate() {
                 let params = PlanParams {
                     seed: seed * 100 + k as u64,
