@@ -84,6 +84,7 @@ fn benches(c: &mut Criterion) {
                     Vec3::ZERO,
                     false,
                     MAX_EXPANSIONS,
+                    f32::INFINITY,
                 )
             })
             .map(|s| u64::from(s.expansions))
@@ -106,6 +107,7 @@ fn benches(c: &mut Criterion) {
                             Vec3::ZERO,
                             false,
                             MAX_EXPANSIONS,
+                            f32::INFINITY,
                         ));
                     }
                 })

@@ -236,6 +236,7 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
                 Vec3::ZERO,
                 false,
                 MAX_EXPANSIONS,
+                f32::INFINITY,
             ) {
                 n += u64::from(s.expansions);
                 found += 1;

@@ -13,6 +13,10 @@
 //! that cannot be flown. A replan runs its warm chain, then keeps each previous waypoint
 //! unless moving it lowers the cost by more than [`PlanParams::replan_hysteresis`].
 //!
+//! A proposal is priced one segment at a time, and each search is given the most its segment
+//! may cost for the proposal to pass its test ([`search`]'s `limit`): most proposals fail, and
+//! a search that stops once its segment would cost more does a fraction of the work.
+//!
 //! [`PlanParams::chains`]: super::PlanParams::chains
 //! [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
 //! [`PlanParams::replan_hysteresis`]: super::PlanParams::replan_hysteresis
@@ -234,11 +238,18 @@ pub enum AnnealError {
 
 type Key = (LeafId, LeafId, bool);
 
+/// A searched segment, or the cost limit its search failed under (`f32::INFINITY`: not
+/// found at all within the budget).
+enum Cached {
+    Found(Segment),
+    Failed { limit: f32 },
+}
+
 /// The annealer's working state for one plan.
 pub struct Annealer<'f, 'a, 'p> {
     field: &'f mut CostField<'a>,
     space: SearchSpace,
-    cache: HashMap<Key, Option<Segment>>,
+    cache: HashMap<Key, Cached>,
     start: Option<(LeafId, Vec3)>,
     slots: Vec<Slot>,
     cands: Vec<Candidates<'p>>,
@@ -285,15 +296,26 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         self.space.expansions
     }
 
+    /// The segment from `from` to `to`, searched once; `None` if it cannot be flown for at
+    /// most `limit` (a search that failed under a limit is searched again, without one, when
+    /// asked for more).
     fn segment(
         &mut self,
         from: LeafId,
         to: LeafId,
         heading: Vec3,
         plain: bool,
+        limit: f32,
     ) -> Option<&Segment> {
         let key = (from, to, plain);
-        if !self.cache.contains_key(&key) {
+        let (known, limit) = match self.cache.get(&key) {
+            Some(Cached::Found(_)) => (true, limit),
+            Some(Cached::Failed { limit: l }) => (limit <= *l, f32::INFINITY),
+            None => (false, limit),
+        };
+        // Asked again for more than it failed under (a chain re-proposes a place at a new
+        // threshold): searched without a limit, so at most twice in all.
+        if !known {
             let s = search(
                 self.field,
                 &mut self.space,
@@ -302,14 +324,24 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 heading,
                 plain,
                 self.budget,
+                limit,
             );
-            self.cache.insert(key, s);
+            self.cache
+                .insert(key, s.map_or(Cached::Failed { limit }, Cached::Found));
         }
-        self.cache.get(&key).and_then(|s| s.as_ref())
+        match self.cache.get(&key) {
+            Some(Cached::Found(s)) => Some(s),
+            _ => None,
+        }
     }
 
     /// Segment `i`'s endpoints: `i = 0` is start → slot 0 when there is a start.
     fn seg_cost(&mut self, leaves: &[LeafId], i: usize) -> f32 {
+        self.seg_cost_within(leaves, i, f32::INFINITY)
+    }
+
+    /// [`Annealer::seg_cost`], or infinity if the segment costs more than `limit`.
+    fn seg_cost_within(&mut self, leaves: &[LeafId], i: usize, limit: f32) -> f32 {
         // `pair`: the segment joins two story steps (not the creature's start), and whether
         // both are fixed.
         let (from, to, heading, pair) = match (self.start, i) {
@@ -336,8 +368,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             return 0.0;
         }
         let plain = self.field.traditional() || pair == Some(true);
-        self.segment(from, to, heading, plain)
+        self.segment(from, to, heading, plain, limit)
             .map_or(f32::INFINITY, |s| s.cost)
+    }
+
+    /// The most one more segment may cost for the objective to stay at or below `total`,
+    /// given the waypoint cost `way` and the path cost `path` already counted; a little more,
+    /// so rounding never turns away a segment the exact test would take. Infinite when path
+    /// costs are not weighed.
+    fn allowance(&self, total: f32, way: f32, path: f32) -> f32 {
+        let p = self.field.params;
+        if p.lambda_path <= 0.0 {
+            return f32::INFINITY;
+        }
+        let a = (total - p.lambda_way * way) / p.lambda_path - path;
+        a + a.abs() * 1e-4 + 1e-3
     }
 
     /// Are the places `a` and `b` of two consecutive steps closer than the separation? Never
@@ -680,7 +725,10 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 let mut new_segs = 0.0f32;
                 let mut lost = false;
                 for (j, &s) in segs.iter().enumerate() {
-                    new_segs += self.seg_cost(&next, s);
+                    // A search need not follow paths the test would turn away anyway.
+                    let limit =
+                        self.allowance(cost + threshold, way_next, path - old_segs + new_segs);
+                    new_segs += self.seg_cost_within(&next, s, limit);
                     if j + 1 < segs.len()
                         && self.objective(way_next, path - old_segs + new_segs) - cost > threshold
                     {
@@ -784,7 +832,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     let mut new = 0.0f32;
                     let mut lost = false;
                     for (j, &s) in segs.iter().enumerate() {
-                        new += self.seg_cost(&next, s);
+                        let limit = self.allowance(cost, way_next, path - old + new);
+                        new += self.seg_cost_within(&next, s, limit);
                         if j + 1 < segs.len() && self.objective(way_next, path - old + new) >= cost
                         {
                             lost = true;
@@ -856,7 +905,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 let mut next = leaves.to_vec();
                 next[k] = target;
                 next[n] = d;
-                let c = self.exact(&next);
+                let c = self.exact_within(&next, cost);
                 if c.is_finite() && c < cost {
                     return Ok(Some((next, c)));
                 }
@@ -869,6 +918,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     fn exact(&mut self, leaves: &[LeafId]) -> f32 {
         let (w, path, _) = self.total(leaves);
         self.objective(w, path)
+    }
+
+    /// [`Annealer::exact`] where only a total of at most `most` matters: infinite as soon as
+    /// the part priced exceeds it, and no search follows paths beyond what is left of it.
+    fn exact_within(&mut self, leaves: &[LeafId], most: f32) -> f32 {
+        let way = self.way_cost(leaves);
+        let mut path = 0.0f32;
+        for i in 0..self.seg_count() {
+            let limit = self.allowance(most, way, path);
+            path += self.seg_cost_within(leaves, i, limit);
+            if self.objective(way, path) > most {
+                return f32::INFINITY;
+            }
+        }
+        self.objective(way, path)
     }
 
     /// Hysteresis of a replan: each free slot whose leaf moved from its warm leaf goes back
@@ -890,7 +954,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
             let mut back = leaves.clone();
             back[k] = *w;
-            let c = self.exact(&back);
+            let c = self.exact_within(&back, cost * (1.0 + margin));
             if c.is_finite() && c <= cost * (1.0 + margin) {
                 leaves = back;
                 cost = c;
@@ -1033,7 +1097,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                         expansions: 0,
                     }
                 } else {
-                    self.segment(from, to, heading, plain)
+                    self.segment(from, to, heading, plain, f32::INFINITY)
                         .cloned()
                         .expect("best plan has all its segments")
                 }

@@ -137,7 +137,14 @@ fn key(f: f32) -> u32 {
 /// (zero for none)
 /// with at `start` (for the first step's smoothness). `traditional` forces length-only costs
 /// (used between two fixed waypoints, paper 6.3). Returns `None` if the goal cannot be
-/// reached within `budget` expansions (at most [`MAX_EXPANSIONS`]).
+/// reached within `budget` expansions (at most [`MAX_EXPANSIONS`]), or for at most `limit`
+/// path cost (`f32::INFINITY`: no limit). With a limit, a leaf reached only at a higher
+/// cost is not followed (costs are ≥ 0: nothing beyond it is cheaper), and the search ends
+/// once the lowest key left exceeds `λ_g · limit`, the goal's key at the limit. That second
+/// rule is exact where keys grow along paths; the paper's estimate may fall along one, so
+/// rarely a path within the limit is given up (`a_cost_limit_turns_away_only_segments_that_
+/// cost_more` measures how rarely). A segment it returns never costs more than `limit`.
+#[allow(clippy::too_many_arguments)]
 pub fn search(
     field: &mut CostField,
     space: &mut SearchSpace,
@@ -146,6 +153,7 @@ pub fn search(
     heading: Vec3,
     traditional: bool,
     budget: u32,
+    limit: f32,
 ) -> Option<Segment> {
     let budget = budget.min(MAX_EXPANSIONS);
     let scene = field.scene;
@@ -191,11 +199,21 @@ pub fn search(
         hd(sc) * field.node_rate(start)
     };
     space.heap.push(Reverse(entry(key(wh * h0), start)));
+    // The goal's key at the cost limit: once every open leaf's key is above it, the goal
+    // would be popped at a higher cost (unless the estimate falls along a path; see above).
+    let key_limit = if limit.is_finite() {
+        key(wg * limit)
+    } else {
+        u32::MAX
+    };
     let mut expansions = 0u32;
     let mut nbrs: Vec<LeafId> = Vec::new();
     let nodes = &mut space.nodes[..];
     while let Some(Reverse(e)) = space.heap.pop() {
         let u = e as LeafId;
+        if (e >> 32) as u32 > key_limit {
+            break;
+        }
         let nu = &mut nodes[u as usize];
         if nu.closed == now {
             continue;
@@ -243,7 +261,7 @@ pub fn search(
             let step = field.step_in(incoming, u, v, plain);
             let rate = step.rate;
             let gv = gu + step.cost();
-            if nv.open != now || gv < nv.g {
+            if gv <= limit && (nv.open != now || gv < nv.g) {
                 nodes[v as usize] = Node {
                     g: gv,
                     parent: u,

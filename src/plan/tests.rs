@@ -175,52 +175,14 @@ fn figure_8_without_visibility_more_of_the_path_is_occluded() {
 
 #[test]
 fn figure_8_without_distance_the_path_is_farther_from_the_user() {
-    // Anywhere on the lawn suits sitting: only the distance term prefers places near the user.
-    let s = wall_scene();
-    let o = s.octree();
-    let sit = s.action_index("sit").unwrap();
-    let lawn: Vec<f32> = (0..o.leaf_count() as LeafId)
-        .flat_map(|i| {
-            let surface = o.leaf_kind(i) == LeafKind::Surface;
-            (0..s.actions().len()).map(move |a| if surface && a == sit { 0.8 } else { 0.0 })
-        })
-        .collect();
-    let mut lawn_scene = Scene::from_parts(
-        o.clone(),
-        s.labels().clone(),
-        s.actions().to_vec(),
-        vec![0; o.leaf_count() * s.actions().len()],
-        String::new(),
-        s.mesh().clone(),
-        s.clearance(),
-    )
-    .unwrap();
-    lawn_scene
-        .set_compatibility(s.actions().to_vec(), &lawn, "lawn".into())
-        .unwrap();
-    let mean = |lambda_d: f32| {
-        (1..=4)
-            .map(|seed| {
-                let mut req = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
-                req.creature = Some(Creature {
-                    position: Vec3::new(0.0, 6.0, -15.0),
-                    heading: Vec3::ZERO,
-                });
-                req.params.lambda_d = lambda_d;
-                req.params.seed = seed;
-                let p = plan(&lawn_scene, &req, None).unwrap();
-                assert_curve_avoids_solid(&lawn_scene, &p);
-                p.metrics.mean_distance
-            })
-            .sum::<f32>()
-            / 4.0
-    };
     // At the paper's weights the distance term is small against the path length (C_d = d /
-    // D_max): once the search finds the optimum, the difference is metres, not tens of metres.
-    let (full, far) = (mean(0.2), mean(0.0));
-    assert!(
-        far > full + 1.0,
-        "mean distance {far} m without the distance cost vs {full} m with it"
+    // D_max): the flight bows toward the user by under a metre on average over 110 m. (A
+    // lawn where any place suits used to stand here; there the nearest places in view are
+    // tied without the term, and the test held only while the search missed the ties.)
+    figure_8_over_seeds(
+        6,
+        |p| p.lambda_d = 0.0,
+        |full, far| far.metrics.mean_distance > full.metrics.mean_distance + 0.25,
     );
 }
 
@@ -282,6 +244,7 @@ fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
             Vec3::ZERO,
             false,
             astar::MAX_EXPANSIONS,
+            f32::INFINITY,
         )
         .unwrap();
         let len: f64 = seg
@@ -312,6 +275,89 @@ fn traditional_mode_is_exactly_as_short_as_an_independent_dijkstra() {
         );
         assert!(seg.leaves.iter().all(|&l| !o.is_solid(l)));
     }
+}
+
+/// The search's cost limit (what the annealer passes so a search need not finish a proposal
+/// it would turn away): never a segment costlier than the limit; at or above a segment's cost,
+/// the same segment; below it, none, for fewer expansions. Over 3 small campuses × 4 standing
+/// users × 25 random pairs of flyable leaves, both the paper's costs and length only.
+#[test]
+fn a_cost_limit_turns_away_only_segments_that_cost_more() {
+    use rand::{RngExt, SeedableRng};
+    let (mut pairs, mut same, mut none_below) = (0usize, 0usize, 0usize);
+    let (mut full_exp, mut below_exp) = (0u64, 0u64);
+    for seed in 1..=3 {
+        let fx = crate::testutil::small(seed);
+        let s = &fx.scene;
+        let o = s.octree();
+        let prep = Prepared::new(s);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let flyable: Vec<LeafId> = (0..o.leaf_count() as LeafId)
+            .filter(|&l| o.is_flyable(l))
+            .collect();
+        for pose in fx.standing_poses(&mut rng, 4, 0.3) {
+            for traditional in [false, true] {
+                let params = PlanParams::default();
+                let viewers = [pose];
+                let mut field = cost::CostField::new(s, &prep, &params, &viewers);
+                let mut space = astar::SearchSpace::new(o.leaf_count());
+                let mut run = |a, b, limit| {
+                    let e = space.expansions;
+                    let r = astar::search(
+                        &mut field,
+                        &mut space,
+                        a,
+                        b,
+                        Vec3::ZERO,
+                        traditional,
+                        astar::MAX_EXPANSIONS,
+                        limit,
+                    );
+                    (r, space.expansions - e)
+                };
+                for _ in 0..25 {
+                    let a = flyable[rng.random_range(0..flyable.len())];
+                    let b = flyable[rng.random_range(0..flyable.len())];
+                    let (Some(full), e_full) = run(a, b, f32::INFINITY) else {
+                        continue;
+                    };
+                    if a == b {
+                        continue;
+                    }
+                    pairs += 1;
+                    full_exp += e_full;
+                    for limit in [full.cost * 0.5, full.cost * 0.99, full.cost * 1.01] {
+                        let (r, e) = run(a, b, limit);
+                        if let Some(seg) = &r {
+                            assert!(seg.cost <= limit, "{} over the limit {limit}", seg.cost);
+                        }
+                        if limit > full.cost {
+                            same += usize::from(r.is_some_and(|seg| seg == full));
+                        } else {
+                            none_below += usize::from(r.is_none());
+                            if limit < full.cost * 0.6 {
+                                below_exp += e;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let same_rate = same as f64 / pairs as f64;
+    let none_rate = none_below as f64 / (2 * pairs) as f64;
+    let work = below_exp as f64 / full_exp as f64;
+    println!(
+        "{pairs} pairs: same segment above the limit {same_rate:.3}, none below {none_rate:.3}, \
+         expansions at half the cost {work:.2} of the full search's"
+    );
+    assert!(pairs >= 200, "only {pairs} pairs");
+    assert!(same_rate >= 0.95, "same segment in {same_rate:.3}");
+    assert!(none_rate >= 0.95, "none below the cost in {none_rate:.3}");
+    assert!(
+        work < 0.7,
+        "a limit at half the cost did {work:.2} of the work"
+    );
 }
 
 #[test]
@@ -511,6 +557,7 @@ fn the_breakdown_of_a_planned_segment_equals_its_astar_cost() {
             h,
             false,
             astar::MAX_EXPANSIONS,
+            f32::INFINITY,
         )
         .expect("the planned segment is found again");
         path.extend(&seg.leaves[1..]);
