@@ -198,6 +198,29 @@ pub fn run(
     }))
 }
 
+#[cfg(cpp_grid_astar)]
+unsafe extern "C" {
+    /// The plain grid A* of `cli/src/grid_astar.cpp`: `searches` searches between random open
+    /// cells of an `nx × ny × nz` grid with `blocked_share` of its cells blocked; returns the
+    /// expansions, writes the seconds the searches took and how many reached their goal.
+    fn dp_cpp_grid_astar(
+        nx: u32,
+        ny: u32,
+        nz: u32,
+        blocked_share: f64,
+        connectivity: u32,
+        searches: u32,
+        seed: u64,
+        seconds: *mut f64,
+        found: *mut u32,
+    ) -> u64;
+}
+
+/// The C++ reference grid: about twice the campus's leaves, flat like a campus.
+const CPP_GRID: [u32; 3] = [128, 32, 128];
+/// Share of the reference grid's cells blocked.
+const CPP_GRID_BLOCKED: f64 = 0.2;
+
 /// A* alone between random flyable leaves: expansions per second of the modified search
 /// (the paper's costs) and the traditional one, and the traditional one against the
 /// `pathfinding` crate's A* on the same graph (same leaves, passability, Euclidean costs and
@@ -268,6 +291,32 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
         pf_found += usize::from(r.is_some());
     }
     let pf_s = t.elapsed().as_secs_f64();
+    #[cfg(cpp_grid_astar)]
+    let cpp = |connectivity: u32| {
+        let (mut seconds, mut found) = (0.0f64, 0u32);
+        // SAFETY: plain C function; the out-pointers are valid locals.
+        let n = unsafe {
+            dp_cpp_grid_astar(
+                CPP_GRID[0],
+                CPP_GRID[1],
+                CPP_GRID[2],
+                CPP_GRID_BLOCKED,
+                connectivity,
+                pairs.len() as u32,
+                3,
+                &mut seconds,
+                &mut found,
+            )
+        };
+        serde_json::json!({
+            "connectivity": connectivity,
+            "expansions_per_s": n as f64 / seconds,
+            "expansions": n,
+            "found": found,
+        })
+    };
+    #[cfg(not(cpp_grid_astar))]
+    let cpp = |_: u32| serde_json::Value::Null;
     serde_json::json!({
         "searches": pairs.len(),
         "modified_expansions_per_s": mod_n as f64 / mod_s,
@@ -281,6 +330,13 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
             "ours_expansions": trad_n,
             "pathfinding_expansions": pf_n,
             "note": "same 40 leaf pairs, graph, passability and Euclidean heuristic; ours in f32 cell units, pathfinding in integer micrometres; speedup = pathfinding time / ours",
+        },
+        "cpp_grid_astar": {
+            "six": cpp(6),
+            "twenty_six": cpp(26),
+            "grid": CPP_GRID,
+            "blocked_share": CPP_GRID_BLOCKED,
+            "note": "cli/src/grid_astar.cpp at -O2 (six and twenty_six are null where the tool was built without a C++ compiler): a plain grid A* (Euclidean moves and heuristic, std::priority_queue, arrays reused between searches) between as many random open cells of a random grid; the reference of issue 18's A* goal",
         },
     })
 }
@@ -683,6 +739,18 @@ pub fn print(r: &serde_json::Value) {
             .as_f64()
             .unwrap_or(f64::NAN)
     );
+    let c = &a["cpp_grid_astar"];
+    match (
+        c["six"]["expansions_per_s"].as_f64(),
+        c["twenty_six"]["expansions_per_s"].as_f64(),
+    ) {
+        (Some(six), Some(all)) => println!(
+            "plain grid A* in C++ (reference): 6-connected {:.2} M, 26-connected {:.2} M expansions/s",
+            six / 1e6,
+            all / 1e6
+        ),
+        _ => println!("plain grid A* in C++ (reference): not built (no C++ compiler)"),
+    }
 }
 
 /// Times `f` once, microseconds.

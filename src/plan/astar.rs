@@ -20,6 +20,14 @@ use std::collections::BinaryHeap;
 /// Most leaves one search may expand before it gives up on a segment.
 pub const MAX_EXPANSIONS: u32 = 400_000;
 
+/// Share of the start's estimate (`λ_h h(start)`) a limited search adds to the goal's key at
+/// its limit before it stops. Without it a search from a hidden place, whose estimate is high
+/// while the way out into view is cheap, stopped at its first leaf; with half of it the
+/// 80-case eval plans 78 of 80 stories as without a limit (one 1.4 % costlier); with none,
+/// 69 of 80 (3 more than 1 % costlier, 2 cheaper), and a quarter moved a story of the
+/// 24-case eval's 8-seed spread over 1.10.
+pub const START_SLACK: f32 = 0.5;
+
 /// A path between two leaves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Segment {
@@ -140,10 +148,12 @@ fn key(f: f32) -> u32 {
 /// reached within `budget` expansions (at most [`MAX_EXPANSIONS`]), or for at most `limit`
 /// path cost (`f32::INFINITY`: no limit). With a limit, a leaf reached only at a higher
 /// cost is not followed (costs are ≥ 0: nothing beyond it is cheaper), and the search ends
-/// once the lowest key left exceeds `λ_g · limit`, the goal's key at the limit. That second
-/// rule is exact where keys grow along paths; the paper's estimate may fall along one, so
-/// rarely a path within the limit is given up (`a_cost_limit_turns_away_only_segments_that_
-/// cost_more` measures how rarely). A segment it returns never costs more than `limit`.
+/// once the lowest key left exceeds `λ_g · limit` (the goal's key at the limit) plus
+/// [`START_SLACK`] of the start's estimate. That second rule is exact where keys never fall
+/// along a path; the paper's estimate may fall (a path out of a costly, hidden place into a
+/// cheap one), so rarely a path within the limit is given up
+/// (`a_cost_limit_turns_away_only_segments_that_cost_more` measures how rarely). A segment
+/// it returns never costs more than `limit`.
 #[allow(clippy::too_many_arguments)]
 pub fn search(
     field: &mut CostField,
@@ -199,10 +209,10 @@ pub fn search(
         hd(sc) * field.node_rate(start)
     };
     space.heap.push(Reverse(entry(key(wh * h0), start)));
-    // The goal's key at the cost limit: once every open leaf's key is above it, the goal
-    // would be popped at a higher cost (unless the estimate falls along a path; see above).
+    // The goal's key at the cost limit, plus a share of the start's estimate: once every open
+    // leaf's key is above it, the search stops (see above).
     let key_limit = if limit.is_finite() {
-        key(wg * limit)
+        key(wg * limit + START_SLACK * wh * h0)
     } else {
         u32::MAX
     };

@@ -352,7 +352,7 @@ fn a_cost_limit_turns_away_only_segments_that_cost_more() {
          expansions at half the cost {work:.2} of the full search's"
     );
     assert!(pairs >= 200, "only {pairs} pairs");
-    assert!(same_rate >= 0.95, "same segment in {same_rate:.3}");
+    assert!(same_rate >= 0.99, "same segment in {same_rate:.3}");
     assert!(none_rate >= 0.95, "none below the cost in {none_rate:.3}");
     assert!(
         work < 0.7,
