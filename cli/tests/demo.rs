@@ -150,7 +150,8 @@ fn demo_properties_hold_at_their_pass_rates_over_seeds_1_to_20() {
     // fell from 19/20 to 18/20: seed 12's most compatible places are all in view, so the
     // ablation sees everything too (1.00 vs 1.00, as before), and seed 7's ablation, polished
     // to a lower cost of its own, is 0.67 visible against 0.71 (0.55 vs 0.67 before); over the
-    // 20 seeds it is less visible by far more than 0.3 (asserted below).
+    // 20 seeds it is less visible by far more than 0.3 (asserted below). With the searches'
+    // cost limit: the same but "without distance: farther" 0.35 (seed 9 no longer).
     let mut visible = Rate::new("scenario visible ≥ 0.9", 0.85);
     let mut percentile = Rate::new("waypoint strict percentile ≥ 0.9", 0.78);
     let mut pond = Rate::new("location 3 swims in the pond", 0.95);
