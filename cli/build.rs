@@ -8,7 +8,7 @@ fn main() {
     let built = cc::Build::new()
         .cpp(true)
         .file("src/grid_astar.cpp")
-        .flag_if_supported("-std=c++17")
+        .std("c++17")
         // The reference is optimised in every profile (as a C++ engine ships it), not tuned.
         .opt_level(2)
         .try_compile("grid_astar");

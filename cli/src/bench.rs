@@ -202,7 +202,8 @@ pub fn run(
 unsafe extern "C" {
     /// The plain grid A* of `cli/src/grid_astar.cpp`: `searches` searches between random open
     /// cells of an `nx × ny × nz` grid with `blocked_share` of its cells blocked; returns the
-    /// expansions, writes the seconds the searches took and how many reached their goal.
+    /// expansions, writes the seconds the searches took, how many reached their goal and the
+    /// cells on their paths.
     fn dp_cpp_grid_astar(
         nx: u32,
         ny: u32,
@@ -213,6 +214,7 @@ unsafe extern "C" {
         seed: u64,
         seconds: *mut f64,
         found: *mut u32,
+        cells_on_paths: *mut u64,
     ) -> u64;
 }
 
@@ -267,7 +269,7 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
         }
         (n, found, t.elapsed().as_secs_f64())
     };
-    let (mod_n, _, mod_s) = ours(Mode::Flying);
+    let (mod_n, mod_found, mod_s) = ours(Mode::Flying);
     let (trad_n, trad_found, trad_s) = ours(Mode::Traditional);
     let um = |a: u32, b: u32| {
         (f64::from(prepared.centers[a as usize].distance(prepared.centers[b as usize])) * 1e6)
@@ -293,8 +295,9 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
     let pf_s = t.elapsed().as_secs_f64();
     #[cfg(cpp_grid_astar)]
     let cpp = |connectivity: u32| {
-        let (mut seconds, mut found) = (0.0f64, 0u32);
-        // SAFETY: plain C function; the out-pointers are valid locals.
+        let (mut seconds, mut found, mut cells) = (0.0f64, 0u32, 0u64);
+        // SAFETY: a C function without preconditions (noexcept); the out-pointers are valid
+        // locals.
         let n = unsafe {
             dp_cpp_grid_astar(
                 CPP_GRID[0],
@@ -306,6 +309,7 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
                 3,
                 &mut seconds,
                 &mut found,
+                &mut cells,
             )
         };
         serde_json::json!({
@@ -313,6 +317,8 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
             "expansions_per_s": n as f64 / seconds,
             "expansions": n,
             "found": found,
+            "expansions_per_search": n as f64 / f64::from(found.max(1)),
+            "cells_per_path": cells as f64 / f64::from(found.max(1)),
         })
     };
     #[cfg(not(cpp_grid_astar))]
@@ -320,6 +326,8 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
     serde_json::json!({
         "searches": pairs.len(),
         "modified_expansions_per_s": mod_n as f64 / mod_s,
+        "modified_expansions_per_search": mod_n as f64 / mod_found.max(1) as f64,
+        "traditional_expansions_per_search": trad_n as f64 / trad_found.max(1) as f64,
         "traditional_expansions_per_s": trad_n as f64 / trad_s,
         "astar_vs_pathfinding": {
             "ours_traditional_ms": trad_s * 1e3,
@@ -336,7 +344,7 @@ fn astar_rates(scene: &Scene, prepared: &Prepared, pose: UserPose) -> serde_json
             "twenty_six": cpp(26),
             "grid": CPP_GRID,
             "blocked_share": CPP_GRID_BLOCKED,
-            "note": "cli/src/grid_astar.cpp at -O2 (six and twenty_six are null where the tool was built without a C++ compiler): a plain grid A* (Euclidean moves and heuristic, std::priority_queue, arrays reused between searches) between as many random open cells of a random grid; the reference of issue 18's A* goal",
+            "note": "cli/src/grid_astar.cpp at -O2 (six and twenty_six are null where the tool was built without a C++ compiler): a plain grid A* (Euclidean moves and heuristic, a binary heap and one 16-byte search state per cell, both reused between searches, the path walked back) between as many random open cells of a random grid; the reference of issue 18's A* goal",
         },
     })
 }

@@ -15,7 +15,10 @@
 //!
 //! A proposal is priced one segment at a time, and each search is given the most its segment
 //! may cost for the proposal to pass its test ([`search`]'s `limit`): most proposals fail, and
-//! a search that stops once its segment would cost more does a fraction of the work.
+//! a search that stops once its segment would cost more does a fraction of the work. A limited
+//! search is not the unlimited one to the last leaf: rarely it misses a path within its limit
+//! or finds another one (see [`search`]), so rarely a proposal the unlimited search would
+//! pass is turned away (measured: 138 of the 140 eval stories plan alike, README).
 //!
 //! [`PlanParams::chains`]: super::PlanParams::chains
 //! [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
@@ -296,9 +299,11 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         self.space.expansions
     }
 
-    /// The segment from `from` to `to`, searched once; `None` if it cannot be flown for at
-    /// most `limit` (a search that failed under a limit is searched again, without one, when
-    /// asked for more).
+    /// The segment from `from` to `to`, searched once and kept: `None` if it was not found
+    /// within `limit` (a search that failed under a limit is searched again, without one, when
+    /// asked for more). A segment once found is returned for any later limit, even one it
+    /// costs more than; callers compare its cost. It is the segment of the first search, which
+    /// with a limit may (rarely) differ from the unlimited search's (see [`search`]).
     fn segment(
         &mut self,
         from: LeafId,
@@ -340,7 +345,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         self.seg_cost_within(leaves, i, f32::INFINITY)
     }
 
-    /// [`Annealer::seg_cost`], or infinity if the segment costs more than `limit`.
+    /// [`Annealer::seg_cost`], or infinity if no search found the segment within `limit` (a
+    /// segment found earlier is priced at its cost, which may exceed `limit`).
     fn seg_cost_within(&mut self, leaves: &[LeafId], i: usize, limit: f32) -> f32 {
         // `pair`: the segment joins two story steps (not the creature's start), and whether
         // both are fixed.
@@ -373,16 +379,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     }
 
     /// The most one more segment may cost for the objective to stay at or below `total`,
-    /// given the waypoint cost `way` and the path cost `path` already counted; a little more,
-    /// so rounding never turns away a segment the exact test would take. Infinite when path
-    /// costs are not weighed.
+    /// given the waypoint cost `way` and the path cost `path` already counted; a little more
+    /// (a share of the magnitudes the sum is made of, not of the difference), so rounding does
+    /// not turn away a segment the exact test would take. Infinite when path costs are not
+    /// weighed or a term is not finite.
     fn allowance(&self, total: f32, way: f32, path: f32) -> f32 {
         let p = self.field.params;
         if p.lambda_path <= 0.0 {
             return f32::INFINITY;
         }
+        let scale = (total.abs() + p.lambda_way * way.abs()) / p.lambda_path + path.abs();
         let a = (total - p.lambda_way * way) / p.lambda_path - path;
-        a + a.abs() * 1e-4 + 1e-3
+        if !(a.is_finite() && scale.is_finite()) {
+            return f32::INFINITY;
+        }
+        a + scale * 1e-5 + 1e-3
     }
 
     /// Are the places `a` and `b` of two consecutive steps closer than the separation? Never

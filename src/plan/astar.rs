@@ -20,12 +20,14 @@ use std::collections::BinaryHeap;
 /// Most leaves one search may expand before it gives up on a segment.
 pub const MAX_EXPANSIONS: u32 = 400_000;
 
-/// Share of the start's estimate (`λ_h h(start)`) a limited search adds to the goal's key at
+/// Share of the start's estimate (`w_h h(start)`) a limited search adds to the goal's key at
 /// its limit before it stops. Without it a search from a hidden place, whose estimate is high
-/// while the way out into view is cheap, stopped at its first leaf; with half of it the
-/// 80-case eval plans 78 of 80 stories as without a limit (one 1.4 % costlier); with none,
-/// 69 of 80 (3 more than 1 % costlier, 2 cheaper), and a quarter moved a story of the
-/// 24-case eval's 8-seed spread over 1.10.
+/// while the way out into view is cheap, stopped at its first leaf. Measured against plans
+/// without a limit (`dragonpath eval`): with none, 69 of 80 stories alike on
+/// `--preset small,campus --scene-seeds 1,2 --no-reference` (3 more than 1 % costlier, 2
+/// cheaper) and 2 of the 24 of `cli/tests/eval.rs` 4–9 % costlier; with a quarter, one 8-seed
+/// spread of those 24 over 1.10; with half, 78 of the 80 alike (one 1.4 % costlier), the 24
+/// alike, and 138 of the 140 of the README's eval (one 1.4 % costlier).
 pub const START_SLACK: f32 = 0.5;
 
 /// A path between two leaves.
@@ -148,12 +150,14 @@ fn key(f: f32) -> u32 {
 /// reached within `budget` expansions (at most [`MAX_EXPANSIONS`]), or for at most `limit`
 /// path cost (`f32::INFINITY`: no limit). With a limit, a leaf reached only at a higher
 /// cost is not followed (costs are ≥ 0: nothing beyond it is cheaper), and the search ends
-/// once the lowest key left exceeds `λ_g · limit` (the goal's key at the limit) plus
-/// [`START_SLACK`] of the start's estimate. That second rule is exact where keys never fall
-/// along a path; the paper's estimate may fall (a path out of a costly, hidden place into a
-/// cheap one), so rarely a path within the limit is given up
-/// (`a_cost_limit_turns_away_only_segments_that_cost_more` measures how rarely). A segment
-/// it returns never costs more than `limit`.
+/// once the lowest key left exceeds `w_g · limit` (the goal's key at the limit; `w_g` is
+/// `λ_g`, or 1 for length only) plus [`START_SLACK`] of the start's estimate. That second
+/// rule is exact where keys never fall along a path; the paper's estimate may fall (a path
+/// out of a costly, hidden place into a cheap one), so rarely a path within the limit is
+/// given up (`a_cost_limit_turns_away_only_segments_that_cost_more` measures how rarely). And
+/// since a leaf's search state depends on the order leaves close in, a limited search may
+/// rarely return another path than the unlimited one. A segment it returns never costs more
+/// than `limit`.
 #[allow(clippy::too_many_arguments)]
 pub fn search(
     field: &mut CostField,

@@ -148,7 +148,8 @@ impl<'a> CostField<'a> {
     /// vector (`(u − from).normalize_or_zero()`), so a search normalises it once per expanded
     /// leaf instead of once per neighbour. The same numbers as [`CostField::step`].
     // Always inlined: in the search's loop the loads it shares across a leaf's neighbours are
-    // then made once per expansion (measured: 7 % more expansions a second).
+    // then made once per expansion (measured: 4–7 % more expansions a second in two runs each
+    // of A* alone; within the noise of the longer bench runs).
     #[inline(always)]
     pub fn step_in(&mut self, incoming: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
         let (uc, vc) = (self.centers[u as usize], self.centers[v as usize]);

@@ -318,12 +318,12 @@ fn a_cost_limit_turns_away_only_segments_that_cost_more() {
                 for _ in 0..25 {
                     let a = flyable[rng.random_range(0..flyable.len())];
                     let b = flyable[rng.random_range(0..flyable.len())];
-                    let (Some(full), e_full) = run(a, b, f32::INFINITY) else {
-                        continue;
-                    };
                     if a == b {
                         continue;
                     }
+                    let (Some(full), e_full) = run(a, b, f32::INFINITY) else {
+                        continue;
+                    };
                     pairs += 1;
                     full_exp += e_full;
                     for limit in [full.cost * 0.5, full.cost * 0.99, full.cost * 1.01] {
