@@ -114,20 +114,12 @@ impl<'a> CostField<'a> {
 
     /// Per-voxel path cost without smoothness: `λ_vp C_v + λ_d C_d` (+ neck), eq. 6
     /// ([`NodeCosts::rate`] of [`CostField::node_costs`], memoised).
-    #[inline(always)]
+    #[inline]
     pub fn node_rate(&mut self, leaf: LeafId) -> f32 {
         let cached = self.rate[leaf as usize];
         if !cached.is_nan() {
             return cached;
         }
-        self.node_rate_first(leaf)
-    }
-
-    /// [`CostField::node_rate`] of a leaf not asked before: out of line, so the memo's hit
-    /// inlines small into the search's loop.
-    #[cold]
-    #[inline(never)]
-    fn node_rate_first(&mut self, leaf: LeafId) -> f32 {
         let r = self.node_costs(leaf).rate(self.params);
         self.rate[leaf as usize] = r;
         r
@@ -147,10 +139,7 @@ impl<'a> CostField<'a> {
     /// [`CostField::step`] with the creature's incoming direction at `u` given as a unit
     /// vector (`(u − from).normalize_or_zero()`), so a search normalises it once per expanded
     /// leaf instead of once per neighbour. The same numbers as [`CostField::step`].
-    // Always inlined: in the search's loop the loads it shares across a leaf's neighbours are
-    // then made once per expansion (measured: 4–7 % more expansions a second in two runs each
-    // of A* alone; within the noise of the longer bench runs).
-    #[inline(always)]
+    #[inline]
     pub fn step_in(&mut self, incoming: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
         let (uc, vc) = (self.centers[u as usize], self.centers[v as usize]);
         let d = vc - uc;
