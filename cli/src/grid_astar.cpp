@@ -8,11 +8,11 @@
 // `Node`) reused between searches, and the path walked back from the goal into a vector (as
 // the plugin returns it). Expansions are counted as the plugin counts them: a cell taken from
 // the heap and closed, the goal not.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <algorithm>
 #include <functional>
 #include <utility>
 #include <vector>
