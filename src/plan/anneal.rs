@@ -731,25 +731,17 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             if bound - cost > threshold {
                 stats.pruned += 1;
             } else {
-                // One segment at a time: once the part priced fails the test, the rest need no
-                // search (costs are ≥ 0, sums in the same order: the same decisions).
-                let mut new_segs = 0.0f32;
-                let mut lost = false;
-                for (j, &s) in segs.iter().enumerate() {
-                    // A search need not follow paths the test would turn away anyway.
-                    let limit =
-                        self.allowance(cost + threshold, way_next, path - old_segs + new_segs);
-                    new_segs += self.seg_cost_within(&next, s, limit);
-                    if j + 1 < segs.len()
-                        && self.objective(way_next, path - old_segs + new_segs) - cost > threshold
-                    {
-                        lost = true;
-                        break;
-                    }
-                }
-                let path_next = path - old_segs + new_segs;
+                let priced = self.price_segments(
+                    &next,
+                    &segs,
+                    way_next,
+                    path - old_segs,
+                    cost + threshold,
+                    |o| o - cost > threshold,
+                );
+                let path_next = priced.unwrap_or(f32::INFINITY);
                 let c = self.objective(way_next, path_next);
-                if lost {
+                if priced.is_none() {
                     stats.pruned += 1;
                 } else if c.is_finite() && c - cost <= threshold {
                     cur = next;
@@ -838,27 +830,18 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                         stats.pruned += 1;
                         continue;
                     }
-                    // One segment at a time: once the part priced loses, the rest need no
-                    // search (costs are ≥ 0, sums in the same order: the same decisions).
-                    let mut new = 0.0f32;
-                    let mut lost = false;
-                    for (j, &s) in segs.iter().enumerate() {
-                        let limit = self.allowance(cost, way_next, path - old + new);
-                        new += self.seg_cost_within(&next, s, limit);
-                        if j + 1 < segs.len() && self.objective(way_next, path - old + new) >= cost
-                        {
-                            lost = true;
-                            break;
-                        }
-                    }
-                    if lost {
+                    let Some(path_next) =
+                        self.price_segments(&next, &segs, way_next, path - old, cost, |o| {
+                            o >= cost
+                        })
+                    else {
                         stats.pruned += 1;
                         continue;
-                    }
-                    let c2 = self.objective(way_next, path - old + new);
+                    };
+                    let c2 = self.objective(way_next, path_next);
                     if c2.is_finite() && c2 < cost {
                         leaves = next;
-                        path = path - old + new;
+                        path = path_next;
                         cost = c2;
                         improved = true;
                     }
@@ -932,18 +915,38 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     }
 
     /// [`Annealer::exact`] where only a total of at most `most` matters: infinite as soon as
-    /// the part priced exceeds it, and no search follows paths beyond what is left of it.
+    /// the part priced before the last segment exceeds it, and no search follows paths beyond
+    /// what is left of it (a total above `most` may still be returned: callers compare).
     fn exact_within(&mut self, leaves: &[LeafId], most: f32) -> f32 {
         let way = self.way_cost(leaves);
-        let mut path = 0.0f32;
-        for i in 0..self.seg_count() {
-            let limit = self.allowance(most, way, path);
-            path += self.seg_cost_within(leaves, i, limit);
-            if self.objective(way, path) > most {
-                return f32::INFINITY;
+        let segs: Vec<usize> = (0..self.seg_count()).collect();
+        self.price_segments(leaves, &segs, way, 0.0, most, |o| o > most)
+            .map_or(f32::INFINITY, |path| self.objective(way, path))
+    }
+
+    /// `base` plus the path costs of segments `segs` of `leaves`, priced one at a time: each
+    /// search is given what an objective of at most `most` (with waypoint cost `way`) leaves
+    /// it, and once the objective of the part priced `fails` before the last segment, the
+    /// rest are not searched (`None`). Costs are ≥ 0 and the sum runs in one order, so a
+    /// caller's test on the result decides as if every segment had been priced.
+    fn price_segments(
+        &mut self,
+        leaves: &[LeafId],
+        segs: &[usize],
+        way: f32,
+        base: f32,
+        most: f32,
+        fails: impl Fn(f32) -> bool,
+    ) -> Option<f32> {
+        let mut new = 0.0f32;
+        for (j, &s) in segs.iter().enumerate() {
+            let limit = self.allowance(most, way, base + new);
+            new += self.seg_cost_within(leaves, s, limit);
+            if j + 1 < segs.len() && fails(self.objective(way, base + new)) {
+                return None;
             }
         }
-        self.objective(way, path)
+        Some(base + new)
     }
 
     /// Hysteresis of a replan: each free slot whose leaf moved from its warm leaf goes back
