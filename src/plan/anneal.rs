@@ -20,11 +20,19 @@
 //! or finds another one (see [`search`]), so rarely a proposal the unlimited search would
 //! pass is turned away (measured: 138 of the 140 eval stories plan alike, README).
 //!
+//! Before any search, a proposal is checked against lower bounds on its new segments' costs
+//! ([`super::bound`]: Dijkstra trees without the turn term, grown from the places the proposal
+//! keeps and reused by every proposal that keeps them); one they fail is turned away
+//! unsearched, one they pass is priced as above, so the decisions are those without bounds.
+//! A warm chain (a replan's) takes only moves that lower the cost by more than the
+//! hysteresis margin: the hysteresis would undo any other.
+//!
 //! [`PlanParams::chains`]: super::PlanParams::chains
 //! [`PlanParams::min_step_separation`]: super::PlanParams::min_step_separation
 //! [`PlanParams::replan_hysteresis`]: super::PlanParams::replan_hysteresis
 
 use super::astar::{MAX_EXPANSIONS, SearchSpace, Segment, search};
+use super::bound::{Direction, Trees};
 use super::cost::CostField;
 use super::prepared::bucket;
 use crate::scene::LeafId;
@@ -241,6 +249,24 @@ pub enum AnnealError {
 
 type Key = (LeafId, LeafId, bool);
 
+/// A segment the annealer prices ([`Annealer::seg_ends`]).
+struct SegEnds {
+    /// The slots it joins; `None` for the creature's start.
+    slots: (Option<usize>, usize),
+    from: LeafId,
+    to: LeafId,
+    /// The creature's heading at `from` (zero for none).
+    heading: Vec3,
+    /// Length-only (traditional mode, or two fixed places).
+    plain: bool,
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: no lower bounds (every proposal is searched), to compare against.
+    pub(crate) static NO_BOUNDS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// A searched segment, or the cost limit its search failed under (`f32::INFINITY`: not
 /// found at all within the budget).
 enum Cached {
@@ -253,6 +279,11 @@ pub struct Annealer<'f, 'a, 'p> {
     field: &'f mut CostField<'a>,
     space: SearchSpace,
     cache: HashMap<Key, Cached>,
+    /// Trees that bound segment costs from below before a proposal is searched.
+    trees: Trees,
+    /// A chain above its floor temperature is running: its places move often, so a tree is
+    /// made only for a place asked about again.
+    hot: bool,
     start: Option<(LeafId, Vec3)>,
     slots: Vec<Slot>,
     cands: Vec<Candidates<'p>>,
@@ -284,6 +315,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             field,
             space: SearchSpace::new(n),
             cache: HashMap::new(),
+            trees: Trees::new(),
+            hot: false,
             start,
             slots,
             cands,
@@ -294,9 +327,9 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         }
     }
 
-    /// Total A* expansions so far.
+    /// Total expansions so far: the searches' and the bounding trees'.
     pub fn expansions(&self) -> u64 {
-        self.space.expansions
+        self.space.expansions + self.trees.expansions
     }
 
     /// The segment from `from` to `to`, searched once and kept: `None` if it was not found
@@ -345,37 +378,81 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         self.seg_cost_within(leaves, i, f32::INFINITY)
     }
 
-    /// [`Annealer::seg_cost`], or infinity if no search found the segment within `limit` (a
-    /// segment found earlier is priced at its cost, which may exceed `limit`).
-    fn seg_cost_within(&mut self, leaves: &[LeafId], i: usize, limit: f32) -> f32 {
-        // `pair`: the segment joins two story steps (not the creature's start), and whether
-        // both are fixed.
-        let (from, to, heading, pair) = match (self.start, i) {
-            (Some((s, h)), 0) => (s, leaves[0], h, None),
-            (Some(_), k) => (
-                leaves[k - 1],
-                leaves[k],
-                Vec3::ZERO,
-                Some(self.both_fixed(k - 1, k)),
-            ),
-            (None, k) => (
-                leaves[k],
-                leaves[k + 1],
-                Vec3::ZERO,
-                Some(self.both_fixed(k, k + 1)),
-            ),
+    /// Segment `i` of `leaves`: its slots (`None` for the creature's start), endpoints and
+    /// the heading it starts with, and whether it is length-only; or its cost outright where
+    /// no search prices it (infinite for two places closer than the separation, 0 for one
+    /// place).
+    fn seg_ends(&self, leaves: &[LeafId], i: usize) -> Result<SegEnds, f32> {
+        let (a, b, from, heading) = match self.start {
+            Some((s, h)) if i == 0 => (None, 0, s, h),
+            Some(_) => (Some(i - 1), i, leaves[i - 1], Vec3::ZERO),
+            None => (Some(i), i + 1, leaves[i], Vec3::ZERO),
         };
+        let to = leaves[b];
+        // Whether the segment joins two fixed story steps.
+        let pair = a.map(|k| self.both_fixed(k, b));
         if pair.is_some_and(|fixed| self.too_close(from, to, fixed))
             || (pair.is_none() && self.too_close_to_previous(to))
         {
-            return f32::INFINITY;
+            return Err(f32::INFINITY);
         }
         if from == to {
+            return Err(0.0);
+        }
+        Ok(SegEnds {
+            slots: (a, b),
+            from,
+            to,
+            heading,
+            plain: self.field.traditional() || pair == Some(true),
+        })
+    }
+
+    /// [`Annealer::seg_cost`], or infinity if no search found the segment within `limit` (a
+    /// segment found earlier is priced at its cost, which may exceed `limit`).
+    fn seg_cost_within(&mut self, leaves: &[LeafId], i: usize, limit: f32) -> f32 {
+        match self.seg_ends(leaves, i) {
+            Err(cost) => cost,
+            Ok(e) => self
+                .segment(e.from, e.to, e.heading, e.plain, limit)
+                .map_or(f32::INFINITY, |s| s.cost),
+        }
+    }
+
+    /// A lower bound on [`Annealer::seg_cost`] of segment `i`, when the slots `moved` are the
+    /// ones a proposal changed: for a segment that joins a kept place to a moved one, from
+    /// the kept place's tree ([`super::bound`]), grown only until the bound is exact or above
+    /// `limit`; the cost itself for a segment searched before, the straight line for a
+    /// length-only one, and 0 where no tree applies (both ends moved, walking).
+    fn seg_bound(&mut self, leaves: &[LeafId], i: usize, moved: &[usize], limit: f32) -> f32 {
+        let e = match self.seg_ends(leaves, i) {
+            Err(cost) => return cost,
+            Ok(e) => e,
+        };
+        if let Some(Cached::Found(s)) = self.cache.get(&(e.from, e.to, e.plain)) {
+            return s.cost;
+        }
+        if e.plain {
+            // A length-only path is at least the straight line.
+            let o = self.field.scene.octree();
+            let line = o.leaf_center(e.from).distance(o.leaf_center(e.to)) / o.min_voxel();
+            return line * (1.0 - 1e-5);
+        }
+        #[cfg(test)]
+        if NO_BOUNDS.with(|n| n.get()) {
             return 0.0;
         }
-        let plain = self.field.traditional() || pair == Some(true);
-        self.segment(from, to, heading, plain, limit)
-            .map_or(f32::INFINITY, |s| s.cost)
+        if self.field.params.mode != super::params::Mode::Flying {
+            return 0.0;
+        }
+        let kept = |k: Option<usize>| k.is_none_or(|k| !moved.contains(&k));
+        let direction = match (kept(e.slots.0), kept(Some(e.slots.1))) {
+            (true, false) => Direction::From,
+            (false, true) => Direction::To,
+            _ => return 0.0,
+        };
+        self.trees
+            .segment_bound(self.field, e.from, e.to, direction, limit, self.hot)
     }
 
     /// The most one more segment may cost for the objective to stay at or below `total`,
@@ -664,6 +741,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         let free: Vec<usize> = (0..self.slots.len())
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
+        let keep_margin = (cool && p.replan_hysteresis > 0.0).then_some(p.replan_hysteresis);
+        self.hot = !cool;
         let t0 = (0.05 * cost).max(1e-3);
         let mut tau = if cool {
             t0 * p.min_move_range_fraction
@@ -716,7 +795,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 touched.extend([a, b]);
             }
             // Metropolis: accept iff ΔC < −τ ln u. Draw u first so a bound can reject early.
-            let threshold = -tau * self.rng.random_range(f32::MIN_POSITIVE..1.0f32).ln();
+            let metropolis = -tau * self.rng.random_range(f32::MIN_POSITIVE..1.0f32).ln();
+            // A resumed warm chain takes only moves the replan's hysteresis would keep: any
+            // other is undone by it (`keep_warm`), so pricing it is wasted.
+            let threshold = match keep_margin {
+                Some(m) => -cost * m / (1.0 + m),
+                None => metropolis,
+            };
             let mut segs: Vec<usize> = touched
                 .iter()
                 .flat_map(|&k| self.segs_of(k))
@@ -734,6 +819,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 let priced = self.price_segments(
                     &next,
                     &segs,
+                    &touched,
                     way_next,
                     path - old_segs,
                     cost + threshold,
@@ -766,6 +852,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
         }
         stats.iterations += iterations;
+        self.hot = false;
         Ok((best, best_cost))
     }
 
@@ -831,7 +918,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                         continue;
                     }
                     let Some(path_next) =
-                        self.price_segments(&next, &segs, way_next, path - old, cost, |o| {
+                        self.price_segments(&next, &segs, &[k], way_next, path - old, cost, |o| {
                             o >= cost
                         })
                     else {
@@ -899,7 +986,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                 let mut next = leaves.to_vec();
                 next[k] = target;
                 next[n] = d;
-                let c = self.exact_within(&next, cost);
+                let c = self.exact_within(&next, &[k, n], cost);
                 if c.is_finite() && c < cost {
                     return Ok(Some((next, c)));
                 }
@@ -917,10 +1004,10 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     /// [`Annealer::exact`] where only a total of at most `most` matters: infinite as soon as
     /// the part priced before the last segment exceeds it, and no search follows paths beyond
     /// what is left of it (a total above `most` may still be returned: callers compare).
-    fn exact_within(&mut self, leaves: &[LeafId], most: f32) -> f32 {
+    fn exact_within(&mut self, leaves: &[LeafId], moved: &[usize], most: f32) -> f32 {
         let way = self.way_cost(leaves);
         let segs: Vec<usize> = (0..self.seg_count()).collect();
-        self.price_segments(leaves, &segs, way, 0.0, most, |o| o > most)
+        self.price_segments(leaves, &segs, moved, way, 0.0, most, |o| o > most)
             .map_or(f32::INFINITY, |path| self.objective(way, path))
     }
 
@@ -929,15 +1016,26 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     /// it, and once the objective of the part priced `fails` before the last segment, the
     /// rest are not searched (`None`). Costs are ≥ 0 and the sum runs in one order, so a
     /// caller's test on the result decides as if every segment had been priced.
+    #[allow(clippy::too_many_arguments)]
     fn price_segments(
         &mut self,
         leaves: &[LeafId],
         segs: &[usize],
+        moved: &[usize],
         way: f32,
         base: f32,
         most: f32,
         fails: impl Fn(f32) -> bool,
     ) -> Option<f32> {
+        // Bounds first: a proposal they fail would fail priced, and is not searched.
+        let mut least = 0.0f32;
+        for &s in segs {
+            let limit = self.allowance(most, way, base + least);
+            least += self.seg_bound(leaves, s, moved, limit);
+            if fails(self.objective(way, base + least)) {
+                return None;
+            }
+        }
         let mut new = 0.0f32;
         for (j, &s) in segs.iter().enumerate() {
             let limit = self.allowance(most, way, base + new);
@@ -968,7 +1066,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
             let mut back = leaves.clone();
             back[k] = *w;
-            let c = self.exact_within(&back, cost * (1.0 + margin));
+            let c = self.exact_within(&back, &[k], cost * (1.0 + margin));
             if c.is_finite() && c <= cost * (1.0 + margin) {
                 leaves = back;
                 cost = c;

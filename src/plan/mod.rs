@@ -12,6 +12,7 @@ pub mod anneal;
 pub mod astar;
 pub mod bezier;
 pub mod blocked;
+pub mod bound;
 pub mod cost;
 mod curve;
 pub mod handover;
@@ -257,7 +258,8 @@ fn floor_policy(req: &PlanRequest, best: &[Option<f32>]) -> Result<Option<Reduce
     }
 }
 
-/// Anneals the waypoints (with their A* segments); returns the outcome and the A* expansions.
+/// Anneals the waypoints (with their A* segments); returns the outcome and the expansions
+/// (searches and bounding trees).
 #[allow(clippy::too_many_arguments)]
 fn anneal_steps(
     field: &mut CostField,

@@ -110,7 +110,8 @@ pub struct Plan {
     pub iterations: u32,
     /// Proposals rejected by a cost bound before all of their path searches ran.
     pub pruned: u32,
-    /// A* expansions.
+    /// Leaves expanded: by the A* searches and by the trees that bound segment costs from
+    /// below (`plan::bound`).
     pub expansions: u64,
     /// Regions within D_max of the user that the scene had not loaded (a streaming scene,
     /// [`crate::runtime::stream`]): the plan treated them as solid, unknown space. 0 for a

@@ -1410,3 +1410,66 @@ fn the_descent_hands_a_shared_place_to_the_step_that_needs_it() {
         .distance(ours.waypoints[1].position);
     assert!(d >= req.params.min_step_separation, "{d} m apart");
 }
+
+/// The annealer's lower bounds (`plan::bound`) turn a proposal away only where its priced
+/// cost would: plans with and without them are the same, cold and after a 1 m step (where
+/// the warm chain resumes), and together they do less search work. 3 small campuses × 4
+/// standing users × 2 annealer seeds, 24 cold plans and 24 replans.
+#[test]
+fn bounds_change_no_plan_and_save_search_work() {
+    use rand::SeedableRng;
+    let (mut n, mut same) = (0usize, 0usize);
+    let (mut exp_with, mut exp_without) = (0u64, 0u64);
+    let story = ["sit", "swim", "sleep"].map(StoryStep::new).to_vec();
+    for scene_seed in 1..=3u64 {
+        let fx = crate::testutil::small(scene_seed);
+        let prep = Prepared::new(&fx.scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scene_seed);
+        for pose in fx.standing_poses(&mut rng, 4, 0.3) {
+            for seed in 1..=2 {
+                let run = |bounds: bool| {
+                    super::anneal::NO_BOUNDS.with(|b| b.set(!bounds));
+                    let mut req = PlanRequest::new(pose, story.clone());
+                    req.params.seed = seed;
+                    let first = plan_with(&fx.scene, &prep, &req, None).unwrap();
+                    let t = first.curve.t_at_length(first.curve.length() * 0.1);
+                    let creature = Creature {
+                        position: first.curve.eval(t),
+                        heading: first.curve.tangent(t),
+                    };
+                    let moved = UserPose {
+                        eye: pose.eye + pose.orientation * Vec3::X,
+                        ..pose
+                    };
+                    let params = PlanParams {
+                        seed,
+                        ..Default::default()
+                    };
+                    let r = replan_request(&first, 0, creature, vec![moved], params).unwrap();
+                    let next = plan_with(&fx.scene, &prep, &r, None).unwrap();
+                    super::anneal::NO_BOUNDS.with(|b| b.set(false));
+                    (first, next)
+                };
+                let (with, without) = (run(true), run(false));
+                for (a, b) in [(&with.0, &without.0), (&with.1, &without.1)] {
+                    n += 1;
+                    let leaves = |p: &Plan| p.waypoints.iter().map(|w| w.leaf).collect::<Vec<_>>();
+                    same += usize::from(
+                        leaves(a) == leaves(b) && (a.costs.total - b.costs.total).abs() < 1e-4,
+                    );
+                    exp_with += a.expansions;
+                    exp_without += b.expansions;
+                }
+            }
+        }
+    }
+    println!("bounds: {same} of {n} plans the same; expansions {exp_with} against {exp_without}");
+    assert_eq!(
+        same, n,
+        "{same} of {n} plans the same with and without bounds"
+    );
+    assert!(
+        exp_with < exp_without,
+        "{exp_with} expansions with bounds, {exp_without} without"
+    );
+}
