@@ -1029,10 +1029,14 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     ) -> Option<f32> {
         // Bounds first: a proposal they fail would fail priced, and is not searched.
         let mut least = 0.0f32;
+        let asked = self.trees.queries;
         for &s in segs {
             let limit = self.allowance(most, way, base + least);
             least += self.seg_bound(leaves, s, moved, limit);
             if fails(self.objective(way, base + least)) {
+                if self.trees.queries > asked {
+                    self.trees.rejected();
+                }
                 return None;
             }
         }

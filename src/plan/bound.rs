@@ -25,6 +25,9 @@ use std::collections::BinaryHeap;
 const MAX_TREES: usize = 16;
 /// Requests a root gets before a lazy caller has a tree made for it.
 const LAZY_AFTER: u32 = 2;
+/// Queries after which a lazy caller stops growing a tree that turned fewer than a quarter
+/// of its proposals away.
+const IDLE_AFTER: u32 = 6;
 /// Share a bound is lowered by, so rounding (a tree sums a path in another order than the
 /// search) never puts it above the search's cost of the same path.
 const ROUNDING: f32 = 1e-5;
@@ -132,6 +135,9 @@ pub struct Tree {
     /// Every leaf cheaper than this is settled.
     radius: f32,
     expansions: u32,
+    /// Bounds asked of it, and how many of them turned their proposal away.
+    queries: u32,
+    rejections: u32,
 }
 
 impl Tree {
@@ -147,6 +153,16 @@ impl Tree {
             heap,
             radius: 0.0,
             expansions: 0,
+            queries: 0,
+            rejections: 0,
+        }
+    }
+
+    /// What the tree knows of `leaf` without growing: its cost if settled, else the radius.
+    fn known(&self, leaf: LeafId) -> f32 {
+        match self.entries.get(leaf) {
+            Some(e) if e.settled => e.cost,
+            _ => self.radius,
         }
     }
 
@@ -236,6 +252,8 @@ pub struct Trees {
     asked: Vec<(LeafId, Direction, u32)>,
     /// Expansions of all trees so far.
     pub expansions: u64,
+    /// Bounds asked of trees so far.
+    pub queries: u64,
 }
 
 impl Trees {
@@ -245,6 +263,7 @@ impl Trees {
             trees: Vec::new(),
             asked: Vec::new(),
             expansions: 0,
+            queries: 0,
         }
     }
 
@@ -301,10 +320,26 @@ impl Trees {
         };
         // Most recently used last.
         let mut tree = self.trees.remove(i);
-        let (b, n) = tree.bound(field, other, limit);
+        tree.queries += 1;
+        self.queries += 1;
+        // A lazy caller stops growing a tree that seldom turns a proposal away.
+        let idle = lazy && tree.queries > IDLE_AFTER && tree.rejections * 4 < tree.queries;
+        let b = if idle {
+            tree.known(other)
+        } else {
+            let (b, n) = tree.bound(field, other, limit);
+            self.expansions += u64::from(n);
+            b
+        };
         self.trees.push(tree);
-        self.expansions += u64::from(n);
         b * (1.0 - ROUNDING)
+    }
+
+    /// The bound asked last turned its proposal away.
+    pub fn rejected(&mut self) {
+        if let Some(t) = self.trees.last_mut() {
+            t.rejections += 1;
+        }
     }
 }
 
