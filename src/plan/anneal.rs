@@ -20,10 +20,11 @@
 //! or finds another one (see [`search`]), so rarely a proposal the unlimited search would
 //! pass is turned away (measured: 138 of the 140 eval stories plan alike, README).
 //!
-//! Before any search, a proposal is checked against lower bounds on its new segments' costs
-//! ([`super::bound`]: Dijkstra trees without the turn term, grown from the places the proposal
-//! keeps and reused by every proposal that keeps them); one they fail is turned away
-//! unsearched, one they pass is priced as above, so the decisions are those without bounds.
+//! In the descent and the hysteresis, a proposal is first checked against lower bounds on its
+//! new segments' costs ([`super::bound`]: Dijkstra trees without the turn term, grown from the
+//! places the proposal keeps and reused by every proposal that keeps them); one they fail is
+//! turned away unsearched, one they pass is priced as above, so the decisions are those
+//! without bounds.
 //! A warm chain (a replan's) takes only moves that lower the cost by more than the
 //! hysteresis margin: the hysteresis would undo any other.
 //!
@@ -281,9 +282,9 @@ pub struct Annealer<'f, 'a, 'p> {
     cache: HashMap<Key, Cached>,
     /// Trees that bound segment costs from below before a proposal is searched.
     trees: Trees,
-    /// A chain above its floor temperature is running: its places move often, so a tree is
-    /// made only for a place asked about again.
-    hot: bool,
+    /// Bounds are asked for: in the descent and the hysteresis, whose proposals keep their
+    /// neighbours' places for many tries, not in the chains (see [`super::bound`]).
+    bounding: bool,
     start: Option<(LeafId, Vec3)>,
     slots: Vec<Slot>,
     cands: Vec<Candidates<'p>>,
@@ -316,7 +317,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             space: SearchSpace::new(n),
             cache: HashMap::new(),
             trees: Trees::new(),
-            hot: false,
+            bounding: false,
             start,
             slots,
             cands,
@@ -442,7 +443,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         if NO_BOUNDS.with(|n| n.get()) {
             return 0.0;
         }
-        if self.field.params.mode != super::params::Mode::Flying {
+        if !self.bounding || self.field.params.mode != super::params::Mode::Flying {
             return 0.0;
         }
         let kept = |k: Option<usize>| k.is_none_or(|k| !moved.contains(&k));
@@ -452,7 +453,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             _ => return 0.0,
         };
         self.trees
-            .segment_bound(self.field, e.from, e.to, direction, limit, self.hot)
+            .segment_bound(self.field, e.from, e.to, direction, limit)
     }
 
     /// The most one more segment may cost for the objective to stay at or below `total`,
@@ -742,7 +743,6 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
         let keep_margin = (cool && p.replan_hysteresis > 0.0).then_some(p.replan_hysteresis);
-        self.hot = !cool;
         let t0 = (0.05 * cost).max(1e-3);
         let mut tau = if cool {
             t0 * p.min_move_range_fraction
@@ -852,7 +852,6 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
         }
         stats.iterations += iterations;
-        self.hot = false;
         Ok((best, best_cost))
     }
 
@@ -1029,14 +1028,10 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     ) -> Option<f32> {
         // Bounds first: a proposal they fail would fail priced, and is not searched.
         let mut least = 0.0f32;
-        let asked = self.trees.queries;
         for &s in segs {
             let limit = self.allowance(most, way, base + least);
             least += self.seg_bound(leaves, s, moved, limit);
             if fails(self.objective(way, base + least)) {
-                if self.trees.queries > asked {
-                    self.trees.rejected();
-                }
                 return None;
             }
         }
@@ -1181,12 +1176,15 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         if !warm_all && !stats.deadline_hit {
             // Its own stream: the places the descent tries do not depend on how many chains ran.
             self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
+            self.bounding = true;
             best = self.polish(best, best_cost, &stop, &mut stats)?.0;
         }
         if warm_all && p.replan_hysteresis > 0.0 {
             self.budget = MAX_EXPANSIONS;
+            self.bounding = true;
             best = self.keep_warm(best, warm, p.replan_hysteresis).0;
         }
+        self.bounding = false;
         self.budget = MAX_EXPANSIONS;
         let (w, pc, _) = self.total(&best);
         let segments = (0..self.seg_count())

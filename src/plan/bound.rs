@@ -8,6 +8,12 @@
 //! they pass is priced by [`super::astar::search`] as before, so the test decides as if no
 //! bound were used.
 //!
+//! The annealer asks for bounds in its descent and in a replan's hysteresis, whose proposals
+//! try many places for one slot while its neighbours' places stay, so one tree answers many.
+//! Not in the chains: there places move often, and trees cost more than they save (measured
+//! with `dragonpath bench`: on the 4 M-leaf city, bounds in the chains made cold plans 1.5×
+//! and warm replans 1.5× slower at p50, though a campus's warm replans 0.65×).
+//!
 //! A tree prices a step into leaf `v` at `len · rate(v)`: the step cost of
 //! [`super::cost::CostField::step`] without the smoothness term, which is ≥ 0. So a tree's
 //! distance is the least cost of any path without its turns, at most what any path costs,
@@ -23,11 +29,6 @@ use std::collections::BinaryHeap;
 
 /// Trees kept at once; the least recently used goes first.
 const MAX_TREES: usize = 16;
-/// Requests a root gets before a lazy caller has a tree made for it.
-const LAZY_AFTER: u32 = 2;
-/// Queries after which a lazy caller stops growing a tree that turned fewer than a quarter
-/// of its proposals away.
-const IDLE_AFTER: u32 = 6;
 /// Share a bound is lowered by, so rounding (a tree sums a path in another order than the
 /// search) never puts it above the search's cost of the same path.
 const ROUNDING: f32 = 1e-5;
@@ -135,9 +136,6 @@ pub struct Tree {
     /// Every leaf cheaper than this is settled.
     radius: f32,
     expansions: u32,
-    /// Bounds asked of it, and how many of them turned their proposal away.
-    queries: u32,
-    rejections: u32,
 }
 
 impl Tree {
@@ -153,16 +151,6 @@ impl Tree {
             heap,
             radius: 0.0,
             expansions: 0,
-            queries: 0,
-            rejections: 0,
-        }
-    }
-
-    /// What the tree knows of `leaf` without growing: its cost if settled, else the radius.
-    fn known(&self, leaf: LeafId) -> f32 {
-        match self.entries.get(leaf) {
-            Some(e) if e.settled => e.cost,
-            _ => self.radius,
         }
     }
 
@@ -248,12 +236,8 @@ impl Tree {
 /// The trees of one plan, by root and direction.
 pub struct Trees {
     trees: Vec<Tree>,
-    /// Roots asked for without a tree being made, and how often.
-    asked: Vec<(LeafId, Direction, u32)>,
     /// Expansions of all trees so far.
     pub expansions: u64,
-    /// Bounds asked of trees so far.
-    pub queries: u64,
 }
 
 impl Trees {
@@ -261,9 +245,7 @@ impl Trees {
     pub fn new() -> Self {
         Trees {
             trees: Vec::new(),
-            asked: Vec::new(),
             expansions: 0,
-            queries: 0,
         }
     }
 
@@ -278,7 +260,6 @@ impl Trees {
         to: LeafId,
         direction: Direction,
         limit: f32,
-        lazy: bool,
     ) -> f32 {
         let (root, other) = match direction {
             Direction::From => (from, to),
@@ -290,26 +271,6 @@ impl Trees {
             .position(|t| t.root == root && t.direction == direction)
         {
             Some(i) => i,
-            None if lazy && {
-                let n = match self
-                    .asked
-                    .iter_mut()
-                    .find(|a| a.0 == root && a.1 == direction)
-                {
-                    Some(a) => {
-                        a.2 += 1;
-                        a.2
-                    }
-                    None => {
-                        self.asked.push((root, direction, 1));
-                        1
-                    }
-                };
-                n < LAZY_AFTER
-            } =>
-            {
-                return 0.0;
-            }
             None => {
                 if self.trees.len() == MAX_TREES {
                     self.trees.remove(0);
@@ -320,26 +281,10 @@ impl Trees {
         };
         // Most recently used last.
         let mut tree = self.trees.remove(i);
-        tree.queries += 1;
-        self.queries += 1;
-        // A lazy caller stops growing a tree that seldom turns a proposal away.
-        let idle = lazy && tree.queries > IDLE_AFTER && tree.rejections * 4 < tree.queries;
-        let b = if idle {
-            tree.known(other)
-        } else {
-            let (b, n) = tree.bound(field, other, limit);
-            self.expansions += u64::from(n);
-            b
-        };
+        let (b, n) = tree.bound(field, other, limit);
         self.trees.push(tree);
+        self.expansions += u64::from(n);
         b * (1.0 - ROUNDING)
-    }
-
-    /// The bound asked last turned its proposal away.
-    pub fn rejected(&mut self) {
-        if let Some(t) = self.trees.last_mut() {
-            t.rejections += 1;
-        }
     }
 }
 
@@ -478,7 +423,7 @@ mod tests {
                         continue;
                     };
                     for d in [Direction::From, Direction::To] {
-                        let lb = trees.segment_bound(&mut field, a, b, d, f32::INFINITY, false);
+                        let lb = trees.segment_bound(&mut field, a, b, d, f32::INFINITY);
                         assert!(
                             lb <= seg.cost,
                             "seed {seed}: bound {lb} above the search's {}",

@@ -1412,8 +1412,8 @@ fn the_descent_hands_a_shared_place_to_the_step_that_needs_it() {
 }
 
 /// The annealer's lower bounds (`plan::bound`) turn a proposal away only where its priced
-/// cost would: plans with and without them are the same, cold and after a 1 m step (where
-/// the warm chain resumes), and together they do less search work. 3 small campuses × 4
+/// cost would: plans with and without them are the same, cold (the descent) and after a 1 m
+/// step (the hysteresis), and together they do less search work. 3 small campuses × 4
 /// standing users × 2 annealer seeds, 24 cold plans and 24 replans.
 #[test]
 fn bounds_change_no_plan_and_save_search_work() {
