@@ -250,7 +250,7 @@ pub enum AnnealError {
 
 type Key = (LeafId, LeafId, bool);
 
-/// A segment the annealer prices ([`Annealer::seg_ends`]).
+/// A segment of an assignment ([`Annealer::seg_ends`]).
 struct SegEnds {
     /// The slots it joins; `None` for the creature's start.
     slots: (Option<usize>, usize),
@@ -258,6 +258,9 @@ struct SegEnds {
     to: LeafId,
     /// The creature's heading at `from` (zero for none).
     heading: Vec3,
+    /// For a segment between two story steps (not from the creature's start): whether both
+    /// are fixed.
+    pair: Option<bool>,
     /// Length-only (traditional mode, or two fixed places).
     plain: bool,
 }
@@ -379,45 +382,47 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         self.seg_cost_within(leaves, i, f32::INFINITY)
     }
 
-    /// Segment `i` of `leaves`: its slots (`None` for the creature's start), endpoints and
-    /// the heading it starts with, and whether it is length-only; or its cost outright where
-    /// no search prices it (infinite for two places closer than the separation, 0 for one
-    /// place).
-    fn seg_ends(&self, leaves: &[LeafId], i: usize) -> Result<SegEnds, f32> {
+    /// Segment `i` of `leaves`: its slots (`None` for the creature's start), endpoints, the
+    /// heading it starts with, and whether it is length-only.
+    fn seg_ends(&self, leaves: &[LeafId], i: usize) -> SegEnds {
         let (a, b, from, heading) = match self.start {
             Some((s, h)) if i == 0 => (None, 0, s, h),
             Some(_) => (Some(i - 1), i, leaves[i - 1], Vec3::ZERO),
             None => (Some(i), i + 1, leaves[i], Vec3::ZERO),
         };
-        let to = leaves[b];
         // Whether the segment joins two fixed story steps.
         let pair = a.map(|k| self.both_fixed(k, b));
-        if pair.is_some_and(|fixed| self.too_close(from, to, fixed))
-            || (pair.is_none() && self.too_close_to_previous(to))
-        {
-            return Err(f32::INFINITY);
-        }
-        if from == to {
-            return Err(0.0);
-        }
-        Ok(SegEnds {
+        SegEnds {
             slots: (a, b),
             from,
-            to,
+            to: leaves[b],
             heading,
+            pair,
             plain: self.field.traditional() || pair == Some(true),
-        })
+        }
+    }
+
+    /// The cost of a segment no search prices: infinite for two places closer than the
+    /// separation, 0 for one place.
+    fn unsearched(&self, e: &SegEnds) -> Option<f32> {
+        if e.pair
+            .is_some_and(|fixed| self.too_close(e.from, e.to, fixed))
+            || (e.pair.is_none() && self.too_close_to_previous(e.to))
+        {
+            return Some(f32::INFINITY);
+        }
+        (e.from == e.to).then_some(0.0)
     }
 
     /// [`Annealer::seg_cost`], or infinity if no search found the segment within `limit` (a
     /// segment found earlier is priced at its cost, which may exceed `limit`).
     fn seg_cost_within(&mut self, leaves: &[LeafId], i: usize, limit: f32) -> f32 {
-        match self.seg_ends(leaves, i) {
-            Err(cost) => cost,
-            Ok(e) => self
-                .segment(e.from, e.to, e.heading, e.plain, limit)
-                .map_or(f32::INFINITY, |s| s.cost),
+        let e = self.seg_ends(leaves, i);
+        if let Some(cost) = self.unsearched(&e) {
+            return cost;
         }
+        self.segment(e.from, e.to, e.heading, e.plain, limit)
+            .map_or(f32::INFINITY, |s| s.cost)
     }
 
     /// A lower bound on [`Annealer::seg_cost`] of segment `i`, when the slots `moved` are the
@@ -426,10 +431,10 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     /// `limit`; the cost itself for a segment searched before, the straight line for a
     /// length-only one, and 0 where no tree applies (both ends moved, walking).
     fn seg_bound(&mut self, leaves: &[LeafId], i: usize, moved: &[usize], limit: f32) -> f32 {
-        let e = match self.seg_ends(leaves, i) {
-            Err(cost) => return cost,
-            Ok(e) => e,
-        };
+        let e = self.seg_ends(leaves, i);
+        if let Some(cost) = self.unsearched(&e) {
+            return cost;
+        }
         if let Some(Cached::Found(s)) = self.cache.get(&(e.from, e.to, e.plain)) {
             return s.cost;
         }
@@ -1189,29 +1194,15 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         let (w, pc, _) = self.total(&best);
         let segments = (0..self.seg_count())
             .map(|i| {
-                let (from, to, heading, plain) = match (self.start, i) {
-                    (Some((s, h)), 0) => (s, best[0], h, self.field.traditional()),
-                    (Some(_), k) => (
-                        best[k - 1],
-                        best[k],
-                        Vec3::ZERO,
-                        self.field.traditional() || self.both_fixed(k - 1, k),
-                    ),
-                    (None, k) => (
-                        best[k],
-                        best[k + 1],
-                        Vec3::ZERO,
-                        self.field.traditional() || self.both_fixed(k, k + 1),
-                    ),
-                };
-                if from == to {
+                let e = self.seg_ends(&best, i);
+                if e.from == e.to {
                     Segment {
-                        leaves: vec![from],
+                        leaves: vec![e.from],
                         cost: 0.0,
                         expansions: 0,
                     }
                 } else {
-                    self.segment(from, to, heading, plain, f32::INFINITY)
+                    self.segment(e.from, e.to, e.heading, e.plain, f32::INFINITY)
                         .cloned()
                         .expect("best plan has all its segments")
                 }

@@ -51,6 +51,12 @@ struct Entry {
 }
 
 const EMPTY: LeafId = LeafId::MAX;
+/// An unused slot of [`Entries`].
+const VACANT: Entry = Entry {
+    leaf: EMPTY,
+    cost: 0.0,
+    settled: false,
+};
 
 /// An open-addressing map from leaf to [`Entry`], sized to the leaves a tree reaches (a
 /// dense array per tree would cost 8 bytes per scene leaf: 32 MB on a city).
@@ -62,14 +68,7 @@ struct Entries {
 impl Entries {
     fn new() -> Self {
         Entries {
-            slots: vec![
-                Entry {
-                    leaf: EMPTY,
-                    cost: 0.0,
-                    settled: false,
-                };
-                1024
-            ],
+            slots: vec![VACANT; 1024],
             len: 0,
         }
     }
@@ -112,12 +111,7 @@ impl Entries {
     }
 
     fn grow(&mut self) {
-        let empty = Entry {
-            leaf: EMPTY,
-            cost: 0.0,
-            settled: false,
-        };
-        let bigger = vec![empty; self.slots.len() * 2];
+        let bigger = vec![VACANT; self.slots.len() * 2];
         let old = std::mem::replace(&mut self.slots, bigger);
         for e in old.into_iter().filter(|e| e.leaf != EMPTY) {
             let i = self.index(e.leaf);
@@ -323,6 +317,11 @@ mod tests {
             for pose in fx.standing_poses(&mut rng, 2, 0.3) {
                 let viewers = [pose];
                 let mut field = CostField::new(s, &prep, &params, &viewers);
+                // Every open leaf's rate, once per user, for the reference search.
+                let rates: std::collections::HashMap<LeafId, f32> = (0..o.leaf_count() as LeafId)
+                    .filter(|&l| !o.is_solid(l))
+                    .map(|l| (l, field.node_rate(l)))
+                    .collect();
                 for direction in [Direction::From, Direction::To] {
                     let root = flyable[rng.random_range(0..flyable.len())];
                     let mut tree = Tree::new(root, direction);
@@ -335,12 +334,6 @@ mod tests {
                             Direction::From => (root, other),
                             Direction::To => (other, root),
                         };
-                        let mut rate = |l: LeafId| field.node_rate(l);
-                        let rates: std::collections::HashMap<LeafId, f32> = (0..o.leaf_count()
-                            as LeafId)
-                            .filter(|&l| !o.is_solid(l))
-                            .map(|l| (l, rate(l)))
-                            .collect();
                         let reference = pathfinding::prelude::dijkstra(
                             &a,
                             |&u| {
