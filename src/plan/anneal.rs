@@ -86,14 +86,14 @@ pub struct Candidates<'p> {
 }
 
 impl<'p> Candidates<'p> {
-    /// Candidates from a per-scene list and its grid, limited to `D_max` of the first viewer
-    /// and, with `floor = Some((action, z))`, to leaves at least `z` compatible with `action`.
+    /// Candidates from the leaves and centres of a per-scene list, in its order, and its
+    /// grid, limited to `D_max` of the first viewer and, with `floor = Some((action, z))`, to
+    /// leaves at least `z` compatible with `action`.
     /// With `keep_in_view` and a floor, a step that has places at the floor the first viewer
     /// sees ([`SEEN`]) gets only those: the story stays in view where it can.
     pub fn new(
         field: &mut CostField,
-        list: &[LeafId],
-        centers: &[Vec3],
+        list: impl Iterator<Item = (LeafId, Vec3)>,
         grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
         floor: Option<(usize, f32)>,
         keep_in_view: bool,
@@ -105,7 +105,7 @@ impl<'p> Candidates<'p> {
         let mut all_centers = Vec::new();
         let mut in_view = Vec::new();
         let mut seen = Vec::new();
-        for (&c, &p) in list.iter().zip(centers) {
+        for (c, p) in list {
             if p.distance_squared(eye) > d_max * d_max
                 || field.blocked.has(c)
                 || floor.is_some_and(|(a, z)| field.scene.compatibility(c, a) < z)

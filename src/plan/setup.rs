@@ -129,10 +129,11 @@ fn placement_of(req: &PlanRequest, i: usize) -> Placement {
     }
 }
 
-/// A placement's candidate leaves, their centres and their spatial grid.
+/// A placement's candidate leaves, their centres, their boxes and their spatial grid.
 type PlaceLists<'p> = (
     &'p [LeafId],
     &'p [Vec3],
+    &'p prepared::Reach,
     &'p std::collections::HashMap<(i32, i32), Vec<LeafId>>,
 );
 
@@ -141,9 +142,15 @@ fn place_lists(prepared: &Prepared, placement: Placement) -> PlaceLists<'_> {
         Placement::Surface => (
             &prepared.surface,
             &prepared.surface_centers,
+            &prepared.surface_reach,
             &prepared.surface_grid,
         ),
-        Placement::Air => (&prepared.air, &prepared.air_centers, &prepared.air_grid),
+        Placement::Air => (
+            &prepared.air,
+            &prepared.air_centers,
+            &prepared.air_reach,
+            &prepared.air_grid,
+        ),
     }
 }
 
@@ -163,7 +170,6 @@ pub(super) fn best_within_reach(
     steps: &[ResolvedStep],
 ) -> Vec<Option<f32>> {
     let eye = req.viewers[0].eye;
-    let d2 = req.params.d_max * req.params.d_max;
     steps
         .iter()
         .enumerate()
@@ -171,11 +177,10 @@ pub(super) fn best_within_reach(
             if step.fixed.is_some() || floor_of(req, i) <= 0.0 {
                 return None;
             }
-            let (list, centers, _) = place_lists(prepared, placement_of(req, i));
-            list.iter()
-                .zip(centers)
-                .filter(|(_, c)| c.distance_squared(eye) <= d2)
-                .map(|(&l, _)| scene.compatibility(l, step.action))
+            let (list, centers, reach, _) = place_lists(prepared, placement_of(req, i));
+            reach
+                .within(list, centers, eye, req.params.d_max)
+                .map(|(l, _)| scene.compatibility(l, step.action))
                 .reduce(f32::max)
         })
         .collect()
@@ -207,11 +212,11 @@ pub(super) fn candidate_slots<'p>(
         let idx = match kinds.iter().position(|k| *k == kind) {
             Some(k) => k,
             None => {
-                let (list, centers, grid) = place_lists(prepared, placement);
+                let (list, centers, reach, grid) = place_lists(prepared, placement);
+                let eye = req.viewers[0].eye;
                 cand_sets.push(Candidates::new(
                     field,
-                    list,
-                    centers,
+                    reach.within(list, centers, eye, p.d_max),
                     grid,
                     filter,
                     // The baseline ignores the user altogether.
