@@ -22,7 +22,7 @@ pub struct CostField<'a> {
     /// Leaf centres ([`Prepared::centers`]).
     pub centers: &'a [Vec3],
     /// Memoised [`CostField::node_rate`] per leaf (NaN until asked).
-    rate: Vec<f32>,
+    rate: super::scratch::Memo,
     /// Leaves the request's obstacles block (none unless set after [`CostField::new`]).
     pub blocked: super::blocked::Blocked,
 }
@@ -48,7 +48,7 @@ impl<'a> CostField<'a> {
             viewers,
             vis,
             centers: &prepared.centers,
-            rate: super::scratch::take_f32(scene.octree().leaf_count(), f32::NAN),
+            rate: super::scratch::Memo::new(scene.octree().leaf_count()),
             blocked: Default::default(),
         }
     }
@@ -116,12 +116,12 @@ impl<'a> CostField<'a> {
     /// ([`NodeCosts::rate`] of [`CostField::node_costs`], memoised).
     #[inline]
     pub fn node_rate(&mut self, leaf: LeafId) -> f32 {
-        let cached = self.rate[leaf as usize];
+        let cached = self.rate.get(leaf as usize);
         if !cached.is_nan() {
             return cached;
         }
         let r = self.node_costs(leaf).rate(self.params);
-        self.rate[leaf as usize] = r;
+        self.rate.set(leaf as usize, r);
         r
     }
 
@@ -182,12 +182,6 @@ impl<'a> CostField<'a> {
     /// `true` if the mode ignores the user (plain shortest paths).
     pub fn traditional(&self) -> bool {
         self.params.mode == Mode::Traditional
-    }
-}
-
-impl Drop for CostField<'_> {
-    fn drop(&mut self) {
-        super::scratch::give_f32(std::mem::take(&mut self.rate));
     }
 }
 

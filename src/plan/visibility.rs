@@ -164,22 +164,20 @@ impl DepthMap {
             return;
         }
         let inv_area = 1.0 / area;
+        let (cb, ac) = (c.0 - b.0, a.0 - c.0);
         for y in y0..=y1 as usize {
             let py = y as f32 + 0.5;
-            let row = y * self.w;
-            for x in x0..=x1 as usize {
+            let row = &mut self.inv_depth[y * self.w + x0..=y * self.w + x1 as usize];
+            // Without branches, so the compiler runs several pixels at once; the same
+            // arithmetic per pixel as one at a time.
+            for (x, d) in (x0..).zip(row.iter_mut()) {
                 let p = Vec2::new(x as f32 + 0.5, py);
-                let w0 = (c.0 - b.0).perp_dot(p - b.0) * inv_area;
-                let w1 = (a.0 - c.0).perp_dot(p - c.0) * inv_area;
+                let w0 = cb.perp_dot(p - b.0) * inv_area;
+                let w1 = ac.perp_dot(p - c.0) * inv_area;
                 let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
                 let z = w0 * a.1 + w1 * b.1 + w2 * c.1;
-                let d = &mut self.inv_depth[row + x];
-                if z > *d {
-                    *d = z;
-                }
+                let inside = (w0 >= 0.0) & (w1 >= 0.0) & (w2 >= 0.0);
+                *d = if inside & (z > *d) { z } else { *d };
             }
         }
     }
@@ -259,13 +257,7 @@ pub struct Visibility {
     maps: Vec<DepthMap>,
     combine: ViewerCombine,
     /// `C_v` per leaf; NaN until first asked.
-    cache: Vec<f32>,
-}
-
-impl Drop for Visibility {
-    fn drop(&mut self) {
-        super::scratch::give_f32(std::mem::take(&mut self.cache));
-    }
+    cache: super::scratch::Memo,
 }
 
 impl Visibility {
@@ -283,7 +275,7 @@ impl Visibility {
                 .map(|p| DepthMap::render_tiled(scene, prepared, p, width))
                 .collect(),
             combine,
-            cache: super::scratch::take_f32(scene.octree().leaf_count(), f32::NAN),
+            cache: super::scratch::Memo::new(scene.octree().leaf_count()),
         }
     }
     /// The depth maps, one per viewer.
@@ -293,7 +285,7 @@ impl Visibility {
     /// `C_v(v) = (V_max − σ_v) / V_max` in `[0, 1]` (0 = fully visible).
     #[inline]
     pub fn cost(&mut self, scene: &Scene, leaf: LeafId) -> f32 {
-        let c = self.cache[leaf as usize];
+        let c = self.cache.get(leaf as usize);
         if !c.is_nan() {
             return c;
         }
@@ -303,7 +295,7 @@ impl Visibility {
             ViewerCombine::Mean => sig.sum::<f32>() / self.maps.len().max(1) as f32,
         };
         let c = (16.0 - s) / 16.0;
-        self.cache[leaf as usize] = c;
+        self.cache.set(leaf as usize, c);
         c
     }
     /// `true` if `p` is seen by the first viewer (in frustum, not covered).
@@ -318,6 +310,77 @@ mod tests {
     use super::*;
     use crate::plan::pose::EYE_HEIGHT;
     use crate::testutil::small;
+    use rand::{RngExt, SeedableRng};
+
+    /// The fill before it ran without branches: one pixel at a time, skipping those outside.
+    fn fill_one_at_a_time(m: &mut DepthMap, a: (Vec2, f32), b: (Vec2, f32), c: (Vec2, f32)) {
+        let area = (b.0 - a.0).perp_dot(c.0 - a.0);
+        if area.abs() < 1e-12 {
+            return;
+        }
+        let lo = a.0.min(b.0).min(c.0);
+        let hi = a.0.max(b.0).max(c.0);
+        let x0 = (lo.x - 0.5).ceil().max(0.0) as usize;
+        let y0 = (lo.y - 0.5).ceil().max(0.0) as usize;
+        let x1 = ((hi.x - 0.5).floor() as isize).min(m.w as isize - 1);
+        let y1 = ((hi.y - 0.5).floor() as isize).min(m.h as isize - 1);
+        if x1 < x0 as isize || y1 < y0 as isize {
+            return;
+        }
+        let inv_area = 1.0 / area;
+        for y in y0..=y1 as usize {
+            for x in x0..=x1 as usize {
+                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let w0 = (c.0 - b.0).perp_dot(p - b.0) * inv_area;
+                let w1 = (a.0 - c.0).perp_dot(p - c.0) * inv_area;
+                let w2 = 1.0 - w0 - w1;
+                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                    continue;
+                }
+                let z = w0 * a.1 + w1 * b.1 + w2 * c.1;
+                let d = &mut m.inv_depth[y * m.w + x];
+                if z > *d {
+                    *d = z;
+                }
+            }
+        }
+    }
+
+    /// The depth map is bit for bit the one the per-pixel fill drew: 40 maps of 300 random
+    /// triangles each, small and large, partly off screen, thin and degenerate, both windings.
+    #[test]
+    fn the_branch_free_fill_draws_the_same_bits_as_one_pixel_at_a_time() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let pose = UserPose::looking(Vec3::ZERO, 0.0, 0.0);
+        let mut covered = 0usize;
+        for _ in 0..40 {
+            let (mut got, mut want) = (DepthMap::blank(&pose, 320), DepthMap::blank(&pose, 320));
+            let (w, h) = (got.w as f32, got.h as f32);
+            for _ in 0..300 {
+                let size = [2.0f32, 12.0, 80.0, 400.0][rng.random_range(0..4usize)];
+                let o = Vec2::new(
+                    rng.random_range(-20.0..w + 20.0),
+                    rng.random_range(-20.0..h + 20.0),
+                );
+                let mut v = || {
+                    let p =
+                        o + Vec2::new(rng.random_range(-size..size), rng.random_range(-size..size));
+                    (p, rng.random_range(0.001f32..2.0))
+                };
+                let (a, b, mut c) = (v(), v(), v());
+                if rng.random_range(0..10) == 0 {
+                    // On the line through a and b: no area.
+                    c = (a.0 + (b.0 - a.0) * 0.3, c.1);
+                }
+                got.fill(a, b, c);
+                fill_one_at_a_time(&mut want, a, b, c);
+            }
+            let bits = |m: &DepthMap| m.inv_depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want));
+            covered += got.inv_depth.iter().filter(|&&z| z > 0.0).count();
+        }
+        assert!(covered > 40 * 320 * 100, "{covered} pixels drawn");
+    }
 
     /// What the planner uses — [`DepthMap::render_tiled`] at the planner's 320 px and
     /// [`DepthMap::sigma`] — against [`sigma_exact`], leaf by leaf: every free leaf whose box
