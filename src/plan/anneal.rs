@@ -86,71 +86,95 @@ pub struct Candidates<'p> {
 }
 
 impl<'p> Candidates<'p> {
-    /// Candidates from the leaves and centres of a per-scene list, in its order, and its
-    /// grid, limited to `D_max` of the first viewer and, with `floor = Some((action, z))`, to
-    /// leaves at least `z` compatible with `action`.
-    /// With `keep_in_view` and a floor, a step that has places at the floor the first viewer
-    /// sees ([`SEEN`]) gets only those: the story stays in view where it can.
-    pub fn new(
+    /// Candidate sets, one per floor of `floors`, from the leaves and centres of a per-scene
+    /// list, in its order, and its grid, in one pass over the list: limited to `D_max` of the
+    /// first viewer and, with a floor `Some((action, z))`, to leaves at least `z` compatible
+    /// with `action`. With `keep_in_view` and a floor, a step that has places at the floor
+    /// the first viewer sees ([`SEEN`]) gets only those: the story stays in view where it
+    /// can.
+    pub fn new_per_floor(
         field: &mut CostField,
         list: impl Iterator<Item = (LeafId, Vec3)>,
         grid: &'p HashMap<(i32, i32), Vec<LeafId>>,
-        floor: Option<(usize, f32)>,
+        floors: &[Option<(usize, f32)>],
         keep_in_view: bool,
-    ) -> Self {
+    ) -> Vec<Self> {
         let eye = field.viewers.first().map_or(Vec3::ZERO, |v| v.eye);
         let d_max = field.params.d_max;
         let frustum = field.viewers.first().map(|v| v.frustum());
-        let mut all = Vec::new();
-        let mut all_centers = Vec::new();
-        let mut in_view = Vec::new();
-        let mut seen = Vec::new();
+        /// One set's lists as the pass builds them.
+        #[derive(Default)]
+        struct Lists {
+            all: Vec<LeafId>,
+            all_centers: Vec<Vec3>,
+            in_view: Vec<LeafId>,
+            seen: Vec<(LeafId, Vec3)>,
+        }
+        let mut sets: Vec<Lists> = floors.iter().map(|_| Lists::default()).collect();
         for (c, p) in list {
-            if p.distance_squared(eye) > d_max * d_max
-                || field.blocked.has(c)
-                || floor.is_some_and(|(a, z)| field.scene.compatibility(c, a) < z)
-            {
+            if p.distance_squared(eye) > d_max * d_max || field.blocked.has(c) {
                 continue;
             }
-            all.push(c);
-            if floor.is_some() {
-                all_centers.push(p);
-            }
-            if frustum.is_some_and(|f| f.contains(p)) {
-                in_view.push(c);
-                if keep_in_view && floor.is_some() && 1.0 - field.vis.cost(field.scene, c) >= SEEN {
-                    seen.push((c, p));
+            // Asked once per leaf, and only if some set takes it.
+            let mut in_frustum = None;
+            for (set, floor) in sets.iter_mut().zip(floors) {
+                if floor.is_some_and(|(a, z)| field.scene.compatibility(c, a) < z) {
+                    continue;
+                }
+                set.all.push(c);
+                if floor.is_some() {
+                    set.all_centers.push(p);
+                }
+                if *in_frustum.get_or_insert_with(|| frustum.is_some_and(|f| f.contains(p))) {
+                    set.in_view.push(c);
+                    if keep_in_view
+                        && floor.is_some()
+                        && 1.0 - field.vis.cost(field.scene, c) >= SEEN
+                    {
+                        set.seen.push((c, p));
+                    }
                 }
             }
         }
-        let restrict = !seen.is_empty();
-        if restrict {
-            all = seen.iter().map(|s| s.0).collect();
-            all_centers = seen.iter().map(|s| s.1).collect();
-            in_view = all.clone();
-        }
-        // With a floor the candidates are few: a grid of their own, so a local move finds
-        // the rare places at the floor instead of drawing lawn after lawn.
-        let grid = if floor.is_some() {
-            let mut g: HashMap<(i32, i32), Vec<LeafId>> = HashMap::new();
-            for (&c, &p) in all.iter().zip(&all_centers) {
-                g.entry(bucket(p)).or_default().push(c);
-            }
-            Cow::Owned(g)
-        } else {
-            Cow::Borrowed(grid)
-        };
-        Candidates {
-            all,
-            in_view,
-            grid,
-            eye,
-            d_max,
-            floor,
-            seen_only: restrict,
-        }
+        sets.into_iter()
+            .zip(floors)
+            .map(|(set, &floor)| {
+                let Lists {
+                    mut all,
+                    mut all_centers,
+                    mut in_view,
+                    seen,
+                } = set;
+                let restrict = !seen.is_empty();
+                if restrict {
+                    all = seen.iter().map(|s| s.0).collect();
+                    all_centers = seen.iter().map(|s| s.1).collect();
+                    in_view = all.clone();
+                }
+                // With a floor the candidates are few: a grid of their own, so a local move
+                // finds the rare places at the floor instead of drawing lawn after lawn.
+                let grid = if floor.is_some() {
+                    let mut g: HashMap<(i32, i32), Vec<LeafId>> = HashMap::new();
+                    for (&c, &p) in all.iter().zip(&all_centers) {
+                        g.entry(bucket(p)).or_default().push(c);
+                    }
+                    Cow::Owned(g)
+                } else {
+                    Cow::Borrowed(grid)
+                };
+                Candidates {
+                    all,
+                    in_view,
+                    grid,
+                    eye,
+                    d_max,
+                    floor,
+                    seen_only: restrict,
+                }
+            })
+            .collect()
     }
-    /// Whether the candidates are only places the user sees (see [`Candidates::new`]).
+    /// Whether the candidates are only places the user sees (see [`Candidates::new_per_floor`]).
     pub fn seen_only(&self) -> bool {
         self.seen_only
     }

@@ -199,9 +199,8 @@ pub(super) fn candidate_slots<'p>(
 ) -> Result<SlotSets<'p>, PlanError> {
     let p = &req.params;
     type Kind = (Placement, Option<(usize, u32)>);
-    let mut kinds: Vec<Kind> = Vec::new();
+    let mut kinds: Vec<(Kind, Option<(usize, f32)>)> = Vec::new();
     let mut slot_list = Vec::with_capacity(steps.len());
-    let mut cand_sets = Vec::new();
     let mut below_floor = Vec::with_capacity(steps.len());
     for (i, step) in steps.iter().enumerate() {
         let placement = placement_of(req, i);
@@ -209,35 +208,52 @@ pub(super) fn candidate_slots<'p>(
         let filter = (reached == Some(true)).then_some((step.action, floor_of(req, i)));
         below_floor.push(reached == Some(false));
         let kind = (placement, filter.map(|(a, z)| (a, z.to_bits())));
-        let idx = match kinds.iter().position(|k| *k == kind) {
-            Some(k) => k,
-            None => {
-                let (list, centers, reach, grid) = place_lists(prepared, placement);
-                let eye = req.viewers[0].eye;
-                cand_sets.push(Candidates::new(
-                    field,
-                    reach.within(list, centers, eye, p.d_max),
-                    grid,
-                    filter,
-                    // The baseline ignores the user altogether.
-                    p.keep_in_view && p.mode != Mode::Traditional,
-                ));
-                kinds.push(kind);
-                kinds.len() - 1
-            }
-        };
-        if step.fixed.is_none() && cand_sets[idx].all.is_empty() {
+        let idx = kinds.iter().position(|k| k.0 == kind).unwrap_or_else(|| {
+            kinds.push((kind, filter));
+            kinds.len() - 1
+        });
+        slot_list.push(Slot {
+            action: step.action,
+            fixed: step.fixed,
+            candidates: idx,
+        });
+    }
+    // The sets of one placement in one pass over its places within D_max.
+    let eye = req.viewers[0].eye;
+    let mut sets: Vec<Option<Candidates<'p>>> = kinds.iter().map(|_| None).collect();
+    for placement in [Placement::Surface, Placement::Air] {
+        let mine: Vec<usize> = (0..kinds.len())
+            .filter(|&k| kinds[k].0.0 == placement)
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let (list, centers, reach, grid) = place_lists(prepared, placement);
+        let floors: Vec<Option<(usize, f32)>> = mine.iter().map(|&k| kinds[k].1).collect();
+        let built = Candidates::new_per_floor(
+            field,
+            reach.within(list, centers, eye, p.d_max),
+            grid,
+            &floors,
+            // The baseline ignores the user altogether.
+            p.keep_in_view && p.mode != Mode::Traditional,
+        );
+        for (&k, c) in mine.iter().zip(built) {
+            sets[k] = Some(c);
+        }
+    }
+    let cand_sets: Vec<Candidates<'p>> = sets
+        .into_iter()
+        .map(|c| c.expect("every kind is of one placement"))
+        .collect();
+    for (i, (step, slot)) in steps.iter().zip(&slot_list).enumerate() {
+        if step.fixed.is_none() && cand_sets[slot.candidates].all.is_empty() {
             return Err(PlanError::NoCandidates {
                 step: i,
                 action: req.story[i].action.clone(),
                 d_max: p.d_max,
             });
         }
-        slot_list.push(Slot {
-            action: step.action,
-            fixed: step.fixed,
-            candidates: idx,
-        });
     }
     Ok((slot_list, cand_sets, below_floor))
 }
