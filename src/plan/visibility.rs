@@ -160,7 +160,8 @@ impl DepthMap {
         let y0 = (lo.y - 0.5).ceil().max(0.0) as usize;
         let x1 = ((hi.x - 0.5).floor() as isize).min(self.w as isize - 1);
         let y1 = ((hi.y - 0.5).floor() as isize).min(self.h as isize - 1);
-        if x1 < x0 as isize || y1 < y0 as isize {
+        // Compared as unsigned: a start far right of the map saturates to `usize::MAX`.
+        if x1 < 0 || y1 < 0 || x0 > x1 as usize || y0 > y1 as usize {
             return;
         }
         let inv_area = 1.0 / area;
@@ -346,6 +347,27 @@ mod tests {
         }
     }
 
+    /// Regression (found by the `live` fuzz target): a triangle whose box starts far right of
+    /// the map made the start column saturate and a row slice out of range.
+    #[test]
+    fn a_triangle_far_right_of_the_map_draws_nothing() {
+        let pose = UserPose::looking(Vec3::ZERO, 0.0, 0.0);
+        let mut m = DepthMap::blank(&pose, 320);
+        // From the first row, where the start's index is the saturated column itself.
+        let far = Vec2::new(f32::INFINITY, 0.2);
+        m.fill(
+            (far, 1.0),
+            (Vec2::new(1e30, 3.0), 1.0),
+            (Vec2::new(1e30, 0.2), 1.0),
+        );
+        m.fill(
+            (Vec2::new(1e30, 0.0), 1.0),
+            (Vec2::new(2e30, 50.0), 1.0),
+            (Vec2::new(3e30, 9.0), 1.0),
+        );
+        assert!(m.inv_depth.iter().all(|&z| z == 0.0));
+    }
+
     /// The depth map is bit for bit the one the per-pixel fill drew: 40 maps of 300 random
     /// triangles each, small and large, partly off screen, thin and degenerate, both windings.
     #[test]
@@ -367,10 +389,14 @@ mod tests {
                         o + Vec2::new(rng.random_range(-size..size), rng.random_range(-size..size));
                     (p, rng.random_range(0.001f32..2.0))
                 };
-                let (a, b, mut c) = (v(), v(), v());
-                if rng.random_range(0..10) == 0 {
+                let (mut a, b, mut c) = (v(), v(), v());
+                match rng.random_range(0..20) {
                     // On the line through a and b: no area.
-                    c = (a.0 + (b.0 - a.0) * 0.3, c.1);
+                    0 | 1 => c = (a.0 + (b.0 - a.0) * 0.3, c.1),
+                    // A vertex far off (a point just in front of the eye projects there).
+                    2 => a.0.x = [1e30, -1e30, f32::INFINITY][rng.random_range(0..3usize)],
+                    3 => a.0 = Vec2::splat(1e30),
+                    _ => {}
                 }
                 got.fill(a, b, c);
                 fill_one_at_a_time(&mut want, a, b, c);
