@@ -110,27 +110,37 @@ static void *mover(void *arg) {
     return NULL;
 }
 
+/* One plan and its check: 1 if it was done. A failed plan (the wall or the pond missing at
+ * that moment) is a clean outcome. */
+static long plan_once(DpPlanner *pl) {
+    DpReplanRequest r = dp_test_request();
+    uint64_t t = 0;
+    if (dp_planner_request_replan(pl, &r, &t) != DP_STATUS_OK) {
+        fail_if(1, "request");
+        return 0;
+    }
+    uint32_t st = 0;
+    fail_if(dp_planner_wait(pl, t, 120000, &st) != DP_STATUS_OK, "wait");
+    DpResult *res = NULL;
+    DpStatus s = dp_planner_take_result(pl, t, &res);
+    if (st == DP_JOB_STATE_DONE && s == DP_STATUS_OK) {
+        DpBlockCheck c;
+        fail_if(dp_planner_check_result(pl, res, 0.0f, &c) != DP_STATUS_OK, "check a result");
+        dp_result_free(res);
+        return 1;
+    }
+    if (st == DP_JOB_STATE_PENDING || st == DP_JOB_STATE_RUNNING) fail_if(1, "a plan did not finish in 2 minutes");
+    return 0;
+}
+
 static void *planner(void *arg) {
     DpPlanner *pl = g_planners[*(int *)arg];
     long plans = 0;
-    while (!atomic_load(&g_done)) {
-        DpReplanRequest r = dp_test_request();
-        uint64_t t = 0;
-        if (dp_planner_request_replan(pl, &r, &t) != DP_STATUS_OK) { fail_if(1, "request"); continue; }
-        uint32_t st = 0;
-        fail_if(dp_planner_wait(pl, t, 120000, &st) != DP_STATUS_OK, "wait");
-        DpResult *res = NULL;
-        DpStatus s = dp_planner_take_result(pl, t, &res);
-        if (st == DP_JOB_STATE_DONE && s == DP_STATUS_OK) {
-            DpBlockCheck c;
-            fail_if(dp_planner_check_result(pl, res, 0.0f, &c) != DP_STATUS_OK, "check a result");
-            dp_result_free(res);
-            plans++;
-        } else if (st == DP_JOB_STATE_PENDING || st == DP_JOB_STATE_RUNNING) {
-            fail_if(1, "a plan did not finish in 2 minutes");
-        }
-        /* A failed plan (the wall or the pond missing at that moment) is a clean outcome. */
-    }
+    while (!atomic_load(&g_done)) plans += plan_once(pl);
+    /* And one on the final, exact world: that plans were done must not depend on how they
+     * interleaved with the updates (under valgrind on a busy machine, once none finished
+     * while the updates ran). */
+    plans += plan_once(pl);
     *(int *)arg = (int)plans;
     return NULL;
 }
