@@ -149,10 +149,18 @@ impl DepthMap {
         }
     }
 
-    fn fill(&mut self, a: (Vec2, f32), b: (Vec2, f32), c: (Vec2, f32)) {
+    /// The pixels a screen triangle may cover — columns `x0..=x1`, rows `y0..=y1`, as
+    /// `(x0, x1, y0, y1)` — and the reciprocal of its doubled signed area; `None` if it has no
+    /// area or lies off the map.
+    fn pixel_box(
+        &self,
+        a: (Vec2, f32),
+        b: (Vec2, f32),
+        c: (Vec2, f32),
+    ) -> Option<(usize, usize, usize, usize, f32)> {
         let area = (b.0 - a.0).perp_dot(c.0 - a.0);
         if area.abs() < 1e-12 {
-            return;
+            return None;
         }
         let lo = a.0.min(b.0).min(c.0);
         let hi = a.0.max(b.0).max(c.0);
@@ -162,13 +170,19 @@ impl DepthMap {
         let y1 = ((hi.y - 0.5).floor() as isize).min(self.h as isize - 1);
         // Compared as unsigned: a start far right of the map saturates to `usize::MAX`.
         if x1 < 0 || y1 < 0 || x0 > x1 as usize || y0 > y1 as usize {
-            return;
+            return None;
         }
-        let inv_area = 1.0 / area;
+        Some((x0, x1 as usize, y0, y1 as usize, 1.0 / area))
+    }
+
+    fn fill(&mut self, a: (Vec2, f32), b: (Vec2, f32), c: (Vec2, f32)) {
+        let Some((x0, x1, y0, y1, inv_area)) = self.pixel_box(a, b, c) else {
+            return;
+        };
         let (cb, ac) = (c.0 - b.0, a.0 - c.0);
-        for y in y0..=y1 as usize {
+        for y in y0..=y1 {
             let py = y as f32 + 0.5;
-            let row = &mut self.inv_depth[y * self.w + x0..=y * self.w + x1 as usize];
+            let row = &mut self.inv_depth[y * self.w + x0..=y * self.w + x1];
             // Without branches, so the compiler runs several pixels at once; the same
             // arithmetic per pixel as one at a time.
             for (x, d) in (x0..).zip(row.iter_mut()) {
@@ -313,24 +327,14 @@ mod tests {
     use crate::testutil::small;
     use rand::{RngExt, SeedableRng};
 
-    /// The fill before it ran without branches: one pixel at a time, skipping those outside.
+    /// The fill before it ran without branches: over the same pixels, one at a time,
+    /// skipping those outside.
     fn fill_one_at_a_time(m: &mut DepthMap, a: (Vec2, f32), b: (Vec2, f32), c: (Vec2, f32)) {
-        let area = (b.0 - a.0).perp_dot(c.0 - a.0);
-        if area.abs() < 1e-12 {
+        let Some((x0, x1, y0, y1, inv_area)) = m.pixel_box(a, b, c) else {
             return;
-        }
-        let lo = a.0.min(b.0).min(c.0);
-        let hi = a.0.max(b.0).max(c.0);
-        let x0 = (lo.x - 0.5).ceil().max(0.0) as usize;
-        let y0 = (lo.y - 0.5).ceil().max(0.0) as usize;
-        let x1 = ((hi.x - 0.5).floor() as isize).min(m.w as isize - 1);
-        let y1 = ((hi.y - 0.5).floor() as isize).min(m.h as isize - 1);
-        if x1 < x0 as isize || y1 < y0 as isize {
-            return;
-        }
-        let inv_area = 1.0 / area;
-        for y in y0..=y1 as usize {
-            for x in x0..=x1 as usize {
+        };
+        for y in y0..=y1 {
+            for x in x0..=x1 {
                 let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                 let w0 = (c.0 - b.0).perp_dot(p - b.0) * inv_area;
                 let w1 = (a.0 - c.0).perp_dot(p - c.0) * inv_area;
