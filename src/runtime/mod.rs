@@ -270,9 +270,30 @@ struct Shared {
     waiters: AtomicUsize,
     wait_lock: Mutex<()>,
     done: Condvar,
+    /// `request` waits, between publishing its job and superseding the running one, until
+    /// the worker runs that job: a test forces the interleaving that is otherwise rare.
+    #[cfg(test)]
+    await_take_after_publish: bool,
 }
 
 impl Shared {
+    fn new() -> Shared {
+        Shared {
+            next: AtomicU64::new(1),
+            pending: AtomicPtr::new(std::ptr::null_mut()),
+            running: AtomicU64::new(0),
+            ring: (0..KEEP_RESULTS).map(|_| Mutex::new(None)).collect(),
+            sleeping: AtomicBool::new(false),
+            auto_lead: AtomicU32::new(DEFAULT_LEAD_MS.to_bits()),
+            shutdown: AtomicBool::new(false),
+            request_order: Mutex::new(()),
+            waiters: AtomicUsize::new(0),
+            wait_lock: Mutex::new(()),
+            done: Condvar::new(),
+            #[cfg(test)]
+            await_take_after_publish: false,
+        }
+    }
     /// `f` of the ticket's slot, read in place (no reference count is touched).
     fn with_slot<T>(
         &self,
@@ -290,11 +311,13 @@ impl Shared {
     fn slot(&self, ticket: Ticket) -> Result<Arc<Slot>, TicketError> {
         self.with_slot(ticket, Arc::clone)
     }
-    /// Raises the cancel flag of the job being planned. (Its slot is in the ring: were it
-    /// not, [`KEEP_RESULTS`] newer requests would have cancelled it already.)
-    fn cancel_running(&self) {
+    /// Raises the cancel flag of the job being planned if its ticket is older than `newer`.
+    /// (Its slot is in the ring: were it not, [`KEEP_RESULTS`] newer requests would have
+    /// cancelled it already.) The worker may already be planning the job of `newer` itself:
+    /// it can take that job the moment `request` publishes it, before `request` gets here.
+    fn cancel_running_before(&self, newer: Ticket) {
         let r = self.running.load(Ordering::SeqCst);
-        if r != 0 {
+        if r != 0 && r < newer {
             let _ = self.with_slot(r, |s| s.cancel.store(true, Ordering::SeqCst));
         }
     }
@@ -361,19 +384,16 @@ impl ReplanService {
         source: Arc<dyn SceneSource>,
         observer: Option<Observer>,
     ) -> std::io::Result<ReplanService> {
-        let shared = Arc::new(Shared {
-            next: AtomicU64::new(1),
-            pending: AtomicPtr::new(std::ptr::null_mut()),
-            running: AtomicU64::new(0),
-            ring: (0..KEEP_RESULTS).map(|_| Mutex::new(None)).collect(),
-            sleeping: AtomicBool::new(false),
-            auto_lead: AtomicU32::new(DEFAULT_LEAD_MS.to_bits()),
-            shutdown: AtomicBool::new(false),
-            request_order: Mutex::new(()),
-            waiters: AtomicUsize::new(0),
-            wait_lock: Mutex::new(()),
-            done: Condvar::new(),
-        });
+        Self::spawn(Shared::new(), source, observer)
+    }
+
+    /// Starts the worker thread on `shared` (fresh from [`Shared::new`]).
+    fn spawn(
+        shared: Shared,
+        source: Arc<dyn SceneSource>,
+        observer: Option<Observer>,
+    ) -> std::io::Result<ReplanService> {
+        let shared = Arc::new(shared);
         let s = shared.clone();
         let worker = std::thread::Builder::new()
             .name("dragonpath-planner".into())
@@ -422,10 +442,17 @@ impl ReplanService {
             // Published after its slot, so a ticket below `next` is in the ring.
             sh.next.store(ticket + 1, Ordering::Release);
             let old = sh.pending.swap(Box::into_raw(job), Ordering::SeqCst);
-            // The running job is superseded. (A job the worker takes after the swap above
-            // checks `pending` itself once it is `running`, so one of the two sides sees the
-            // other.)
-            sh.cancel_running();
+            #[cfg(test)]
+            if sh.await_take_after_publish {
+                let until = Instant::now() + Duration::from_secs(5);
+                while sh.running.load(Ordering::SeqCst) != ticket && Instant::now() < until {
+                    std::hint::spin_loop();
+                }
+            }
+            // The running job is superseded, unless it is this one. (A job the worker takes
+            // after the swap above checks `pending` itself once it is `running`, so one of
+            // the two sides sees the other.)
+            sh.cancel_running_before(ticket);
             (ticket, old, evicted)
         };
         drop(evicted);
@@ -495,7 +522,7 @@ impl Drop for ReplanService {
         if let Some(j) = sh.take_pending() {
             j.slot.cancel_pending();
         }
-        sh.cancel_running();
+        sh.cancel_running_before(Ticket::MAX);
         if let Some(w) = self.worker.take() {
             w.thread().unpark();
             let _ = w.join();
@@ -825,6 +852,26 @@ mod tests {
         let s = svc.wait(t, Duration::from_secs(30)).unwrap();
         assert!(s.is_final(), "{s:?}");
         assert!(svc.wait(busy, Duration::from_secs(30)).unwrap().is_final());
+    }
+
+    /// The C++ wrapper's test once saw its only request cancelled: the worker took the job
+    /// the moment `request` published it, and `request` then superseded "the running job",
+    /// which was that same job. The hook makes that interleaving happen on every request.
+    #[test]
+    fn a_request_never_supersedes_itself_when_the_worker_takes_it_at_once() {
+        let (scene, pose) = setup();
+        let mut shared = Shared::new();
+        shared.await_take_after_publish = true;
+        let svc = ReplanService::spawn(shared, Arc::new(scene), None).unwrap();
+        let story = Arc::new(["sit", "swim"].map(StoryStep::new).to_vec());
+        let params = Arc::new(PlanParams::default());
+        for round in 0..5 {
+            // Each request comes while the worker polls for work (it finished the last one
+            // just now), so it takes the job while `request` waits.
+            let t = svc.request(input(pose), story.clone(), params.clone());
+            let s = svc.wait(t, Duration::from_secs(30)).unwrap();
+            assert!(matches!(s, JobState::Done(_)), "round {round}: {s:?}");
+        }
     }
 
     /// Requests from several threads at once (the C ABI allows it): every ticket is distinct,
