@@ -10,7 +10,8 @@
 //! leave a basin (a pond among lawns). The best chain end is then polished by a descent at
 //! zero temperature, unless the plan resumed a replan's warm chain. Consecutive steps are kept
 //! [`PlanParams::min_step_separation`] apart: a pair closer than that is priced as a segment
-//! that cannot be flown. A replan runs its warm chain, then keeps each previous waypoint
+//! that cannot be flown. A replan runs its warm chain (a step whose previous place is no
+//! longer allowed gets a new one, then the descent), then keeps each previous waypoint
 //! unless moving it lowers the cost by more than [`PlanParams::replan_hysteresis`].
 //!
 //! A proposal is priced one segment at a time, and each search is given the most its segment
@@ -1103,17 +1104,18 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         (leaves, cost)
     }
 
-    /// The chains' starts, best first, all with finite cost, and whether the previous plan
-    /// places every free slot (a replan then resumes its warm chain alone): a replan's warm
-    /// assignment; a cold plan's best `chains` distinct beam starts; the greedy start if none
-    /// of them can be flown. `Unreachable` if not even that can.
+    /// The chains' starts, best first, all with finite cost, and how many free slots keep the
+    /// previous plan's place ([`Warmth`]; a replan then resumes its warm chain alone): a
+    /// replan's warm assignment (its places still admitted, new ones for the rest); a cold
+    /// plan's best `chains` distinct beam starts; the greedy start if none of them can be
+    /// flown. `Unreachable` if not even that can.
     #[allow(clippy::type_complexity)]
     fn starts(
         &mut self,
         warm: &[Option<LeafId>],
         free: &[usize],
         chains: usize,
-    ) -> Result<(Vec<(f32, Vec<LeafId>, bool)>, bool), AnnealError> {
+    ) -> Result<(Vec<(f32, Vec<LeafId>, bool)>, Warmth), AnnealError> {
         let greedy = if warm.iter().any(Option::is_some) {
             self.initial(warm).ok()
         } else {
@@ -1125,16 +1127,31 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     .iter()
                     .all(|&k| warm.get(k).copied().flatten() == Some(g[k]))
         });
+        let warm_some = greedy.as_ref().is_some_and(|g| {
+            free.iter()
+                .any(|&k| warm.get(k).copied().flatten() == Some(g[k]))
+        });
+        let mut warmth = Warmth::None;
         let mut starts: Vec<(f32, Vec<LeafId>, bool)> = Vec::new();
         if let Some(g) = &greedy {
             let c = self.exact(g);
             if c.is_finite() {
-                starts.push((c, g.clone(), warm_all));
+                warmth = match (warm_all, warm_some) {
+                    (true, _) => Warmth::All,
+                    (false, true) => Warmth::Part,
+                    _ => Warmth::None,
+                };
+                starts.push((c, g.clone(), warmth != Warmth::None));
             }
         }
         // A replan resumes its warm chain alone: a fresh chain would triple its time (measured
-        // with `dragonpath bench`), and the hysteresis keeps the warm places anyway.
-        let n_fresh = if warm_all { 0 } else { chains };
+        // with `dragonpath bench`), and the hysteresis keeps the warm places anyway. So does
+        // one that lost some places (a ball on one, or out of view after the user's step):
+        // the descent after the chain places those anew, as it refines a cold plan's best
+        // chain, and the hysteresis keeps the rest. The cold plan's chains instead moved every
+        // place and cost as much as a cold plan (`dragonpath bench --preset campus --runs 40`:
+        // 4 of 120 warm replans, 0.29× the time at the median, 1–10 % costlier).
+        let n_fresh = if warmth == Warmth::None { chains } else { 0 };
         let fresh = if n_fresh > 0 {
             self.beam_starts(n_fresh)
         } else {
@@ -1155,7 +1172,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
             starts.push((c, g, false));
         }
-        Ok((starts, warm_all))
+        Ok((starts, warmth))
     }
 
     /// Runs the annealing. `warm` gives a previous leaf per slot (replan).
@@ -1172,7 +1189,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         let free: Vec<usize> = (0..self.slots.len())
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
-        let (starts, warm_all) = match self.starts(warm, &free, p.chains as usize) {
+        let (starts, warmth) = match self.starts(warm, &free, p.chains as usize) {
             // No plan keeps the steps apart (one place suits two actions and nothing else is
             // in reach): they may share it, and every start is looked for again.
             Err(AnnealError::Unreachable { .. }) if self.separation > 0.0 => {
@@ -1202,13 +1219,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
         }
         let (mut best, best_cost) = best.expect("at least one start");
-        if !warm_all && !stats.deadline_hit {
+        if warmth != Warmth::All && !stats.deadline_hit {
             // Its own stream: the places the descent tries do not depend on how many chains ran.
             self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
             self.bounding = true;
             best = self.polish(best, best_cost, &stop, &mut stats)?.0;
         }
-        if warm_all && p.replan_hysteresis > 0.0 {
+        if warmth != Warmth::None && p.replan_hysteresis > 0.0 {
             self.budget = MAX_EXPANSIONS;
             self.bounding = true;
             best = self.keep_warm(best, warm, p.replan_hysteresis).0;
@@ -1242,6 +1259,17 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             deadline_hit: stats.deadline_hit,
         })
     }
+}
+
+/// How much of a replan's previous plan its start keeps ([`Annealer::starts`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Warmth {
+    /// No previous place (a cold plan), or none kept.
+    None,
+    /// Some free slots keep their previous place; the others lost it (not admitted now).
+    Part,
+    /// Every free slot keeps its previous place.
+    All,
 }
 
 /// When a chain must stop early.

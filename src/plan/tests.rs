@@ -1473,3 +1473,83 @@ fn bounds_change_no_plan_and_save_search_work() {
         "{exp_with} expansions with bounds, {exp_without} without"
     );
 }
+
+/// A replan whose previous place for one step is no longer allowed (a ball now stands on it)
+/// keeps the other steps' places, as the hysteresis asks, and places that step anew clear of
+/// the ball, with less search than planning the story from scratch: it resumes the warm chain
+/// instead of running the cold plan's chains (which moved every place, and cost as much as a
+/// cold plan). Small campuses, 3-step stories, 8 poses on each of 3 seeds.
+#[test]
+fn a_replan_that_loses_one_place_keeps_the_others() {
+    use crate::scene::obstacle::Obstacle;
+    use rand::SeedableRng;
+    let story = ["sit", "eat", "sit"].map(StoryStep::new).to_vec();
+    let (mut cases, mut kept, mut others, mut less_search) = (0, 0, 0, 0);
+    for seed in 1..=3u64 {
+        let f = crate::testutil::small(seed);
+        let scene = &f.scene;
+        let prep = Prepared::new(scene);
+        let o = scene.octree();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 70);
+        for pose in f.standing_poses(&mut rng, 8, 0.4) {
+            let mut req = PlanRequest::new(pose, story.clone());
+            req.params.seed = seed;
+            let Ok(first) = plan_with(scene, &prep, &req, None) else {
+                continue;
+            };
+            if first.waypoints.len() != 3 {
+                continue;
+            }
+            let lost = first.waypoints[1].position;
+            let mut r = PlanRequest::replan(
+                Some(PreviousPlan {
+                    plan: &first,
+                    first_step: 0,
+                }),
+                &story,
+                0,
+                None,
+                vec![pose],
+                req.params.clone(),
+            )
+            .unwrap();
+            r.obstacles = vec![Obstacle::Sphere {
+                center: lost,
+                radius: 0.5,
+            }];
+            let Ok(next) = plan_with(scene, &prep, &r, None) else {
+                continue;
+            };
+            cases += 1;
+            let moved = next.waypoints[1].position;
+            assert!(
+                moved.distance(lost) >= 0.5 + scene.clearance() - 1e-3,
+                "step 1 stays at {moved} by the ball at {lost}"
+            );
+            // The steps whose places the ball leaves free (well clear of its clearance).
+            for i in [0, 2] {
+                let p = first.waypoints[i].position;
+                if p.distance(lost) < 0.5 + scene.clearance() + 2.0 {
+                    continue;
+                }
+                others += 1;
+                kept += usize::from(o.locate(next.waypoints[i].position) == o.locate(p));
+            }
+            less_search += usize::from(next.expansions < first.expansions);
+        }
+    }
+    println!(
+        "{cases} replans: {kept} of {others} places clear of the ball kept, {less_search} searched less than their cold plan"
+    );
+    // Measured: 26 of 27 and 19 of 24; resuming the cold plan's chains instead, 17 of 27
+    // and 6 of 24.
+    assert!(cases >= 16, "{cases} of 24 situations planned twice");
+    assert!(
+        kept * 10 >= others * 9,
+        "only {kept} of {others} places kept"
+    );
+    assert!(
+        less_search * 10 >= cases * 7,
+        "only {less_search} of {cases} replans searched less than their cold plan"
+    );
+}
