@@ -10,9 +10,10 @@
 //! leave a basin (a pond among lawns). The best chain end is then polished by a descent at
 //! zero temperature, unless the plan resumed a replan's warm chain. Consecutive steps are kept
 //! [`PlanParams::min_step_separation`] apart: a pair closer than that is priced as a segment
-//! that cannot be flown. A replan runs its warm chain (a step whose previous place is no
-//! longer allowed gets a new one, then the descent), then keeps each previous waypoint
-//! unless moving it lowers the cost by more than [`PlanParams::replan_hysteresis`].
+//! that cannot be flown. A replan runs its warm chain (if it kept fewer than half of its places,
+//! the cold plan's chains; if it lost some, their new places are tuned by the descent first),
+//! then keeps each previous waypoint unless moving it lowers the cost by more than
+//! [`PlanParams::replan_hysteresis`].
 //!
 //! A proposal is priced one segment at a time, and each search is given the most its segment
 //! may cost for the proposal to pass its test ([`search`]'s `limit`): most proposals fail, and
@@ -755,7 +756,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     }
 
     /// One annealing chain from `start` (finite cost `cost`); `cool` starts it at the floor
-    /// of the temperature and move range (a warm replan resumes where annealing ended).
+    /// of the temperature and move range (a replan resumes from its previous places).
     fn chain(
         &mut self,
         start: Vec<LeafId>,
@@ -886,29 +887,28 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     }
 
     /// Zero-temperature descent from the best chain's end (a cold plan's chains stop where
-    /// their short cooling leaves them, often a move short of the basin's floor): each free
-    /// slot in turn tries its shortlist and [`POLISH_NEAR`] places near its current one, moving
-    /// to each that lowers the exact total as it is found; passes repeat while one improves, at
-    /// most [`POLISH_PASSES`]. A move whose waypoint cost alone (with the untouched segments)
+    /// their short cooling leaves them, often a move short of the basin's floor), or of a
+    /// partly warm replan's new places: each of the free slots `free` in turn tries its
+    /// shortlist and [`POLISH_NEAR`] places near its current one, moving to each that lowers
+    /// the exact total as it is found; passes repeat while one improves, at most
+    /// [`POLISH_PASSES`]. A move whose waypoint cost alone (with the untouched segments)
     /// already reaches the total is not priced.
     fn polish(
         &mut self,
         mut leaves: Vec<LeafId>,
         mut cost: f32,
+        free: &[usize],
         stop: &Stop,
         stats: &mut Stats,
     ) -> Result<(Vec<LeafId>, f32), AnnealError> {
         let p = self.field.params.clone();
-        let free: Vec<usize> = (0..self.slots.len())
-            .filter(|&k| self.slots[k].fixed.is_none())
-            .collect();
         let (_, mut path, _) = self.total(&leaves);
         // Each slot's shortlist is drawn once: a later pass re-tries it where a neighbour moved
         // (new searches only for the segments that changed) and adds new near places.
         let mut shortlists: Vec<Option<Vec<LeafId>>> = vec![None; self.slots.len()];
         for _ in 0..POLISH_PASSES {
             let mut improved = false;
-            for &k in &free {
+            for &k in free {
                 if stop.reached(stats)? {
                     return Ok((leaves, cost));
                 }
@@ -1127,16 +1127,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
                     .iter()
                     .all(|&k| warm.get(k).copied().flatten() == Some(g[k]))
         });
-        let warm_some = greedy.as_ref().is_some_and(|g| {
-            free.iter()
-                .any(|&k| warm.get(k).copied().flatten() == Some(g[k]))
+        // Most of the story kept: with fewer, the replan is a new plan, and gets the cold
+        // plan's chains.
+        let warm_most = greedy.as_ref().is_some_and(|g| {
+            let kept = free
+                .iter()
+                .filter(|&&k| warm.get(k).copied().flatten() == Some(g[k]))
+                .count();
+            kept > 0 && 2 * kept >= free.len()
         });
         let mut warmth = Warmth::None;
         let mut starts: Vec<(f32, Vec<LeafId>, bool)> = Vec::new();
         if let Some(g) = &greedy {
             let c = self.exact(g);
             if c.is_finite() {
-                warmth = match (warm_all, warm_some) {
+                warmth = match (warm_all, warm_most) {
                     (true, _) => Warmth::All,
                     (false, true) => Warmth::Part,
                     _ => Warmth::None,
@@ -1146,11 +1151,11 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         }
         // A replan resumes its warm chain alone: a fresh chain would triple its time (measured
         // with `dragonpath bench`), and the hysteresis keeps the warm places anyway. So does
-        // one that lost some places (a ball on one, or out of view after the user's step):
-        // the descent after the chain places those anew, as it refines a cold plan's best
-        // chain, and the hysteresis keeps the rest. The cold plan's chains instead moved every
-        // place and cost as much as a cold plan (`dragonpath bench --preset campus --runs 40`:
-        // 4 of 120 warm replans, 0.29× the time at the median, 1–10 % costlier).
+        // one that kept most places but lost some (a ball on one, or out of view after the
+        // user's step): the greedy pass gives those new places and [`Annealer::run`] tunes
+        // them by the descent first. The cold plan's chains instead moved every place and cost
+        // as much as a cold plan (`dragonpath bench --preset campus --runs 40`: 4 of 120 warm
+        // replans, 0.29× the time at the median, 1–10 % costlier).
         let n_fresh = if warmth == Warmth::None { chains } else { 0 };
         let fresh = if n_fresh > 0 {
             self.beam_starts(n_fresh)
@@ -1203,6 +1208,24 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         } else {
             p.move_expansion_budget
         };
+        let starts = if warmth == Warmth::Part {
+            // The steps that lost their place are tuned to the kept places by the descent,
+            // then the replan goes on as one that kept them all: the warm chain's margin and
+            // the hysteresis are about moving kept places.
+            let (c, l, _) = starts.into_iter().next().expect("a partly warm start");
+            let lost: Vec<usize> = free
+                .iter()
+                .copied()
+                .filter(|&k| warm.get(k).copied().flatten() != Some(l[k]))
+                .collect();
+            self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
+            self.bounding = true;
+            let (l, c) = self.polish(l, c, &lost, &stop, &mut stats)?;
+            self.bounding = false;
+            vec![(c, l, true)]
+        } else {
+            starts
+        };
         let mut best: Option<(Vec<LeafId>, f32)> = None;
         for (i, (c, leaves, cool)) in starts.into_iter().enumerate() {
             if i > 0 && stats.deadline_hit {
@@ -1219,11 +1242,11 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             }
         }
         let (mut best, best_cost) = best.expect("at least one start");
-        if warmth != Warmth::All && !stats.deadline_hit {
+        if warmth == Warmth::None && !stats.deadline_hit {
             // Its own stream: the places the descent tries do not depend on how many chains ran.
             self.rng = ChaCha8Rng::seed_from_u64(p.seed ^ POLISH_SEED);
             self.bounding = true;
-            best = self.polish(best, best_cost, &stop, &mut stats)?.0;
+            best = self.polish(best, best_cost, &free, &stop, &mut stats)?.0;
         }
         if warmth != Warmth::None && p.replan_hysteresis > 0.0 {
             self.budget = MAX_EXPANSIONS;
@@ -1266,7 +1289,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
 enum Warmth {
     /// No previous place (a cold plan), or none kept.
     None,
-    /// Some free slots keep their previous place; the others lost it (not admitted now).
+    /// At least half of the free slots keep their previous place; the others lost it (not
+    /// admitted now, not reached, or none: a step new to the story).
     Part,
     /// Every free slot keeps its previous place.
     All,

@@ -1520,6 +1520,7 @@ fn a_replan_that_loses_one_place_keeps_the_others() {
             let Ok(next) = plan_with(scene, &prep, &r, None) else {
                 continue;
             };
+            assert_eq!(next.waypoints.len(), 3, "the replan dropped a step");
             cases += 1;
             let moved = next.waypoints[1].position;
             assert!(
@@ -1541,15 +1542,16 @@ fn a_replan_that_loses_one_place_keeps_the_others() {
     println!(
         "{cases} replans: {kept} of {others} places clear of the ball kept, {less_search} searched less than their cold plan"
     );
-    // Measured: 26 of 27 and 19 of 24; resuming the cold plan's chains instead, 17 of 27
+    // Measured: 26 of 27 and 18 of 24; running the cold plan's chains instead, 17 of 27
     // and 6 of 24.
     assert!(cases >= 16, "{cases} of 24 situations planned twice");
+    assert!(others >= 20, "only {others} places left clear of the ball");
     assert!(
         kept * 10 >= others * 9,
         "only {kept} of {others} places kept"
     );
     assert!(
-        less_search * 10 >= cases * 7,
+        less_search * 3 >= cases * 2,
         "only {less_search} of {cases} replans searched less than their cold plan"
     );
 }

@@ -274,6 +274,9 @@ struct Shared {
     /// the worker runs that job: a test forces the interleaving that is otherwise rare.
     #[cfg(test)]
     await_take_after_publish: bool,
+    /// Requests in which the worker did take the job while `request` waited.
+    #[cfg(test)]
+    taken_after_publish: AtomicUsize,
 }
 
 impl Shared {
@@ -292,6 +295,8 @@ impl Shared {
             done: Condvar::new(),
             #[cfg(test)]
             await_take_after_publish: false,
+            #[cfg(test)]
+            taken_after_publish: AtomicUsize::new(0),
         }
     }
     /// `f` of the ticket's slot, read in place (no reference count is touched).
@@ -448,10 +453,15 @@ impl ReplanService {
                 while sh.running.load(Ordering::SeqCst) != ticket && Instant::now() < until {
                     std::hint::spin_loop();
                 }
+                if sh.running.load(Ordering::SeqCst) == ticket {
+                    sh.taken_after_publish.fetch_add(1, Ordering::SeqCst);
+                }
             }
-            // The running job is superseded, unless it is this one. (A job the worker takes
-            // after the swap above checks `pending` itself once it is `running`, so one of
-            // the two sides sees the other.)
+            // The running job is superseded, unless it is this one: the worker may have taken
+            // it since the swap. (An older job the worker took before the swap but marks
+            // `running` only after this read is not missed: the worker checks `pending` once
+            // it is `running`, finds this job there and cancels its own, so one of the two
+            // sides sees the other.)
             sh.cancel_running_before(ticket);
             (ticket, old, evicted)
         };
@@ -856,8 +866,11 @@ mod tests {
 
     /// The C++ wrapper's test once saw its only request cancelled: the worker took the job
     /// the moment `request` published it, and `request` then superseded "the running job",
-    /// which was that same job. The hook makes that interleaving happen on every request.
+    /// which was that same job. The hook makes that interleaving happen on every request (and
+    /// counts that it did). Not on Windows, where an idle worker sleeps until the request
+    /// unparks it, after the hook.
     #[test]
+    #[cfg_attr(windows, ignore = "the worker does not poll for work on Windows")]
     fn a_request_never_supersedes_itself_when_the_worker_takes_it_at_once() {
         let (scene, pose) = setup();
         let mut shared = Shared::new();
@@ -872,6 +885,11 @@ mod tests {
             let s = svc.wait(t, Duration::from_secs(30)).unwrap();
             assert!(matches!(s, JobState::Done(_)), "round {round}: {s:?}");
         }
+        let forced = svc.shared.taken_after_publish.load(Ordering::SeqCst);
+        assert_eq!(
+            forced, 5,
+            "the worker took the job inside the request in {forced} of 5"
+        );
     }
 
     /// Requests from several threads at once (the C ABI allows it): every ticket is distinct,
