@@ -1155,7 +1155,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         // user's step): the greedy pass gives those new places and [`Annealer::run`] tunes
         // them by the descent first. The cold plan's chains instead moved every place and cost
         // as much as a cold plan (`dragonpath bench --preset campus --runs 40`: 4 of 120 warm
-        // replans, 0.29× the time at the median, 1–10 % costlier).
+        // replans, 0.14× the time at the median, 1–10 % costlier).
         let n_fresh = if warmth == Warmth::None { chains } else { 0 };
         let fresh = if n_fresh > 0 {
             self.beam_starts(n_fresh)
@@ -1287,7 +1287,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
 /// How much of a replan's previous plan its start keeps ([`Annealer::starts`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Warmth {
-    /// No previous place (a cold plan), or none kept.
+    /// No previous place (a cold plan), or fewer than half of them kept: planned anew.
     None,
     /// At least half of the free slots keep their previous place; the others lost it (not
     /// admitted now, not reached, or none: a step new to the story).
