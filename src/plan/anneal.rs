@@ -1121,30 +1121,24 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         } else {
             None
         };
-        let warm_all = greedy.as_ref().is_some_and(|g| {
-            !free.is_empty()
-                && free
-                    .iter()
-                    .all(|&k| warm.get(k).copied().flatten() == Some(g[k]))
-        });
-        // Most of the story kept: with fewer, the replan is a new plan, and gets the cold
-        // plan's chains.
-        let warm_most = greedy.as_ref().is_some_and(|g| {
-            let kept = free
-                .iter()
+        // The free slots the greedy start keeps at their previous place. With fewer than half,
+        // the replan is a new plan, and gets the cold plan's chains.
+        let kept = greedy.as_ref().map_or(0, |g| {
+            free.iter()
                 .filter(|&&k| warm.get(k).copied().flatten() == Some(g[k]))
-                .count();
-            kept > 0 && 2 * kept >= free.len()
+                .count()
         });
         let mut warmth = Warmth::None;
         let mut starts: Vec<(f32, Vec<LeafId>, bool)> = Vec::new();
         if let Some(g) = &greedy {
             let c = self.exact(g);
             if c.is_finite() {
-                warmth = match (warm_all, warm_most) {
-                    (true, _) => Warmth::All,
-                    (false, true) => Warmth::Part,
-                    _ => Warmth::None,
+                warmth = if kept == 0 || 2 * kept < free.len() {
+                    Warmth::None
+                } else if kept == free.len() {
+                    Warmth::All
+                } else {
+                    Warmth::Part
                 };
                 starts.push((c, g.clone(), warmth != Warmth::None));
             }
