@@ -9,7 +9,7 @@
 //! Traditional mode costs length only,
 //! with the Euclidean heuristic, and so returns shortest paths.
 
-use super::cost::CostField;
+use super::cost::{CostField, turn_cost_in};
 use super::params::Mode;
 use crate::scene::octree::flags;
 use crate::scene::{LeafId, Octree};
@@ -131,6 +131,23 @@ pub fn surface_neighbours(o: &Octree, u: LeafId, out: &mut Vec<LeafId>) {
     }
 }
 
+/// Asks the cache for the line at `p` (a hint: never faults, whatever `p` is).
+#[inline(always)]
+pub(crate) fn prefetch<T>(p: *const T) {
+    #[cfg(all(target_arch = "x86_64", not(miri)))]
+    // SAFETY: a prefetch is a hint; it does not access memory and cannot fault.
+    unsafe {
+        core::arch::x86_64::_mm_prefetch(p.cast::<i8>(), core::arch::x86_64::_MM_HINT_T0);
+    }
+    #[cfg(all(target_arch = "aarch64", not(miri)))]
+    // SAFETY: as above; `prfm` does not fault.
+    unsafe {
+        core::arch::asm!("prfm pldl1keep, [{0}]", in(reg) p, options(nostack, readonly, preserves_flags));
+    }
+    #[cfg(not(all(any(target_arch = "x86_64", target_arch = "aarch64"), not(miri))))]
+    let _ = p;
+}
+
 /// A heap entry: `key` then `leaf`, in one integer.
 #[inline]
 fn entry(key: u32, leaf: LeafId) -> u64 {
@@ -220,6 +237,8 @@ pub fn search(
     } else {
         u32::MAX
     };
+    let lambda_s = p.lambda_s;
+    let smooth = lambda_s > 0.0;
     let mut expansions = 0u32;
     let mut nbrs: Vec<LeafId> = Vec::new();
     let nodes = &mut space.nodes[..];
@@ -253,6 +272,16 @@ pub fn search(
         if expansions > budget {
             break;
         }
+        // The leaf most likely expanded next is the heap's top now: ask for its adjacency
+        // and search state while this one's neighbours are priced.
+        if let Some(&Reverse(next)) = space.heap.peek() {
+            let t = next as LeafId as usize;
+            prefetch(nodes.as_ptr().wrapping_add(t));
+            prefetch(centers.as_ptr().wrapping_add(t));
+            if let Some(&a) = o.adj_offsets.get(t) {
+                prefetch(o.adj.as_ptr().wrapping_add(a as usize));
+            }
+        }
         let uc = centers[u as usize];
         // Where the creature came from; `uc` itself (no turn) at a start without heading.
         let from = if u == start {
@@ -267,14 +296,42 @@ pub fn search(
         } else {
             o.neighbours(u)
         };
+        // The neighbours' state, centres and rates, asked for at once: the loop below
+        // branches on each, which would otherwise wait for them one at a time.
         for &v in list {
-            let nv = nodes[v as usize];
-            if nv.closed == now || !(v == goal || passable(o, v, mode) && !field.blocked.has(v)) {
+            prefetch(nodes.as_ptr().wrapping_add(v as usize));
+            prefetch(centers.as_ptr().wrapping_add(v as usize));
+            field.prefetch_rate(v);
+        }
+        for &v in list {
+            // Passability first: a byte a leaf, where the search state is sixteen.
+            if !(v == goal || passable(o, v, mode) && !field.blocked.has(v)) {
                 continue;
             }
-            let step = field.step_in(incoming, u, v, plain);
-            let rate = step.rate;
-            let gv = gu + step.cost();
+            let nv = nodes[v as usize];
+            if nv.closed == now {
+                continue;
+            }
+            // `CostField::step_in` written out, the same arithmetic bit for bit (the plan
+            // tests check segment costs against the breakdown's, which prices by `step_in`):
+            // the centre is read once and the step stays in registers.
+            let vc = centers[v as usize];
+            let d = vc - uc;
+            let dist = d.length();
+            let len = dist / cell;
+            let (cost, rate) = if plain {
+                (len, 1.0)
+            } else {
+                let smoothness = if smooth {
+                    let dir = if dist > 0.0 { d / dist } else { Vec3::ZERO };
+                    lambda_s * turn_cost_in(incoming, dir)
+                } else {
+                    0.0
+                };
+                let rate = field.node_rate(v);
+                (len * (rate + smoothness), rate)
+            };
+            let gv = gu + cost;
             if gv <= limit && (nv.open != now || gv < nv.g) {
                 nodes[v as usize] = Node {
                     g: gv,
@@ -282,7 +339,6 @@ pub fn search(
                     open: now,
                     closed: nv.closed,
                 };
-                let vc = centers[v as usize];
                 space
                     .heap
                     .push(Reverse(entry(key(wg * gv + wh * hd(vc) * rate), v)));

@@ -125,11 +125,18 @@ impl<'a> CostField<'a> {
         r
     }
 
+    /// Asks the cache for `leaf`'s memoised rate (a hint).
+    #[inline(always)]
+    pub(crate) fn prefetch_rate(&self, leaf: LeafId) {
+        super::astar::prefetch(self.rate.as_ptr().wrapping_add(leaf as usize));
+    }
+
     /// One step of a path from leaf `u` to its neighbour `v`, the creature arriving at `u`
     /// from the point `from` (`u`'s own centre for no turn). `plain` prices length only
-    /// (traditional A*). This is the one step cost: the A* search ([`super::astar::search`])
-    /// adds up [`Step::cost`], the cost breakdown ([`super::metrics::segment_terms`]) splits
-    /// the same steps into their terms.
+    /// (traditional A*). This is the one step cost: the cost breakdown
+    /// ([`super::metrics::segment_terms`]) splits its steps into their terms, and the A*
+    /// search ([`super::astar::search`]) adds up [`Step::cost`], written out in its inner loop
+    /// with the same arithmetic.
     #[inline]
     pub fn step(&mut self, from: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
         let incoming = (self.centers[u as usize] - from).normalize_or_zero();
@@ -137,8 +144,8 @@ impl<'a> CostField<'a> {
     }
 
     /// [`CostField::step`] with the creature's incoming direction at `u` given as a unit
-    /// vector (`(u − from).normalize_or_zero()`), so a search normalises it once per expanded
-    /// leaf instead of once per neighbour. The same numbers as [`CostField::step`].
+    /// vector (`(u − from).normalize_or_zero()`), normalised once per leaf instead of once
+    /// per neighbour. The same numbers as [`CostField::step`].
     #[inline]
     pub fn step_in(&mut self, incoming: Vec3, u: LeafId, v: LeafId, plain: bool) -> Step {
         let (uc, vc) = (self.centers[u as usize], self.centers[v as usize]);

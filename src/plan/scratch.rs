@@ -48,6 +48,12 @@ impl Memo {
         m
     }
 
+    /// The first entry (for prefetch hints).
+    #[inline]
+    pub(crate) fn as_ptr(&self) -> *const f32 {
+        self.values.as_ptr()
+    }
+
     /// Entry `i`: NaN if not set.
     #[inline]
     pub(crate) fn get(&self, i: usize) -> f32 {
