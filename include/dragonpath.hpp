@@ -14,6 +14,8 @@
 #include "dragonpath.h"
 
 #include <cstdint>
+#include <exception>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -54,6 +56,17 @@ inline void check_abi() {
                                                 " does not match dragonpath.h ABI " + std::to_string(DP_ABI_VERSION));
 }
 
+/// Whether the linked library has the learned predictor (dp_has_predictor); scenes and their
+/// semantic prior work either way.
+inline bool has_predictor() noexcept { return dp_has_predictor() == 1; }
+
+/// Sets (or clears, with nullptr) the library's log callback (dp_set_log_callback). It may be
+/// called on any thread, planner workers included, so it must be thread-safe and must not
+/// throw; `userdata` is passed back unchanged and must outlive the callback.
+inline void set_log_callback(DpLogCallback callback, void* userdata = nullptr) {
+    check(dp_set_log_callback(callback, userdata));
+}
+
 namespace detail {
 template <typename T, void (*Free)(T*)>
 class Handle {
@@ -76,6 +89,24 @@ public:
 private:
     T* h_ = nullptr;
 };
+
+/// A string the C API copies like dp_last_error_message: probe for the length, then copy.
+template <typename F>
+std::string fetch_string(F&& f) {
+    size_t n = 0;
+    DpStatus st = f(nullptr, 0, &n);
+    if (st != DP_STATUS_ERR_BUFFER_TOO_SMALL) check(st);
+    std::string s(n + 1, '\0');
+    check(f(&s[0], s.size(), &n));
+    s.resize(n);
+    return s;
+}
+
+/// Throws DP_STATUS_ERR_INVALID_ARGUMENT with `what` unless `ok`: buffer sizes the C API
+/// cannot see are checked here, before the call.
+inline void require(bool ok, const std::string& what) {
+    if (!ok) throw Error(DP_STATUS_ERR_INVALID_ARGUMENT, what);
+}
 
 template <typename T, typename F>
 std::vector<T> fetch(F&& f) {
@@ -152,6 +183,94 @@ private:
     detail::Handle<DpResult, dp_result_free> h_;
 };
 
+namespace detail {
+/// Runs a std::function progress callback for the C API. C frames cannot unwind, so an
+/// exception it throws is kept, the call is cancelled, and the wrapper rethrows it after.
+struct Progress {
+    const std::function<bool(float)>* callback;
+    std::exception_ptr error;
+    static uint32_t call(void* userdata, float fraction) noexcept {
+        auto* p = static_cast<Progress*>(userdata);
+        try {
+            return (*p->callback)(fraction) ? 1u : 0u;
+        } catch (...) {
+            p->error = std::current_exception();
+            return 0u;
+        }
+    }
+};
+}  // namespace detail
+
+#if defined(DRAGONPATH_ONNX)
+/// The learned location predictor (paper section 4) on ONNX Runtime: location images in,
+/// per-action compatibility in [0, 1] out. Immutable once loaded.
+class Predictor {
+public:
+    /// Loads a full predictor model (contract a: image → per-action values), or with
+    /// `head_path` a backbone and its `dragonpath train-head` head (contract b).
+    /// `ort_library` is the ONNX Runtime shared library, empty for $ORT_DYLIB_PATH; a missing
+    /// or incompatible one throws DP_STATUS_ERR_UNAVAILABLE. One runtime per process: the
+    /// first library loaded stays. Paths are UTF-8.
+    static Predictor load(const std::string& model_path, const std::string& head_path = {},
+                          const std::string& ort_library = {}) {
+        DpPredictor* p = nullptr;
+        check(dp_predictor_load(model_path.c_str(), head_path.empty() ? nullptr : head_path.c_str(),
+                                ort_library.empty() ? nullptr : ort_library.c_str(), &p));
+        return Predictor(p);
+    }
+    /// The model's input size in pixels and its number of actions (output columns).
+    struct Info {
+        uint32_t width;
+        uint32_t height;
+        uint32_t action_count;
+    };
+    Info info() const {
+        Info i{};
+        check(dp_predictor_info(h_.get(), &i.width, &i.height, &i.action_count));
+        return i;
+    }
+    /// The name of output column `index` (< info().action_count).
+    std::string action_name(uint32_t index) const {
+        return detail::fetch_string([&](char* b, size_t c, size_t* n) { return dp_predictor_action_name(h_.get(), index, b, c, n); });
+    }
+    /// Every column's name, in column order: the action names for Scene::apply_location_values.
+    std::vector<std::string> action_names() const {
+        std::vector<std::string> v;
+        for (uint32_t i = 0; i < info().action_count; ++i) v.push_back(action_name(i));
+        return v;
+    }
+    /// The model's (and head's) file name and checksum: the `source` for
+    /// Scene::apply_location_values when the engine ran this predictor in batches itself.
+    std::string source() const {
+        return detail::fetch_string([&](char* b, size_t c, size_t* n) { return dp_predictor_source(h_.get(), b, c, n); });
+    }
+    /// Runs the model on `image_count` RGB8 images of `width × height` (one after another, rows
+    /// top to bottom; resized to the model's input in the library): image_count ×
+    /// action_count values in [0, 1], image by image.
+    std::vector<float> predict(const uint8_t* rgb, uint32_t width, uint32_t height, size_t image_count) const {
+        if (image_count == 0) return {};
+        std::vector<float> v(image_count * info().action_count);
+        size_t n = 0;
+        check(dp_predictor_predict(h_.get(), rgb, width, height, image_count, v.data(), v.size(), &n));
+        v.resize(n);
+        return v;
+    }
+    /// predict() over every image in `rgb`, whose size must be a multiple of width × height × 3.
+    std::vector<float> predict(const std::vector<uint8_t>& rgb, uint32_t width, uint32_t height) const {
+        const size_t one = static_cast<size_t>(width) * height * 3;
+        detail::require(one > 0 && rgb.size() % one == 0,
+                        std::to_string(rgb.size()) + " bytes are not whole " + std::to_string(width) + " x " +
+                            std::to_string(height) + " RGB8 images");
+        return predict(rgb.data(), width, height, rgb.size() / one);
+    }
+    const DpPredictor* get() const noexcept { return h_.get(); }
+
+private:
+    explicit Predictor(DpPredictor* p) : h_(p) {}
+    detail::Handle<DpPredictor, dp_predictor_free> h_;
+};
+#endif
+
 /// A baked scene.
 class Scene {
 public:
@@ -185,6 +304,69 @@ public:
         check(dp_scene_bake(&mesh, params ? &p : nullptr, nullptr, nullptr, &s));
         return Scene(s);
     }
+    /// Locations to learn compatibility from (paper section 4): `images_per_voxel` (1..=64)
+    /// per finest-voxel footprint of every open surface leaf, each with the camera to render
+    /// its location image from. Deterministic.
+    std::vector<DpLocationSample> sample_locations(uint32_t images_per_voxel = 1) const {
+        return detail::fetch<DpLocationSample>([&](DpLocationSample* b, size_t c, size_t* n) {
+            return dp_scene_sample_locations(h_.get(), images_per_voxel, b, c, n);
+        });
+    }
+    /// One location image from the built-in CPU renderer (label colours, simple shading):
+    /// width × height RGB8, rows top to bottom. For engines without their own render; an
+    /// engine's own render is closer to what a model was trained on.
+    std::vector<uint8_t> render_location(const DpLocationSample& sample, uint32_t width, uint32_t height) const {
+        std::vector<uint8_t> rgb(static_cast<size_t>(width) * height * 3);
+        check(dp_scene_render_location(h_.get(), &sample, width, height, rgb.data(), rgb.size()));
+        return rgb;
+    }
+    /// render_location() for every sample, one image after another: the buffer predict() takes.
+    std::vector<uint8_t> render_locations(const std::vector<DpLocationSample>& samples, uint32_t width, uint32_t height) const {
+        const size_t one = static_cast<size_t>(width) * height * 3;
+        std::vector<uint8_t> rgb(one * samples.size());
+        for (size_t i = 0; i < samples.size(); ++i)
+            check(dp_scene_render_location(h_.get(), &samples[i], width, height, rgb.data() + i * one, one));
+        return rgb;
+    }
+    /// A new scene whose compatibility is the per-leaf mean (paper eq. 3) of values the
+    /// engine computed per sample itself (its own model on its own renders): `values` holds
+    /// action_names.size() values in [0, 1] per sample, sample by sample; `source` (may be
+    /// empty) is recorded as their provenance. Leaves without samples get 0. This scene is
+    /// unchanged.
+    Scene apply_location_values(const std::vector<DpLocationSample>& samples, const std::vector<float>& values,
+                                const std::vector<std::string>& action_names, const std::string& source = {}) const {
+        detail::require(action_names.size() <= UINT32_MAX && values.size() == samples.size() * action_names.size(),
+                        std::to_string(values.size()) + " values for " + std::to_string(samples.size()) + " samples of " +
+                            std::to_string(action_names.size()) + " actions");
+        std::vector<const char*> names;
+        for (const std::string& n : action_names) names.push_back(n.c_str());
+        DpScene* s = nullptr;
+        check(dp_scene_apply_location_values(h_.get(), samples.data(), samples.size(), values.data(),
+                                             static_cast<uint32_t>(names.size()), names.data(),
+                                             source.empty() ? nullptr : source.c_str(), &s));
+        return Scene(s);
+    }
+#endif
+#if defined(DRAGONPATH_ONNX)
+    /// A new scene whose compatibility comes from `predictor` (paper section 4): one RGB8 image
+    /// of width × height per sample of sample_locations(), in that order (render_locations()
+    /// or the engine's own renders); they run in batches and each leaf gets the mean over its
+    /// samples (eq. 3). Runs on the calling thread. `progress` (may be empty) gets the
+    /// fraction done after each batch and returns false to cancel (DP_STATUS_ERR_CANCELLED);
+    /// an exception it throws cancels the call and is rethrown. This scene is unchanged.
+    Scene predict(const Predictor& predictor, const std::vector<DpLocationSample>& samples, const std::vector<uint8_t>& rgb,
+                  uint32_t width, uint32_t height, const std::function<bool(float)>& progress = {}) const {
+        detail::require(rgb.size() == static_cast<size_t>(width) * height * 3 * samples.size(),
+                        std::to_string(rgb.size()) + " bytes for " + std::to_string(samples.size()) + " images of " +
+                            std::to_string(width) + " x " + std::to_string(height) + " RGB8");
+        detail::Progress p{&progress, nullptr};
+        DpScene* s = nullptr;
+        DpStatus st = dp_scene_predict(h_.get(), predictor.get(), samples.data(), samples.size(), rgb.data(), width, height,
+                                       progress ? &detail::Progress::call : nullptr, &p, &s);
+        if (p.error) std::rethrow_exception(p.error);
+        check(st);
+        return Scene(s);
+    }
 #endif
     void save(const std::string& path) const { check(dp_scene_save(h_.get(), path.c_str())); }
     /// Saves the scene stored by regions of about `region_size_m` metres (file version 3): the
@@ -210,13 +392,12 @@ public:
     }
     /// The name of action `index` (< info().action_count).
     std::string action_name(uint32_t index) const {
-        size_t n = 0;
-        DpStatus st = dp_scene_action_name(h_.get(), index, nullptr, 0, &n);
-        if (st != DP_STATUS_ERR_BUFFER_TOO_SMALL) check(st);
-        std::string s(n + 1, '\0');
-        check(dp_scene_action_name(h_.get(), index, &s[0], s.size(), &n));
-        s.resize(n);
-        return s;
+        return detail::fetch_string([&](char* b, size_t c, size_t* n) { return dp_scene_action_name(h_.get(), index, b, c, n); });
+    }
+    /// The name of label `index` (a DpPointInfo, DpSegmentHit or DpLeafInfo label; 255 is "no
+    /// label" and throws).
+    std::string label_name(uint32_t index) const {
+        return detail::fetch_string([&](char* b, size_t c, size_t* n) { return dp_scene_label_name(h_.get(), index, b, c, n); });
     }
     /// Every action name, in index order.
     std::vector<std::string> action_names() const {

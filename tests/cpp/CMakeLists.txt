@@ -6,6 +6,8 @@ find_package(DragonPath 0.1 CONFIG REQUIRED)
 add_executable(test_wrapper test_wrapper.cpp)
 target_compile_options(test_wrapper PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(test_wrapper PRIVATE DragonPath::dragonpath)
+# The committed fixture models, found from any build directory.
+target_compile_definitions(test_wrapper PRIVATE DRAGONPATH_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/../fixtures")
 enable_testing()
 add_test(NAME wrapper COMMAND test_wrapper)
 

@@ -1,13 +1,17 @@
 // The C++ RAII wrapper through the CMake package: bake, plan, read, and errors as exceptions;
-// with DRAGONPATH_LIVE, a live world fed chunks and obstacles, a live planner and its checks.
+// with DRAGONPATH_ONNX, the predictor flow (sample, render, predict, apply); with
+// DRAGONPATH_LIVE, a live world fed chunks and obstacles, a live planner and its checks.
 #include <dragonpath.hpp>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <cstring>
 #include <functional>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 static int passed = 0, failed = 0;
 
@@ -254,6 +258,103 @@ static void streamed(const dragonpath::Scene& scene, const DpReplanRequest& r) {
     std::remove(path.c_str());
 }
 
+#if defined(DRAGONPATH_ONNX)
+/// The predictor flow through the wrapper (paper section 4): sample the scene's locations,
+/// render them, predict on the real ONNX Runtime ($ORT_DYLIB_PATH) with the committed fixture
+/// model; the same compatibility from the engine's own batches applied as values; sizes
+/// checked before the C call; cancel and exceptions from the progress callback.
+static void predictor_flow(const dragonpath::Scene& scene) {
+    const std::string fixtures = DRAGONPATH_FIXTURES;
+    try {
+        dragonpath::Predictor::load(fixtures + "/missing.onnx");
+        expect(false, "a missing model throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_IO && std::string(e.what()).find("missing.onnx") != std::string::npos,
+               "a missing model throws DP_STATUS_ERR_IO naming the file");
+    }
+    dragonpath::Predictor model = dragonpath::Predictor::load(fixtures + "/predictor.onnx");
+    dragonpath::Predictor::Info info = model.info();
+    expect(info.width == 8 && info.height == 8 && info.action_count == 5, "Predictor::info: 8 x 8 input, 5 actions");
+    std::vector<std::string> names = model.action_names();
+    expect(names == std::vector<std::string>{"drink", "eat", "sit", "sleep", "swim"}, "Predictor::action_names");
+    expect(model.source().rfind("model:predictor.onnx#", 0) == 0, "Predictor::source names the model and its checksum");
+
+    std::vector<DpLocationSample> samples = scene.sample_locations(1);
+    expect(samples.size() > 100, "Scene::sample_locations");
+    const uint32_t w = 12, h = 10;  // not the model's 8 x 8: the library resizes
+    std::vector<uint8_t> rgb = scene.render_locations(samples, w, h);
+    expect(rgb.size() == samples.size() * w * h * 3 && scene.render_location(samples[3], w, h) ==
+                                                           std::vector<uint8_t>(rgb.begin() + 3 * w * h * 3, rgb.begin() + 4 * w * h * 3),
+           "render_locations is render_location image after image");
+
+    std::vector<float> fractions;
+    dragonpath::Scene predicted = scene.predict(model, samples, rgb, w, h, [&](float f) {
+        fractions.push_back(f);
+        return true;
+    });
+    bool rising = !fractions.empty() && fractions.back() == 1.0f;
+    for (size_t i = 1; i < fractions.size(); ++i) rising = rising && fractions[i] >= fractions[i - 1];
+    expect(rising, "Scene::predict reports rising progress up to 1");
+
+    // The engine's own batches of 7 images, applied with the predictor's names and source:
+    // the same scene as predict's, leaf for leaf and action for action.
+    std::vector<float> values;
+    const size_t one = static_cast<size_t>(w) * h * 3;
+    for (size_t i = 0; i < samples.size(); i += 7) {
+        size_t m = std::min<size_t>(7, samples.size() - i);
+        std::vector<float> v = model.predict(rgb.data() + i * one, w, h, m);
+        expect(v.size() == m * 5, "Predictor::predict: 5 values an image");
+        values.insert(values.end(), v.begin(), v.end());
+    }
+    bool in_range = true;
+    for (float v : values) in_range = in_range && v >= 0.0f && v <= 1.0f;
+    expect(in_range, "predicted values in [0, 1]");
+    dragonpath::Scene applied = scene.apply_location_values(samples, values, names, model.source());
+    bool same = true;
+    for (uint32_t a = 0; a < 5; ++a) {
+        std::vector<DpLeafInfo> x = predicted.export_surface_leaves(a), y = applied.export_surface_leaves(a);
+        same = same && !x.empty() && x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof x[0]) == 0;
+    }
+    expect(same, "apply_location_values of the engine's batches = Scene::predict");
+    expect(model.predict(std::vector<uint8_t>(rgb.begin(), rgb.begin() + 2 * one), w, h) ==
+               std::vector<float>(values.begin(), values.begin() + 10),
+           "Predictor::predict over a buffer of whole images");
+
+    // Sizes the C API cannot see are checked before the call.
+    auto throws_invalid = [](const std::function<void()>& f) {
+        try {
+            f();
+        } catch (const dragonpath::Error& e) {
+            return e.status() == DP_STATUS_ERR_INVALID_ARGUMENT;
+        }
+        return false;
+    };
+    expect(throws_invalid([&] { scene.apply_location_values(samples, std::vector<float>(values.size() - 1), names); }),
+           "apply_location_values: too few values throw");
+    expect(throws_invalid([&] { scene.predict(model, samples, std::vector<uint8_t>(rgb.size() - 1), w, h); }),
+           "predict: a short image buffer throws");
+    expect(throws_invalid([&] { model.predict(std::vector<uint8_t>(one + 1), w, h); }),
+           "Predictor::predict: a partial image throws");
+
+    // Cancel from the callback; an exception from it comes back out, the scene untouched.
+    try {
+        scene.predict(model, samples, rgb, w, h, [](float) { return false; });
+        expect(false, "a cancelled predict throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_CANCELLED, "progress returning false cancels: DP_STATUS_ERR_CANCELLED");
+    }
+    try {
+        scene.predict(model, samples, rgb, w, h, [](float) -> bool { throw std::runtime_error("engine quits"); });
+        expect(false, "an exception in the callback comes back out");
+    } catch (const dragonpath::Error&) {
+        expect(false, "the callback's own exception, not an Error");
+    } catch (const std::runtime_error& e) {
+        expect(std::string(e.what()) == "engine quits", "the callback's exception is rethrown");
+    }
+    expect(scene.info().leaf_count > 0, "the scene is usable after a cancelled predict");
+}
+#endif
+
 int main() {
     dragonpath::check_abi();
     dragonpath::Scene scene = lawn_with_pond();
@@ -374,6 +475,17 @@ int main() {
     expect(down.hit == 1 && down.label == 1 /* grass, built-in 1 */ && down.distance_m > 8.0f && down.distance_m < 10.5f, "Scene::first_hit meets the lawn");
     expect(moved.check_result(res).blocked == 0, "Planner::check_result: a plan is flyable in its own scene");
     geo_frame(scene);
+    expect(dragonpath::has_predictor() == (dp_has_predictor() == 1), "has_predictor");
+    expect(scene.label_name(down.label) == "grass", "Scene::label_name of the lawn's label");
+    try {
+        scene.label_name(255);
+        expect(false, "label 255 throws");
+    } catch (const dragonpath::Error& e) {
+        expect(e.status() == DP_STATUS_ERR_INVALID_ARGUMENT, "label 255 (no label) throws DP_STATUS_ERR_INVALID_ARGUMENT");
+    }
+#if defined(DRAGONPATH_ONNX)
+    predictor_flow(scene);
+#endif
 #if defined(DRAGONPATH_LIVE)
     live_world(r);
 #endif
