@@ -180,9 +180,19 @@ fn in_view_part(
     (part, ok, out)
 }
 
+/// What a walk measured ([`walk`]).
+struct Walked {
+    /// Metres every waypoint moved between consecutive plans.
+    moved: Vec<f32>,
+    /// The last replan's cost over the cost of a fresh plan (same story, seed and parameters)
+    /// for the pose where the walk ended: how far the kept story drifted from what planning
+    /// anew there gives. `None` if the walk took no step or the fresh plan failed.
+    end_cost_ratio: Option<f32>,
+}
+
 /// Walks the user [`WALK_M`] metres along their view (over the ground, eye height kept) with
-/// a replan per metre warm-started from the plan before; the distances (metres) every
-/// waypoint moved between consecutive plans. The walk stops early at a wall or a drop.
+/// a replan per metre warm-started from the plan before. The walk stops early at a wall or a
+/// drop.
 fn walk(
     scene: &Scene,
     prep: &Prepared,
@@ -190,7 +200,7 @@ fn walk(
     story: &[String],
     params: &PlanParams,
     first: &Plan,
-) -> Vec<f32> {
+) -> Walked {
     let steps: Vec<StoryStep> = story.iter().map(|a| StoryStep::new(a)).collect();
     let fwd = (pose.forward() * Vec3::new(1.0, 0.0, 1.0)).normalize_or_zero();
     let mut prev = first.clone();
@@ -232,7 +242,18 @@ fn walk(
         }
         prev = next;
     }
-    moved
+    let end_cost_ratio = (!moved.is_empty())
+        .then(|| {
+            let mut fresh = PlanRequest::new(UserPose { eye, ..pose }, steps);
+            fresh.params = params.clone();
+            plan_with(scene, prep, &fresh, None).ok()
+        })
+        .flatten()
+        .map(|fresh| prev.costs.total / fresh.costs.total);
+    Walked {
+        moved,
+        end_cost_ratio,
+    }
 }
 
 /// Height of the ground under `eye` (within 6 m).
@@ -318,7 +339,8 @@ fn case(
         "in_view_part_visible": in_view_part,
         "out_of_view_waypoints": out_of_view,
         "out_of_view_with_look_direction": looks_ok,
-        "walk_displacements_m": walk,
+        "walk_displacements_m": walk.moved,
+        "walk_end_cost_ratio": walk.end_cost_ratio,
     });
     if opts.reference {
         let long = PlanParams {
@@ -472,6 +494,10 @@ pub fn summarize(scenes: &[Value]) -> Value {
         .flat_map(|c| c["walk_displacements_m"].as_array().into_iter().flatten())
         .filter_map(Value::as_f64)
         .collect();
+    let drift: Vec<f64> = cases
+        .iter()
+        .filter_map(|c| c["walk_end_cost_ratio"].as_f64())
+        .collect();
     json!({
         "cases": cases.len(),
         "failed_plans": failed,
@@ -490,6 +516,10 @@ pub fn summarize(scenes: &[Value]) -> Value {
             .then(|| looks as f64 / out_of_view as f64),
         "walk_displacement_median_m": (!moved.is_empty()).then(|| median(&moved)),
         "walk_displacement_p90_m": (!moved.is_empty()).then(|| quantile(&moved, 0.9)),
+        "walk_end_cost_ratio_median": (!drift.is_empty()).then(|| median(&drift)),
+        "walk_end_cost_ratio_p90": (!drift.is_empty()).then(|| quantile(&drift, 0.9)),
+        "walk_end_over_5pct_share": (!drift.is_empty())
+            .then(|| drift.iter().filter(|&&r| r > 1.05).count() as f64 / drift.len() as f64),
         "waypoints": waypoints,
         "waypoints_below_floor_with_alternative_share": below as f64 / waypoints.max(1) as f64,
         "steps_in_place": in_place,
@@ -546,7 +576,7 @@ pub fn visible_bins(scenes: &[Value]) -> [[u32; 2]; 10] {
 }
 
 /// The summary's rows as `dragonpath eval` prints them (and the report shows them): (key, label).
-pub const SUMMARY_ROWS: [(&str, &str); 19] = [
+pub const SUMMARY_ROWS: [(&str, &str); 22] = [
     ("cases", "cases planned"),
     ("failed_plans", "plans that failed"),
     ("visible_median", "visible fraction, median"),
@@ -581,6 +611,15 @@ pub const SUMMARY_ROWS: [(&str, &str); 19] = [
         "walking 10 m: waypoint moved per replan, median m (goal ≤ 2)",
     ),
     ("walk_displacement_p90_m", "  p90, m"),
+    (
+        "walk_end_cost_ratio_median",
+        "  at the walk's end, cost / a fresh plan's there, median",
+    ),
+    ("walk_end_cost_ratio_p90", "    p90"),
+    (
+        "walk_end_over_5pct_share",
+        "    share over 1.05 (the kept story drifted)",
+    ),
     (
         "waypoints_below_floor_with_alternative_share",
         "waypoints < 0.5 with a ≥ 0.5 place in reach (goal 0)",

@@ -189,6 +189,13 @@ fn the_planner_meets_the_story_goals_on_a_small_eval() {
                 c["out_of_view_waypoints"], c["out_of_view_with_look_direction"],
                 "{c}"
             );
+            // Every walk that took a step is compared with a fresh plan where it ended.
+            let walked = c["walk_displacements_m"]
+                .as_array()
+                .is_some_and(|m| !m.is_empty());
+            let drift = c["walk_end_cost_ratio"].as_f64();
+            assert_eq!(walked, drift.is_some(), "{c}");
+            assert!(drift.is_none_or(|d| d.is_finite() && d > 0.0), "{c}");
             let at: Vec<Vec3> = c["waypoints"]
                 .as_array()
                 .unwrap()
