@@ -102,6 +102,15 @@ std::string fetch_string(F&& f) {
     return s;
 }
 
+/// The names 0..count-1 from `name(index)`, in index order (the count asked once).
+template <typename F>
+std::vector<std::string> names(uint32_t count, F&& name) {
+    std::vector<std::string> v;
+    v.reserve(count);
+    for (uint32_t i = 0; i < count; ++i) v.push_back(name(i));
+    return v;
+}
+
 /// Throws DP_STATUS_ERR_INVALID_ARGUMENT with `what` unless `ok`: buffer sizes the C API
 /// cannot see are checked here, before the call.
 inline void require(bool ok, const std::string& what) {
@@ -235,9 +244,7 @@ public:
     }
     /// Every column's name, in column order: the action names for Scene::apply_location_values.
     std::vector<std::string> action_names() const {
-        std::vector<std::string> v;
-        for (uint32_t i = 0; i < info().action_count; ++i) v.push_back(action_name(i));
-        return v;
+        return detail::names(info().action_count, [&](uint32_t i) { return action_name(i); });
     }
     /// The model's (and head's) file name and checksum: the `source` for
     /// Scene::apply_location_values when the engine ran this predictor in batches itself.
@@ -401,9 +408,7 @@ public:
     }
     /// Every action name, in index order.
     std::vector<std::string> action_names() const {
-        std::vector<std::string> v;
-        for (uint32_t i = 0; i < info().action_count; ++i) v.push_back(action_name(i));
-        return v;
+        return detail::names(info().action_count, [&](uint32_t i) { return action_name(i); });
     }
     /// The surface leaves for debug overlays (DP_LEAF_* flags), compatibility for `action`,
     /// visibility from `pose` (or -1 without one).
