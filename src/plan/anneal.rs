@@ -13,7 +13,10 @@
 //! that cannot be flown. A replan runs its warm chain (if it kept fewer than half of its places,
 //! the cold plan's chains; if it lost some, their new places are tuned by the descent first),
 //! then keeps each previous waypoint unless moving it lowers the cost by more than
-//! [`PlanParams::replan_hysteresis`].
+//! [`PlanParams::replan_hysteresis`]. Before its warm chain, a replan also prices the beam's
+//! best fresh story when the beam's estimate says it beats the kept places by that margin,
+//! and starts from it when it does (a joint move of several places, which the warm chain's
+//! one-place moves rarely find).
 //!
 //! A proposal is priced one segment at a time, and each search is given the most its segment
 //! may cost for the proposal to pass its test ([`search`]'s `limit`): most proposals fail, and
@@ -295,6 +298,8 @@ struct SegEnds {
 thread_local! {
     /// Tests: no lower bounds (every proposal is searched), to compare against.
     pub(crate) static NO_BOUNDS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Tests: no replan looks for a fresh start ([`Annealer::fresh_start`]), to compare against.
+    pub(crate) static NO_FRESH_START: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// A searched segment, or the cost limit its search failed under (`f32::INFINITY`: not
@@ -626,16 +631,35 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         out
     }
 
-    /// Starting assignments, best first, at most `n`, all with finite cost: a beam over the
-    /// story order ranked by waypoint cost plus straight-line path estimates, then the best
-    /// [`EXACT_STARTS`] priced exactly (A*). Empty if none of them can be flown.
+    /// Starting assignments, best first, at most `n`, all with finite cost: the
+    /// [`Annealer::beam`]'s best [`EXACT_STARTS`] priced exactly (A*). Empty if none of them
+    /// can be flown.
     fn beam_starts(&mut self, n: usize) -> Vec<(f32, Vec<LeafId>)> {
+        let beam = self.beam(None);
+        let mut exact: Vec<(f32, Vec<LeafId>)> = Vec::new();
+        for (_, leaves) in beam.into_iter().take(EXACT_STARTS.max(n)) {
+            let (w, path, _) = self.total(&leaves);
+            let c = self.objective(w, path);
+            if c.is_finite() {
+                exact.push((c, leaves));
+            }
+        }
+        exact.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+        exact.truncate(n);
+        exact
+    }
+
+    /// The beam over the story order: per step its shortlist (or its fixed place; for the
+    /// first step `first` if given), assignments ranked by [`Annealer::estimate`], the best
+    /// [`BEAM_WIDTH`] kept per step; best first.
+    fn beam(&mut self, first: Option<LeafId>) -> Vec<(f32, Vec<LeafId>)> {
         let p = self.field.params.clone();
         let mut beam: Vec<(f32, Vec<LeafId>)> = vec![(0.0, Vec::new())];
         for k in 0..self.slots.len() {
-            let options = match self.slots[k].fixed {
-                Some(f) => vec![f],
-                None => self.shortlist(k),
+            let options = match (self.slots[k].fixed, first) {
+                (Some(f), _) => vec![f],
+                (None, Some(f)) if k == 0 => vec![f],
+                (None, _) => self.shortlist(k),
             };
             let action = self.slots[k].action;
             let way: Vec<f32> = options
@@ -662,17 +686,56 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
             next.truncate(BEAM_WIDTH);
             beam = next;
         }
-        let mut exact: Vec<(f32, Vec<LeafId>)> = Vec::new();
-        for (_, leaves) in beam.into_iter().take(EXACT_STARTS.max(n)) {
-            let (w, path, _) = self.total(&leaves);
-            let c = self.objective(w, path);
-            if c.is_finite() {
-                exact.push((c, leaves));
-            }
+        beam
+    }
+
+    /// What the beam ranks an assignment by: waypoint costs plus straight-line path estimates
+    /// ([`Annealer::path_estimate`]) from the start, summed in the beam's order.
+    fn estimate(&mut self, leaves: &[LeafId]) -> f32 {
+        let p = self.field.params.clone();
+        let mut c = 0.0;
+        let mut prev = self.start.map(|s| s.0);
+        for (k, &l) in leaves.iter().enumerate() {
+            let w = self.field.waypoint_cost(l, self.slots[k].action);
+            let path = prev.map_or(0.0, |q| self.path_estimate(q, l));
+            c += p.lambda_way * w + p.lambda_path * path;
+            prev = Some(l);
         }
-        exact.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
-        exact.truncate(n);
-        exact
+        c
+    }
+
+    /// A replan's joint move: the beam's best fresh assignment, if both its estimate and its
+    /// exact cost beat the kept places' (`kept`, exact cost `cost`) by the hysteresis margin.
+    /// The warm chain moves one or two places at a time, each within a short range, so it
+    /// rarely finds a story elsewhere that beats the kept one only when several places move
+    /// at once (measured on the eval's walks, `dragonpath eval`: 24 % of the walks ended more
+    /// than 5 % costlier than a fresh plan there, 17 % with this). The estimate is checked
+    /// first, so most replans price nothing more (warm replans' time unchanged within the
+    /// bench's noise).
+    ///
+    /// While the creature flies (a start), the step it flies to keeps its place: a fresh
+    /// story that moved it could redirect the creature at every few steps of the user, who
+    /// makes another story cheaper by the margin, and it would never arrive (the Mono
+    /// director test `HandoverFlight`, a user walking 6 m back and forth, failed so).
+    fn fresh_start(
+        &mut self,
+        kept: &[LeafId],
+        cost: f32,
+        free: &[usize],
+    ) -> Option<(f32, Vec<LeafId>)> {
+        #[cfg(test)]
+        if NO_FRESH_START.with(|n| n.get()) {
+            return None;
+        }
+        let scale = 1.0 + self.field.params.replan_hysteresis;
+        let first = self.start.and(kept.first().copied());
+        let (guess, leaves) = self.beam(first).into_iter().find(|(_, l)| l != kept)?;
+        if guess >= self.estimate(kept) / scale {
+            return None;
+        }
+        let most = cost / scale;
+        let c = self.exact_within(&leaves, free, most);
+        (c < most).then_some((c, leaves))
     }
 
     /// Greedy start (the fallback when no beam start can be flown, and the warm start): per
@@ -1106,7 +1169,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
 
     /// The chains' starts, best first, all with finite cost, and how many free slots keep the
     /// previous plan's place ([`Warmth`]; a replan then resumes its warm chain alone): a
-    /// replan's warm assignment (its places still admitted, new ones for the rest); a cold
+    /// replan's warm assignment (its places still admitted, new ones for the rest), or the
+    /// beam's best fresh one where that beats it by the margin ([`Annealer::fresh_start`]); a cold
     /// plan's best `chains` distinct beam starts; the greedy start if none of them can be
     /// flown. `Unreachable` if not even that can.
     #[allow(clippy::type_complexity)]
@@ -1150,6 +1214,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         // them by the descent first. The cold plan's chains instead moved every place and cost
         // as much as a cold plan (`dragonpath bench --preset campus --runs 40`: 4 of 120 warm
         // replans, 0.14× the time at the median, 1–10 % costlier).
+        if warmth != Warmth::None
+            && let Some((c, l)) = self.fresh_start(&starts[0].1.clone(), starts[0].0, free)
+        {
+            // Resumed as a warm chain from there; the hysteresis still weighs each kept place.
+            starts[0] = (c, l, true);
+            warmth = Warmth::All;
+        }
         let n_fresh = if warmth == Warmth::None { chains } else { 0 };
         let fresh = if n_fresh > 0 {
             self.beam_starts(n_fresh)

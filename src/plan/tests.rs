@@ -1484,7 +1484,7 @@ fn a_replan_that_loses_one_place_keeps_the_others() {
     use crate::scene::obstacle::Obstacle;
     use rand::SeedableRng;
     let story = ["sit", "eat", "sit"].map(StoryStep::new).to_vec();
-    let (mut cases, mut kept, mut others, mut less_search) = (0, 0, 0, 0);
+    let (mut cases, mut kept, mut others, mut less_search, mut fresh) = (0, 0, 0, 0, 0);
     for seed in 1..=3u64 {
         let f = crate::testutil::small(seed);
         let scene = &f.scene;
@@ -1517,9 +1517,23 @@ fn a_replan_that_loses_one_place_keeps_the_others() {
                 center: lost,
                 radius: 0.5,
             }];
-            let Ok(next) = plan_with(scene, &prep, &r, None) else {
+            // The places kept are measured without the replan's fresh start, which may move
+            // the whole story when that beats keeping it by the margin (checked below).
+            super::anneal::NO_FRESH_START.with(|n| n.set(true));
+            let without = plan_with(scene, &prep, &r, None);
+            super::anneal::NO_FRESH_START.with(|n| n.set(false));
+            let (Ok(next), Ok(with)) = (without, plan_with(scene, &prep, &r, None)) else {
                 continue;
             };
+            if with.waypoints != next.waypoints {
+                fresh += 1;
+                assert!(
+                    with.costs.total < next.costs.total,
+                    "a fresh start costs {} against {} kept",
+                    with.costs.total,
+                    next.costs.total
+                );
+            }
             assert_eq!(next.waypoints.len(), 3, "the replan dropped a step");
             cases += 1;
             let moved = next.waypoints[1].position;
@@ -1540,7 +1554,7 @@ fn a_replan_that_loses_one_place_keeps_the_others() {
         }
     }
     println!(
-        "{cases} replans: {kept} of {others} places clear of the ball kept, {less_search} searched less than their cold plan"
+        "{cases} replans: {kept} of {others} places clear of the ball kept, {less_search} searched less than their cold plan; {fresh} moved to a cheaper fresh start"
     );
     // Measured: 26 of 27 and 18 of 24; running the cold plan's chains instead, 17 of 27
     // and 6 of 24.
@@ -1553,5 +1567,118 @@ fn a_replan_that_loses_one_place_keeps_the_others() {
     assert!(
         less_search * 3 >= cases * 2,
         "only {less_search} of {cases} replans searched less than their cold plan"
+    );
+}
+
+/// A replan after the user walked away checks the beam's best fresh story and takes it when it
+/// beats the kept places by the hysteresis margin (`Annealer::fresh_start`): a joint move of
+/// several places, which the warm chain's one-place moves rarely find. Small campuses, 3-step
+/// stories, a cold plan at one standing pose replanned at another 15–60 m away, each replan
+/// with and without the check, against a cold plan at the second pose, and again with the
+/// creature halfway to the first step; 3 seeds × 60 pose pairs.
+#[test]
+fn a_replan_takes_a_fresh_story_that_beats_the_kept_one_by_the_margin() {
+    use rand::SeedableRng;
+    let story = ["sit", "eat", "sleep"].map(StoryStep::new).to_vec();
+    let (mut cases, mut taken, mut over_with, mut over_without) = (0, 0, 0, 0);
+    let (mut flown, mut flown_taken, mut target_moved) = (0, 0, 0);
+    for seed in 1..=3u64 {
+        let f = crate::testutil::small(seed);
+        let scene = &f.scene;
+        let prep = Prepared::new(scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 90);
+        let poses = f.standing_poses(&mut rng, 120, 0.4);
+        for pair in poses.chunks(2) {
+            let [a, b] = pair else { continue };
+            let d = a.eye.distance(b.eye);
+            if !(15.0..=60.0).contains(&d) {
+                continue;
+            }
+            let mut req = PlanRequest::new(*a, story.clone());
+            req.params.seed = seed;
+            let Ok(first) = plan_with(scene, &prep, &req, None) else {
+                continue;
+            };
+            let r = PlanRequest::replan(
+                Some(PreviousPlan {
+                    plan: &first,
+                    first_step: 0,
+                }),
+                &story,
+                0,
+                None,
+                vec![*b],
+                req.params.clone(),
+            )
+            .unwrap();
+            super::anneal::NO_FRESH_START.with(|n| n.set(true));
+            let without = plan_with(scene, &prep, &r, None);
+            super::anneal::NO_FRESH_START.with(|n| n.set(false));
+            let mut cold = PlanRequest::new(*b, story.clone());
+            cold.params.seed = seed;
+            let (Ok(without), Ok(with), Ok(cold)) = (
+                without,
+                plan_with(scene, &prep, &r, None),
+                plan_with(scene, &prep, &cold, None),
+            ) else {
+                continue;
+            };
+            cases += 1;
+            if with.waypoints != without.waypoints {
+                taken += 1;
+                // Taken only when it is cheaper than keeping, by the margin before the
+                // hysteresis weighed each kept place again.
+                assert!(
+                    with.costs.total < without.costs.total,
+                    "fresh {} against kept {}",
+                    with.costs.total,
+                    without.costs.total
+                );
+            }
+            over_with += usize::from(with.costs.total > 1.05 * cold.costs.total);
+            over_without += usize::from(without.costs.total > 1.05 * cold.costs.total);
+            // The same replan with the creature on its way to the first step, halfway there
+            // from the user: the step it flies to is the one a fresh story keeps.
+            let target = first.waypoints[0].position;
+            let from = (target + b.eye) * 0.5;
+            let mut flying = r.clone();
+            flying.creature = Some(Creature {
+                position: from,
+                heading: target - from,
+            });
+            super::anneal::NO_FRESH_START.with(|n| n.set(true));
+            let without = plan_with(scene, &prep, &flying, None);
+            super::anneal::NO_FRESH_START.with(|n| n.set(false));
+            let (Ok(without), Ok(with)) = (without, plan_with(scene, &prep, &flying, None)) else {
+                continue;
+            };
+            flown += 1;
+            if with.waypoints != without.waypoints {
+                flown_taken += 1;
+                target_moved +=
+                    usize::from(with.waypoints[0].position != without.waypoints[0].position);
+            }
+        }
+    }
+    println!(
+        "{cases} replans: {taken} took a fresh story; over 1.05x a cold plan there: {over_with} with, {over_without} without; flying: {flown} replans, {flown_taken} took a fresh story, {target_moved} of them moved the step flown to"
+    );
+    // Measured: 105 replans, 8 took a fresh story; 3 over 1.05x a cold plan with the check,
+    // 10 without. Flying: 87 replans, 4 took a fresh story and kept the step flown to; with a
+    // fresh story free to move that step, 6 took one and 3 of them moved it.
+    assert!(cases >= 80, "only {cases} pose pairs planned");
+    assert!(flown >= 70, "only {flown} replans with the creature flying");
+    assert!(
+        flown_taken >= 1,
+        "no replan with the creature flying took a fresh story"
+    );
+    assert_eq!(
+        target_moved, 0,
+        "{target_moved} of {flown_taken} fresh stories moved the step the creature flies to"
+    );
+    assert!(taken >= 1, "no replan took a fresh story");
+    assert!(
+        over_with < over_without,
+        "{over_with} replans over 1.05x a cold plan with the check, {over_without} without"
     );
 }
