@@ -1,8 +1,9 @@
 /*
- * Build note: define DRAGONPATH_BAKE and DRAGONPATH_ONNX to declare the bake and predictor
- * functions, present in libraries built with the cargo features `bake` and `onnx` (the
- * defaults). The CMake package defines each only if the library it found exports them;
- * dp_has_predictor() tells at run time.
+ * Build note: define DRAGONPATH_BAKE, DRAGONPATH_ONNX and DRAGONPATH_LIVE to declare the bake,
+ * predictor and live-world (dp_world_*, dp_planner_create_live) functions, present in
+ * libraries built with the cargo features `bake`, `onnx` (the defaults) and `live`. The CMake
+ * package defines each only if the library it found exports them; dp_has_predictor() tells
+ * at run time.
  *
  * DragonPath C ABI.
  *
@@ -13,7 +14,10 @@
  * out-parameters written only on success (except DP_STATUS_ERR_BUFFER_TOO_SMALL, which writes
  * the needed count); the calling thread's error text comes from dp_last_error_message.
  * Handles are opaque; *_free accepts NULL. Enums arrive as uint32_t and are validated.
- * Versioned structs (inputs, and DpSceneInfo) start with struct_size = sizeof(the struct).
+ * A NULL output buffer is the size probe: DP_STATUS_ERR_BUFFER_TOO_SMALL with the count (even
+ * 0), the last error left alone.
+ * Versioned structs (inputs, DpSceneInfo and DpStreamStats) start with struct_size = sizeof(the
+ * struct).
  * No call blocks on planning except dp_planner_wait, and dp_planner_free, which cancels the
  * running plan and joins its worker (it returns when the plan reaches its next annealing
  * iteration). Check dp_abi_version() == DP_ABI_VERSION at load.
@@ -1227,10 +1231,11 @@ const char *dp_status_string(uint32_t status);
 /**
  * Copies the calling thread's last error message (UTF-8) into `buf` with a NUL.
  * `*out_len` receives its length without the NUL; with `cap` too small it still receives the
- * length and `DP_STATUS_ERR_BUFFER_TOO_SMALL` is returned. Does not change the last error.
+ * length and `DP_STATUS_ERR_BUFFER_TOO_SMALL` is returned. Does not change the last error,
+ * not even on its own errors (`out_len` NULL is `DP_STATUS_ERR_NULL_ARGUMENT`, unrecorded).
  *
  * # Safety
- * `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
+ * `buf` is NULL or valid for `cap` bytes; `out_len` is NULL or valid.
  */
 DpStatus dp_last_error_message(char *buf, size_t cap, size_t *out_len);
 
@@ -1902,7 +1907,7 @@ DpStatus dp_scene_label_name(const struct DpScene *scene,
                              size_t *out_len);
 
 /**
- * Finds an action by name (UTF-8, case-insensitive).
+ * Finds an action by name (UTF-8; ASCII letters match in either case, others exactly).
  *
  * # Safety
  * `scene` is a live scene; `name` is NUL-terminated; `out_index` is valid.
@@ -1921,7 +1926,9 @@ DpStatus dp_scene_compatibility_at(const struct DpScene *scene,
                                    float *out_value);
 
 /**
- * Exports the non-solid surface leaves (centre, size, `DP_LEAF_*` flags, label,
+ * Exports the surface leaves the creature can land on (open to the sky, and clear or right
+ * under a flyable leaf: where surface actions happen; fewer than `DpSceneInfo::surface_count`,
+ * which counts every surface leaf) with centre, size, `DP_LEAF_*` flags, label,
  * compatibility for `action`, visibility from `pose` or −1 if `pose` is NULL) for debug
  * overlays. Call with a NULL buffer to learn the count (the probe leaves the last error
  * alone). Rendering visibility costs a depth map per call.
@@ -2045,8 +2052,8 @@ void dp_world_free(struct DpWorld *world);
  * `vertex_count` positions (3 floats each, metres, scene frame), `triangle_count` triangles
  * (3 indices each), `labels` one label index per triangle or NULL for the default (255 also
  * means the default). Only the octree nodes holding a voxel the update changed are rebuilt,
- * but part of the cost follows the whole scene (`dragonpath bench --live`: 6–30 ms p50 for 8 m
- * chunks on 240,000–300,000 leaves); it runs on the calling thread, so call it from a worker
+ * but part of the cost follows the whole scene (`dragonpath bench --live`: 2–10 ms p50 for 8 m
+ * chunks on 236,000–304,000 leaves, README); it runs on the calling thread, so call it from a worker
  * thread, not the render thread. Planners keep planning on the scene they started
  * with. `out_info` may be NULL.
  *

@@ -287,6 +287,7 @@ pub(crate) fn scene_status(e: &SceneError) -> DpStatus {
         SceneError::UnsupportedVersion { .. } => DpStatus::ErrUnsupportedVersion,
         SceneError::Limit { .. } => DpStatus::ErrLimit,
         SceneError::Invalid(_) => DpStatus::ErrInvalidArgument,
+        SceneError::Thread { .. } => DpStatus::ErrInternal,
     }
 }
 

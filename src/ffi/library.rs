@@ -28,10 +28,11 @@ pub extern "C" fn dp_status_string(status: u32) -> *const c_char {
 
 /// Copies the calling thread's last error message (UTF-8) into `buf` with a NUL.
 /// `*out_len` receives its length without the NUL; with `cap` too small it still receives the
-/// length and `DP_STATUS_ERR_BUFFER_TOO_SMALL` is returned. Does not change the last error.
+/// length and `DP_STATUS_ERR_BUFFER_TOO_SMALL` is returned. Does not change the last error,
+/// not even on its own errors (`out_len` NULL is `DP_STATUS_ERR_NULL_ARGUMENT`, unrecorded).
 ///
 /// # Safety
-/// `buf` is NULL or valid for `cap` bytes; `out_len` is valid.
+/// `buf` is NULL or valid for `cap` bytes; `out_len` is NULL or valid.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_last_error_message(
     buf: *mut c_char,
@@ -39,6 +40,10 @@ pub unsafe extern "C" fn dp_last_error_message(
     out_len: *mut usize,
 ) -> DpStatus {
     quiet(DpStatus::ErrPanic, || {
+        // Checked here, not by `write_str`, which would record it over the error asked for.
+        if out_len.is_null() {
+            return DpStatus::ErrNullArgument;
+        }
         // SAFETY: forwarded contract.
         match unsafe { write_str(&last_error(), buf, cap, out_len) } {
             Ok(()) => DpStatus::Ok,

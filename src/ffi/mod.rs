@@ -6,7 +6,8 @@
 //!
 //! Laid out as rustls-ffi is, one file per C handle: `scene` (`DpScene`), `bake` (the
 //! bake half on scenes, feature `bake`), `geo` (a scene's geo frame and WGS84 conversions),
-//! `planner` (`DpPlanner`), `result` (`DpResult`), `predictor` (`DpPredictor`, feature
+//! `planner` (`DpPlanner`), `stream` (`DpStream`, a scene streamed by region), `world`
+//! (`DpWorld`, feature `live`), `result` (`DpResult`), `predictor` (`DpPredictor`, feature
 //! `onnx`); plus `library` (versions, errors, logging), `boundary` (what every body shares),
 //! `convert` (C struct ⇄ crate type conversions) and `types` (the `repr(C)` types).
 //! The header is generated from this module alone (`tests/header.rs`).

@@ -316,7 +316,7 @@ pub unsafe extern "C" fn dp_scene_label_name(
     })
 }
 
-/// Finds an action by name (UTF-8, case-insensitive).
+/// Finds an action by name (UTF-8; ASCII letters match in either case, others exactly).
 ///
 /// # Safety
 /// `scene` is a live scene; `name` is NUL-terminated; `out_index` is valid.
@@ -379,7 +379,9 @@ pub unsafe extern "C" fn dp_scene_compatibility_at(
     })
 }
 
-/// Exports the non-solid surface leaves (centre, size, `DP_LEAF_*` flags, label,
+/// Exports the surface leaves the creature can land on (open to the sky, and clear or right
+/// under a flyable leaf: where surface actions happen; fewer than `DpSceneInfo::surface_count`,
+/// which counts every surface leaf) with centre, size, `DP_LEAF_*` flags, label,
 /// compatibility for `action`, visibility from `pose` or −1 if `pose` is NULL) for debug
 /// overlays. Call with a NULL buffer to learn the count (the probe leaves the last error
 /// alone). Rendering visibility costs a depth map per call.

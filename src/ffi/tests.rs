@@ -48,6 +48,21 @@ fn miri_status_strings_and_last_error_buffers() {
 }
 
 #[test]
+fn miri_last_error_message_with_a_null_out_len_keeps_the_last_error() {
+    // SAFETY: NULL scene and NULL out_len on purpose; the buffer is valid.
+    unsafe {
+        let mut info = DpSceneInfo::default();
+        assert_eq!(dp_scene_info(null(), &mut info), DpStatus::ErrNullArgument);
+        let mut buf = [0 as c_char; 64];
+        assert_eq!(
+            dp_last_error_message(buf.as_mut_ptr(), buf.len(), null_mut()),
+            DpStatus::ErrNullArgument
+        );
+    }
+    assert_eq!(last_error_text(), "scene is NULL");
+}
+
+#[test]
 fn miri_corrupt_and_null_inputs_are_refused_without_touching_outputs() {
     let junk = [0x44u8, 0x50, 0x53, 0x43, 1, 0, 0, 0, 9, 9];
     let sentinel = std::ptr::NonNull::<DpScene>::dangling().as_ptr();

@@ -113,8 +113,8 @@ fn report(info: *mut DpUpdateInfo, r: &crate::live::UpdateReport) {
 /// `vertex_count` positions (3 floats each, metres, scene frame), `triangle_count` triangles
 /// (3 indices each), `labels` one label index per triangle or NULL for the default (255 also
 /// means the default). Only the octree nodes holding a voxel the update changed are rebuilt,
-/// but part of the cost follows the whole scene (`dragonpath bench --live`: 6–30 ms p50 for 8 m
-/// chunks on 240,000–300,000 leaves); it runs on the calling thread, so call it from a worker
+/// but part of the cost follows the whole scene (`dragonpath bench --live`: 2–10 ms p50 for 8 m
+/// chunks on 236,000–304,000 leaves, README); it runs on the calling thread, so call it from a worker
 /// thread, not the render thread. Planners keep planning on the scene they started
 /// with. `out_info` may be NULL.
 ///

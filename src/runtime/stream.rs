@@ -188,7 +188,10 @@ impl StreamingScene {
         let loader = std::thread::Builder::new()
             .name("dragonpath-stream".into())
             .spawn(move || loader(s, l, file, resident, params))
-            .map_err(|e| SceneError::Invalid(format!("cannot start the loading thread: {e}")))?;
+            .map_err(|source| SceneError::Thread {
+                what: "loading",
+                source,
+            })?;
         Ok(StreamingScene {
             shared,
             loader: Some(loader),

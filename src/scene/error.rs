@@ -62,4 +62,12 @@ pub enum SceneError {
     /// Invalid parameters or input geometry.
     #[error("invalid input: {0}")]
     Invalid(String),
+    /// The OS refused a thread (`DP_STATUS_ERR_INTERNAL` through the C ABI, as for a planner).
+    #[error("cannot start the {what} thread: {source}")]
+    Thread {
+        /// Which thread.
+        what: &'static str,
+        /// The OS error.
+        source: std::io::Error,
+    },
 }

@@ -177,7 +177,7 @@ namespace DragonPath.Editor
                     label_count = (uint)names.Count,
                 };
                 DpBakeParams p;
-                Dp.Check(NativeMethods.dp_bake_params_default(out p));
+                Dp.Check(BakeNative.dp_bake_params_default(out p));
                 p.min_voxel_m = _minVoxel;
                 p.max_leaf_m = _maxLeaf;
                 p.clearance_m = _clearance;

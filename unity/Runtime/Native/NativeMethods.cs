@@ -269,7 +269,6 @@ namespace DragonPath.Native
         /// <summary>The frame by reference; <see cref="dp_scene_without_geo_frame"/> passes NULL (none).</summary>
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_with_geo_frame(SceneHandle scene, ref DpGeoFrame frame, out SceneHandle result);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl, EntryPoint = "dp_scene_with_geo_frame")] public static extern DpStatus dp_scene_without_geo_frame(SceneHandle scene, IntPtr noFrame, out SceneHandle result);
-        [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_bake_params_default(out DpBakeParams p);
 
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_params_default(out DpPlannerParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create(SceneHandle scene, ref DpPlannerParams p, out PlannerHandle planner);
@@ -295,7 +294,7 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_at(ResultHandle result, float t, out float length);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_result_length_nearest(ResultHandle result, DpVec3 point, out float length, out float distance);
 
-        // Live worlds (cargo feature `live`, in every default and headset build).
+        // Scenes stored by region and streamed (the run half, in every build).
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_scene_save_regions(SceneHandle scene, byte[] pathUtf8, float regionSizeM);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_params_default(out DpStreamParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_open(byte[] pathUtf8, ref DpStreamParams p, out StreamHandle stream);
@@ -305,6 +304,8 @@ namespace DragonPath.Native
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_wait_settled(StreamHandle stream, uint timeoutMs, out uint settled);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_stream_scene(StreamHandle stream, out SceneHandle scene);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_planner_create_streaming(StreamHandle stream, ref DpPlannerParams p, out PlannerHandle planner);
+
+        // Live worlds (cargo feature `live`, in every default and headset build).
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_params_default(out DpWorldParams p);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern DpStatus dp_world_create(ref DpWorldParams p, out WorldHandle world);
         [DllImport(Lib, CallingConvention = CallingConvention.Cdecl)] public static extern void dp_world_free(IntPtr world);
