@@ -1241,7 +1241,10 @@ DpStatus dp_last_error_message(char *buf, size_t cap, size_t *out_len);
 
 /**
  * Sets (or clears, with NULL) the log callback. It may be called on any thread, including
- * planner worker threads, so it must be thread-safe; `userdata` is passed back unchanged.
+ * planner worker threads, so it must be thread-safe and must not unwind (no C++ exception out
+ * of it); `userdata` is passed back unchanged. Once this returns, no thread is still in the
+ * old callback. From inside the callback it is `DP_STATUS_ERR_INVALID_ARGUMENT`, and what a
+ * DragonPath call made there logs is dropped (either would otherwise wait on itself).
  *
  * # Safety
  * `callback` must stay callable with `userdata` until replaced.

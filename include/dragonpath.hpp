@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <exception>
 #include <functional>
+#include <initializer_list>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -62,7 +63,10 @@ inline bool has_predictor() noexcept { return dp_has_predictor() == 1; }
 
 /// Sets (or clears, with nullptr) the library's log callback (dp_set_log_callback). It may be
 /// called on any thread, planner workers included, so it must be thread-safe and must not
-/// throw; `userdata` is passed back unchanged and must outlive the callback.
+/// throw (an exception cannot cross the C callback: catch everything inside it); `userdata` is
+/// passed back unchanged and must stay valid until the callback is replaced, which waits for
+/// calls in flight. Inside the callback, set_log_callback throws (DP_STATUS_ERR_INVALID_ARGUMENT)
+/// and what failing DragonPath calls would log is dropped.
 inline void set_log_callback(DpLogCallback callback, void* userdata = nullptr) {
     check(dp_set_log_callback(callback, userdata));
 }
@@ -690,9 +694,14 @@ public:
         check(dp_planner_create_streaming(stream.get(), params ? &p : nullptr, &h));
         h_ = detail::Handle<DpPlanner, dp_planner_free>(h);
     }
+    /// A planner on a streaming scene with `params`.
+    Planner(const Stream& stream, const DpPlannerParams& params) : Planner(stream, &params) {}
     void set_story(const std::vector<uint32_t>& actions) {
         check(dp_planner_set_story(h_.get(), actions.data(), actions.size(), nullptr, nullptr));
     }
+    /// A story of action indices written in place, `set_story({sit})` included (a one-element
+    /// list would otherwise be ambiguous with the Step overload).
+    void set_story(std::initializer_list<uint32_t> actions) { set_story(std::vector<uint32_t>(actions)); }
     /// A story step: an action and, optionally, the position it is fixed at (paper 6.3).
     struct Step {
         uint32_t action;

@@ -7,7 +7,7 @@ use super::types::DpLogCallback;
 use super::types::DpStatus;
 use crate::plan::PlanError;
 use crate::scene::SceneError;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::ffi::{CStr, CString, c_char, c_void};
 
 /// What an API body returns: a value, or the status to return (its message already recorded).
@@ -15,6 +15,9 @@ pub(crate) type Fallible<T = ()> = Result<T, DpStatus>;
 
 thread_local! {
     static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
+    /// This thread is inside the log callback: what it logs is dropped, and it may not replace
+    /// the callback (the call holds the callback's lock, so either would wait on itself).
+    static IN_LOG: Cell<bool> = const { Cell::new(false) };
 }
 
 /// Records `msg` as this thread's last error, logs it and returns `status` (to wrap in `Err`).
@@ -36,22 +39,44 @@ struct LogSink {
 
 static LOG: parking_lot::RwLock<Option<LogSink>> = parking_lot::RwLock::new(None);
 
-/// Sends a message to the log callback, if one is set.
+/// Sends a message to the log callback, if one is set, unless this thread is inside it (a
+/// DragonPath call that fails in the callback is not logged again).
 pub(crate) fn log(level: u32, msg: &str) {
+    if IN_LOG.with(Cell::get) {
+        return;
+    }
+    // Held through the call: once `set_log` returns, no thread is still in the old callback.
     let g = LOG.read();
     if let Some(sink) = g.as_ref() {
         let c = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+        /// Clears `IN_LOG` however the call ends.
+        struct Inside;
+        impl Drop for Inside {
+            fn drop(&mut self) {
+                IN_LOG.with(|f| f.set(false));
+            }
+        }
+        IN_LOG.with(|f| f.set(true));
+        let _inside = Inside;
         // The callback and its userdata were registered together by the caller, who promised
         // they stay valid until replaced; the message outlives the call.
         (sink.cb)(sink.userdata as *mut c_void, level, c.as_ptr());
     }
 }
 
-pub(crate) fn set_log(cb: DpLogCallback, userdata: *mut c_void) {
+/// Replaces the log callback; `ErrInvalidArgument` from inside the callback itself.
+pub(crate) fn set_log(cb: DpLogCallback, userdata: *mut c_void) -> Fallible {
+    if IN_LOG.with(Cell::get) {
+        return Err(fail(
+            DpStatus::ErrInvalidArgument,
+            "dp_set_log_callback called from inside the log callback",
+        ));
+    }
     *LOG.write() = cb.map(|cb| LogSink {
         cb,
         userdata: userdata as usize,
     });
+    Ok(())
 }
 
 /// Runs an API body; `Ok` becomes `DP_STATUS_OK`, `Err(s)` becomes `s`, and a panic becomes

@@ -53,7 +53,10 @@ pub unsafe extern "C" fn dp_last_error_message(
 }
 
 /// Sets (or clears, with NULL) the log callback. It may be called on any thread, including
-/// planner worker threads, so it must be thread-safe; `userdata` is passed back unchanged.
+/// planner worker threads, so it must be thread-safe and must not unwind (no C++ exception out
+/// of it); `userdata` is passed back unchanged. Once this returns, no thread is still in the
+/// old callback. From inside the callback it is `DP_STATUS_ERR_INVALID_ARGUMENT`, and what a
+/// DragonPath call made there logs is dropped (either would otherwise wait on itself).
 ///
 /// # Safety
 /// `callback` must stay callable with `userdata` until replaced.
@@ -62,10 +65,7 @@ pub unsafe extern "C" fn dp_set_log_callback(
     callback: DpLogCallback,
     userdata: *mut c_void,
 ) -> DpStatus {
-    boundary(|| {
-        set_log(callback, userdata);
-        Ok(())
-    })
+    boundary(|| set_log(callback, userdata))
 }
 
 /// 1 if this library has the learned predictor (`dp_predictor_*`, built with the `onnx`

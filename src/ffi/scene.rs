@@ -1,8 +1,8 @@
 //! `DpScene`: loading, saving and querying a scene.
 
 use super::boundary::{
-    Fallible, arg, boundary, fail, free_box, new_box, out, path_arg, scene_fail, scene_status,
-    sized, str_arg, write_items, write_str,
+    Fallible, arg, boundary, fail, free_box, new_box, out, path_arg, room, scene_fail,
+    scene_status, sized, str_arg, write_items, write_str,
 };
 use super::types::*;
 use crate::plan::UserPose;
@@ -406,6 +406,11 @@ pub unsafe extern "C" fn dp_scene_export_surface_leaves(
             .map(UserPose::try_from)
             .transpose()?;
         let prep = s.inner.prepared();
+        // The size probe (and a buffer too small) answered from the count, before the depth
+        // map and the leaves are made: a binding probes, then fills.
+        out!(out_count, "out_count");
+        // SAFETY: out_count checked non-NULL.
+        unsafe { room(out.is_null(), cap, prep.surface.len(), out_count) }?;
         let map = pose.map(|p| crate::plan::visibility::DepthMap::render_tiled(sc, prep, &p, 320));
         let o = sc.octree();
         let items: Vec<DpLeafInfo> = prep

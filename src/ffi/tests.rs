@@ -247,8 +247,57 @@ fn miri_plan_through_the_worker_and_read_the_result() {
     }
 }
 
+/// Serialises the tests that set the process-wide log callback.
+static LOG_CALLBACK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 thread_local! {
     static ERRORS_LOGGED_HERE: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+    static CALLS_HERE: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+    static REPLACED_INSIDE: std::cell::Cell<Option<u32>> = const { std::cell::Cell::new(None) };
+}
+
+/// A log callback that calls back into the library: a failing call, then an attempt to clear
+/// itself.
+extern "C" fn reentering(_: *mut std::ffi::c_void, _: u32, _: *const c_char) {
+    CALLS_HERE.with(|c| c.set(c.get() + 1));
+    let mut info = DpSceneInfo::default();
+    // SAFETY: NULL scene on purpose; valid out-pointer.
+    unsafe { dp_scene_info(null(), &mut info) };
+    // SAFETY: clearing the callback takes no pointers.
+    let s = unsafe { dp_set_log_callback(None, null_mut()) };
+    REPLACED_INSIDE.with(|r| r.set(Some(s as u32)));
+}
+
+#[test]
+fn miri_a_log_callback_that_calls_the_library_neither_recurses_nor_deadlocks() {
+    let _one = LOG_CALLBACK.lock().unwrap_or_else(|e| e.into_inner());
+    // SAFETY: the callback is thread-safe (thread-local state only); NULL scene on purpose.
+    unsafe {
+        assert_eq!(
+            dp_set_log_callback(Some(reentering), null_mut()),
+            DpStatus::Ok
+        );
+        CALLS_HERE.with(|c| c.set(0));
+        let mut info = DpSceneInfo::default();
+        assert_eq!(dp_scene_info(null(), &mut info), DpStatus::ErrNullArgument);
+        assert_eq!(
+            CALLS_HERE.with(|c| c.get()),
+            1,
+            "the failure inside is not logged"
+        );
+        assert_eq!(
+            REPLACED_INSIDE.with(|r| r.get()),
+            Some(DpStatus::ErrInvalidArgument as u32),
+            "the callback cannot replace itself"
+        );
+        assert_eq!(last_error_text(), "scene is NULL", "the outer error stands");
+        // Still set: the next failure reaches it again.
+        assert_eq!(dp_scene_info(null(), &mut info), DpStatus::ErrNullArgument);
+        assert_eq!(CALLS_HERE.with(|c| c.get()), 2);
+        assert_eq!(dp_set_log_callback(None, null_mut()), DpStatus::Ok);
+        assert_eq!(dp_scene_info(null(), &mut info), DpStatus::ErrNullArgument);
+        assert_eq!(CALLS_HERE.with(|c| c.get()), 2, "cleared from outside");
+    }
 }
 
 extern "C" fn count_errors(_: *mut std::ffi::c_void, level: u32, _: *const c_char) {
@@ -259,6 +308,7 @@ extern "C" fn count_errors(_: *mut std::ffi::c_void, level: u32, _: *const c_cha
 
 #[test]
 fn miri_size_probe_leaves_the_last_error_alone() {
+    let _one = LOG_CALLBACK.lock().unwrap_or_else(|e| e.into_inner());
     // SAFETY: the tiny scene's bytes; NULL buffers on purpose; the callback is thread-safe.
     unsafe {
         let mut s = null_mut();
@@ -298,6 +348,15 @@ fn miri_size_probe_leaves_the_last_error_alone() {
         );
         assert!(last_error_text().contains("needed"));
         assert_eq!(ERRORS_LOGGED_HERE.with(|c| c.get()), logged + 1);
+        // The probe's count (answered before the leaves are made) is the count a fill gives.
+        let mut need = 0;
+        let _ = dp_scene_export_surface_leaves(s, null(), 4, null_mut(), 0, &mut need);
+        let mut all = vec![DpLeafInfo::default(); need];
+        assert_eq!(
+            dp_scene_export_surface_leaves(s, null(), 4, all.as_mut_ptr(), need, &mut n),
+            DpStatus::Ok
+        );
+        assert_eq!(n, need);
         dp_set_log_callback(None, null_mut());
         dp_scene_free(s);
     }

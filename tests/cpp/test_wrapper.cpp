@@ -241,8 +241,8 @@ static void streamed(const dragonpath::Scene& scene, const DpReplanRequest& r) {
     DpStreamStats st = stream.stats();
     expect(st.resident > 0 && st.resident < st.regions && st.load_errors == 0, "only the regions near the focus load");
     expect(stream.scene().info().leaf_count < scene.info().leaf_count, "the snapshot holds less than the scene");
-    dragonpath::Planner planner(stream);
-    planner.set_story(std::vector<uint32_t>{scene.find_action("sit")});
+    dragonpath::Planner planner(stream, dragonpath::Planner::params_default());
+    planner.set_story({scene.find_action("sit")});
     uint64_t t = planner.request(r);
     expect(planner.wait(t, 60000) == DP_JOB_STATE_DONE, "streamed plan finishes");
     expect((planner.take_result(t).metrics().flags & DP_RESULT_UNKNOWN_NEARBY) != 0, "unknown regions within D_max are flagged");
