@@ -2,7 +2,7 @@
 
 use super::boundary::{
     Fallible, arg, boundary, fail, free_box, new_box, out, path_arg, room, scene_fail,
-    scene_status, sized, str_arg, write_items, write_str,
+    scene_status, sized, slice_arg, str_arg, write_items, write_str,
 };
 use super::types::*;
 use crate::plan::UserPose;
@@ -150,10 +150,11 @@ pub unsafe extern "C" fn dp_scene_load_file(
 }
 
 /// Loads a scene from `.dpscene` bytes (e.g. a StreamingAssets file read as bytes). The bytes
-/// are copied; the caller keeps ownership of `data`.
+/// are copied; the caller keeps ownership of `data`. No bytes (`len` 0, `data` may then be
+/// NULL, as an empty `std::vector`'s is) are `DP_STATUS_ERR_CORRUPT_DATA`, like any truncated file.
 ///
 /// # Safety
-/// `data` is valid for `len` bytes; `out_scene` is valid.
+/// `data` is valid for `len` bytes (or NULL with `len` 0); `out_scene` is valid.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn dp_scene_load_memory(
     data: *const u8,
@@ -162,9 +163,8 @@ pub unsafe extern "C" fn dp_scene_load_memory(
 ) -> DpStatus {
     boundary(|| {
         out!(out_scene, "out_scene");
-        out!(data, "data");
-        // SAFETY: data valid for len bytes per the contract.
-        let bytes = unsafe { std::slice::from_raw_parts(data, len) };
+        // SAFETY: data valid for len bytes per the contract (NULL only with len 0).
+        let bytes = unsafe { slice_arg(data, len, "data") }?;
         let s = Scene::from_bytes(bytes).map_err(|e| scene_fail(&e))?;
         // SAFETY: out_scene checked non-NULL.
         unsafe { *out_scene = new_scene(s) };
