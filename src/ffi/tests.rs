@@ -82,7 +82,11 @@ fn miri_corrupt_and_null_inputs_are_refused_without_touching_outputs() {
             dp_scene_load_memory(null(), 0, &mut s),
             DpStatus::ErrCorruptData
         );
-        assert!(last_error_text().contains("truncated"), "{}", last_error_text());
+        assert!(
+            last_error_text().contains("truncated"),
+            "{}",
+            last_error_text()
+        );
         assert_eq!(
             dp_scene_load_memory(junk.as_ptr(), junk.len(), null_mut()),
             DpStatus::ErrNullArgument
