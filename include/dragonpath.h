@@ -1840,10 +1840,11 @@ DpStatus dp_scene_load_file(const char *path, struct DpScene **out_scene);
 
 /**
  * Loads a scene from `.dpscene` bytes (e.g. a StreamingAssets file read as bytes). The bytes
- * are copied; the caller keeps ownership of `data`.
+ * are copied; the caller keeps ownership of `data`. No bytes (`len` 0, `data` may then be
+ * NULL, as an empty `std::vector`'s is) are `DP_STATUS_ERR_CORRUPT_DATA`, like any truncated file.
  *
  * # Safety
- * `data` is valid for `len` bytes; `out_scene` is valid.
+ * `data` is valid for `len` bytes (or NULL with `len` 0); `out_scene` is valid.
  */
 DpStatus dp_scene_load_memory(const uint8_t *data, size_t len, struct DpScene **out_scene);
 
@@ -2090,7 +2091,8 @@ DpStatus dp_world_remove_chunk(struct DpWorld *world,
 /**
  * Adds obstacle `obstacle_id` or moves it to `obstacle` (microseconds: call it every frame
  * for each pedestrian). Planners see obstacles at their next request; the leaves an obstacle
- * comes within the clearance of are neither flown through nor chosen as places.
+ * comes within the clearance of are neither flown through nor chosen as places. Setting an
+ * obstacle to what it already is leaves the obstacle version (`dp_world_versions`) as it is.
  *
  * # Safety
  * `world` is live; `obstacle` valid.

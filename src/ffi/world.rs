@@ -233,7 +233,8 @@ fn obstacle_from(o: &DpObstacle) -> Fallible<Obstacle> {
 
 /// Adds obstacle `obstacle_id` or moves it to `obstacle` (microseconds: call it every frame
 /// for each pedestrian). Planners see obstacles at their next request; the leaves an obstacle
-/// comes within the clearance of are neither flown through nor chosen as places.
+/// comes within the clearance of are neither flown through nor chosen as places. Setting an
+/// obstacle to what it already is leaves the obstacle version (`dp_world_versions`) as it is.
 ///
 /// # Safety
 /// `world` is live; `obstacle` valid.

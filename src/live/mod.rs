@@ -480,7 +480,9 @@ impl World {
     }
 
     /// Adds or moves obstacle `id` (cheap: a map insert under a short lock; planners read the
-    /// obstacles at their next request).
+    /// obstacles at their next request). Setting an obstacle to what it already is changes
+    /// nothing, the obstacle version included: an engine that sets its tracked people every
+    /// frame does not make its flown path look changed every frame.
     pub fn set_obstacle(&self, id: ObstacleId, obstacle: Obstacle) -> Result<(), BakeError> {
         obstacle
             .validate()
@@ -493,8 +495,9 @@ impl World {
                 max: MAX_OBSTACLES as u64,
             });
         }
-        g.0.insert(id, obstacle);
-        g.1 += 1;
+        if g.0.insert(id, obstacle) != Some(obstacle) {
+            g.1 += 1;
+        }
         Ok(())
     }
 

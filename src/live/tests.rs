@@ -357,3 +357,34 @@ fn updates_interleaved_with_replans_on_four_threads_never_show_a_half_updated_sc
     let now: BTreeMap<ChunkId, SceneMesh> = all.iter().cloned().collect();
     assert_eq!(diff(&world.scene().scene, &full_bake(&world, &now)), None);
 }
+
+#[test]
+fn setting_an_obstacle_to_what_it_is_leaves_the_obstacle_version() {
+    let soup = generate(Preset::Small, 1);
+    let w = World::new(params_for(&soup)).unwrap();
+    let ball = Obstacle::Sphere {
+        center: Vec3::new(1.0, 2.0, 3.0),
+        radius: 0.5,
+    };
+    let v0 = w.versions().1;
+    w.set_obstacle(7, ball).unwrap();
+    assert_eq!(w.versions().1, v0 + 1, "a new obstacle");
+    for _ in 0..3 {
+        w.set_obstacle(7, ball).unwrap();
+    }
+    assert_eq!(
+        w.versions().1,
+        v0 + 1,
+        "the same obstacle again, every frame"
+    );
+    let moved = Obstacle::Sphere {
+        center: Vec3::new(1.0, 2.0, 3.01),
+        radius: 0.5,
+    };
+    w.set_obstacle(7, moved).unwrap();
+    assert_eq!(w.versions().1, v0 + 2, "moved by a centimetre");
+    w.set_obstacle(8, moved).unwrap();
+    assert_eq!(w.versions().1, v0 + 3, "the same shape under another id");
+    assert!(w.remove_obstacle(7));
+    assert_eq!(w.versions().1, v0 + 4);
+}
