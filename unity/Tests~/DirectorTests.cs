@@ -203,6 +203,53 @@ static class DirectorTests
         }
     }
 
+    /// <summary>A setting the planner refuses (a negative flight speed, so every handover request
+    /// is refused): Update never throws, PlanFailed reports it once, not at every trigger, the
+    /// flight goes on, and once the speed is fixed the next trigger plans again.</summary>
+    static void RefusedRequestsReportOnce(SceneData scene)
+    {
+        using (var planner = MakePlanner(scene, 0f))
+        using (var flight = new StoryFlight())
+        {
+            var delayed = new DelayedPlanner(planner, 0.1);
+            flight.Speed = 3f;
+            var director = new StoryDirector(delayed, flight, 3);
+            var failures = new List<string>();
+            int ready = 0;
+            director.PlanFailed += m => failures.Add(m);
+            director.PlanReady += r => ready++;
+            const float dt = 0.02f;
+            double t = 0;
+            bool threw = false;
+            Action<int> run = frames =>
+            {
+                for (int f = 0; f < frames; f++, t += dt)
+                {
+                    delayed.Now = t;
+                    var user = UserAt(t, 1.2f, 6f); // a trigger every metre
+                    try { director.Update(t, BindingTests.UserPose(user, 0f), user, Vector3.forward); }
+                    catch (Exception) { threw = true; }
+                    flight.Step(dt);
+                }
+            };
+            run(50); // the first plan: no creature flying yet, so no speed in the request
+            Expect(ready >= 1 && failures.Count == 0 && flight.Plan != null, "the first plans are taken (" + ready + ", " + failures.Count + " failures)");
+            int readyBefore = ready;
+            flight.Speed = -1f;
+            int requests = director.Requests;
+            run(300); // 6 s of walking: several triggers
+            Expect(!threw, "Update never throws for a refused request");
+            Expect(director.RequestsRefused >= 3, "every trigger was refused (" + director.RequestsRefused + ")");
+            Expect(failures.Count == 1 && failures[0].Contains("speed"), "reported once, naming the speed: " + string.Join(" | ", failures));
+            Expect(director.Requests == requests && !director.Busy, "nothing was queued (" + director.Requests + " requests)");
+            Expect(flight.Plan != null, "the flight goes on with the plan it had");
+            flight.Speed = 3f;
+            run(100);
+            Expect(director.Requests > requests && ready > readyBefore, "fixed, the next trigger plans again (" + director.Requests + " requests, " + ready + " ready)");
+            Expect(failures.Count == 1, "and nothing more is reported (" + failures.Count + ")");
+        }
+    }
+
     /// <summary>A replan requested just before the creature reaches its next action lands after
     /// it: that plan starts with the action just done, so it is dropped and requested again.</summary>
     static void DoneActionsKept(SceneData scene)
@@ -584,6 +631,7 @@ static class DirectorTests
             names[0] = "changed";
             Expect(scene.ActionNames[0] == "drink", "ActionNames is a copy");
             HandoverFlight(scene);
+            RefusedRequestsReportOnce(scene);
             DoneActionsKept(scene);
             Starvation(scene);
             Deadline(scene);

@@ -145,9 +145,10 @@ namespace DragonPath
                 _planner.SetStory(ids);
                 flight.Core.ActionNames = data.ActionNames;
             }
-            catch (DragonPathException e)
+            catch (Exception e)
             {
-                // e.g. a story action the scene does not have: say so once, not every frame.
+                // e.g. a story action the scene does not have, or no story, or no plugin: say so
+                // once, not every frame, and leave no planner (nor its thread) behind.
                 Debug.LogError("DragonPath: cannot start the director: " + e.Message);
                 if (_planner != null) _planner.Dispose();
                 _planner = null;
@@ -233,13 +234,31 @@ namespace DragonPath
             var t = cam.transform;
             var reg = Registration;
             var pose = reg.ToScenePose(t.position, t.rotation, verticalFov, aspect, cam.nearClipPlane, cam.farClipPlane);
-            Core.Update(Time.realtimeSinceStartup, pose, reg.ToLocalPoint(t.position), reg.ToLocalDirection(t.forward));
+            try
+            {
+                Core.Update(Time.realtimeSinceStartup, pose, reg.ToLocalPoint(t.position), reg.ToLocalDirection(t.forward));
+                _updateError = null;
+            }
+            catch (DragonPathException e)
+            {
+                // Refused requests arrive as PlanFailed; anything else from the planner is
+                // reported once per message, and the next frame tries again.
+                if (e.Message != _updateError) Debug.LogError("DragonPath director: " + e.Message);
+                _updateError = e.Message;
+            }
         }
+
+        string _updateError;
 
         void OnDestroy()
         {
             if (Core != null) Core.Stop();
-            if (_planner != null) _planner.Dispose();
+            if (_planner == null) return;
+            // Freeing a planner joins its worker (until its plan reaches the next annealing step,
+            // tens of ms on a headset): off the main thread, so a scene change does not stall.
+            var planner = _planner;
+            _planner = null;
+            System.Threading.ThreadPool.QueueUserWorkItem(_ => planner.Dispose());
         }
     }
 }

@@ -1,3 +1,4 @@
+using System;
 using System.Collections.Generic;
 using UnityEngine;
 
@@ -63,8 +64,10 @@ namespace DragonPath
                 Core = new SpatialMapCore(new DragonPathWorld(p), true);
                 Core.OnChunkError = (id, e) => Debug.LogError("DragonPath: spatial mesh " + id + " refused: " + e.Message);
             }
-            catch (DragonPathException e)
+            catch (Exception e)
             {
+                // A refused parameter, or no plugin at all (DllNotFoundException): disabled, so
+                // the director reports it instead of waiting for the world.
                 Debug.LogError("DragonPath: cannot create the spatial map's world: " + e.Message);
                 enabled = false;
             }

@@ -53,7 +53,8 @@ namespace DragonPath
     /// <para>Events, all raised synchronously on the thread that calls <see cref="Update"/> and
     /// <see cref="StoryFlight.Step"/> (Unity's main thread; the planner's worker never calls
     /// managed code), in this order: <see cref="PlanReady"/> or <see cref="PlanFailed"/> (at
-    /// most one per <see cref="Update"/>; never an action before the first PlanReady, since the
+    /// most one per <see cref="Update"/> for a result, and a PlanFailed after it for a request the
+    /// planner refused in that Update; never an action before the first PlanReady, since the
     /// flight has nothing to fly until then), <see cref="ActionStarted"/> for each story action
     /// as the creature reaches it, in story order, each once, and <see cref="StoryDone"/> right
     /// after the last one. StoryDone is the last event: the request still running then is
@@ -75,7 +76,11 @@ namespace DragonPath
         /// <summary>A plan was taken and is now flown (owned by the flight: do not dispose).</summary>
         public event Action<PlanResult> PlanReady;
         /// <summary>A request failed (the native message); the flight goes on with the plan it
-        /// had, and the next trigger requests again.</summary>
+        /// had, and the next trigger requests again. Also raised when the planner refuses a
+        /// request outright (e.g. a negative speed or a camera the frustum cannot be made of:
+        /// <see cref="RequestsRefused"/>), once until a request is accepted again, so a bad
+        /// setting reports once instead of at every trigger, and never throws out of
+        /// <see cref="Update"/>.</summary>
         public event Action<string> PlanFailed;
         /// <summary>The creature reached a story action and starts it: (index in the story,
         /// action name as the scene names it). Raised from the flight's
@@ -92,6 +97,9 @@ namespace DragonPath
         public int Requests { get; private set; }
         public int Superseded { get; private set; }
         public int Discarded { get; private set; }
+        /// <summary>Requests the planner refused (<see cref="PlanFailed"/>); none was queued.</summary>
+        public int RequestsRefused { get; private set; }
+        string _refusal; // the last refusal reported, until a request is accepted
         /// <summary>Replans triggered because the flown result was blocked, and checks made.</summary>
         public int BlockedReplans { get; private set; }
         public int BlockChecks { get; private set; }
@@ -206,11 +214,32 @@ namespace DragonPath
             if (_blockPending) { _blockPending = false; _blockRequested = true; }
             if (_checker != null) _versionAtRequest = _checker.WorldVersion; // before the worker reads the world
             _doneAtRequest = _flight.ActionsDone;
-            _handover = _flight.Plan != null;
-            _ticket = _handover
-                ? _planner.RequestHandover(pose, _flight.Plan, _flight.Follower.Distance,
-                    _flight.Follower.Finished ? 0f : _flight.Speed, _doneAtRequest, HandoverLeadMs)
-                : _planner.Request(pose, false, Vector3.zero, Vector3.zero, _doneAtRequest);
+            bool handover = _flight.Plan != null;
+            ulong ticket;
+            try
+            {
+                ticket = handover
+                    ? _planner.RequestHandover(pose, _flight.Plan, _flight.Follower.Distance,
+                        _flight.Follower.Finished ? 0f : _flight.Speed, _doneAtRequest, HandoverLeadMs)
+                    : _planner.Request(pose, false, Vector3.zero, Vector3.zero, _doneAtRequest);
+            }
+            catch (DragonPathException e)
+            {
+                // Nothing was queued: the running request (if any) goes on; a block stays to be
+                // requested; the next trigger tries again.
+                RequestsRefused++;
+                if (_blockRequested) { _blockRequested = false; _blockPending = true; }
+                if (e.Message != _refusal)
+                {
+                    _refusal = e.Message;
+                    var f = PlanFailed;
+                    if (f != null) f(e.Message);
+                }
+                return;
+            }
+            _refusal = null;
+            _handover = handover;
+            _ticket = ticket;
             _requestedAt = now;
             Requests++;
         }
@@ -221,7 +250,16 @@ namespace DragonPath
             var state = _planner.Poll(_ticket);
             if (state == DpJobState.Done)
             {
-                var result = _planner.TakeResult(_ticket);
+                PlanResult result;
+                try { result = _planner.TakeResult(_ticket); }
+                catch (DragonPathException e)
+                {
+                    _ticket = 0;
+                    _blockRequested = false;
+                    var f = PlanFailed;
+                    if (f != null) f(e.Message);
+                    return;
+                }
                 _ticket = 0;
                 _latencies[_latencyNext] = now - _requestedAt;
                 _latencyNext = (_latencyNext + 1) % _latencies.Length;
