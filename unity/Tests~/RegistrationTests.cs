@@ -77,6 +77,24 @@ static class RegistrationTests
             }
         }
         Expect(worst < 1e-5f, "ToScene(FromScene(p)) == p within 1e-5 per coordinate for rotated, translated roots (" + worst + " m)");
+        // The batch form (a spatial mesh's vertices) gives the same numbers as one at a time.
+        int same = 0, total = 0, untouched = 0;
+        foreach (var r in Roots)
+        {
+            var reg = new SceneRegistration(r.t, r.Q);
+            var pts = new Vector3[40];
+            for (int i = 0; i < pts.Length; i++) pts[i] = r.t + V(3 - 0.4f * i, 1.5f + 0.1f * i, 0.9f * i - 20);
+            var last = pts[pts.Length - 1];
+            var one = new Vector3[pts.Length];
+            for (int i = 0; i < pts.Length; i++) one[i] = reg.ToLocalPoint(pts[i]);
+            reg.ToLocalPoints(pts, pts.Length - 1); // the last stays as it was
+            for (int i = 0; i < pts.Length - 1; i++, total++)
+                if (pts[i].x == one[i].x && pts[i].y == one[i].y && pts[i].z == one[i].z) same++;
+            var l = pts[pts.Length - 1];
+            if (l.x == last.x && l.y == last.y && l.z == last.z) untouched++;
+        }
+        Expect(untouched == Roots.Length, "only the first count points are converted");
+        Expect(same == total, "ToLocalPoints equals ToLocalPoint point for point (" + same + " of " + total + ")");
         Expect(worstWorld < 1e-5f, "and FromScene(ToScene(w)) == w within 1e-5 (" + worstWorld + " m)");
         // 2 km out, a float's spacing is 1.2e-4 m: the round trip is as good as the coordinates.
         var far = new SceneRegistration(Roots[3].t, Roots[3].Q);

@@ -90,8 +90,8 @@ namespace DragonPath
             // Unity's mesh API works on the main thread only: read and transform here.
             var vertices = mf.sharedMesh.vertices;
             var t = mf.transform;
-            var reg = Registration;
-            for (int i = 0; i < vertices.Length; i++) vertices[i] = reg.ToLocalPoint(t.TransformPoint(vertices[i]));
+            for (int i = 0; i < vertices.Length; i++) vertices[i] = t.TransformPoint(vertices[i]);
+            Registration.ToLocalPoints(vertices, vertices.Length);
             Core.Submit(ChunkId(mf), vertices, mf.sharedMesh.triangles, null);
         }
 

@@ -124,6 +124,19 @@ namespace DragonPath
             var p = Position;
             return Rotate(Inverse(Rotation), (double)world.x - p.x, (double)world.y - p.y, (double)world.z - p.z, 0, 0, 0);
         }
+        /// <summary><see cref="ToLocalPoint"/> of the first <paramref name="count"/> points, in
+        /// place, with the root's pose read once (a mesh's thousands of vertices would otherwise
+        /// ask Unity for it per vertex); the same numbers.</summary>
+        public void ToLocalPoints(Vector3[] points, int count)
+        {
+            var p = Position;
+            var inv = Inverse(Rotation);
+            for (int i = 0; i < count; i++)
+            {
+                var w = points[i];
+                points[i] = Rotate(inv, (double)w.x - p.x, (double)w.y - p.y, (double)w.z - p.z, 0, 0, 0);
+            }
+        }
         /// <summary>A world direction in the root's local space: rotated, not translated.</summary>
         public Vector3 ToLocalDirection(Vector3 world) { return Rotate(Inverse(Rotation), world.x, world.y, world.z, 0, 0, 0); }
         public Quaternion ToLocalRotation(Quaternion world) { return Inverse(Rotation) * world; }
