@@ -129,12 +129,8 @@ namespace DragonPath
 
         void OnDestroy()
         {
-            if (Core == null) return;
-            // Disposing joins the mesh worker (it may be inside a chunk update, milliseconds) and
-            // frees the world: off the main thread, as the director frees its planner.
-            var core = Core;
+            if (Core != null) Core.Dispose();
             Core = null;
-            System.Threading.ThreadPool.QueueUserWorkItem(_ => core.Dispose());
         }
     }
 }
