@@ -361,15 +361,15 @@ struct BakeArgs {
     #[arg(long, group = "source")]
     osm: Option<PathBuf>,
     /// Bake only this part of --osm: SOUTH,WEST,NORTH,EAST in degrees.
-    #[arg(long, requires = "osm", value_parser = parse_bbox)]
+    #[arg(long, requires = "osm", value_parser = parse_bbox, allow_hyphen_values = true)]
     bbox: Option<[f64; 4]>,
     /// Bake only the square of half-side RADIUS_M metres around a point of --osm:
     /// LAT,LON,RADIUS_M.
-    #[arg(long, requires = "osm", value_parser = parse_around)]
+    #[arg(long, requires = "osm", value_parser = parse_around, allow_hyphen_values = true)]
     around: Option<[f64; 3]>,
     /// Scene origin for --osm: LAT,LON[,HEIGHT] (degrees; metres above the WGS84 ellipsoid,
     /// default 0). Default: the centre of what is baked.
-    #[arg(long, requires = "osm", value_parser = parse_origin)]
+    #[arg(long, requires = "osm", value_parser = parse_origin, allow_hyphen_values = true)]
     origin: Option<[f64; 3]>,
     /// Elevation grid for --osm (GeoTIFF or ESRI ASCII grid in WGS84 degrees, heights in
     /// metres): the ground and everything on it follow it. Without it the ground is flat.
@@ -385,7 +385,7 @@ struct BakeArgs {
     #[arg(long, default_value_t = 1.0)]
     clearance: f32,
     /// Add a virtual pond: X,Y,Z,RADIUS (metres; Y is the ground height). Repeatable.
-    #[arg(long, value_parser = parse_pond)]
+    #[arg(long, value_parser = parse_pond, allow_hyphen_values = true)]
     pond: Vec<[f32; 4]>,
     /// Predict compatibility with this ONNX model instead of the semantic prior: a full
     /// predictor (contract a) or, with --head, a backbone (contract b).
@@ -403,8 +403,10 @@ struct BakeArgs {
     /// Images per model run.
     #[arg(long, default_value_t = 64, requires = "model")]
     batch: usize,
-    /// Side of the built-in renderer's location images, pixels (0: the model's input, ≤ 64).
-    #[arg(long, default_value_t = 0, requires = "model")]
+    /// Side of the built-in renderer's location images, pixels (0: the model's input size up
+    /// to 64; at most 256).
+    #[arg(long, default_value_t = 0, requires = "model",
+          value_parser = clap::value_parser!(u32).range(0..=i64::from(dragonpath::bake::predict::MAX_RENDER_SIDE)))]
     render_side: u32,
     /// Store the scene by regions of about this edge, metres (rounded up to a power of two
     /// voxels; file version 3): what a streaming scene loads piece by piece, and what a bake
@@ -823,7 +825,31 @@ fn bake_with_bar(soup: &TriangleSoup, params: &BakeParams, quiet: bool) -> Res<S
     Ok(scene)
 }
 
+/// Options that only mean something with one source, given without it: refused, not ignored.
+fn check_bake_sources(a: &BakeArgs) -> Result<(), String> {
+    let needs = [
+        (a.bbox.is_some(), "--bbox", a.osm.is_some(), "--osm"),
+        (a.around.is_some(), "--around", a.osm.is_some(), "--osm"),
+        (a.origin.is_some(), "--origin", a.osm.is_some(), "--osm"),
+        (a.dem.is_some(), "--dem", a.osm.is_some(), "--osm"),
+        (a.labels.is_some(), "--labels", a.mesh.is_some(), "--mesh"),
+        (a.label.is_some(), "--label", a.mesh.is_some(), "--mesh"),
+    ];
+    for (given, name, has, source) in needs {
+        if given && !has {
+            return Err(format!("{name} applies to {source} only"));
+        }
+    }
+    if a.label.is_some() && a.labels.is_some() {
+        return Err(
+            "--label and --labels: give one (one label for every triangle, or a mapping)".into(),
+        );
+    }
+    Ok(())
+}
+
 fn cmd_bake(a: BakeArgs) -> Res<()> {
+    check_bake_sources(&a)?;
     let t = Instant::now();
     let mut osm = None;
     let mut soup = if let Some(p) = a.preset {
@@ -1207,4 +1233,77 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     std::process::exit(exit_code());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bake's arguments as the shell would give them.
+    fn bake_args(args: &[&str]) -> BakeArgs {
+        let argv = ["dragonpath", "bake"].iter().chain(args).copied();
+        match Cli::try_parse_from(argv)
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"))
+            .cmd
+        {
+            Cmd::Bake(a) => *a,
+            _ => unreachable!("a bake"),
+        }
+    }
+
+    #[test]
+    fn options_of_another_source_are_refused_not_ignored() {
+        let out = ["--out", "x.dpscene"];
+        for (extra, name) in [
+            (&["--bbox", "1,2,3,4"][..], "--bbox"),
+            (&["--around", "60,25,500"], "--around"),
+            (&["--origin", "60,25"], "--origin"),
+            (&["--dem", "nonexist.asc"], "--dem"),
+            (&["--labels", "nonexist.labels"], "--labels"),
+            (&["--label", "tree"], "--label"),
+        ] {
+            let args: Vec<&str> = ["--preset", "small"]
+                .iter()
+                .chain(extra)
+                .chain(&out)
+                .copied()
+                .collect();
+            let e = check_bake_sources(&bake_args(&args)).unwrap_err();
+            assert!(e.starts_with(name), "{args:?}: {e}");
+        }
+        let both = [
+            "--mesh", "m.obj", "--label", "tree", "--labels", "l.labels", "--out", "x",
+        ];
+        assert!(check_bake_sources(&bake_args(&both)).is_err());
+        let fine = ["--mesh", "m.obj", "--labels", "l.labels", "--out", "x"];
+        assert!(check_bake_sources(&bake_args(&fine)).is_ok());
+    }
+
+    #[test]
+    fn coordinates_south_and_west_parse_without_an_equals_sign() {
+        let a = bake_args(&[
+            "--osm",
+            "x.osm.pbf",
+            "--origin",
+            "-33.9,151.2",
+            "--around",
+            "-33.9,-151.2,500",
+            "--pond",
+            "-10,0,-10,3",
+            "--out",
+            "x",
+        ]);
+        assert_eq!(a.origin.map(|o| [o[0], o[1]]), Some([-33.9, 151.2]));
+        assert_eq!(a.around, Some([-33.9, -151.2, 500.0]));
+        assert_eq!(a.pond, vec![[-10.0, 0.0, -10.0, 3.0]]);
+        let b = bake_args(&[
+            "--osm",
+            "x.osm.pbf",
+            "--bbox",
+            "-34,151,-33,152",
+            "--out",
+            "x",
+        ]);
+        assert_eq!(b.bbox, Some([-34.0, 151.0, -33.0, 152.0]));
+    }
 }

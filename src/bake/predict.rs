@@ -48,6 +48,9 @@ pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
 pub const DEFAULT_INPUT_SIDE: usize = 224;
 /// Largest side the built-in renderer uses by default, pixels ([`PredictParams::render_side`]).
 pub const DEFAULT_RENDER_SIDE: u32 = 64;
+/// Largest [`PredictParams::render_side`], pixels: flat-shaded label colours gain nothing
+/// past it, and a batch's pixels are allocated from it.
+pub const MAX_RENDER_SIDE: u32 = 256;
 /// ONNX metadata key naming a full predictor's output columns, comma-separated.
 pub const ACTIONS_METADATA_KEY: &str = "dragonpath.actions";
 
@@ -380,8 +383,9 @@ pub struct PredictParams {
     /// Images per model run.
     pub batch: usize,
     /// Side of the built-in renderer's images, pixels (resized to the model's input after);
-    /// `0` renders at the model's input size up to [`DEFAULT_RENDER_SIDE`]. Flat-shaded label
-    /// colours carry no detail a larger render would add, and rays cost.
+    /// `0` renders at the model's input size up to [`DEFAULT_RENDER_SIDE`]; at most
+    /// [`MAX_RENDER_SIDE`]. Flat-shaded label colours carry no detail a larger render would
+    /// add, and rays cost.
     pub render_side: u32,
 }
 
@@ -482,6 +486,12 @@ pub fn predict_samples(
     params: &PredictParams,
     mut progress: Option<&mut dyn FnMut(f32) -> bool>,
 ) -> Result<(Vec<f32>, f64), BakeError> {
+    if params.render_side > MAX_RENDER_SIDE {
+        return Err(BakeError::Invalid(format!(
+            "render side {} px: at most {MAX_RENDER_SIDE} (0: the model's input size, up to {DEFAULT_RENDER_SIDE})",
+            params.render_side
+        )));
+    }
     let input_size = predictor.input_size();
     let side = |s: usize| match params.render_side {
         0 => s.min(DEFAULT_RENDER_SIDE as usize),
@@ -659,6 +669,15 @@ mod tests {
             render_side: 16,
         };
         let samples = sample_locations(&scene, 2).unwrap();
+        // A render side past the limit is refused before anything is allocated from it.
+        for side in [MAX_RENDER_SIDE + 1, 100_000, u32::MAX] {
+            let big = PredictParams {
+                render_side: side,
+                ..params
+            };
+            let e = predict_scene(&mut scene, &mut p, &big, None).unwrap_err();
+            assert!(e.to_string().contains("render side"), "{e}");
+        }
         let stats = predict_scene(&mut scene, &mut p, &params, None).unwrap();
         assert_eq!(stats.images, samples.len());
         assert!(scene.compat_source().starts_with("model:predictor.onnx#"));

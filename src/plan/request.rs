@@ -102,6 +102,16 @@ impl PlanRequest {
     }
 }
 
+/// How an error names the step at fault: "story step 2 (swim)", or "the creature" for the
+/// creature's own position ([`PlanError::BadPosition`]'s `usize::MAX`).
+fn step_name(step: usize, action: &str) -> String {
+    if step == usize::MAX {
+        "the creature".into()
+    } else {
+        format!("story step {step} ({action})")
+    }
+}
+
 /// Why no plan came out.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PlanError {
@@ -122,7 +132,7 @@ pub enum PlanError {
         known: String,
     },
     /// A fixed position or the creature is not in free space.
-    #[error("story step {step} ({action}): position {position} is {why}")]
+    #[error("{}: position {position} is {why}", step_name(*step, action))]
     BadPosition {
         /// Step index (the creature is reported as step `usize::MAX`).
         step: usize,

@@ -416,7 +416,25 @@ fn fixed_waypoints_stay_fixed_and_the_curve_passes_through_them() {
         vec![StoryStep::fixed("sit", Vec3::new(0.0, 5.0, -30.5))],
     );
     match plan(s, &bad, None) {
-        Err(PlanError::BadPosition { step: 0, why, .. }) => assert_eq!(why, "inside geometry"),
+        Err(e @ PlanError::BadPosition { step: 0, .. }) => {
+            assert!(
+                e.to_string().starts_with("story step 0 (sit): position"),
+                "{e}"
+            );
+            assert!(e.to_string().ends_with("is inside geometry"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The creature outside the scene is named as the creature, not as a step number.
+    let mut away = PlanRequest::new(user(), vec![StoryStep::new("sit")]);
+    away.creature = Some(Creature {
+        position: Vec3::new(1.0e4, 5.0, 0.0),
+        heading: Vec3::X,
+    });
+    match plan(s, &away, None) {
+        Err(e @ PlanError::BadPosition { .. }) => {
+            assert!(e.to_string().starts_with("the creature: position"), "{e}");
+        }
         other => panic!("{other:?}"),
     }
 }
