@@ -56,3 +56,31 @@ fn info_json_has_the_geo_frame_as_an_object_or_null() {
     let v: Value = serde_json::from_str(&info("seed-tiny.dpscene", true)).unwrap();
     assert!(v["geo"].is_null() && v.get("geo").is_some(), "{}", v["geo"]);
 }
+
+#[test]
+#[cfg(target_os = "linux")]
+fn a_full_stdout_is_an_error_with_a_message_not_a_panic() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full");
+    for json in [false, true] {
+        let p = seed("seed-tiny.dpscene");
+        let mut c = Command::new(env!("CARGO_BIN_EXE_dragonpath"));
+        c.args(["info", p.to_str().unwrap()]);
+        if json {
+            c.arg("--json");
+        }
+        let out = c
+            .stdout(full.try_clone().unwrap())
+            .output()
+            .expect("dragonpath runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "json {json}: {err}");
+        assert!(
+            err.contains("cannot write the output"),
+            "json {json}: {err}"
+        );
+        assert!(!err.contains("panicked"), "json {json}: {err}");
+    }
+}
