@@ -759,7 +759,10 @@ pub fn run(
     }
     for f in files {
         let name = f.display().to_string();
-        sources.push((name, Box::new(move || Ok(Scene::load(&f)?))));
+        sources.push((
+            name,
+            Box::new(move || Ok(Scene::load(&f).map_err(|e| format!("{}: {e}", f.display()))?)),
+        ));
     }
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let mut scenes = Vec::new();

@@ -554,6 +554,17 @@ fn exit_code() -> i32 {
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
+/// An error about a file, with the file's name in front, unless the message names it already
+/// (I/O errors do).
+fn named(path: &std::path::Path, e: impl std::fmt::Display) -> String {
+    let (p, m) = (path.display().to_string(), e.to_string());
+    if m.contains(&p) {
+        m
+    } else {
+        format!("{p}: {m}")
+    }
+}
+
 fn run(cli: Cli) -> Res<()> {
     match cli.cmd {
         Cmd::Bake(a) => cmd_bake(*a),
@@ -856,11 +867,19 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
         procedural::generate(p, a.seed)
     } else if let Some(m) = &a.mesh {
         let mut rules = match &a.labels {
-            Some(f) => LabelRules::load(f)?,
+            Some(f) => LabelRules::load(f).map_err(|e| named(f, e))?,
             None => LabelRules::default(),
         };
         rules.single = a.label.clone();
-        import::import_mesh(m, &rules)?
+        let soup = import::import_mesh(m, &rules).map_err(|e| named(m, e))?;
+        if soup.triangles.is_empty() {
+            return Err(named(
+                m,
+                "no triangles in it (an OBJ, glTF or GLB mesh is expected)",
+            )
+            .into());
+        }
+        soup
     } else if let Some(o) = &a.osm {
         let opts = import::osm::OsmOptions {
             bbox: a.bbox,
@@ -869,9 +888,13 @@ fn cmd_bake(a: BakeArgs) -> Res<()> {
                 .origin
                 .map(|[lat, lon, h]| dragonpath::scene::GeoFrame::new(lat, lon, h))
                 .transpose()?,
-            dem: a.dem.as_deref().map(import::dem::Dem::load).transpose()?,
+            dem: a
+                .dem
+                .as_deref()
+                .map(|d| import::dem::Dem::load(d).map_err(|e| named(d, e)))
+                .transpose()?,
         };
-        let (soup, stats) = import::osm::import_osm_with(o, &opts)?;
+        let (soup, stats) = import::osm::import_osm_with(o, &opts).map_err(|e| named(o, e))?;
         if !a.json {
             let (lat, lon) = stats.origin_lat_lon();
             eprintln!(
@@ -1126,7 +1149,7 @@ fn print_info(
 }
 
 fn cmd_plan(a: PlanArgs) -> Res<()> {
-    let scene = Scene::load(&a.scene)?;
+    let scene = Scene::load(&a.scene).map_err(|e| named(&a.scene, e))?;
     let mut params = PlanParams {
         seed: a.seed,
         ..Default::default()

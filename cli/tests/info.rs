@@ -84,3 +84,54 @@ fn a_full_stdout_is_an_error_with_a_message_not_a_panic() {
         assert!(!err.contains("panicked"), "json {json}: {err}");
     }
 }
+
+#[test]
+fn errors_about_a_file_name_the_file() {
+    let dir = std::env::temp_dir().join(format!("dp-named-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cut = dir.join("cut.dpscene");
+    let whole = std::fs::read(seed("seed-tiny.dpscene")).unwrap();
+    std::fs::write(&cut, &whole[..whole.len() / 2]).unwrap();
+    let empty = dir.join("empty.obj");
+    std::fs::write(&empty, "# no faces\n").unwrap();
+    let out_scene = dir.join("out.dpscene");
+    let cases: [(Vec<&str>, &std::path::Path, &str); 2] = [
+        (
+            vec![
+                "plan",
+                cut.to_str().unwrap(),
+                "--user",
+                "0,2,0",
+                "--story",
+                "sit",
+            ],
+            &cut,
+            "truncated",
+        ),
+        (
+            vec![
+                "bake",
+                "--mesh",
+                empty.to_str().unwrap(),
+                "--out",
+                out_scene.to_str().unwrap(),
+            ],
+            &empty,
+            "no triangles",
+        ),
+    ];
+    for (args, file, what) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
+            .args(&args)
+            .output()
+            .expect("dragonpath runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(file.to_str().unwrap()) && err.contains(what),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out_scene.exists(), "no output left behind");
+    let _ = std::fs::remove_dir_all(&dir);
+}
