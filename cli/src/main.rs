@@ -1266,7 +1266,7 @@ fn main() {
             .or_else(|| p.downcast_ref::<&str>().copied())
             .unwrap_or("");
         if let Some(why) = msg.strip_prefix("failed printing to stdout: ") {
-            eprintln!("error: cannot write the output: {why}");
+            eprintln!("dragonpath: error: cannot write the output: {why}");
             std::process::exit(1);
         }
         default_hook(info);
