@@ -108,7 +108,7 @@ pub fn run(
             )
         }
         Target::File(f) => (
-            Scene::load(f).map_err(|e| format!("{}: {e}", f.display()))?,
+            Scene::load(f).map_err(|e| crate::named(f, e))?,
             f.display().to_string(),
         ),
     };

@@ -761,7 +761,7 @@ pub fn run(
         let name = f.display().to_string();
         sources.push((
             name,
-            Box::new(move || Ok(Scene::load(&f).map_err(|e| format!("{}: {e}", f.display()))?)),
+            Box::new(move || Ok(Scene::load(&f).map_err(|e| crate::named(&f, e))?)),
         ));
     }
     std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
