@@ -27,6 +27,9 @@ pub struct DepthMap {
     h: usize,
     /// 1 / view depth per pixel (0 = nothing drawn: open sky).
     inv_depth: Vec<f32>,
+    /// The world's unit axes in camera space (z = depth): rotated once per map instead of
+    /// three times per [`DepthMap::sigma`], the same numbers.
+    axes: [Vec3; 3],
 }
 
 impl DepthMap {
@@ -74,11 +77,17 @@ impl DepthMap {
     fn blank(pose: &UserPose, width: u32) -> DepthMap {
         let w = width.max(4) as usize;
         let h = ((width as f32 / pose.aspect).round() as usize).max(4);
+        let frustum = pose.frustum();
+        let axes = [Vec3::X, Vec3::Y, Vec3::Z].map(|d| {
+            let r = frustum.inv * d;
+            Vec3::new(r.x, r.y, -r.z)
+        });
         DepthMap {
-            frustum: pose.frustum(),
+            frustum,
             w,
             h,
             inv_depth: vec![0.0; w * h],
+            axes,
         }
     }
 
@@ -226,11 +235,7 @@ impl DepthMap {
         let s = hi.x - lo.x;
         // Camera-space corners from one transformed corner and the three rotated edges.
         let c0 = self.frustum.to_camera(lo);
-        let axis = |d: Vec3| {
-            let r = self.frustum.inv * d;
-            Vec3::new(r.x, r.y, -r.z) * s
-        };
-        let (ex, ey, ez) = (axis(Vec3::X), axis(Vec3::Y), axis(Vec3::Z));
+        let [ex, ey, ez] = self.axes.map(|a| a * s);
         let mut n = 0;
         for k in 0..8 {
             let mut c = c0;
