@@ -4,6 +4,7 @@
 // root planning the same scene-space plan as the identity, the flown point carried by a moving
 // root, and the components routing through DragonPathScene.sceneRoot.
 using System;
+using System.Collections.Generic;
 using System.IO;
 using System.Reflection;
 using DragonPath;
@@ -351,6 +352,20 @@ static class RegistrationTests
         var far = map.World.QueryPoint(Frame.ToNative(person.position + V(0.5f, 1f, 0)));
         Expect(Math.Abs(near.obstacle_distance_m - 0.2f) < 1e-3f, "a person's capsule lies at their scene position (" + near.obstacle_distance_m + " m)");
         Expect(far.obstacle_distance_m > 5f, "not at their Unity world coordinates taken as scene ones");
+        // A spatial mesh in its own frame (a 16 m wall along its local x), its transform in Unity
+        // world space: turned 90° and placed at the scene's local x = 20, where the worker puts it.
+        var wall = new MeshFilter();
+        wall.sharedMesh = new Mesh { vertices = new[] { V(-8, 0, 0), V(-8, 12, 0), V(8, 12, 0), V(8, 0, 0) }, triangles = new[] { 0, 1, 2, 0, 2, 3 } };
+        wall.transform.position = reg.FromLocalPoint(V(20, 0, 0));
+        wall.transform.rotation = reg.Rotation * Quaternion.AngleAxisY(90f);
+        map.OnMeshesChanged(new List<MeshFilter> { wall }, null, null);
+        Expect(map.Core.WaitIdle(60000) && map.Core.Applied == 1 && map.Core.Failed == 0, "the registered map applies a mesh");
+        using (var snap = map.World.Snapshot())
+        {
+            var h = snap.FirstHit(V(0, 5, 0), V(30, 5, 0));
+            Expect(h.Hit && Math.Abs(h.Point.x - 20f) < 1.5f && Math.Abs(h.Point.z) < 0.5f, "a spatial mesh lands at its scene position: " + h.Point);
+            Expect(!snap.FirstHit(V(0, 5, 10), V(30, 5, 10)).Hit, "turned with its transform: it spans the scene's z −8..8");
+        }
         Call(map, "OnDestroy");
 
         Call(dir, "OnDestroy");

@@ -5,7 +5,7 @@ using UnityEngine;
 
 namespace UnityEngine
 {
-    // Mesh, MeshFilter and Transform.TransformPoint: UnityEngineStub.cs (the runtime uses them too).
+    // Mesh, MeshFilter and Transform.TransformPoint: UnityEngineStub.cs (the runtime uses Mesh and MeshFilter too).
     public class TerrainData
     {
         public int heightmapResolution = 33;

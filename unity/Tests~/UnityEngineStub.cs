@@ -125,7 +125,29 @@ namespace UnityEngine
         /// <summary>Read-only in Unity (the product of the parents' scales); set by tests here.</summary>
         public Vector3 lossyScale = new Vector3(1, 1, 1);
         public void SetPositionAndRotation(Vector3 p, Quaternion r) { position = p; rotation = r; }
-        public Vector3 TransformPoint(Vector3 p) { return position + rotation * p; }
+        // No hierarchy here: lossyScale stands for the parents' scales (Unity's matrix would also
+        // carry a rotated, non-uniformly scaled parent's shear).
+        public Vector3 TransformPoint(Vector3 p) { return localToWorldMatrix.MultiplyPoint3x4(p); }
+        public Matrix4x4 localToWorldMatrix { get { return Matrix4x4.TRS(position, rotation, lossyScale); } }
+    }
+    /// <summary>The part of Unity's Matrix4x4 the package uses: TRS and MultiplyPoint3x4.</summary>
+    public struct Matrix4x4
+    {
+        public float m00, m01, m02, m03, m10, m11, m12, m13, m20, m21, m22, m23, m30, m31, m32, m33;
+        public static Matrix4x4 TRS(Vector3 t, Quaternion q, Vector3 s)
+        {
+            float x = q.x, y = q.y, z = q.z, w = q.w;
+            var m = new Matrix4x4();
+            m.m00 = (1 - 2 * (y * y + z * z)) * s.x; m.m01 = 2 * (x * y - z * w) * s.y; m.m02 = 2 * (x * z + y * w) * s.z; m.m03 = t.x;
+            m.m10 = 2 * (x * y + z * w) * s.x; m.m11 = (1 - 2 * (x * x + z * z)) * s.y; m.m12 = 2 * (y * z - x * w) * s.z; m.m13 = t.y;
+            m.m20 = 2 * (x * z - y * w) * s.x; m.m21 = 2 * (y * z + x * w) * s.y; m.m22 = (1 - 2 * (x * x + y * y)) * s.z; m.m23 = t.z;
+            m.m33 = 1;
+            return m;
+        }
+        public Vector3 MultiplyPoint3x4(Vector3 p)
+        {
+            return new Vector3(m00 * p.x + m01 * p.y + m02 * p.z + m03, m10 * p.x + m11 * p.y + m12 * p.z + m13, m20 * p.x + m21 * p.y + m22 * p.z + m23);
+        }
     }
     public class Mesh : Object
     {

@@ -100,6 +100,16 @@ static class WorldTests
             Expect(h.Hit && Math.Abs(h.Point.x - 41f) < 1.5f, "the updated wall moved: " + h.Point);
             Expect((snap.QueryPoint(V(0, 0.2f, 0)).flags & 1) == 0, "the removed lawn is gone");
         }
+        // The mesh's whole transform applies, its scale too (Unity's TransformPoint does): twice
+        // as wide, the wall spans Unity z −16..16.
+        wall.transform.position = V(41, 0, 0);
+        wall.transform.lossyScale = V(2, 1, 1);
+        map.OnMeshesChanged(null, new List<MeshFilter> { wall }, null);
+        Expect(map.Core.WaitIdle(60000) && map.Core.Failed == 0, "a scaled mesh is applied");
+        using (var snap = world.Snapshot())
+            Expect(snap.FirstHit(V(0, 5, 12), V(60, 5, 12)).Hit && !snap.FirstHit(V(0, 5, 20), V(60, 5, 20)).Hit,
+                "a mesh's transform scales it: the wall spans z −16..16");
+        wall.transform.lossyScale = V(1, 1, 1);
         // Many updates of one chunk queued at once: the last wins.
         for (int i = 0; i < 20; i++)
         {
@@ -142,6 +152,66 @@ static class WorldTests
             Call(map, "OnDestroy");
             Expect(map.Core == null && map.World == null, "destroyed");
             Throws<ObjectDisposedException>(() => world.QueryPoint(V(0, 1, 0)), e => true, "the map's world is freed with it");
+        }
+    }
+
+    /// <summary>Disposing (OnDestroy on the main thread) does not wait for a chunk update in
+    /// progress: the worker is held inside one (its error callback blocks), Dispose must still
+    /// return, the owned world must be unusable at once, and the chunk queued behind is dropped.</summary>
+    static void DisposeDoesNotWaitForTheWorker()
+    {
+        var core = new SpatialMapCore(MakeWorld(), true);
+        var world = core.World;
+        var inside = new System.Threading.ManualResetEvent(false);
+        var release = new System.Threading.ManualResetEvent(false);
+        core.OnChunkError = (id, e) => { inside.Set(); release.WaitOne(); };
+        core.Submit(7, new[] { V(0, 0, 0), V(float.NaN, 0, 0), V(1, 0, 1) }, new[] { 0, 1, 2 }, null);
+        Expect(inside.WaitOne(60000), "the worker is busy with a chunk");
+        core.Submit(8, Lawn, Quad, null);
+        var returned = new System.Threading.ManualResetEvent(false);
+        var t = new System.Threading.Thread(() => { core.Dispose(); returned.Set(); }) { IsBackground = true };
+        t.Start();
+        Expect(returned.WaitOne(20000), "Dispose returns while the worker is busy");
+        Throws<ObjectDisposedException>(() => world.QueryPoint(V(0, 1, 0)), e => true, "the owned world is disposed at once");
+        release.Set();
+        Expect(t.Join(60000), "the disposing thread ends");
+        Expect(core.WaitIdle(60000) && core.Applied == 0 && core.Failed == 1, "the worker stops; the chunk queued behind is dropped (" + core.Applied + " applied)");
+        Throws<ObjectDisposedException>(() => core.Submit(9, Lawn, Quad, null), e => true, "a disposed map takes no chunks");
+
+        // The free a native call in flight defers: a reference held as the P/Invoke marshaler
+        // holds one around dp_world_update_chunk. Meanwhile another call sees the live world or
+        // is refused (.NET closes the handle at once, Mono 6.8 once the reference goes), never
+        // freed memory; after, every call is refused.
+        var held = MakeWorld();
+        var heldCore = new SpatialMapCore(held, true);
+        bool added = false;
+        held.Handle.DangerousAddRef(ref added);
+        heldCore.Dispose();
+        try { held.QueryPoint(V(0, 1, 0)); } catch (ObjectDisposedException) { }
+        Expect(added, "a reference was taken");
+        held.Handle.DangerousRelease(); // the native free happens here
+        Expect(held.Handle.IsClosed, "released and closed");
+        Throws<ObjectDisposedException>(() => held.QueryPoint(V(0, 1, 0)), e => true, "refused once freed");
+
+        // A world that stays the caller's is waited for: once Dispose returns, nothing changes it.
+        using (var own = MakeWorld())
+        {
+            var mine = new SpatialMapCore(own, false);
+            var busy = new System.Threading.ManualResetEvent(false);
+            var go = new System.Threading.ManualResetEvent(false);
+            mine.OnChunkError = (id, e) => { busy.Set(); go.WaitOne(); };
+            mine.Submit(7, new[] { V(0, 0, 0), V(float.NaN, 0, 0), V(1, 0, 1) }, new[] { 0, 1, 2 }, null);
+            Expect(busy.WaitOne(60000), "the worker is busy with a chunk");
+            mine.Submit(8, Lawn, Quad, null);
+            var done = new System.Threading.ManualResetEvent(false);
+            var d = new System.Threading.Thread(() => { mine.Dispose(); done.Set(); }) { IsBackground = true };
+            d.Start();
+            Expect(!done.WaitOne(300), "Dispose of a core that does not own its world waits for the worker");
+            go.Set();
+            Expect(done.WaitOne(60000) && d.Join(60000), "and returns once it is done");
+            Expect(mine.Applied == 0 && (own.QueryPoint(V(0, 0.2f, 0)).flags & 1) == 0, "the chunk queued behind never landed");
+            own.UpdateChunk(8, Lawn, Quad, null);
+            Expect((own.QueryPoint(V(0, 0.2f, 0)).flags & 1) != 0, "(the probe sees the lawn when it lands)");
         }
     }
 
@@ -286,6 +356,7 @@ static class WorldTests
     public static void Run()
     {
         SpatialMap();
+        DisposeDoesNotWaitForTheWorker();
         DirectorReplansWhenBlocked();
         DirectorComponentOnSpatialMap();
         var d = DragonPathWorld.DefaultParams();

@@ -43,9 +43,9 @@ namespace DragonPath
         readonly SceneRegistration _identity = new SceneRegistration();
 
         /// <summary>Where the world's frame is in Unity world space: <see cref="scene"/>'s
-        /// registration, or the identity. Every mesh vertex and person goes through it (on the
-        /// main thread, when it is read: a chunk keeps the scene position it had when it was
-        /// submitted).</summary>
+        /// registration, or the identity. Every mesh vertex and person goes through it (read on
+        /// the main thread when a mesh is submitted, applied to its vertices on the worker: a
+        /// chunk keeps the scene position it had when it was submitted).</summary>
         public SceneRegistration Registration { get { return scene != null ? scene.Registration : _identity; } }
         string _lastError;
 
@@ -87,12 +87,10 @@ namespace DragonPath
         void Submit(MeshFilter mf)
         {
             if (mf == null || mf.sharedMesh == null) return;
-            // Unity's mesh API works on the main thread only: read and transform here.
-            var vertices = mf.sharedMesh.vertices;
-            var t = mf.transform;
-            for (int i = 0; i < vertices.Length; i++) vertices[i] = t.TransformPoint(vertices[i]);
-            Registration.ToLocalPoints(vertices, vertices.Length);
-            Core.Submit(ChunkId(mf), vertices, mf.sharedMesh.triangles, null);
+            // Unity's mesh and transform API works on the main thread only: copy the arrays and
+            // read the two poses here; the worker transforms the vertices (thousands a chunk).
+            var mesh = mf.sharedMesh;
+            Core.Submit(ChunkId(mf), mesh.vertices, mf.transform.localToWorldMatrix, Registration.CaptureWorldToLocal(), mesh.triangles, null);
         }
 
         void Update()

@@ -21,7 +21,7 @@ namespace DragonPath
     /// root whose lossyScale is not 1 (within 1e-3 on each axis, mirroring included) is taken
     /// without its scale and a warning is logged once per registration.
     /// <para>The pose is read when a conversion is made (a Transform's on each call), never
-    /// cached: moving the root, e.g. an anchor re-localized, moves everything converted from then
+    /// cached (<see cref="CaptureWorldToLocal"/> reads it once, for a worker): moving the root, e.g. an anchor re-localized, moves everything converted from then
     /// on. Plans, curves and waypoints stay in scene space; components re-express them in world
     /// space every frame, so a flight in progress stays attached to the anchor.</para>
     /// <para>Main thread when backed by a Transform (Unity's API); no managed allocation.</para></summary>
@@ -129,12 +129,35 @@ namespace DragonPath
         /// ask Unity for it per vertex); the same numbers.</summary>
         public void ToLocalPoints(Vector3[] points, int count)
         {
-            var p = Position;
-            var inv = Inverse(Rotation);
-            for (int i = 0; i < count; i++)
+            var f = CaptureWorldToLocal();
+            for (int i = 0; i < count; i++) points[i] = f.Apply(points[i]);
+        }
+
+        /// <summary><see cref="ToLocalPoint"/> as the root is now, as a value any thread may apply
+        /// later: the root's pose is read here (the main thread, when backed by a Transform), once.</summary>
+        public WorldToLocal CaptureWorldToLocal() { return new WorldToLocal(Position, Inverse(Rotation)); }
+
+        /// <summary>A captured Unity world → root local conversion (<see cref="CaptureWorldToLocal"/>):
+        /// <see cref="ToLocalPoint"/>'s numbers, for a worker thread. The default value is the identity.</summary>
+        public struct WorldToLocal
+        {
+            readonly Vector3 _position;
+            readonly Quaternion _inverse;
+            readonly bool _set;
+
+            internal WorldToLocal(Vector3 position, Quaternion inverse)
             {
-                var w = points[i];
-                points[i] = Rotate(inv, (double)w.x - p.x, (double)w.y - p.y, (double)w.z - p.z, 0, 0, 0);
+                _position = position;
+                _inverse = inverse;
+                _set = true;
+            }
+
+            /// <summary>A Unity world point in the root's local space (Unity axes, metres).</summary>
+            public Vector3 Apply(Vector3 world)
+            {
+                if (!_set) return world;
+                var p = _position;
+                return Rotate(_inverse, (double)world.x - p.x, (double)world.y - p.y, (double)world.z - p.z, 0, 0, 0);
             }
         }
         /// <summary>A world direction in the root's local space: rotated, not translated.</summary>

@@ -1,7 +1,8 @@
 // The engine-independent half of DragonPathSpatialMap: spatial-map chunks go to a live world on a
 // worker thread (a chunk update takes milliseconds: never on the render thread), the latest
-// mesh of a chunk winning over older ones still queued; people become capsule obstacles every
-// frame without managed allocation.
+// mesh of a chunk winning over older ones still queued, its vertices transformed there too (the
+// main thread only copies them out of the mesh and reads two poses); people become capsule
+// obstacles every frame without managed allocation.
 using System;
 using System.Collections.Generic;
 using System.Threading;
@@ -22,6 +23,10 @@ namespace DragonPath
             public Vector3[] Vertices; // null: remove the chunk
             public int[] Triangles;
             public byte[] Labels;
+            // Applied to Vertices on the worker when Transform is set: mesh → Unity world → root local.
+            public bool HasTransform;
+            public Matrix4x4 MeshToWorld;
+            public SceneRegistration.WorldToLocal WorldToLocal;
         }
 
         readonly DragonPathWorld _world;
@@ -62,6 +67,23 @@ namespace DragonPath
             if (worldVertices == null) throw new ArgumentNullException("worldVertices");
             if (triangles == null) throw new ArgumentNullException("triangles");
             Enqueue(id, new Pending { Vertices = worldVertices, Triangles = triangles, Labels = labels });
+        }
+
+        /// <summary>Queues chunk <paramref name="id"/>'s new mesh as a spatial mesh gives it: vertices
+        /// in the mesh's own space, the mesh's Transform.localToWorldMatrix and the registration's
+        /// world → root local conversion, both read now (<see cref="SceneRegistration.CaptureWorldToLocal"/>,
+        /// on the main thread); the vertices are transformed on the worker thread, in place: the
+        /// array becomes the queue's, do not change or reuse it afterwards. Triangles and labels as
+        /// in <see cref="Submit(ulong, Vector3[], int[], byte[])"/>.</summary>
+        public void Submit(ulong id, Vector3[] meshVertices, Matrix4x4 meshToWorld, SceneRegistration.WorldToLocal worldToLocal, int[] triangles, byte[] labels)
+        {
+            if (meshVertices == null) throw new ArgumentNullException("meshVertices");
+            if (triangles == null) throw new ArgumentNullException("triangles");
+            Enqueue(id, new Pending
+            {
+                Vertices = meshVertices, Triangles = triangles, Labels = labels,
+                HasTransform = true, MeshToWorld = meshToWorld, WorldToLocal = worldToLocal,
+            });
         }
 
         /// <summary>Queues the removal of chunk <paramref name="id"/> (ignored if it never arrived).</summary>
@@ -116,6 +138,11 @@ namespace DragonPath
                 {
                     if (p.Vertices != null)
                     {
+                        if (p.HasTransform)
+                        {
+                            var v = p.Vertices;
+                            for (int i = 0; i < v.Length; i++) v[i] = p.WorldToLocal.Apply(p.MeshToWorld.MultiplyPoint3x4(v[i]));
+                        }
                         _world.UpdateChunk(id, p.Vertices, p.Triangles, p.Labels);
                         _applied.Add(id);
                     }
@@ -123,20 +150,31 @@ namespace DragonPath
                         _world.RemoveChunk(id);
                     else
                         continue;
-                    lock (_lock) Applied++;
+                    lock (_lock)
+                    {
+                        // Disposed while it ran: not counted (Dispose said the queue was dropped).
+                        if (_stop) { _working = false; Monitor.PulseAll(_lock); return; }
+                        Applied++;
+                    }
+                }
+                catch (Exception) when (Stopped)
+                {
+                    // Disposed during this update (the world may be freed under it): nothing to report.
+                    lock (_lock)
+                    {
+                        _working = false;
+                        Monitor.PulseAll(_lock);
+                    }
+                    return;
                 }
                 catch (DragonPathException e)
                 {
-                    lock (_lock) Failed++;
-                    var cb = OnChunkError;
-                    if (cb != null) cb(id, e);
+                    Report(id, e);
                 }
                 catch (Exception e)
                 {
-                    // A malformed mesh (e.g. a partial triangle) or a disposed world: reported the same way.
-                    lock (_lock) Failed++;
-                    var cb = OnChunkError;
-                    if (cb != null) cb(id, new DragonPathException(Native.DpStatus.ErrInvalidArgument, e.Message));
+                    // A malformed mesh (e.g. a partial triangle): reported the same way.
+                    Report(id, new DragonPathException(Native.DpStatus.ErrInvalidArgument, e.Message));
                 }
             }
         }
@@ -155,17 +193,40 @@ namespace DragonPath
             _capsules = count;
         }
 
-        /// <summary>Stops the worker (chunks still queued are dropped) and, if owned, frees the world.</summary>
+        bool Stopped { get { lock (_lock) return _stop; } }
+
+        void Report(ulong id, DragonPathException e)
+        {
+            lock (_lock)
+            {
+                if (_stop) return;
+                Failed++;
+            }
+            var cb = OnChunkError;
+            if (cb != null) cb(id, e);
+        }
+
+        /// <summary>Stops the worker (chunks still queued are dropped) and, if owned, frees the
+        /// world. An owned world is freed without waiting: a chunk update in progress on the worker
+        /// (milliseconds) finishes there, neither counted nor reported, and the world's native
+        /// memory is freed when that call returns (its SafeHandle defers the free: meanwhile another
+        /// use of the world either still works or throws ObjectDisposedException, as the runtime
+        /// decides, and never touches freed memory; after, it throws), so OnDestroy on the main thread does not
+        /// stall a frame. A world that stays the caller's is waited for instead: once Dispose
+        /// returns, this core changes it no more. An <see cref="OnChunkError"/> callback already
+        /// running may still be running when Dispose returns; none starts after.</summary>
         public void Dispose()
         {
             lock (_lock)
             {
                 if (_stop) return;
                 _stop = true;
+                _order.Clear();
+                _pending.Clear();
                 Monitor.PulseAll(_lock);
             }
-            _worker.Join();
             if (_ownsWorld) _world.Dispose();
+            else if (Thread.CurrentThread != _worker) _worker.Join();
         }
     }
 }
