@@ -171,7 +171,7 @@ pub fn run(
     }
     let astar = astar_rates(&scene, &prepared, all_poses[0]);
     let bytes = scene.to_bytes();
-    let first = first_request(&bytes, &story_names, all_poses[0], 3)?;
+    let first = first_request(&bytes, &story_names, &all_poses[..all_poses.len().min(5)])?;
     let engine = engine_loop(&bytes, &story_names, all_poses[1], opt)?;
     let contention = poll_contention(&bytes, &story_names, all_poses[1], 200_000)?;
     Ok(serde_json::json!({
@@ -457,28 +457,33 @@ fn request_and_wait(
     }
 }
 
-/// What an engine's first request costs, every per-scene setup included: `repeats` times,
-/// the scene is loaded from bytes through the C ABI, a planner made and a plan requested at
-/// once; then a second request (the user 1 m on); then a second planner on the same scene
-/// (it shares the per-scene data). Heap memory in use is sampled around each step.
+/// What an engine's first request costs, every per-scene setup included: for each pose in
+/// turn, the scene is loaded from bytes through the C ABI, a planner made and a plan requested
+/// at once; then a second request (the user 1 m on); then a second planner on the same scene
+/// (it shares the per-scene data). Heap memory in use is sampled around each step. Several
+/// poses, not one repeated: a first request costs its pose's cold plan, and poses differ by
+/// ten times in that. The planner's own plan time is split off so what the setup adds shows.
 fn first_request(
     bytes: &[u8],
     story: &[String],
-    pose: UserPose,
-    repeats: usize,
+    poses: &[UserPose],
 ) -> Result<serde_json::Value, String> {
     let (mut load, mut first, mut second, mut other) = (vec![], vec![], vec![], vec![]);
+    let (mut first_plan, mut first_rest) = (vec![], vec![]);
     let (mut mem_scene, mut mem_setup, mut mem_planner) = (vec![], vec![], vec![]);
-    let mut moved = pose;
-    moved.eye += pose.orientation * Vec3::X;
-    for _ in 0..repeats {
+    for &pose in poses {
+        let mut moved = pose;
+        moved.eye += pose.orientation * Vec3::X;
         let r0 = heap_bytes();
         let t = Instant::now();
         let mut h = Handles::open(bytes)?;
         load.push(t.elapsed().as_secs_f64() * 1e3);
         let r1 = heap_bytes();
         let p = h.planner(story)?;
-        first.push(request_and_wait(p, &c_request(pose))?.0);
+        let (ms, plan_ms) = request_and_wait(p, &c_request(pose))?;
+        first.push(ms);
+        first_plan.push(plan_ms);
+        first_rest.push(ms - plan_ms);
         let r2 = heap_bytes();
         second.push(request_and_wait(p, &c_request(moved))?.0);
         let q = h.planner(story)?;
@@ -490,10 +495,12 @@ fn first_request(
     }
     let med = |v: &[f64]| percentile(v, 0.5);
     Ok(serde_json::json!({
-        "repeats": repeats,
+        "repeats": poses.len(),
         "load_ms": med(&load),
         "first_request_ms": med(&first),
         "first_request_ms_all": first,
+        "first_request_plan_ms": med(&first_plan),
+        "first_request_setup_and_handoff_ms": med(&first_rest),
         "second_request_ms": med(&second),
         "second_planner_first_request_ms": med(&other),
         "memory_mib": {
@@ -501,7 +508,7 @@ fn first_request(
             "per_scene_setup_and_first_planner": med(&mem_setup),
             "second_planner": med(&mem_planner),
         },
-        "note": "first_request_ms: request to result right after dp_scene_load_memory + dp_planner_create, so it includes the per-scene setup (occlusion mesh, candidate lists) and the worker's start; memory from deltas of the heap in use (glibc mallinfo2; medians)",
+        "note": "medians over the first poses (one fresh scene each); first_request_ms: request to result right after dp_scene_load_memory + dp_planner_create, so it includes the per-scene setup (occlusion mesh, candidate lists) and the worker's start; first_request_plan_ms: the planner's own time for that plan (dp_result_metrics plan_ms), the rest is setup and handoff; memory from deltas of the heap in use (glibc mallinfo2; medians)",
     }))
 }
 
@@ -732,11 +739,14 @@ pub fn print(r: &serde_json::Value) {
     );
     let f = &r["first_request"];
     println!(
-        "first request incl. per-scene setup {} ms (load {} ms; second request {} ms; a second planner's first {} ms)",
+        "first request incl. per-scene setup {} ms (its plan {} ms, setup and handoff {} ms; load {} ms; second request {} ms; a second planner's first {} ms; medians over {} poses)",
         num(&f["first_request_ms"]),
+        num(&f["first_request_plan_ms"]),
+        num(&f["first_request_setup_and_handoff_ms"]),
         num(&f["load_ms"]),
         num(&f["second_request_ms"]),
-        num(&f["second_planner_first_request_ms"])
+        num(&f["second_planner_first_request_ms"]),
+        f["repeats"]
     );
     let a = &r["astar"];
     println!(

@@ -728,6 +728,11 @@ pub fn run(
     out: &Path,
     json: bool,
 ) -> Res<()> {
+    // A mistyped path fails before anything is baked or written (no empty report directory
+    // left behind, no minutes of baking the other scenes first).
+    for f in osm.iter().chain(&files) {
+        std::fs::metadata(f).map_err(|e| crate::named(f, e))?;
+    }
     type MakeScene = Box<dyn Fn() -> Res<Scene>>;
     let with_osm = !osm.is_empty();
     let mut sources: Vec<(String, MakeScene)> = Vec::new();

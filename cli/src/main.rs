@@ -18,7 +18,7 @@ use clap::{Args, Parser, Subcommand};
 use dragonpath::bake::import::{self, LabelRules};
 use dragonpath::bake::procedural::{self, Preset};
 use dragonpath::bake::{BakeParams, TriangleSoup, bake, virtual_objects};
-use dragonpath::plan::{Mode, Plan, PlanParams, PlanRequest, StoryStep, UserPose};
+use dragonpath::plan::{BelowFloor, Mode, Plan, PlanParams, PlanRequest, StoryStep, UserPose};
 use dragonpath::scene::{Scene, SceneInfo};
 use glam::{Mat4, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -250,6 +250,14 @@ struct PlanArgs {
     /// Plain shortest paths (the paper's baseline).
     #[arg(long)]
     traditional: bool,
+    /// Least compatibility of a free waypoint, in [0, 1] (0: compatibility is only a weight,
+    /// as in the paper).
+    #[arg(long, default_value_t = 0.5)]
+    min_compatibility: f32,
+    /// What happens to an action with no place at the floor within D_max: best (place it at
+    /// the best available, flagged), drop (leave it out, listed) or fail (refuse the plan).
+    #[arg(long, default_value = "best")]
+    below_floor: String,
     /// Seed of the annealer.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -1159,6 +1167,14 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
         "surface" => Mode::Surface,
         m => return Err(format!("unknown --mode {m:?} (flying, surface)").into()),
     };
+    params.min_compatibility = a.min_compatibility;
+    params.below_floor = match a.below_floor.as_str() {
+        "best" => BelowFloor::BestAvailable,
+        "drop" => BelowFloor::Drop,
+        "fail" => BelowFloor::Fail,
+        b => return Err(format!("unknown --below-floor {b:?} (best, drop, fail)").into()),
+    };
+    // The ablation goes last: `--ablate compatibility` turns the floor off whatever it was.
     apply_ablations(&mut params, &a.ablate, a.traditional)?;
     let mut story: Vec<StoryStep> = a.story.iter().map(|s| StoryStep::new(s)).collect();
     for (action, pos) in &a.fix {
@@ -1191,6 +1207,7 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
 pub fn plan_json(p: &Plan) -> serde_json::Value {
     serde_json::json!({
         "waypoints": p.waypoints,
+        "dropped": p.dropped,
         "costs": p.costs,
         "metrics": p.metrics,
         "timings": p.timings,
@@ -1204,15 +1221,29 @@ pub fn plan_json(p: &Plan) -> serde_json::Value {
 
 fn print_plan(p: &Plan) {
     for w in &p.waypoints {
+        let mut notes = String::new();
+        if w.fixed {
+            notes += "  (fixed)";
+        }
+        if w.below_floor {
+            notes += "  below its compatibility floor: the best reachable";
+        }
+        // What an app cues the user with: no viewer sees the place.
+        if w.visibility <= 0.0 {
+            notes += &format!(
+                "  out of view: look yaw {:.0}°, pitch {:.0}°",
+                w.look_yaw_deg, w.look_pitch_deg
+            );
+        }
         println!(
-            "{:<8} at ({:7.1}, {:5.1}, {:7.1})  compatibility {:.2}  visibility {:.2}{}",
-            w.action,
-            w.position.x,
-            w.position.y,
-            w.position.z,
-            w.compatibility,
-            w.visibility,
-            if w.fixed { "  (fixed)" } else { "" }
+            "{:<8} at ({:7.1}, {:5.1}, {:7.1})  compatibility {:.2}  visibility {:.2}{notes}",
+            w.action, w.position.x, w.position.y, w.position.z, w.compatibility, w.visibility,
+        );
+    }
+    for d in &p.dropped {
+        println!(
+            "{:<8} dropped (step {}): the best place within D_max has compatibility {:.2}, below its floor {:.2}",
+            d.action, d.step, d.best, d.floor
         );
     }
     let m = &p.metrics;

@@ -133,5 +133,35 @@ fn errors_about_a_file_name_the_file() {
         );
     }
     assert!(!out_scene.exists(), "no output left behind");
+    // eval checks its files before baking anything or making its output folder.
+    let missing = dir.join("missing.dpscene");
+    let report = dir.join("eval-out");
+    for flag in ["--scene", "--osm"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
+            .args([
+                "eval",
+                "--preset",
+                "small",
+                "--scene-seeds",
+                "1",
+                "--cases",
+                "1",
+            ])
+            .args([
+                flag,
+                missing.to_str().unwrap(),
+                "--out",
+                report.to_str().unwrap(),
+            ])
+            .output()
+            .expect("dragonpath runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "eval {flag}: {err}");
+        assert!(
+            err.contains(missing.to_str().unwrap()) && !err.contains("baking"),
+            "eval {flag}: {err}"
+        );
+        assert!(!report.exists(), "eval {flag}: no empty report folder");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
