@@ -5,7 +5,7 @@ use dragonpath::bake::{BakeParams, bake};
 use dragonpath::plan::astar::{SearchSpace, search};
 use dragonpath::plan::cost::CostField;
 use dragonpath::plan::{
-    Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, plan_with,
+    Creature, Mode, PlanParams, PlanRequest, Prepared, StoryStep, UserPose, look_toward, plan_with,
     replan_request,
 };
 use dragonpath::scene::Scene;
@@ -183,6 +183,12 @@ pub fn run(
         "story": story_names,
         "threads": 1,
         "cold_plan_ms": summary(&cold),
+        // Each cold plan's pose and time, so a slow one can be planned again with `dragonpath
+        // plan SCENE --user X,Y,Z --yaw Y --pitch P --seed S`.
+        "cold_plans": all_poses.iter().zip(&cold).enumerate().map(|(i, (p, ms))| {
+            let (yaw, pitch) = look_toward(Vec3::ZERO, p.orientation * Vec3::NEG_Z);
+            serde_json::json!({"user": p.eye.to_array(), "yaw_deg": yaw, "pitch_deg": pitch, "seed": i + 1, "ms": ms})
+        }).collect::<Vec<_>>(),
         "warm_replan_ms": summary(&warm),
         "warm_replan_one_done_ms": summary(&warm_done),
         "astar_expansions_per_s": exp as f64 / (exp_ms / 1e3),
