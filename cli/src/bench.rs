@@ -57,6 +57,15 @@ pub fn summary(v: &[f64]) -> serde_json::Value {
     })
 }
 
+/// The median of one phase of plans' timings, milliseconds.
+fn phase_median(
+    t: &[dragonpath::plan::Timings],
+    phase: fn(&dragonpath::plan::Timings) -> f32,
+) -> f64 {
+    let v: Vec<f64> = t.iter().map(|x| f64::from(phase(x))).collect();
+    percentile(&v, 0.5)
+}
+
 /// Heap bytes in use by this process (glibc's `mallinfo2`, summed over its arenas: live
 /// allocations, mapped ones included), or 0 where that is not available. Unlike the resident
 /// set it does not hide an allocation in memory an earlier one freed.
@@ -126,6 +135,7 @@ pub fn run(
     let mut cold = Vec::new();
     let mut warm = Vec::new();
     let mut warm_done = Vec::new();
+    let mut warm_phases: Vec<dragonpath::plan::Timings> = Vec::new();
     let (mut exp, mut exp_ms) = (0u64, 0.0f64);
     for (i, &pose) in all_poses.iter().enumerate().take(opt.runs) {
         let mut req = PlanRequest::new(pose, story.clone());
@@ -155,6 +165,7 @@ pub fn run(
         let req2 = replan_request(&first, 0, creature, vec![moved], params.clone())?;
         let next = plan_with(&scene, &prepared, &req2, None)?;
         warm.push(t.elapsed().as_secs_f64() * 1e3);
+        warm_phases.push(next.timings.clone());
         exp += next.expansions;
         exp_ms += f64::from(next.timings.anneal_ms);
         // The replan after an action: the first one done, the creature resting at its place.
@@ -191,6 +202,13 @@ pub fn run(
         }).collect::<Vec<_>>(),
         "warm_replan_ms": summary(&warm),
         "warm_replan_one_done_ms": summary(&warm_done),
+        // Where a warm replan's time goes (each phase's own median, so they need not add up).
+        "warm_replan_phases_ms": {
+            "setup": phase_median(&warm_phases, |t| t.setup_ms),
+            "anneal": phase_median(&warm_phases, |t| t.anneal_ms),
+            "curve": phase_median(&warm_phases, |t| t.curve_ms),
+            "metrics": phase_median(&warm_phases, |t| t.metrics_ms),
+        },
         "astar_expansions_per_s": exp as f64 / (exp_ms / 1e3),
         "astar": astar,
         "first_request": first,
@@ -730,6 +748,14 @@ pub fn print(r: &serde_json::Value) {
         "warm replan, first action done",
         &r["warm_replan_one_done_ms"],
         "ms",
+    );
+    let w = &r["warm_replan_phases_ms"];
+    println!(
+        "  its phases, medians: setup (depth map, candidates) {} ms, anneal {} ms, curve {} ms, metrics {} ms",
+        num(&w["setup"]),
+        num(&w["anneal"]),
+        num(&w["curve"]),
+        num(&w["metrics"])
     );
     let e = &r["engine_loop"];
     row(

@@ -386,7 +386,7 @@ struct BakeArgs {
     /// Finest voxel edge, metres.
     #[arg(long, default_value_t = 2.0)]
     min_voxel: f32,
-    /// Largest free leaf edge, metres.
+    /// Largest free leaf edge, metres (rounded down to --min-voxel times a power of two).
     #[arg(long, default_value_t = 32.0)]
     max_leaf: f32,
     /// Creature clearance radius, metres.
@@ -1176,7 +1176,15 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
     };
     // The ablation goes last: `--ablate compatibility` turns the floor off whatever it was.
     apply_ablations(&mut params, &a.ablate, a.traditional)?;
-    let mut story: Vec<StoryStep> = a.story.iter().map(|s| StoryStep::new(s)).collect();
+    // Yaw may be any angle (it wraps); a pitch beyond straight up or down is a typo.
+    if !a.yaw.is_finite() {
+        return Err(format!("--yaw {}: an angle in degrees is needed", a.yaw).into());
+    }
+    if !(-90.0..=90.0).contains(&a.pitch) {
+        return Err(format!("--pitch {}: degrees in [-90, 90] are needed", a.pitch).into());
+    }
+    // `--story "sleep, sit"` as the shell passes it: the spaces are not part of the names.
+    let mut story: Vec<StoryStep> = a.story.iter().map(|s| StoryStep::new(s.trim())).collect();
     for (action, pos) in &a.fix {
         let step = story
             .iter_mut()

@@ -132,3 +132,40 @@ fn plan_text_notes_out_of_view_below_floor_and_dropped_steps_as_the_json_flags_t
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn plan_trims_story_names_and_refuses_a_pitch_beyond_vertical() {
+    let dir = std::env::temp_dir().join(format!("dp-plan-args-{}", std::process::id()));
+    let scene = bake_small(&dir);
+    let base = ["plan", &scene, "--user", "-5,2.2,-5"];
+    let ok = dragonpath(&[&base[..], &["--story", "sleep, sit", "--json"]].concat());
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let v: Value = serde_json::from_slice(&ok.stdout).expect("JSON on stdout");
+    let actions: Vec<&str> = v["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["action"].as_str().unwrap())
+        .collect();
+    assert_eq!(actions, ["sleep", "sit"]);
+    for (flag, value) in [
+        ("--pitch", "200"),
+        ("--pitch", "-91"),
+        ("--pitch", "nan"),
+        ("--yaw", "nan"),
+        ("--yaw", "inf"),
+    ] {
+        let out = dragonpath(&[&base[..], &["--story", "sit", flag, value]].concat());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{flag} {value}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("degrees"),
+            "{flag} {value}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
