@@ -195,7 +195,8 @@ enum DpBelowFloor
 #endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
  {
   /**
-   * Plan it without the floor (compatibility only as a weight); its waypoint carries
+   * Place it among the places within 0.05 of the best compatibility within D_max (where
+   * the path reaches none of them: without a floor); its waypoint carries
    * `DP_WAYPOINT_BELOW_FLOOR`.
    */
   DP_BELOW_FLOOR_BEST_AVAILABLE = 0,

@@ -195,7 +195,7 @@ pub fn run(
         "threads": 1,
         "cold_plan_ms": summary(&cold),
         // Each cold plan's pose and time, so a slow one can be planned again with `dragonpath
-        // plan SCENE --user X,Y,Z --yaw Y --pitch P --seed S`.
+        // plan SCENE --story STORY --user X,Y,Z --yaw Y --pitch P --seed S`.
         "cold_plans": all_poses.iter().zip(&cold).enumerate().map(|(i, (p, ms))| {
             let (yaw, pitch) = look_toward(Vec3::ZERO, p.orientation * Vec3::NEG_Z);
             serde_json::json!({"user": p.eye.to_array(), "yaw_deg": yaw, "pitch_deg": pitch, "seed": i + 1, "ms": ms})
@@ -218,6 +218,8 @@ pub fn run(
             "warm_replan": "the whole story again (no action done) after a 1 m step, creature 10 % along the cold plan's curve, warm-started from it",
             "warm_replan_one_done": "the same step, the first action done: the rest of the story from the creature at its place, warm-started (the replan an engine makes as the story goes on)",
             "percentiles": "p99 only from >= 100 samples, p99.9 from >= 1000 (else null: the nearest rank would be the maximum)",
+            "cold_plans": "each cold plan's pose, annealer seed and time: `dragonpath plan SCENE --story (story) --user X,Y,Z --yaw Y --pitch P --seed S` plans it again (on a scene baked with `dragonpath bake --preset P --seed 1`)",
+            "warm_replan_phases_ms": "the same-story-length warm replans' phases from the plan's own timings, each phase's median (so they need not add up to the replan's median)",
         },
     }))
 }
@@ -744,11 +746,6 @@ pub fn print(r: &serde_json::Value) {
     );
     row("cold plan (Rust API)", &r["cold_plan_ms"], "ms");
     row("warm replan, same story length", &r["warm_replan_ms"], "ms");
-    row(
-        "warm replan, first action done",
-        &r["warm_replan_one_done_ms"],
-        "ms",
-    );
     let w = &r["warm_replan_phases_ms"];
     println!(
         "  its phases, medians: setup (depth map, candidates) {} ms, anneal {} ms, curve {} ms, metrics {} ms",
@@ -756,6 +753,11 @@ pub fn print(r: &serde_json::Value) {
         num(&w["anneal"]),
         num(&w["curve"]),
         num(&w["metrics"])
+    );
+    row(
+        "warm replan, first action done",
+        &r["warm_replan_one_done_ms"],
+        "ms",
     );
     let e = &r["engine_loop"];
     row(
@@ -771,7 +773,7 @@ pub fn print(r: &serde_json::Value) {
     );
     let f = &r["first_request"];
     println!(
-        "first request incl. per-scene setup {} ms (its plan {} ms, setup and handoff {} ms; load {} ms; second request {} ms; a second planner's first {} ms; medians over {} poses)",
+        "first request incl. per-scene setup {} ms (of which, each a median: its plan {} ms, setup and handoff {} ms; load {} ms; second request {} ms; a second planner's first {} ms; over {} poses)",
         num(&f["first_request_ms"]),
         num(&f["first_request_plan_ms"]),
         num(&f["first_request_setup_and_handoff_ms"]),

@@ -731,7 +731,10 @@ pub fn run(
     // A mistyped path fails before anything is baked or written (no empty report directory
     // left behind, no minutes of baking the other scenes first).
     for f in osm.iter().chain(&files) {
-        std::fs::metadata(f).map_err(|e| crate::named(f, e))?;
+        let m = std::fs::metadata(f).map_err(|e| crate::named(f, e))?;
+        if !m.is_file() {
+            return Err(format!("{}: not a file", f.display()).into());
+        }
     }
     type MakeScene = Box<dyn Fn() -> Res<Scene>>;
     let with_osm = !osm.is_empty();
@@ -769,7 +772,6 @@ pub fn run(
             Box::new(move || Ok(Scene::load(&f).map_err(|e| crate::named(&f, e))?)),
         ));
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let mut scenes = Vec::new();
     for (name, make) in sources {
         if !json {
@@ -794,6 +796,8 @@ pub fn run(
         "summary": summarize(&scenes),
         "scenes": scenes,
     });
+    // Made only now: a scene that fails to load or bake leaves no empty report folder.
+    std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let path = out.join("eval.json");
     std::fs::write(&path, serde_json::to_vec_pretty(&report).expect("json"))
         .map_err(|e| format!("writing {}: {e}", path.display()))?;

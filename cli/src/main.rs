@@ -252,10 +252,11 @@ struct PlanArgs {
     traditional: bool,
     /// Least compatibility of a free waypoint, in [0, 1] (0: compatibility is only a weight,
     /// as in the paper).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     min_compatibility: f32,
-    /// What happens to an action with no place at the floor within D_max: best (place it at
-    /// the best available, flagged), drop (leave it out, listed) or fail (refuse the plan).
+    /// What happens to an action with no place at the floor within D_max: best (put it where
+    /// the compatibility is within 0.05 of the best there is, flagged), drop (leave it out,
+    /// listed) or fail (refuse the plan). `--ablate compatibility` turns the floor off.
     #[arg(long, default_value = "best")]
     below_floor: String,
     /// Seed of the annealer.
@@ -1167,6 +1168,13 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
         "surface" => Mode::Surface,
         m => return Err(format!("unknown --mode {m:?} (flying, surface)").into()),
     };
+    if !(0.0..=1.0).contains(&a.min_compatibility) {
+        return Err(format!(
+            "--min-compatibility {}: must be in [0, 1]",
+            a.min_compatibility
+        )
+        .into());
+    }
     params.min_compatibility = a.min_compatibility;
     params.below_floor = match a.below_floor.as_str() {
         "best" => BelowFloor::BestAvailable,
@@ -1198,7 +1206,13 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
         position: c,
         heading: Vec3::ZERO,
     });
-    let plan = dragonpath::plan::plan(&scene, &req, None)?;
+    // The per-scene setup an engine pays once (the occlusion mesh of the curve's exact checks,
+    // the candidate lists), apart: the plan's own timings are then a plan's, as in `bench`.
+    let t = Instant::now();
+    scene.exact_mesh();
+    let prepared = dragonpath::plan::Prepared::new(&scene);
+    let scene_setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let plan = dragonpath::plan::plan_with(&scene, &prepared, &req, None)?;
     if a.json {
         println!(
             "{}",
@@ -1206,6 +1220,9 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
         );
     } else {
         print_plan(&plan);
+        println!(
+            "(before it, once per scene: occlusion mesh and candidate lists {scene_setup_ms:.1} ms)"
+        );
     }
     Ok(())
 }
@@ -1234,7 +1251,7 @@ fn print_plan(p: &Plan) {
             notes += "  (fixed)";
         }
         if w.below_floor {
-            notes += "  below its compatibility floor: the best reachable";
+            notes += "  below its compatibility floor (no place within D_max reached it)";
         }
         // What an app cues the user with: no viewer sees the place.
         if w.visibility <= 0.0 {
@@ -1250,7 +1267,7 @@ fn print_plan(p: &Plan) {
     }
     for d in &p.dropped {
         println!(
-            "{:<8} dropped (step {}): the best place within D_max has compatibility {:.2}, below its floor {:.2}",
+            "{:<8} dropped (step {}): the best place within D_max has compatibility {:.3}, below its floor {:.3}",
             d.action, d.step, d.best, d.floor
         );
     }

@@ -136,7 +136,11 @@ fn errors_about_a_file_name_the_file() {
     // eval checks its files before baking anything or making its output folder.
     let missing = dir.join("missing.dpscene");
     let report = dir.join("eval-out");
-    for flag in ["--scene", "--osm"] {
+    for (flag, file) in [
+        ("--scene", &missing),
+        ("--osm", &missing),
+        ("--scene", &dir),
+    ] {
         let out = Command::new(env!("CARGO_BIN_EXE_dragonpath"))
             .args([
                 "eval",
@@ -149,7 +153,7 @@ fn errors_about_a_file_name_the_file() {
             ])
             .args([
                 flag,
-                missing.to_str().unwrap(),
+                file.to_str().unwrap(),
                 "--out",
                 report.to_str().unwrap(),
             ])
@@ -158,7 +162,7 @@ fn errors_about_a_file_name_the_file() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "eval {flag}: {err}");
         assert!(
-            err.contains(missing.to_str().unwrap()) && !err.contains("baking"),
+            err.contains(file.to_str().unwrap()) && !err.contains("baking"),
             "eval {flag}: {err}"
         );
         assert!(!report.exists(), "eval {flag}: no empty report folder");

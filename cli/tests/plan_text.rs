@@ -167,5 +167,15 @@ fn plan_trims_story_names_and_refuses_a_pitch_beyond_vertical() {
             "{flag} {value}: {err}"
         );
     }
+    for value in ["-0.1", "1.5", "nan"] {
+        let out =
+            dragonpath(&[&base[..], &["--story", "sit", "--min-compatibility", value]].concat());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{value}: {err}");
+        assert!(
+            err.contains("--min-compatibility") && err.contains("[0, 1]"),
+            "{value}: {err}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -78,7 +78,8 @@ pub enum DpMode {
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DpBelowFloor {
-    /// Plan it without the floor (compatibility only as a weight); its waypoint carries
+    /// Place it among the places within 0.05 of the best compatibility within D_max (where
+    /// the path reaches none of them: without a floor); its waypoint carries
     /// `DP_WAYPOINT_BELOW_FLOOR`.
     BestAvailable = 0,
     /// Leave it out; `dp_result_dropped_steps` lists it, `DP_RESULT_STEPS_DROPPED` is set.

@@ -34,6 +34,7 @@ pub use pose::UserPose;
 pub use prepared::Prepared;
 pub use replan::{PreviousPlan, replan_request};
 pub use request::{Creature, MAX_STORY, MAX_VIEWERS, Placement, PlanError, PlanRequest, StoryStep};
+pub use setup::BEST_AVAILABLE_MARGIN;
 
 use crate::scene::{LeafId, Scene};
 use anneal::{AnnealError, Annealer, Candidates, Outcome, Slot};
@@ -76,7 +77,7 @@ pub fn plan_with(
         request: kept,
         dropped,
         index,
-    }) = floor_policy(req, &best)?
+    }) = floor_policy(scene, &steps, req, &best)?
     {
         // Plan the story without the dropped steps, then say which were dropped; waypoint
         // steps are renumbered into the request's story.
@@ -107,10 +108,11 @@ pub fn plan_with(
     let (outcome, expansions) = match anneal_steps(
         &mut field, req, start, slots, candidates, &warm, cancel, deadline,
     ) {
-        // Places at the floor exist but the path reaches none of them: the floor is out of
-        // reach after all, so the policy decides (best available: plan without it, flagged).
+        // Places at the floor (or, below it, the best places) exist but the path reaches none
+        // of them: the floor is out of reach after all, so the policy decides (best
+        // available: plan the step without a floor, flagged).
         Err(PlanError::Unreachable { step, .. })
-            if setup::floor_reached(req, &best, step) == Some(true)
+            if setup::floor_reached(req, &best, step).is_some()
                 && req.params.below_floor == BelowFloor::BestAvailable =>
         {
             let mut r = req.clone();
@@ -207,7 +209,14 @@ struct Reduced {
 /// What the floor policy asks for steps whose floor no candidate reaches: an error
 /// ([`BelowFloor::Fail`]), the request without them ([`BelowFloor::Drop`]), or nothing to
 /// change (`None`: best available, flagged on the waypoints).
-fn floor_policy(req: &PlanRequest, best: &[Option<f32>]) -> Result<Option<Reduced>, PlanError> {
+fn floor_policy(
+    scene: &Scene,
+    steps: &[setup::ResolvedStep],
+    req: &PlanRequest,
+    best: &[Option<f32>],
+) -> Result<Option<Reduced>, PlanError> {
+    // The scene's spelling of an action (the request's may differ in case).
+    let name = |i: usize| scene.actions()[steps[i].action].clone();
     let missed: Vec<(usize, f32, f32)> = best
         .iter()
         .enumerate()
@@ -221,7 +230,7 @@ fn floor_policy(req: &PlanRequest, best: &[Option<f32>]) -> Result<Option<Reduce
     };
     let fail = || PlanError::NoCompatiblePlace {
         step,
-        action: req.story[step].action.clone(),
+        action: name(step),
         floor,
         best: b,
         d_max: req.params.d_max,
@@ -244,7 +253,7 @@ fn floor_policy(req: &PlanRequest, best: &[Option<f32>]) -> Result<Option<Reduce
                 .iter()
                 .map(|&(step, floor, best)| DroppedStep {
                     step,
-                    action: req.story[step].action.clone(),
+                    action: name(step),
                     floor,
                     best,
                 })

@@ -30,7 +30,8 @@ pub struct PlannedWaypoint {
     /// Global curve parameter at this waypoint.
     pub curve_t: f32,
     /// No candidate the path could reach within `D_max` met the step's compatibility floor, so
-    /// the step was planned without it — compatibility only as a weight
+    /// the step was placed at about the best compatibility there was, or, where the path reaches
+    /// none of those places either, without a floor
     /// ([`BelowFloor::BestAvailable`](super::BelowFloor)).
     pub below_floor: bool,
     /// Where the first viewer must look to see the waypoint: yaw about +Y in degrees, in

@@ -27,8 +27,12 @@ pub enum ViewerCombine {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum BelowFloor {
-    /// Plan the step without its floor (compatibility only as a weight, as in the paper) and
-    /// flag its waypoint ([`PlannedWaypoint::below_floor`](super::PlannedWaypoint::below_floor)).
+    /// Place the step among the places within
+    /// [`BEST_AVAILABLE_MARGIN`](super::BEST_AVAILABLE_MARGIN) (0.05) of the best
+    /// compatibility within `D_max`, and flag its waypoint
+    /// ([`PlannedWaypoint::below_floor`](super::PlannedWaypoint::below_floor)). If the path
+    /// reaches none of them, the step is planned without a floor (compatibility only as a
+    /// weight, as in the paper), flagged too.
     BestAvailable,
     /// Leave the action out of the plan, listed in [`Plan::dropped`](super::Plan::dropped).
     Drop,

@@ -154,6 +154,12 @@ fn place_lists(prepared: &Prepared, placement: Placement) -> PlaceLists<'_> {
     }
 }
 
+/// How far below the best compatibility within reach a step whose floor no place reaches may
+/// be placed ([`BelowFloor::BestAvailable`](super::BelowFloor::BestAvailable)): a little room,
+/// so the best place is not one leaf the user cannot see, but no lawn for a swim when a
+/// muddy bank is there.
+pub const BEST_AVAILABLE_MARGIN: f32 = 0.05;
+
 /// Whether step `i`'s floor is reached by some candidate (`None`: no floor applies), from
 /// [`best_within_reach`].
 pub(super) fn floor_reached(req: &PlanRequest, best: &[Option<f32>], i: usize) -> Option<bool> {
@@ -188,8 +194,9 @@ pub(super) fn best_within_reach(
 
 /// The annealer's slots and candidate sets: one set per placement kind and floor, within
 /// `D_max` of the user. A step whose floor some candidate reaches gets only candidates at the
-/// floor; one whose floor none reaches gets them all and is flagged (the second vector). A
-/// free step with no candidate is refused.
+/// floor; one whose floor none reaches gets those within [`BEST_AVAILABLE_MARGIN`] of the best
+/// compatibility there is, and is flagged (the second vector). A free step with no candidate
+/// is refused.
 pub(super) fn candidate_slots<'p>(
     field: &mut CostField,
     prepared: &'p Prepared,
@@ -205,7 +212,13 @@ pub(super) fn candidate_slots<'p>(
     for (i, step) in steps.iter().enumerate() {
         let placement = placement_of(req, i);
         let reached = floor_reached(req, best, i);
-        let filter = (reached == Some(true)).then_some((step.action, floor_of(req, i)));
+        let filter = match (reached, best[i]) {
+            (Some(true), _) => Some((step.action, floor_of(req, i))),
+            (Some(false), Some(b)) if b > BEST_AVAILABLE_MARGIN => {
+                Some((step.action, b - BEST_AVAILABLE_MARGIN))
+            }
+            _ => None,
+        };
         below_floor.push(reached == Some(false));
         let kind = (placement, filter.map(|(a, z)| (a, z.to_bits())));
         let idx = kinds.iter().position(|k| k.0 == kind).unwrap_or_else(|| {

@@ -908,6 +908,12 @@ fn no_waypoint_below_the_floor_while_a_place_at_it_is_in_reach() {
                     assert!(!w.below_floor);
                 } else {
                     assert!(w.below_floor, "{} not flagged", w.action);
+                    assert!(
+                        w.compatibility >= best - BEST_AVAILABLE_MARGIN,
+                        "{} at {} below its floor, with {best} in reach",
+                        w.action,
+                        w.compatibility
+                    );
                     flagged += 1;
                 }
             }
@@ -915,6 +921,72 @@ fn no_waypoint_below_the_floor_while_a_place_at_it_is_in_reach() {
     }
     assert_eq!(plans, 16);
     assert!(waypoints == 48 && flagged < waypoints);
+}
+
+/// A step whose floor no place within D_max reaches goes, by default, to about the best place
+/// there is (within `BEST_AVAILABLE_MARGIN` of the best compatibility, counted here from the
+/// prepared candidate lists), not wherever visibility and distance like best: over four small
+/// campuses, standing users, five-action stories with a floor of 0.9. The same stories with
+/// those steps' floors off (compatibility only as a weight, as before the margin) show the
+/// test can tell.
+#[test]
+fn a_step_below_its_floor_goes_to_about_the_best_place_there_is() {
+    use rand::SeedableRng;
+    let (mut placed, mut near_best, mut lower) = (0, 0, 0);
+    for seed in 1..=4u64 {
+        let f = crate::testutil::small(seed);
+        let scene = &f.scene;
+        let prep = Prepared::new(scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 10);
+        for pose in f.standing_poses(&mut rng, 6, 0.4) {
+            let mut req = PlanRequest::new(
+                pose,
+                scene.actions().iter().map(|a| StoryStep::new(a)).collect(),
+            );
+            req.params.min_compatibility = 0.9;
+            req.params.seed = seed;
+            let best: Vec<f32> = scene
+                .actions()
+                .iter()
+                .map(|a| {
+                    let ai = scene.action_index(a).unwrap();
+                    prep.surface
+                        .iter()
+                        .zip(&prep.surface_centers)
+                        .filter(|(_, c)| c.distance(pose.eye) <= req.params.d_max)
+                        .map(|(&l, _)| scene.compatibility(l, ai))
+                        .fold(0.0f32, f32::max)
+                })
+                .collect();
+            let p = plan_with(scene, &prep, &req, None).unwrap();
+            let mut free = req.clone();
+            for (k, s) in free.story.iter_mut().enumerate() {
+                if best[k] < 0.9 {
+                    s.min_compatibility = Some(0.0);
+                }
+            }
+            let q = plan_with(scene, &prep, &free, None).unwrap();
+            for (k, w) in p.waypoints.iter().enumerate() {
+                assert_eq!(w.below_floor, best[k] < 0.9, "{} flagged", w.action);
+                if !w.below_floor {
+                    continue;
+                }
+                placed += 1;
+                near_best += usize::from(w.compatibility >= best[k] - BEST_AVAILABLE_MARGIN);
+                lower +=
+                    usize::from(q.waypoints[k].compatibility < best[k] - BEST_AVAILABLE_MARGIN);
+            }
+        }
+    }
+    eprintln!(
+        "{near_best} of {placed} below-floor steps within the margin of the best; without a floor {lower} went lower"
+    );
+    assert!(placed >= 20, "{placed} cases");
+    assert_eq!(
+        near_best, placed,
+        "every below-floor step within the margin of the best"
+    );
+    assert!(lower > 0, "the cases tell the policy from no floor");
 }
 
 /// An action whose best place within reach misses its floor fails, is dropped, or is placed
