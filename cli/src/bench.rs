@@ -133,6 +133,7 @@ pub fn run(
         return Err(format!("{name}: found no open ground to stand the user on").into());
     }
     let mut cold = Vec::new();
+    let (mut quick_ms, mut quick_ratio) = (Vec::new(), Vec::new());
     let mut warm = Vec::new();
     let mut warm_done = Vec::new();
     let mut warm_phases: Vec<dragonpath::plan::Timings> = Vec::new();
@@ -143,6 +144,13 @@ pub fn run(
         let t = Instant::now();
         let first = plan_with(&scene, &prepared, &req, None)?;
         cold.push(t.elapsed().as_secs_f64() * 1e3);
+        // The same plan with the quick deadline: its time, and its cost against the full one.
+        let mut q = req.clone();
+        q.params.deadline_ms = Some(QUICK_DEADLINE_MS);
+        let t = Instant::now();
+        let quick = plan_with(&scene, &prepared, &q, None)?;
+        quick_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        quick_ratio.push(f64::from(quick.costs.total / first.costs.total));
         exp += first.expansions;
         exp_ms += f64::from(first.timings.anneal_ms);
         // The user takes a step of 1 m sideways; the creature is 10 % along its curve. The
@@ -200,6 +208,16 @@ pub fn run(
             let (yaw, pitch) = look_toward(Vec3::ZERO, p.orientation * Vec3::NEG_Z);
             serde_json::json!({"user": p.eye.to_array(), "yaw_deg": yaw, "pitch_deg": pitch, "seed": i + 1, "ms": ms})
         }).collect::<Vec<_>>(),
+        // Cold plans with deadline_ms = QUICK_DEADLINE_MS: what an engine trades for a bounded
+        // first plan (the beam's starts always run whole, so a plan may take a little longer).
+        "cold_plan_with_deadline": {
+            "deadline_ms": QUICK_DEADLINE_MS,
+            "ms": summary(&quick_ms),
+            "cost_over_full_p50": percentile(&quick_ratio, 0.5),
+            "cost_over_full_p90": (quick_ratio.len() >= 10).then(|| percentile(&quick_ratio, 0.9)),
+            "cost_over_full_max": quick_ratio.iter().copied().fold(f64::NAN, f64::max),
+            "over_5pct_share": quick_ratio.iter().filter(|&&r| r > 1.05).count() as f64 / quick_ratio.len().max(1) as f64,
+        },
         "warm_replan_ms": summary(&warm),
         "warm_replan_one_done_ms": summary(&warm_done),
         // Where a warm replan's time goes (each phase's own median, so they need not add up).
@@ -417,12 +435,28 @@ impl Handles {
     }
     /// A planner with `story` set.
     fn planner(&mut self, story: &[String]) -> Result<*mut dragonpath::ffi::DpPlanner, String> {
+        self.planner_with_deadline(story, None)
+    }
+    /// A planner with `story` set and the default parameters but `deadline_ms`.
+    fn planner_with_deadline(
+        &mut self,
+        story: &[String],
+        deadline_ms: Option<f32>,
+    ) -> Result<*mut dragonpath::ffi::DpPlanner, String> {
         use dragonpath::ffi::*;
         let mut p = std::ptr::null_mut();
-        // SAFETY: live scene, valid out-pointer; the planner is freed by Drop.
+        // SAFETY: live scene, valid out-pointers; the planner is freed by Drop.
         unsafe {
+            let mut params = DpPlannerParams::default();
             ffi_check(
-                dp_planner_create(self.scene, std::ptr::null(), &mut p),
+                dp_planner_params_default(&mut params),
+                "dp_planner_params_default",
+            )?;
+            if let Some(d) = deadline_ms {
+                params.deadline_ms = d;
+            }
+            ffi_check(
+                dp_planner_create(self.scene, &params, &mut p),
                 "dp_planner_create",
             )?;
             self.planners.push(p);
@@ -483,6 +517,9 @@ fn request_and_wait(
     }
 }
 
+/// The deadline of the bench's quick plans, milliseconds: issue 18's first-request goal.
+const QUICK_DEADLINE_MS: f32 = 50.0;
+
 /// What an engine's first request costs, every per-scene setup included: for each pose in
 /// turn, the scene is loaded from bytes through the C ABI, a planner made and a plan requested
 /// at once; then a second request (the user 1 m on); then a second planner on the same scene
@@ -495,7 +532,7 @@ fn first_request(
     poses: &[UserPose],
 ) -> Result<serde_json::Value, String> {
     let (mut load, mut first, mut second, mut other) = (vec![], vec![], vec![], vec![]);
-    let (mut first_plan, mut first_rest) = (vec![], vec![]);
+    let (mut first_plan, mut first_rest, mut quick) = (vec![], vec![], vec![]);
     let (mut mem_scene, mut mem_setup, mut mem_planner) = (vec![], vec![], vec![]);
     for &pose in poses {
         let mut moved = pose;
@@ -515,6 +552,11 @@ fn first_request(
         let q = h.planner(story)?;
         other.push(request_and_wait(q, &c_request(pose))?.0);
         let r3 = heap_bytes();
+        // What an engine that sets a deadline gets first: a fresh scene again, so it pays
+        // the per-scene setup too.
+        let mut hq = Handles::open(bytes)?;
+        let pq = hq.planner_with_deadline(story, Some(QUICK_DEADLINE_MS))?;
+        quick.push(request_and_wait(pq, &c_request(pose))?.0);
         mem_scene.push((r1.saturating_sub(r0)) as f64 / 1048576.0);
         mem_setup.push((r2.saturating_sub(r1)) as f64 / 1048576.0);
         mem_planner.push((r3.saturating_sub(r2)) as f64 / 1048576.0);
@@ -526,6 +568,11 @@ fn first_request(
         "first_request_ms": med(&first),
         "first_request_ms_all": first,
         "first_request_plan_ms": med(&first_plan),
+        "first_request_with_deadline_ms": {
+            "deadline_ms": QUICK_DEADLINE_MS,
+            "p50": med(&quick),
+            "max": quick.iter().copied().fold(f64::NAN, f64::max),
+        },
         "first_request_setup_and_handoff_ms": med(&first_rest),
         "second_request_ms": med(&second),
         "second_planner_first_request_ms": med(&other),
@@ -745,6 +792,22 @@ pub fn print(r: &serde_json::Value) {
         r["story"]
     );
     row("cold plan (Rust API)", &r["cold_plan_ms"], "ms");
+    let q = &r["cold_plan_with_deadline"];
+    row(
+        &format!("cold plan, deadline {} ms", num(&q["deadline_ms"])),
+        &q["ms"],
+        "ms",
+    );
+    println!(
+        "  its cost over the full plan's: median {}, max {}; over 5 % costlier in {:.0} % of plans",
+        q["cost_over_full_p50"]
+            .as_f64()
+            .map_or("-".into(), |x| format!("{x:.3}")),
+        q["cost_over_full_max"]
+            .as_f64()
+            .map_or("-".into(), |x| format!("{x:.2}")),
+        q["over_5pct_share"].as_f64().unwrap_or(f64::NAN) * 100.0
+    );
     row("warm replan, same story length", &r["warm_replan_ms"], "ms");
     let w = &r["warm_replan_phases_ms"];
     println!(
@@ -781,6 +844,13 @@ pub fn print(r: &serde_json::Value) {
         num(&f["second_request_ms"]),
         num(&f["second_planner_first_request_ms"]),
         f["repeats"]
+    );
+    let fq = &f["first_request_with_deadline_ms"];
+    println!(
+        "first request with deadline_ms {} incl. setup: median {} ms, max {} ms",
+        num(&fq["deadline_ms"]),
+        num(&fq["p50"]),
+        num(&fq["max"])
     );
     let a = &r["astar"];
     println!(

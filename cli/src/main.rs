@@ -259,6 +259,10 @@ struct PlanArgs {
     /// listed) or fail (refuse the plan). `--ablate compatibility` turns the floor off.
     #[arg(long, default_value = "best")]
     below_floor: String,
+    /// Stop annealing after this many milliseconds and take the best plan so far (flagged);
+    /// what an engine's `deadline_ms` does. Default: run to convergence.
+    #[arg(long, allow_hyphen_values = true)]
+    deadline_ms: Option<f32>,
     /// Seed of the annealer.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -1176,6 +1180,12 @@ fn cmd_plan(a: PlanArgs) -> Res<()> {
         .into());
     }
     params.min_compatibility = a.min_compatibility;
+    if let Some(d) = a.deadline_ms.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        return Err(
+            format!("--deadline-ms {d}: a positive number of milliseconds is needed").into(),
+        );
+    }
+    params.deadline_ms = a.deadline_ms;
     params.below_floor = match a.below_floor.as_str() {
         "best" => BelowFloor::BestAvailable,
         "drop" => BelowFloor::Drop,

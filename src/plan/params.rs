@@ -130,7 +130,8 @@ pub struct PlanParams {
     /// How several viewers combine (only with more than one viewer).
     pub viewers: ViewerCombine,
     /// Deadline for one plan, milliseconds; `None` runs to convergence. On expiry the best
-    /// plan so far is returned, flagged.
+    /// plan so far is returned, flagged. Counted from the start of [`plan_with`](super::plan_with);
+    /// a planner service ([`crate::runtime`]) counts it from the engine's request.
     pub deadline_ms: Option<f32>,
     /// Depth-map width in pixels used for visibility (height follows the aspect). Default 320.
     pub depth_map_width: u32,

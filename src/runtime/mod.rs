@@ -591,6 +591,10 @@ fn job_request(job: &Job, previous: Option<&(Arc<Plan>, usize)>) -> Result<PlanR
     )
 }
 
+/// What is left of a request's deadline once it waited past it, milliseconds: the beam of
+/// starts and one annealing step, the best plan so far.
+const MIN_DEADLINE_MS: f32 = 1.0;
+
 /// Plans one job ([`job_request`]); with a handover, its curve starts with the flown curve up
 /// to the join ([`handover::splice`]).
 fn run_job(
@@ -606,6 +610,12 @@ fn run_job(
     }
     let mut req = job_request(job, previous)?;
     req.obstacles = obstacles.to_vec();
+    // An engine's deadline is on its request: the time it waited before planning began (the
+    // per-scene setup, the plan before it) counts. Past it, the least search still runs.
+    if let Some(d) = req.params.deadline_ms {
+        let waited = job.requested.elapsed().as_secs_f32() * 1e3;
+        req.params.deadline_ms = Some((d - waited).max(MIN_DEADLINE_MS));
+    }
     let mut plan = plan_with(scene, prepared, &req, Some(&job.slot.cancel))?;
     if let (Some(h), Some(j)) = (&job.input.handover, job_join(job)?) {
         handover::splice(&mut plan, &h.flying.curve, &j, scene, &req.viewers[0]);
@@ -887,17 +897,22 @@ mod tests {
         // Four steps: a plan long enough that the requesting thread sees it running.
         let story = Arc::new(["sleep", "sit", "swim", "eat"].map(StoryStep::new).to_vec());
         let params = Arc::new(PlanParams::default());
-        for round in 0..5 {
+        // Up to 40 rounds, until the interleaving happened twice: on a loaded machine the
+        // scheduler sometimes keeps the requesting thread waiting until the plan is done (5
+        // fixed rounds once saw it in none, under a parallel build).
+        let mut rounds = 0;
+        while rounds < 40 && svc.shared.taken_after_publish.load(Ordering::SeqCst) < 2 {
             // Each request comes while the worker polls for work (it finished the last one
             // just now), so it takes the job while `request` waits.
             let t = svc.request(input(pose), story.clone(), params.clone());
             let s = svc.wait(t, Duration::from_secs(30)).unwrap();
-            assert!(matches!(s, JobState::Done(_)), "round {round}: {s:?}");
+            assert!(matches!(s, JobState::Done(_)), "round {rounds}: {s:?}");
+            rounds += 1;
         }
         let forced = svc.shared.taken_after_publish.load(Ordering::SeqCst);
         assert!(
             forced >= 1,
-            "the worker ran the job inside the request in none of 5 rounds"
+            "the worker ran the job inside the request in none of {rounds} rounds"
         );
     }
 
@@ -983,6 +998,43 @@ mod tests {
         drop(svc);
         // The scene outlives the service and is still usable.
         assert!(scene.scene.octree().leaf_count() > 0);
+    }
+
+    /// An engine's deadline is on its request: a request that waited past it before its plan
+    /// began gets the best plan so far (flagged), one that did not runs to convergence.
+    #[test]
+    fn a_requests_deadline_counts_the_time_it_waited() {
+        let (scene, pose) = setup();
+        let story = ["sleep", "sit", "swim"].map(StoryStep::new).to_vec();
+        let params = PlanParams {
+            deadline_ms: Some(60_000.0),
+            ..Default::default()
+        };
+        let job = |waited: Duration| Job {
+            slot: Slot::new(1),
+            input: ReplanInput {
+                viewers: vec![pose],
+                creature: None,
+                actions_done: 0,
+                handover: None,
+            },
+            lead_ms: DEFAULT_LEAD_MS,
+            requested: Instant::now()
+                .checked_sub(waited)
+                .expect("the clock goes back that far"),
+            story: Arc::new(story.clone()),
+            params: Arc::new(params.clone()),
+        };
+        let plan =
+            |waited| run_job(&scene.scene, scene.prepared(), &[], &job(waited), None).unwrap();
+        let fresh = plan(Duration::ZERO);
+        assert!(!fresh.deadline_hit, "a minute is plenty for this plan");
+        let late = plan(Duration::from_secs(120));
+        assert!(
+            late.deadline_hit,
+            "waited past its deadline: the best plan so far"
+        );
+        assert_eq!(late.waypoints.len(), story.len());
     }
 
     /// The shipped replan (this worker, behind the C ABI) and the benchmarked one (CLI,
