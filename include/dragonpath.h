@@ -577,8 +577,8 @@ typedef struct DpPlannerParams {
   /**
    * Deadline per request, milliseconds, counted from `dp_planner_request_replan` (time the
    * request waited for the planner's per-scene setup or for the plan before it counts);
-   * on expiry the best plan so far, flagged. The search's starts always complete, so a plan
-   * may end a little after it. 0 = none.
+   * on expiry the best plan so far, flagged. At least one of the search's starts is priced
+   * (its full path searches), so a plan may end a little after it. 0 = none.
    */
   float deadline_ms;
   /**

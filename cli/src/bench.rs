@@ -209,7 +209,7 @@ pub fn run(
             serde_json::json!({"user": p.eye.to_array(), "yaw_deg": yaw, "pitch_deg": pitch, "seed": i + 1, "ms": ms})
         }).collect::<Vec<_>>(),
         // Cold plans with deadline_ms = QUICK_DEADLINE_MS: what an engine trades for a bounded
-        // first plan (the beam's starts always run whole, so a plan may take a little longer).
+        // first plan (at least one of the beam's starts is priced, so a plan may take a little longer).
         "cold_plan_with_deadline": {
             "deadline_ms": QUICK_DEADLINE_MS,
             "ms": summary(&quick_ms),

@@ -267,8 +267,8 @@ pub struct DpPlannerParams {
     pub seed: u64,
     /// Deadline per request, milliseconds, counted from `dp_planner_request_replan` (time the
     /// request waited for the planner's per-scene setup or for the plan before it counts);
-    /// on expiry the best plan so far, flagged. The search's starts always complete, so a plan
-    /// may end a little after it. 0 = none.
+    /// on expiry the best plan so far, flagged. At least one of the search's starts is priced
+    /// (its full path searches), so a plan may end a little after it. 0 = none.
     pub deadline_ms: f32,
     /// Comfortable distance band near edge, metres; near = far = 0 turns it off.
     pub comfort_near_m: f32,

@@ -300,6 +300,9 @@ thread_local! {
     pub(crate) static NO_BOUNDS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
     /// Tests: no replan looks for a fresh start ([`Annealer::fresh_start`]), to compare against.
     pub(crate) static NO_FRESH_START: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Tests: a passed deadline does not cut the pricing of starts (as before it did), to
+    /// compare against.
+    pub(crate) static ALL_STARTS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// A searched segment, or the cost limit its search failed under (`f32::INFINITY`: not
@@ -632,12 +635,21 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
     }
 
     /// Starting assignments, best first, at most `n`, all with finite cost: the
-    /// [`Annealer::beam`]'s best [`EXACT_STARTS`] priced exactly (A*). Empty if none of them
-    /// can be flown.
-    fn beam_starts(&mut self, n: usize) -> Vec<(f32, Vec<LeafId>)> {
+    /// [`Annealer::beam`]'s best [`EXACT_STARTS`] priced exactly (A*), fewer once the deadline
+    /// has passed (at least one priced). Empty if none of them can be flown.
+    fn beam_starts(&mut self, n: usize, stop: &Stop, stats: &mut Stats) -> Vec<(f32, Vec<LeafId>)> {
         let beam = self.beam(None);
         let mut exact: Vec<(f32, Vec<LeafId>)> = Vec::new();
         for (_, leaves) in beam.into_iter().take(EXACT_STARTS.max(n)) {
+            // Past the deadline, the starts priced so far (each costs its full searches).
+            #[cfg(test)]
+            let cut = !ALL_STARTS.with(|a| a.get());
+            #[cfg(not(test))]
+            let cut = true;
+            if cut && !exact.is_empty() && stop.deadline.is_some_and(|d| Instant::now() >= d) {
+                stats.deadline_hit = true;
+                break;
+            }
             let (w, path, _) = self.total(&leaves);
             let c = self.objective(w, path);
             if c.is_finite() {
@@ -1179,6 +1191,8 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         warm: &[Option<LeafId>],
         free: &[usize],
         chains: usize,
+        stop: &Stop,
+        stats: &mut Stats,
     ) -> Result<(Vec<(f32, Vec<LeafId>, bool)>, Warmth), AnnealError> {
         let greedy = if warm.iter().any(Option::is_some) {
             self.initial(warm).ok()
@@ -1223,7 +1237,7 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         }
         let n_fresh = if warmth == Warmth::None { chains } else { 0 };
         let fresh = if n_fresh > 0 {
-            self.beam_starts(n_fresh)
+            self.beam_starts(n_fresh, stop, stats)
         } else {
             Vec::new()
         };
@@ -1259,12 +1273,13 @@ impl<'f, 'a, 'p> Annealer<'f, 'a, 'p> {
         let free: Vec<usize> = (0..self.slots.len())
             .filter(|&k| self.slots[k].fixed.is_none())
             .collect();
-        let (starts, warmth) = match self.starts(warm, &free, p.chains as usize) {
+        let (starts, warmth) = match self.starts(warm, &free, p.chains as usize, &stop, &mut stats)
+        {
             // No plan keeps the steps apart (one place suits two actions and nothing else is
             // in reach): they may share it, and every start is looked for again.
             Err(AnnealError::Unreachable { .. }) if self.separation > 0.0 => {
                 self.separation = 0.0;
-                self.starts(warm, &free, p.chains as usize)?
+                self.starts(warm, &free, p.chains as usize, &stop, &mut stats)?
             }
             r => r?,
         };

@@ -660,6 +660,41 @@ fn cancel_flag_stops_planning_and_deadline_returns_best_so_far() {
     assert_eq!(p.waypoints.len(), 2);
 }
 
+/// A plan whose deadline has passed prices one of the beam's starts, not all of them (each
+/// costs its full searches): over small campuses and standing users it searches no more than
+/// with every start priced (as before), less in most, and is still a whole plan, flagged.
+#[test]
+fn a_passed_deadline_cuts_the_pricing_of_starts() {
+    use rand::SeedableRng;
+    let (mut plans, mut less) = (0, 0);
+    for seed in 1..=3u64 {
+        let f = crate::testutil::small(seed);
+        let prep = Prepared::new(&f.scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 20);
+        for pose in f.standing_poses(&mut rng, 4, 0.4) {
+            let mut req =
+                PlanRequest::new(pose, ["sleep", "sit", "swim"].map(StoryStep::new).to_vec());
+            req.params.deadline_ms = Some(1e-3);
+            let cut = plan_with(&f.scene, &prep, &req, None).unwrap();
+            anneal::ALL_STARTS.with(|a| a.set(true));
+            let all = plan_with(&f.scene, &prep, &req, None);
+            anneal::ALL_STARTS.with(|a| a.set(false));
+            let all = all.unwrap();
+            assert!(cut.deadline_hit && cut.waypoints.len() == 3);
+            assert!(
+                cut.expansions <= all.expansions,
+                "{} > {}",
+                cut.expansions,
+                all.expansions
+            );
+            plans += 1;
+            less += usize::from(cut.expansions < all.expansions);
+        }
+    }
+    assert_eq!(plans, 12);
+    assert!(2 * less >= plans, "less search in only {less} of {plans}");
+}
+
 #[test]
 fn surface_mode_walks_on_surfaces_only() {
     let s = wall_scene();
