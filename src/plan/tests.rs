@@ -898,6 +898,17 @@ fn surface_leaves_thinner_than_the_clearance_are_still_landing_places() {
     assert_curve_avoids_solid(&s, &p);
 }
 
+/// The best compatibility for `action` among the surface places within `d_max` metres of
+/// `eye`, counted from the prepared candidate lists (not from the planner).
+fn best_in_reach(scene: &Scene, prep: &Prepared, eye: Vec3, action: usize, d_max: f32) -> f32 {
+    prep.surface
+        .iter()
+        .zip(&prep.surface_centers)
+        .filter(|(_, c)| c.distance(eye) <= d_max)
+        .map(|(&l, _)| scene.compatibility(l, action))
+        .fold(0.0f32, f32::max)
+}
+
 /// Standing users on four small procedural campuses, random 3-action stories: every free waypoint is
 /// at least `min_compatibility` suitable whenever a candidate within D_max is (counted here from
 /// the prepared candidate lists, not from the planner), and `below_floor` flags exactly the
@@ -925,13 +936,7 @@ fn no_waypoint_below_the_floor_while_a_place_at_it_is_in_reach() {
             let p = plan_with(scene, &prep, &req, None).unwrap();
             plans += 1;
             for w in &p.waypoints {
-                let best = prep
-                    .surface
-                    .iter()
-                    .zip(&prep.surface_centers)
-                    .filter(|(_, c)| c.distance(pose.eye) <= req.params.d_max)
-                    .map(|(&l, _)| scene.compatibility(l, w.action_index))
-                    .fold(0.0f32, f32::max);
+                let best = best_in_reach(scene, &prep, pose.eye, w.action_index, req.params.d_max);
                 waypoints += 1;
                 if best >= 0.5 {
                     assert!(
@@ -985,12 +990,7 @@ fn a_step_below_its_floor_goes_to_about_the_best_place_there_is() {
                 .iter()
                 .map(|a| {
                     let ai = scene.action_index(a).unwrap();
-                    prep.surface
-                        .iter()
-                        .zip(&prep.surface_centers)
-                        .filter(|(_, c)| c.distance(pose.eye) <= req.params.d_max)
-                        .map(|(&l, _)| scene.compatibility(l, ai))
-                        .fold(0.0f32, f32::max)
+                    best_in_reach(scene, &prep, pose.eye, ai, req.params.d_max)
                 })
                 .collect();
             let p = plan_with(scene, &prep, &req, None).unwrap();
@@ -1038,13 +1038,7 @@ fn an_unreachable_floor_fails_drops_or_flags_as_asked() {
     );
     let pose = UserPose::looking(eye, 90.0, 0.0);
     let sit = scene.action_index("sit").unwrap();
-    let best = prep
-        .surface
-        .iter()
-        .zip(&prep.surface_centers)
-        .filter(|(_, c)| c.distance(eye) <= PlanParams::default().d_max)
-        .map(|(&l, _)| scene.compatibility(l, sit))
-        .fold(0.0f32, f32::max);
+    let best = best_in_reach(scene, &prep, eye, sit, PlanParams::default().d_max);
     assert!(best < 1.0, "the test needs a floor above the best sit");
     let mut sit_step = StoryStep::new("sit");
     sit_step.min_compatibility = Some((best + 0.01).min(1.0));
