@@ -155,6 +155,27 @@ static class WorldTests
         }
     }
 
+    /// <summary>Holds <paramref name="core"/>'s worker inside a chunk update (its error callback
+    /// blocks on a bad chunk) with a lawn chunk (8) queued behind; set the returned event to let go.</summary>
+    static System.Threading.ManualResetEvent HoldTheWorker(SpatialMapCore core)
+    {
+        var inside = new System.Threading.ManualResetEvent(false);
+        var release = new System.Threading.ManualResetEvent(false);
+        core.OnChunkError = (id, e) => { inside.Set(); release.WaitOne(); };
+        core.Submit(7, new[] { V(0, 0, 0), V(float.NaN, 0, 0), V(1, 0, 1) }, new[] { 0, 1, 2 }, null);
+        Expect(inside.WaitOne(60000), "the worker is busy with a chunk");
+        core.Submit(8, Lawn, Quad, null);
+        return release;
+    }
+
+    /// <summary>Disposes <paramref name="core"/> on a background thread that sets <paramref name="done"/> after.</summary>
+    static System.Threading.Thread DisposeElsewhere(SpatialMapCore core, System.Threading.ManualResetEvent done)
+    {
+        var t = new System.Threading.Thread(() => { core.Dispose(); done.Set(); }) { IsBackground = true };
+        t.Start();
+        return t;
+    }
+
     /// <summary>Disposing (OnDestroy on the main thread) does not wait for a chunk update in
     /// progress: the worker is held inside one (its error callback blocks), Dispose must still
     /// return, the owned world must be unusable at once, and the chunk queued behind is dropped.</summary>
@@ -162,15 +183,9 @@ static class WorldTests
     {
         var core = new SpatialMapCore(MakeWorld(), true);
         var world = core.World;
-        var inside = new System.Threading.ManualResetEvent(false);
-        var release = new System.Threading.ManualResetEvent(false);
-        core.OnChunkError = (id, e) => { inside.Set(); release.WaitOne(); };
-        core.Submit(7, new[] { V(0, 0, 0), V(float.NaN, 0, 0), V(1, 0, 1) }, new[] { 0, 1, 2 }, null);
-        Expect(inside.WaitOne(60000), "the worker is busy with a chunk");
-        core.Submit(8, Lawn, Quad, null);
+        var release = HoldTheWorker(core);
         var returned = new System.Threading.ManualResetEvent(false);
-        var t = new System.Threading.Thread(() => { core.Dispose(); returned.Set(); }) { IsBackground = true };
-        t.Start();
+        var t = DisposeElsewhere(core, returned);
         Expect(returned.WaitOne(20000), "Dispose returns while the worker is busy");
         Throws<ObjectDisposedException>(() => world.QueryPoint(V(0, 1, 0)), e => true, "the owned world is disposed at once");
         release.Set();
@@ -197,15 +212,9 @@ static class WorldTests
         using (var own = MakeWorld())
         {
             var mine = new SpatialMapCore(own, false);
-            var busy = new System.Threading.ManualResetEvent(false);
-            var go = new System.Threading.ManualResetEvent(false);
-            mine.OnChunkError = (id, e) => { busy.Set(); go.WaitOne(); };
-            mine.Submit(7, new[] { V(0, 0, 0), V(float.NaN, 0, 0), V(1, 0, 1) }, new[] { 0, 1, 2 }, null);
-            Expect(busy.WaitOne(60000), "the worker is busy with a chunk");
-            mine.Submit(8, Lawn, Quad, null);
+            var go = HoldTheWorker(mine);
             var done = new System.Threading.ManualResetEvent(false);
-            var d = new System.Threading.Thread(() => { mine.Dispose(); done.Set(); }) { IsBackground = true };
-            d.Start();
+            var d = DisposeElsewhere(mine, done);
             Expect(!done.WaitOne(300), "Dispose of a core that does not own its world waits for the worker");
             go.Set();
             Expect(done.WaitOne(60000) && d.Join(60000), "and returns once it is done");
